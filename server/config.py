@@ -1,0 +1,66 @@
+"""The one settings object: every knob is an ``ARTPROF_*`` environment variable.
+
+Settings are validated when the server starts; a bad value stops it with a message
+naming the variable.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, SecretStr, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from artprof_ontology import DIRECTORY as ONTOLOGY_DIRECTORY
+
+
+class Settings(BaseSettings):
+    """Server settings. Each field ``name`` is read from ``ARTPROF_NAME``."""
+
+    model_config = SettingsConfigDict(env_prefix="ARTPROF_", extra="forbid")
+
+    host: str = "127.0.0.1"
+    port: int = Field(default=8000, ge=0, le=65535)
+
+    ontology: list[Path] = Field(
+        default_factory=lambda: [ONTOLOGY_DIRECTORY],
+        description="Ontology files or folders (*.owl, *.ttl, *.rdf, *.nt) loaded into the "
+        "TBox at start; a folder's rules/*.pl files are loaded as rules.",
+    )
+    rules: list[Path] = Field(
+        default_factory=list, description="Extra rule files (*.pl) loaded at start."
+    )
+
+    store: Literal["memory"] = Field(
+        default="memory", description="Knowledge store backend (see artprof_server.kb.store)."
+    )
+
+    query_time_limit: float = Field(
+        default=5.0, gt=0, description="Seconds one query (or one next-solution step) may run."
+    )
+    query_idle_timeout: float = Field(
+        default=300.0, gt=0, description="Seconds an incremental query may sit unused."
+    )
+    max_open_queries: int = Field(default=1000, ge=1)
+    max_solutions_per_request: int = Field(default=10000, ge=1)
+    max_trail: int = Field(
+        default=5_000_000, ge=1000, description="Bindings one query may hold (memory bound)."
+    )
+
+    api_token: SecretStr | None = Field(
+        default=None, description="When set, every request but /health needs 'Bearer <token>'."
+    )
+
+    @field_validator("ontology", "rules")
+    @classmethod
+    def _paths_exist(cls, paths: list[Path]) -> list[Path]:
+        missing = [str(p) for p in paths if not p.exists()]
+        if missing:
+            raise ValueError(f"no such file or folder: {', '.join(missing)}")
+        return paths
+
+
+def load_settings(**overrides: object) -> Settings:
+    """Settings from the environment, with explicit overrides (command-line flags) on top."""
+    return Settings(**{k: v for k, v in overrides.items() if v is not None})

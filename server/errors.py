@@ -1,0 +1,141 @@
+"""The one exception tree of the ARTProF domain core.
+
+Every error the core raises is an :class:`ArtprofError`; the HTTP layer maps each
+class to a status code in one place (``artprof_server.api.errors``)::
+
+    ArtprofError
+    ├── InvalidInput                 bad input; nothing of it was applied
+    │   ├── QuerySyntaxError         a query or rule text does not parse (line, column)
+    │   ├── UnknownPredicate         a goal names no built-in and no rule (name/arity)
+    │   ├── UnknownPrefix            prefix:local with an unregistered prefix
+    │   ├── InvalidTerm              an IRI, literal or datatype that is not valid
+    │   └── OntologyLoadError        an ontology file that does not parse
+    ├── QueryError                   a query failed while it ran
+    │   ├── QueryTypeError           a built-in got an argument of the wrong type
+    │   ├── InstantiationError       a built-in needed a bound argument
+    │   ├── EvaluationError          arithmetic that cannot be evaluated
+    │   ├── QueryTimeout             the query ran past its time limit
+    │   ├── ResourceLimitExceeded    the query grew past a size limit
+    │   └── PerceptionUnavailable    a perception service did not answer
+    ├── NotFound                     an IRI, plan, query or other thing that is not there
+    │   └── WrongQueryId             no open query has that id (json_prolog's WRONG_ID)
+    └── Conflict                     the request clashes with the current state
+        └── QueryIdInUse             an open query already has that id
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class ArtprofError(Exception):
+    """Base of every error the ARTProF core raises.
+
+    ``code`` is a stable machine-readable name; ``details`` carries structured context
+    (line and column, the offending field, the missing IRI, ...).
+    """
+
+    code: str = "error"
+
+    def __init__(self, message: str, **details: Any) -> None:
+        super().__init__(message)
+        self.message = message
+        self.details: dict[str, Any] = {k: v for k, v in details.items() if v is not None}
+
+    def __str__(self) -> str:
+        return self.message
+
+
+class InvalidInput(ArtprofError):
+    code = "invalid_input"
+
+
+class QuerySyntaxError(InvalidInput):
+    """A query or rule text that does not parse; ``line`` and ``column`` are 1-based."""
+
+    code = "syntax_error"
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        line: int | None = None,
+        column: int | None = None,
+        source: str | None = None,
+        **details: Any,
+    ) -> None:
+        where = f" at line {line}, column {column}" if line is not None else ""
+        origin = f" in {source}" if source else ""
+        super().__init__(
+            f"{message}{origin}{where}", line=line, column=column, source=source, **details
+        )
+        self.line = line
+        self.column = column
+
+
+class UnknownPredicate(InvalidInput):
+    """A goal that names neither a built-in nor a user rule."""
+
+    code = "unknown_predicate"
+
+    def __init__(self, name: str, arity: int) -> None:
+        super().__init__(
+            f"unknown procedure {name}/{arity}", predicate=f"{name}/{arity}"
+        )
+        self.indicator = f"{name}/{arity}"
+
+
+class UnknownPrefix(InvalidInput):
+    code = "unknown_prefix"
+
+
+class InvalidTerm(InvalidInput):
+    code = "invalid_term"
+
+
+class OntologyLoadError(InvalidInput):
+    code = "ontology_error"
+
+
+class QueryError(ArtprofError):
+    code = "query_failed"
+
+
+class QueryTypeError(QueryError):
+    code = "type_error"
+
+
+class InstantiationError(QueryError):
+    code = "instantiation_error"
+
+
+class EvaluationError(QueryError):
+    code = "evaluation_error"
+
+
+class QueryTimeout(QueryError):
+    code = "time_limit_exceeded"
+
+
+class ResourceLimitExceeded(QueryError):
+    code = "resource_limit_exceeded"
+
+
+class PerceptionUnavailable(QueryError):
+    code = "perception_unavailable"
+
+
+class NotFound(ArtprofError):
+    code = "not_found"
+
+
+class WrongQueryId(NotFound):
+    code = "WRONG_ID"
+
+
+class Conflict(ArtprofError):
+    code = "conflict"
+
+
+class QueryIdInUse(Conflict):
+    code = "query_id_in_use"

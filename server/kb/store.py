@@ -1,0 +1,83 @@
+"""Stores: where the knowledge base's named graphs live.
+
+A :class:`Store` holds three named rdflib graphs (TBox, ABox and the temporary
+knowledge of running plans) and a read-only union of them for SPARQL. Backends register themselves in
+:data:`STORES` by name, so the ``ARTPROF_STORE`` setting picks one without an if-chain.
+Only this package touches rdflib's store layer; everything else goes through
+:class:`~artprof_server.kb.knowledge_base.KnowledgeBase`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import ClassVar, Literal
+
+from rdflib import Graph, URIRef
+from rdflib.graph import ReadOnlyGraphAggregate
+
+GraphName = Literal["tbox", "abox", "plans"]
+GRAPH_NAMES: tuple[GraphName, ...] = ("tbox", "abox", "plans")
+GRAPH_IRIS: dict[GraphName, URIRef] = {
+    name: URIRef(f"urn:artprof:graph:{name}") for name in GRAPH_NAMES
+}
+
+
+class Store(ABC):
+    """A backend holding the knowledge base's named graphs.
+
+    ``persistent`` says whether what is written survives a restart; ``supports_sparql``
+    whether rdflib can answer SPARQL over :meth:`dataset` directly.
+    """
+
+    name: ClassVar[str]
+    persistent: ClassVar[bool] = False
+    supports_sparql: ClassVar[bool] = True
+
+    @abstractmethod
+    def graph(self, name: GraphName) -> Graph:
+        """The named graph."""
+
+    def union(self) -> Graph:
+        """A read-only graph over all named graphs (what SPARQL queries see)."""
+        return ReadOnlyGraphAggregate([self.graph(name) for name in GRAPH_NAMES])
+
+    def close(self) -> None:  # noqa: B027 - optional hook, a no-op for memory
+        """Release what the backend holds (files, connections)."""
+
+
+class MemoryStore(Store):
+    """The embedded default: everything in this process's memory, lost on exit."""
+
+    name = "memory"
+
+    def __init__(self) -> None:
+        # SimpleMemory: no per-triple context bookkeeping, about 4x faster adds and scans
+        # than rdflib's context-aware Memory store; one store per named graph instead.
+        self._graphs = {
+            name: Graph(store="SimpleMemory", identifier=GRAPH_IRIS[name]) for name in GRAPH_NAMES
+        }
+
+    def graph(self, name: GraphName) -> Graph:
+        return self._graphs[name]
+
+
+STORES: dict[str, type[Store]] = {}
+
+
+def register_store(cls: type[Store]) -> type[Store]:
+    """Class decorator (or plain call) adding a backend to :data:`STORES` under its name."""
+    STORES[cls.name] = cls
+    return cls
+
+
+register_store(MemoryStore)
+
+
+def open_store(name: str) -> Store:
+    """A new store of the named backend; raises KeyError listing the known names."""
+    try:
+        cls = STORES[name]
+    except KeyError:
+        known = ", ".join(sorted(STORES))
+        raise KeyError(f"unknown store {name!r}; known stores: {known}") from None
+    return cls()
