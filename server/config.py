@@ -9,10 +9,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
+from artprof_ontology import DIRECTORY as ONTOLOGY_DIRECTORY
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
-
-from artprof_ontology import DIRECTORY as ONTOLOGY_DIRECTORY
 
 
 class Settings(BaseSettings):
@@ -46,6 +45,26 @@ class Settings(BaseSettings):
     max_solutions_per_request: int = Field(default=10000, ge=1)
     max_trail: int = Field(
         default=5_000_000, ge=1000, description="Bindings one query may hold (memory bound)."
+    )
+
+    detection_history: int = Field(
+        default=50, ge=1, description="Perception instances kept per object (oldest dropped)."
+    )
+    association_radius: float = Field(
+        default=0.15,
+        gt=0,
+        description="Metres within which an untracked sighting of the same "
+        "class is taken for the same object.",
+    )
+    perception_timeout: float = Field(
+        default=5.0, gt=0, description="Seconds a synchronous perception service may take."
+    )
+
+    plan_max_depth: int = Field(
+        default=2, ge=0, description="Algorithm 1's MAXLEN: how deep pre-actions may nest."
+    )
+    plan_retries: int = Field(
+        default=3, ge=0, description="Retries of an action that failed while still executable."
     )
 
     api_token: SecretStr | None = Field(

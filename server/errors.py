@@ -79,9 +79,7 @@ class UnknownPredicate(InvalidInput):
     code = "unknown_predicate"
 
     def __init__(self, name: str, arity: int) -> None:
-        super().__init__(
-            f"unknown procedure {name}/{arity}", predicate=f"{name}/{arity}"
-        )
+        super().__init__(f"unknown procedure {name}/{arity}", predicate=f"{name}/{arity}")
         self.indicator = f"{name}/{arity}"
 
 

@@ -21,12 +21,11 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rdflib import OWL, RDF, RDFS, Graph, Literal, URIRef
-from rdflib.term import Node
-
 from artprof_server.errors import OntologyLoadError
 from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, Store
 from artprof_server.namespaces import PrefixMap
+from rdflib import OWL, RDF, RDFS, Graph, Literal, URIRef
+from rdflib.term import Node
 
 Triple = tuple[Node, Node, Node]
 Pattern = tuple[Node | None, Node | None, Node | None]
@@ -163,6 +162,7 @@ class KnowledgeBase:
         found = cache.get(start)
         if found is not None:
             return found
+
         def edges(node: Node) -> Iterator[Node]:
             if downward:
                 yield from self.subjects(forward, node)
@@ -325,12 +325,19 @@ class KnowledgeBase:
         return self.add(parsed, graph=graph)
 
     def load_file(self, path: Path, graph: GraphName = "tbox") -> ChangeSummary:
+        """Load an RDF file, its format chosen by suffix; a ``.owl`` file may be RDF/XML or
+        Turtle (sniffed: XML starts with ``<``)."""
         rdf_format = RDF_FORMATS_BY_SUFFIX.get(path.suffix.lower())
         if rdf_format is None:
             raise OntologyLoadError(
                 f"unknown ontology file type {path.suffix!r} for {path}", source=str(path)
             )
-        return self.load(path.read_bytes(), rdf_format, source=str(path), graph=graph)
+        data = path.read_bytes()
+        if path.suffix.lower() == ".owl" and not data.lstrip(b"\xef\xbb\xbf \t\r\n").startswith(
+            b"<"
+        ):
+            rdf_format = "turtle"
+        return self.load(data, rdf_format, source=str(path), graph=graph)
 
     # ---------------------------------------------------------------- SPARQL
 

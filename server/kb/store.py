@@ -1,8 +1,9 @@
 """Stores: where the knowledge base's named graphs live.
 
 A :class:`Store` holds three named rdflib graphs (TBox, ABox and the temporary
-knowledge of running plans) and a read-only union of them for SPARQL. Backends register themselves in
-:data:`STORES` by name, so the ``ARTPROF_STORE`` setting picks one without an if-chain.
+knowledge of running plans) and a read-only union of them for SPARQL. Backends
+register themselves in :data:`STORES` by name, so the ``ARTPROF_STORE`` setting picks
+one without an if-chain.
 Only this package touches rdflib's store layer; everything else goes through
 :class:`~artprof_server.kb.knowledge_base.KnowledgeBase`.
 """

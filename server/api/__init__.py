@@ -1,0 +1,1 @@
+"""The HTTP layer: thin FastAPI routes over :mod:`artprof_server.services`."""

@@ -1,0 +1,62 @@
+"""The FastAPI application: routers, error handlers, and the services they share."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from collections.abc import AsyncIterator
+
+from artprof_server import __version__
+from artprof_server.api.deps import require_token
+from artprof_server.api.errors import install_error_handlers
+from artprof_server.api.routes import health, knowledge, queries, sparql
+from artprof_server.config import Settings, load_settings
+from artprof_server.services import Services, build_services
+from fastapi import Depends, FastAPI
+
+DESCRIPTION = """
+ARTProF knowledge server: an OWL knowledge base (TBox from ontology files, ABox from
+perception and the robot) answering Prolog-syntax queries in the manner of ROS
+json_prolog (`/queries`: query, next_solution, finish; `/query`: once / all solutions),
+SPARQL 1.1 (`/sparql`), with triples, rules and ontologies writable over HTTP.
+Every error has the body `{"error", "message", "details"}`.
+"""
+
+# Routers that need the bearer token when one is configured; /health never does.
+PROTECTED_ROUTERS = (queries.router, knowledge.router, sparql.router)
+
+
+async def _expire_idle_queries(services: Services) -> None:
+    period = max(1.0, min(30.0, services.settings.query_idle_timeout / 4))
+    while True:
+        await asyncio.sleep(period)
+        services.queries.expire_idle()
+
+
+def create_app(settings: Settings | None = None, services: Services | None = None) -> FastAPI:
+    """Build the app. Services are built from ``settings`` (or the environment) now, so a
+    broken ontology or rule file fails here, loudly, before the server listens."""
+    settings = settings if settings is not None else load_settings()
+    services = services if services is not None else build_services(settings)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        reaper = asyncio.create_task(_expire_idle_queries(services))
+        try:
+            yield
+        finally:
+            reaper.cancel()
+            services.close()
+
+    app = FastAPI(
+        title="ARTProF knowledge server",
+        version=__version__,
+        description=DESCRIPTION,
+        lifespan=lifespan,
+    )
+    app.state.services = services
+    install_error_handlers(app)
+    app.include_router(health.router)
+    for router in PROTECTED_ROUTERS:
+        app.include_router(router, dependencies=[Depends(require_token)])
+    return app

@@ -1,0 +1,97 @@
+"""The one place where core exceptions become HTTP responses.
+
+Every error body has the same shape (:class:`~artprof_server.api.schemas.common.ErrorBody`):
+``{"error": code, "message": text, "details": {...}}``; json_prolog-style status words
+(``QUERY_FAILED``, ``WRONG_ID``) ride along in ``status`` where they apply.
+"""
+
+from __future__ import annotations
+
+import logging
+
+from artprof_server.errors import (
+    ArtprofError,
+    Conflict,
+    InvalidInput,
+    NotFound,
+    PerceptionUnavailable,
+    QueryError,
+    WrongQueryId,
+)
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+log = logging.getLogger("artprof.api")
+
+# Most specific first: the first class an error is an instance of decides.
+STATUS_BY_ERROR: tuple[tuple[type[ArtprofError], int], ...] = (
+    (WrongQueryId, 404),
+    (NotFound, 404),
+    (Conflict, 409),
+    (PerceptionUnavailable, 502),
+    (QueryError, 400),
+    (InvalidInput, 400),
+    (ArtprofError, 400),
+)
+
+
+def status_for(exc: ArtprofError) -> int:
+    for cls, status in STATUS_BY_ERROR:
+        if isinstance(exc, cls):
+            return status
+    return 500
+
+
+def error_response(
+    status: int, code: str, message: str, details: dict | None = None, **extra: object
+) -> JSONResponse:
+    body: dict[str, object] = {"error": code, "message": message, "details": details or {}}
+    body.update({k: v for k, v in extra.items() if v is not None})
+    return JSONResponse(status_code=status, content=body)
+
+
+def json_prolog_status(exc: ArtprofError) -> str | None:
+    if isinstance(exc, WrongQueryId):
+        return "WRONG_ID"
+    if isinstance(exc, QueryError):
+        return "QUERY_FAILED"
+    return None
+
+
+async def _artprof_error(_: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, ArtprofError)
+    return error_response(
+        status_for(exc), exc.code, exc.message, exc.details, status=json_prolog_status(exc)
+    )
+
+
+async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, RequestValidationError)
+    errors = [
+        {"loc": list(e.get("loc", ())), "msg": e.get("msg", ""), "type": e.get("type", "")}
+        for e in exc.errors()
+    ]
+    where = "; ".join(f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in errors[:5])
+    return error_response(422, "validation_error", f"invalid request: {where}", {"errors": errors})
+
+
+async def _http_error(_: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, StarletteHTTPException)
+    code = {401: "unauthorized", 404: "not_found", 405: "method_not_allowed"}.get(
+        exc.status_code, "http_error"
+    )
+    return error_response(exc.status_code, code, str(exc.detail))
+
+
+async def _unexpected(_: Request, exc: Exception) -> JSONResponse:
+    log.exception("unhandled error", exc_info=exc)
+    return error_response(500, "internal_error", f"internal error: {type(exc).__name__}: {exc}")
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    app.add_exception_handler(ArtprofError, _artprof_error)
+    app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(StarletteHTTPException, _http_error)
+    app.add_exception_handler(Exception, _unexpected)

@@ -1,0 +1,158 @@
+"""Writing knowledge: triples, ontology documents, rule files, prefixes."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from artprof_server.api.deps import ServicesDep
+from artprof_server.api.schemas.common import error_responses
+from artprof_server.api.schemas.knowledge import (
+    ChangeResult,
+    Prefix,
+    PrefixTable,
+    RulesResult,
+    TripleBatch,
+)
+from artprof_server.errors import InvalidInput
+from artprof_server.kb import nodes
+from fastapi import APIRouter, Body, Header, Query
+from starlette.concurrency import run_in_threadpool
+
+router = APIRouter(tags=["knowledge"])
+
+RDF_CONTENT_TYPES = {
+    "text/turtle": "turtle",
+    "application/x-turtle": "turtle",
+    "application/rdf+xml": "xml",
+    "application/xml": "xml",
+    "text/xml": "xml",
+    "application/owl+xml": "xml",
+    "application/n-triples": "nt",
+    "text/n3": "n3",
+    "application/ld+json": "json-ld",
+}
+
+
+def _triples(batch: TripleBatch, services: ServicesDep) -> list:
+    prefixes = services.kb.prefixes
+    return [
+        nodes.triple(
+            t.subject,
+            t.predicate,
+            t.object if isinstance(t.object, str) else t.object.model_dump(),
+            prefixes,
+            index=i,
+        )
+        for i, t in enumerate(batch.triples)
+    ]
+
+
+@router.post(
+    "/triples",
+    operation_id="assertTriples",
+    response_model=ChangeResult,
+    responses=error_responses(400, 422),
+)
+def assert_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
+    """Add triples; the batch is validated whole and applied whole, or not at all."""
+    summary = services.kb.add(_triples(batch, services), graph=batch.graph)
+    return ChangeResult(added=summary.added)
+
+
+@router.delete(
+    "/triples",
+    operation_id="retractTriples",
+    response_model=ChangeResult,
+    responses=error_responses(400, 422),
+)
+def retract_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
+    """Remove exactly these triples from the named graph, all together."""
+    summary = services.kb.remove(_triples(batch, services), graph=batch.graph)
+    return ChangeResult(removed=summary.removed)
+
+
+@router.post(
+    "/ontologies",
+    operation_id="loadOntology",
+    response_model=ChangeResult,
+    responses=error_responses(400, 422),
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {ct: {"schema": {"type": "string"}} for ct in RDF_CONTENT_TYPES},
+        }
+    },
+)
+async def load_ontology(
+    services: ServicesDep,
+    content: Annotated[bytes, Body(media_type="text/turtle")],
+    content_type: Annotated[str, Header()] = "text/turtle",
+    graph: Annotated[Literal["tbox", "abox"], Query()] = "tbox",
+    source: Annotated[str, Query(max_length=200)] = "<posted>",
+) -> ChangeResult:
+    """Load an RDF document (Turtle, RDF/XML, N-Triples, ... by Content-Type) into the
+    TBox (default) or ABox: all of it, or nothing when it does not parse."""
+    media = content_type.split(";")[0].strip().lower()
+    rdf_format = RDF_CONTENT_TYPES.get(media)
+    if rdf_format is None:
+        raise InvalidInput(
+            f"unsupported Content-Type {media!r}; use one of {', '.join(RDF_CONTENT_TYPES)}",
+            content_type=media,
+        )
+    summary = await run_in_threadpool(services.kb.load, content, rdf_format, source, graph)
+    return ChangeResult(added=summary.added)
+
+
+@router.post(
+    "/rules",
+    operation_id="loadRules",
+    response_model=RulesResult,
+    responses=error_responses(400, 422),
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {
+                "text/plain": {
+                    "schema": {"type": "string"},
+                    "example": "reachable(X) :- rdf_has(X, artprof:latestDetection, _).\n",
+                }
+            },
+        }
+    },
+)
+async def load_rules(
+    services: ServicesDep,
+    text: Annotated[bytes, Body(media_type="text/plain")],
+    source: Annotated[
+        str,
+        Query(
+            min_length=1,
+            max_length=200,
+            description="Name of this rule text; posting the same source again replaces it.",
+        ),
+    ] = "http",
+) -> RulesResult:
+    """Consult Prolog clauses: the whole text is accepted or none of it."""
+    try:
+        decoded = text.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InvalidInput(f"rule text is not UTF-8: {exc}") from None
+    predicates = await run_in_threadpool(services.engine.consult, decoded, source)
+    return RulesResult(source=source, predicates=list(predicates))
+
+
+@router.get("/prefixes", operation_id="listPrefixes", response_model=PrefixTable)
+def list_prefixes(services: ServicesDep) -> PrefixTable:
+    return PrefixTable(prefixes=dict(services.kb.prefixes.items()))
+
+
+@router.post(
+    "/prefixes",
+    operation_id="registerPrefix",
+    response_model=PrefixTable,
+    responses=error_responses(400, 422),
+)
+def register_prefix(body: Prefix, services: ServicesDep) -> PrefixTable:
+    """Register ``prefix`` for ``iri`` (``rdf_register_prefix/2``) for later queries."""
+    services.kb.prefixes.register(body.prefix, body.iri)
+    return PrefixTable(prefixes=dict(services.kb.prefixes.items()))

@@ -1,0 +1,139 @@
+"""SPARQL 1.1 Protocol (query operation) over the union of the knowledge base's graphs.
+
+Read-only: updates go through ``/triples``, so the write path stays single and the
+reasoning caches stay right.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+from urllib.parse import parse_qs
+
+from artprof_server.api.deps import ServicesDep
+from artprof_server.api.schemas.common import error_responses
+from artprof_server.errors import InvalidInput, QuerySyntaxError
+from fastapi import APIRouter, Header, Query, Request, Response
+from starlette.concurrency import run_in_threadpool
+
+router = APIRouter(tags=["sparql"])
+
+RESULT_FORMATS = {  # media type -> rdflib result serializer
+    "application/sparql-results+json": "json",
+    "application/json": "json",
+    "application/sparql-results+xml": "xml",
+    "application/xml": "xml",
+    "text/csv": "csv",
+    "text/tab-separated-values": "tsv",
+}
+GRAPH_FORMATS = {  # for CONSTRUCT / DESCRIBE
+    "text/turtle": "turtle",
+    "application/n-triples": "nt",
+    "application/rdf+xml": "xml",
+    "application/ld+json": "json-ld",
+}
+
+_RESPONSES = {
+    200: {
+        "description": "Results (SELECT/ASK) or a graph (CONSTRUCT/DESCRIBE), by Accept",
+        "content": {mt: {} for mt in (*RESULT_FORMATS, *GRAPH_FORMATS)},
+    },
+    **error_responses(400),
+}
+
+
+def _negotiate(accept: str, table: dict[str, str], default: str) -> str:
+    """The first media type of ``accept`` (in q order) that ``table`` knows, else default."""
+    ranked: list[tuple[float, int, str]] = []
+    for i, part in enumerate(accept.split(",")):
+        fields = [f.strip() for f in part.split(";")]
+        q = 1.0
+        for f in fields[1:]:
+            if f.startswith("q="):
+                try:
+                    q = float(f[2:])
+                except ValueError:
+                    q = 0.0
+        ranked.append((-q, i, fields[0].lower()))
+    for _, _, media in sorted(ranked):
+        if media in table:
+            return media
+        if media in ("*/*", "application/*", "text/*"):
+            return default
+    return default
+
+
+def _run(services: ServicesDep, query: str, accept: str) -> Response:
+    try:
+        result = services.kb.sparql(query)
+    except Exception as exc:  # rdflib's parser raises pyparsing errors
+        line = getattr(exc, "lineno", None)
+        column = getattr(exc, "col", None)
+        if line is not None:
+            raise QuerySyntaxError(
+                f"SPARQL: {getattr(exc, 'msg', exc)}", line=line, column=column
+            ) from None
+        raise InvalidInput(f"SPARQL query failed: {exc}") from None
+    if result.type in ("CONSTRUCT", "DESCRIBE"):
+        media = _negotiate(accept, GRAPH_FORMATS, "text/turtle")
+        body = result.graph.serialize(format=GRAPH_FORMATS[media])
+        return Response(content=body, media_type=media)
+    media = _negotiate(accept, RESULT_FORMATS, "application/sparql-results+json")
+    if media == "application/json":
+        media = "application/sparql-results+json"
+    if media == "application/xml":
+        media = "application/sparql-results+xml"
+    body = result.serialize(format=RESULT_FORMATS[media])
+    return Response(content=body, media_type=media)
+
+
+@router.get("/sparql", operation_id="sparqlQuery", responses=_RESPONSES, response_class=Response)
+async def sparql_get(
+    services: ServicesDep,
+    query: Annotated[str, Query(min_length=1, description="A SPARQL 1.1 query.")],
+    accept: Annotated[str, Header()] = "application/sparql-results+json",
+) -> Response:
+    """SPARQL query by GET (``?query=``)."""
+    return await run_in_threadpool(_run, services, query, accept)
+
+
+@router.post(
+    "/sparql",
+    operation_id="sparqlQueryPost",
+    responses=_RESPONSES,
+    response_class=Response,
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {
+                "application/sparql-query": {"schema": {"type": "string"}},
+                "application/x-www-form-urlencoded": {
+                    "schema": {
+                        "type": "object",
+                        "properties": {"query": {"type": "string"}},
+                        "required": ["query"],
+                    }
+                },
+            },
+        }
+    },
+)
+async def sparql_post(
+    request: Request,
+    services: ServicesDep,
+    accept: Annotated[str, Header()] = "application/sparql-results+json",
+) -> Response:
+    """SPARQL query by POST: a form (``query=...``) or a raw ``application/sparql-query`` body."""
+    media = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    raw = (await request.body()).decode("utf-8", errors="replace")
+    if media == "application/sparql-query":
+        query = raw
+    elif media == "application/x-www-form-urlencoded":
+        query = (parse_qs(raw).get("query") or [""])[0]
+    else:
+        raise InvalidInput(
+            "POST /sparql takes application/sparql-query or a form with query=...",
+            content_type=media,
+        )
+    if not query.strip():
+        raise InvalidInput("empty SPARQL query")
+    return await run_in_threadpool(_run, services, query, accept)

@@ -1,0 +1,54 @@
+"""Models shared by every route."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class StrictModel(BaseModel):
+    """Request models reject unknown fields and never coerce types."""
+
+    model_config = ConfigDict(strict=True, extra="forbid")
+
+
+class ErrorBody(BaseModel):
+    """The one error shape of every 4xx/5xx response."""
+
+    error: str = Field(description="Stable machine-readable code, e.g. syntax_error, WRONG_ID.")
+    message: str = Field(description="What was wrong, and where.")
+    details: dict[str, Any] = Field(
+        default_factory=dict,
+        description="Structured context: line and column of a syntax error, the predicate, "
+        "the offending field or index, ...",
+    )
+    status: str | None = Field(
+        default=None,
+        description="json_prolog status word where it applies (QUERY_FAILED, WRONG_ID).",
+    )
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "error": "syntax_error",
+                    "message": "unexpected ')' at line 1, column 9",
+                    "details": {"line": 1, "column": 9},
+                }
+            ]
+        }
+    )
+
+
+def error_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses=`` entries documenting the error model for each status."""
+    text = {
+        400: "Bad input (syntax error, unknown predicate, invalid IRI, ...) or a failed query",
+        401: "Missing or wrong bearer token",
+        404: "Not found (unknown IRI, plan or query id: WRONG_ID)",
+        409: "Conflict with the current state (e.g. a query id in use)",
+        422: "Request body or parameters of the wrong shape or type",
+        502: "A perception service did not answer",
+    }
+    return {s: {"model": ErrorBody, "description": text.get(s, "Error")} for s in statuses}

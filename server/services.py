@@ -1,0 +1,73 @@
+"""The server's domain objects, wired together once at start (no HTTP here).
+
+:func:`build_services` opens the store, loads the ontology files and rule files named
+by the settings, builds the query engine and lets every extension package register
+its query built-ins. The HTTP layer holds one :class:`Services` and nothing else.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from artprof_server.config import Settings
+from artprof_server.kb import KnowledgeBase, open_store
+from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX
+from artprof_server.query import Engine
+from artprof_server.sessions import QueryManager
+
+log = logging.getLogger("artprof.server")
+
+# Packages that add query built-ins: each has ``register(builtins)`` (docs/contracts.md).
+BUILTIN_EXTENSIONS: tuple[str, ...] = ()
+
+
+@dataclass
+class Services:
+    settings: Settings
+    kb: KnowledgeBase
+    engine: Engine
+    queries: QueryManager
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    def close(self) -> None:
+        self.queries.finish_all()
+        self.kb.store.close()
+
+
+def ontology_files(path: Path) -> tuple[list[Path], list[Path]]:
+    """RDF files and rule files named by one ``ARTPROF_ONTOLOGY`` entry: a file, or a
+    folder whose RDF files and ``rules/*.pl`` files are taken in name order."""
+    if path.is_file():
+        return ([], [path]) if path.suffix == ".pl" else ([path], [])
+    rdf = sorted(p for p in path.iterdir() if p.suffix.lower() in RDF_FORMATS_BY_SUFFIX)
+    rules = sorted((path / "rules").glob("*.pl")) if (path / "rules").is_dir() else []
+    return rdf, rules
+
+
+def build_services(settings: Settings) -> Services:
+    kb = KnowledgeBase(open_store(settings.store))
+    engine = Engine(kb, time_limit=settings.query_time_limit, max_trail=settings.max_trail)
+    for module_name in BUILTIN_EXTENSIONS:
+        importlib.import_module(module_name).register(engine.builtins)
+    rule_files: list[Path] = []
+    for entry in settings.ontology:
+        rdf, rules = ontology_files(entry)
+        for file in rdf:
+            summary = kb.load_file(file)
+            log.info("loaded %s (%d triples)", file, summary.added)
+        rule_files.extend(rules)
+    rule_files.extend(settings.rules)
+    for file in rule_files:
+        engine.consult(file.read_text(encoding="utf-8"), source=file.name)
+        log.info("consulted %s", file)
+    queries = QueryManager(
+        engine,
+        idle_timeout=settings.query_idle_timeout,
+        max_open=settings.max_open_queries,
+        max_solutions=settings.max_solutions_per_request,
+    )
+    return Services(settings=settings, kb=kb, engine=engine, queries=queries)

@@ -1,0 +1,143 @@
+"""KnowledgeBase: snapshots, atomic batches, closures and the type index."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+from artprof_server.errors import OntologyLoadError
+from artprof_server.kb import Batch, KnowledgeBase
+from artprof_server.namespaces import ARTPROF as A
+from rdflib import OWL, RDF, RDFS, Literal, URIRef
+
+
+@pytest.fixture
+def kb() -> KnowledgeBase:
+    kb = KnowledgeBase()
+    kb.add(
+        [
+            (A.Fruit, RDFS.subClassOf, A.Food),
+            (A.Apple, RDFS.subClassOf, A.Fruit),
+            (A.Orange, RDFS.subClassOf, A.Fruit),
+        ],
+        graph="tbox",
+    )
+    return kb
+
+
+def test_subclass_closure_is_reflexive_and_transitive(kb: KnowledgeBase) -> None:
+    assert kb.subclasses_of(A.Food) == {A.Food, A.Fruit, A.Apple, A.Orange}
+    assert kb.superclasses_of(A.Apple) == {A.Apple, A.Fruit, A.Food}
+
+
+def test_closure_cache_is_dropped_by_a_hierarchy_write_only(kb: KnowledgeBase) -> None:
+    assert A.Banana not in kb.subclasses_of(A.Fruit)
+    kb.add([(URIRef("http://x/b1"), RDF.type, A.Banana)])  # ABox write: cache kept
+    assert A.Banana not in kb.subclasses_of(A.Fruit)
+    kb.add([(A.Banana, RDFS.subClassOf, A.Fruit)])
+    assert A.Banana in kb.subclasses_of(A.Fruit)
+    assert kb.individuals_of(A.Fruit) == [URIRef("http://x/b1")]
+
+
+def test_equivalent_classes_join_the_closure(kb: KnowledgeBase) -> None:
+    kb.add([(A.Pome, OWL.equivalentClass, A.Apple)], graph="tbox")
+    assert A.Pome in kb.subclasses_of(A.Fruit)
+
+
+def test_individuals_of_walks_subclasses_without_duplicates(kb: KnowledgeBase) -> None:
+    a1, o1 = URIRef("http://x/a1"), URIRef("http://x/o1")
+    kb.add([(a1, RDF.type, A.Apple), (a1, RDF.type, A.Fruit), (o1, RDF.type, A.Orange)])
+    assert sorted(kb.individuals_of(A.Fruit)) == [a1, o1]
+    assert kb.individuals_of(A.Orange) == [o1]
+    kb.remove([(a1, RDF.type, A.Apple)])
+    assert sorted(kb.individuals_of(A.Fruit)) == [a1, o1]  # still typed Fruit directly
+    kb.remove([(a1, RDF.type, A.Fruit)])
+    assert kb.individuals_of(A.Fruit) == [o1]
+
+
+def test_triple_in_two_graphs_is_listed_once(kb: KnowledgeBase) -> None:
+    t = (URIRef("http://x/a1"), RDF.type, A.Apple)
+    kb.add([t], graph="abox")
+    kb.add([t], graph="plans")
+    assert kb.triples(*t) == [t]
+    kb.remove([t], graph="abox")
+    assert kb.contains(*t)
+    assert kb.individuals_of(A.Apple) == [t[0]]  # index kept: plans graph still has it
+
+
+def test_reads_are_snapshots_under_concurrent_writes(kb: KnowledgeBase) -> None:
+    kb.add([(URIRef(f"http://x/a{i}"), RDF.type, A.Apple) for i in range(1000)])
+    stop = threading.Event()
+
+    def writer() -> None:
+        i = 1000
+        while not stop.is_set():
+            kb.add([(URIRef(f"http://x/a{i}"), RDF.type, A.Apple)])
+            i += 1
+
+    thread = threading.Thread(target=writer)
+    thread.start()
+    try:
+        for _ in range(200):
+            snapshot = kb.triples(None, RDF.type, A.Apple)
+            assert len(snapshot) >= 1000
+            assert len(set(snapshot)) == len(snapshot)
+    finally:
+        stop.set()
+        thread.join()
+
+
+def test_batch_is_applied_whole_and_readers_never_see_half(kb: KnowledgeBase) -> None:
+    subjects = [URIRef(f"http://x/p{i}") for i in range(2000)]
+    seen_sizes: set[int] = set()
+    done = threading.Event()
+
+    def reader() -> None:
+        while not done.is_set():
+            seen_sizes.add(len(kb.triples(None, RDF.type, A.Orange)))
+
+    thread = threading.Thread(target=reader)
+    thread.start()
+    for _ in range(5):
+        kb.apply(Batch(additions=[(s, RDF.type, A.Orange) for s in subjects]))
+        kb.apply(Batch(removals=[(s, RDF.type, A.Orange) for s in subjects]))
+    done.set()
+    thread.join()
+    assert seen_sizes <= {0, 2000}
+
+
+def test_transaction_applies_nothing_when_the_block_raises(kb: KnowledgeBase) -> None:
+    before = len(kb)
+    with pytest.raises(RuntimeError), kb.transaction() as batch:
+        batch.add(URIRef("http://x/z"), RDF.type, A.Apple)
+        raise RuntimeError("robot dropped it")
+    assert len(kb) == before
+
+
+def test_malformed_ontology_adds_nothing(kb: KnowledgeBase) -> None:
+    before = len(kb)
+    with pytest.raises(OntologyLoadError) as info:
+        kb.load(b"@prefix ex: <http://ex/> .\nex:a ex:b ex:c .\nex:d ex:e", "turtle")
+    assert "turtle" in info.value.message
+    assert len(kb) == before
+
+
+def test_owl_file_in_turtle_is_sniffed(tmp_path, kb: KnowledgeBase) -> None:
+    path = tmp_path / "mine.owl"
+    path.write_text("@prefix ex: <http://ex/> .\nex:a a ex:C .\n")
+    assert kb.load_file(path).added == 1
+    assert kb.prefixes.get("ex") == "http://ex/"
+
+
+def test_generation_counts_effective_writes(kb: KnowledgeBase) -> None:
+    g = kb.generation
+    kb.add([(A.Apple, RDFS.subClassOf, A.Fruit)], graph="tbox")  # already there
+    assert kb.generation == g
+    kb.add([(URIRef("http://x/n"), A.length, Literal(0.08))])
+    assert kb.generation == g + 1
+
+
+def test_sparql_sees_every_graph(kb: KnowledgeBase) -> None:
+    kb.add([(URIRef("http://x/a1"), RDF.type, A.Apple)])
+    rows = list(kb.sparql("SELECT ?x WHERE { ?x a ?c . ?c rdfs:subClassOf* artprof:Fruit }"))
+    assert [r[0] for r in rows] == [URIRef("http://x/a1")]
