@@ -1,0 +1,290 @@
+"""The asynchronous twin: :class:`AsyncProlog` and its :class:`AsyncPrologQuery`.
+
+Same operations, arguments and errors as :mod:`artprof._client`; the request and
+reply logic is shared through :mod:`artprof._base`, only the sending differs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import AsyncIterator, Coroutine, Generator, Iterable, Mapping
+from types import TracebackType
+from typing import Any, TypeVar
+
+import httpx
+
+from . import _base
+from ._base import (
+    DEFAULT_BASE_URL,
+    DEFAULT_CHUNK_SIZE,
+    DEFAULT_TIMEOUT,
+    Call,
+    ClientConfig,
+    QueryCursor,
+    Solution,
+    TripleLike,
+)
+from ._exceptions import PrologException
+
+T = TypeVar("T")
+
+
+class AsyncProlog:
+    """The asyncio client; every method of :class:`~artprof.Prolog` as a coroutine::
+
+        async with AsyncProlog("http://127.0.0.1:8000") as prolog:
+            print(await prolog.once("member(X, [a, b])"))
+            async with prolog.query("member(X, [1, 2, 3])") as q:
+                async for solution in q.solutions():
+                    print(solution["X"])
+
+    ``query()`` can be awaited (``q = await prolog.query(goal)``) or used directly
+    in ``async with``; either way the query is opened on the server at once.
+
+    Arguments are those of :class:`~artprof.Prolog`, with ``httpx.AsyncClient`` and
+    an async transport (e.g. ``httpx.ASGITransport(app)`` for an in-process server).
+    """
+
+    def __init__(
+        self,
+        base_url: str = DEFAULT_BASE_URL,
+        *,
+        timeout: float | None = DEFAULT_TIMEOUT,
+        token: str | None = None,
+        transport: httpx.AsyncBaseTransport | None = None,
+        client: httpx.AsyncClient | None = None,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+    ) -> None:
+        self._config = ClientConfig(base_url, token, chunk_size)
+        self._owns_client = client is None
+        self._client = (
+            client
+            if client is not None
+            else httpx.AsyncClient(timeout=timeout, transport=transport)
+        )
+
+    @property
+    def base_url(self) -> str:
+        """The server's root URL (without a trailing slash)."""
+        return self._config.base_url
+
+    # --- plumbing ----------------------------------------------------------------
+
+    async def _run(self, call: Call[T]) -> T:
+        try:
+            response = await self._client.request(**self._config.request_args(call))
+        except httpx.TransportError as exc:
+            raise _base.map_transport_error(exc, self._config.base_url) from exc
+        return _base.handle_response(call, response)
+
+    async def aclose(self) -> None:
+        """Close the connection pool (unless the ``httpx.AsyncClient`` was passed in)."""
+        if self._owns_client:
+            await self._client.aclose()
+
+    async def __aenter__(self) -> AsyncProlog:
+        return self
+
+    async def __aexit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        await self.aclose()
+
+    def __repr__(self) -> str:
+        return f"AsyncProlog({self._config.base_url!r})"
+
+    # --- queries -----------------------------------------------------------------
+
+    def query(
+        self,
+        goal: str,
+        *,
+        incremental: bool = True,
+        query_id: str | None = None,
+        chunk_size: int | None = None,
+    ) -> _QueryOpener:
+        """Open a server-side query: ``await`` it, or use it in ``async with``.
+
+        See :meth:`artprof.Prolog.query` for the arguments.
+        """
+        return _QueryOpener(self._open(goal, incremental, query_id, chunk_size))
+
+    async def _open(
+        self, goal: str, incremental: bool, query_id: str | None, chunk_size: int | None
+    ) -> AsyncPrologQuery:
+        new_id = await self._run(_base.open_query(goal, query_id, _base.mode_for(incremental)))
+        cursor = QueryCursor(new_id, goal, chunk_size or self._config.chunk_size)
+        return AsyncPrologQuery(self, cursor)
+
+    async def once(self, goal: str) -> Solution:
+        """The first solution of ``goal``, or ``{}`` when it has none."""
+        result = await self._run(_base.run_query(goal, 1))
+        return dict(result["solutions"][0]) if result["solutions"] else {}
+
+    async def all_solutions(self, goal: str, limit: int | None = None) -> list[Solution]:
+        """All solutions of ``goal`` (at most ``limit``), in one request."""
+        return list((await self._run(_base.run_query(goal, limit)))["solutions"])
+
+    async def finish_all(self) -> None:
+        """Finish every open query on the server (``DELETE /queries``)."""
+        await self._run(_base.finish_all())
+
+    # --- knowledge -----------------------------------------------------------------
+
+    async def assert_triples(self, triples: Iterable[TripleLike]) -> Any:
+        """Add triples (see :meth:`artprof.Prolog.assert_triples`)."""
+        return await self._run(_base.triples("POST", triples))
+
+    async def retract_triples(self, triples: Iterable[TripleLike]) -> Any:
+        """Remove triples (see :meth:`artprof.Prolog.assert_triples`)."""
+        return await self._run(_base.triples("DELETE", triples))
+
+    async def load_rules(self, text: str, *, source: str | None = None) -> Any:
+        """Add Prolog clauses; ``source`` names them in errors."""
+        return await self._run(_base.load_rules(text, source))
+
+    async def load_ontology(self, data: str | bytes, content_type: str = "text/turtle") -> Any:
+        """Load an RDF document."""
+        return await self._run(_base.load_ontology(data, content_type))
+
+    async def prefixes(self) -> dict[str, str]:
+        """The server's prefix table, ``{prefix: namespace IRI}``."""
+        return await self._run(_base.prefixes())
+
+    async def register_prefix(self, prefix: str, iri: str) -> Any:
+        """Register ``prefix`` for the namespace ``iri``."""
+        return await self._run(_base.register_prefix(prefix, iri))
+
+    async def sparql(self, query: str, *, accept: str = "application/sparql-results+json") -> Any:
+        """Run a SPARQL 1.1 query; JSON replies are decoded, others returned as text."""
+        return await self._run(_base.sparql(query, accept))
+
+    async def health(self) -> dict[str, Any]:
+        """``GET /health``: ``{"status": "ok", ...}``."""
+        return await self._run(_base.health())
+
+    async def request(
+        self,
+        method: str,
+        path: str,
+        *,
+        params: Mapping[str, str | int] | None = None,
+        json: Any = None,
+        content: str | bytes | None = None,
+        headers: Mapping[str, str] | None = None,
+    ) -> Any:
+        """Call any route; see :meth:`artprof.Prolog.request`."""
+        return await self._run(
+            _base.raw(method, path, params=params, json=json, content=content, headers=headers)
+        )
+
+
+class AsyncPrologQuery:
+    """An open server-side query, as returned by :meth:`AsyncProlog.query`.
+
+    Single-pass like :class:`~artprof.PrologQuery`. The query is finished when
+    ``async for`` reads the last solution or the iteration raises, at the end of the
+    ``async with`` block, or by :meth:`finish`. After a ``break`` the async generator
+    is only closed when it is garbage-collected, so prefer ``async with`` (or call
+    :meth:`finish`) to free the server-side query promptly.
+    """
+
+    def __init__(self, prolog: AsyncProlog, cursor: QueryCursor) -> None:
+        self._prolog = prolog
+        self._cursor = cursor
+
+    @property
+    def id(self) -> str:
+        """The server's id of the query."""
+        return self._cursor.query_id
+
+    @property
+    def goal(self) -> str:
+        """The goal text."""
+        return self._cursor.goal
+
+    @property
+    def finished(self) -> bool:
+        """Whether :meth:`finish` has run."""
+        return self._cursor.finished
+
+    def solutions(self) -> AsyncIterator[Solution]:
+        """Iterate the solutions with ``async for``, ``chunk_size`` per round trip.
+
+        Raises :class:`QueryFinishedError` at once when called a second time.
+        """
+        self._cursor.start()
+        return self._iterate()
+
+    async def _iterate(self) -> AsyncIterator[Solution]:
+        cursor = self._cursor
+        try:
+            while True:
+                while cursor.buffer:
+                    yield cursor.buffer.popleft()
+                if cursor.exhausted:
+                    break
+                cursor.feed(await self._prolog._run(cursor.next_call()))
+        except BaseException:  # an error, or GeneratorExit on aclose(): finish, keep it
+            await self._finish_quietly()
+            raise
+        await self.finish()
+
+    async def _finish_quietly(self) -> None:
+        with contextlib.suppress(PrologException, RuntimeError):
+            await self.finish()
+
+    async def finish(self) -> None:
+        """Finish the query on the server; later calls do nothing."""
+        call = self._cursor.finish_call()
+        if call is not None:
+            await self._prolog._run(call)
+
+    async def __aenter__(self) -> AsyncPrologQuery:
+        return self
+
+    async def __aexit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if exc is None:
+            await self.finish()
+        else:
+            await self._finish_quietly()
+
+    def __repr__(self) -> str:
+        state = "finished" if self.finished else "open"
+        return f"<AsyncPrologQuery {self.id!r} {state}: {self.goal!r}>"
+
+
+class _QueryOpener:
+    """What :meth:`AsyncProlog.query` returns: awaitable, and an async context manager.
+
+    ``await opener`` gives the :class:`AsyncPrologQuery`; ``async with opener as q``
+    also finishes it at the end of the block.
+    """
+
+    def __init__(self, opening: Coroutine[Any, Any, AsyncPrologQuery]) -> None:
+        self._opening = opening
+        self._query: AsyncPrologQuery | None = None
+
+    def __await__(self) -> Generator[Any, None, AsyncPrologQuery]:
+        return self._opening.__await__()
+
+    async def __aenter__(self) -> AsyncPrologQuery:
+        self._query = await self._opening
+        return self._query
+
+    async def __aexit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if self._query is not None:
+            await self._query.__aexit__(exc_type, exc, tb)

@@ -1,0 +1,287 @@
+"""The synchronous client: :class:`Prolog` and its :class:`PrologQuery`."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterable, Iterator, Mapping
+from types import TracebackType
+from typing import Any, TypeVar
+
+import httpx
+
+from . import _base
+from ._base import (
+    DEFAULT_BASE_URL,
+    DEFAULT_CHUNK_SIZE,
+    DEFAULT_TIMEOUT,
+    Call,
+    ClientConfig,
+    QueryCursor,
+    Solution,
+    TripleLike,
+)
+from ._exceptions import PrologException
+
+T = TypeVar("T")
+
+
+class Prolog:
+    """A client for an ARTProF server, shaped like rosprolog's Python client.
+
+    One :class:`httpx.Client` is kept for the client's lifetime, so connections are
+    reused (keep-alive). Use it as a context manager, or call :meth:`close`::
+
+        with Prolog("http://127.0.0.1:8000") as prolog:
+            print(prolog.once("member(X, [a, b])"))          # {'X': 'a'}
+            with prolog.query("member(X, [1, 2, 3])") as q:
+                for solution in q.solutions():
+                    print(solution["X"])
+
+    Args:
+        base_url: the server's root URL.
+        timeout: seconds to wait for the server (connect, read, write, pool); this is
+            the client's patience, not the server's query time limit.
+        token: bearer token, sent as ``Authorization: Bearer <token>``.
+        transport: an httpx transport for the client's own ``httpx.Client`` (for
+            example ``httpx.WSGITransport`` or a custom retrying transport).
+        client: an ``httpx.Client`` to use instead of creating one; it is not closed
+            by :meth:`close` (its owner closes it) and its own timeout applies.
+        chunk_size: how many solutions an incremental query fetches per round trip.
+
+    Errors are raised as the classes of :mod:`artprof._exceptions`.
+    """
+
+    def __init__(
+        self,
+        base_url: str = DEFAULT_BASE_URL,
+        *,
+        timeout: float | None = DEFAULT_TIMEOUT,
+        token: str | None = None,
+        transport: httpx.BaseTransport | None = None,
+        client: httpx.Client | None = None,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+    ) -> None:
+        self._config = ClientConfig(base_url, token, chunk_size)
+        self._owns_client = client is None
+        self._client = (
+            client if client is not None else httpx.Client(timeout=timeout, transport=transport)
+        )
+
+    @property
+    def base_url(self) -> str:
+        """The server's root URL (without a trailing slash)."""
+        return self._config.base_url
+
+    # --- plumbing ----------------------------------------------------------------
+
+    def _run(self, call: Call[T]) -> T:
+        try:
+            response = self._client.request(**self._config.request_args(call))
+        except httpx.TransportError as exc:
+            raise _base.map_transport_error(exc, self._config.base_url) from exc
+        return _base.handle_response(call, response)
+
+    def close(self) -> None:
+        """Close the connection pool (unless the ``httpx.Client`` was passed in)."""
+        if self._owns_client:
+            self._client.close()
+
+    def __enter__(self) -> Prolog:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"Prolog({self._config.base_url!r})"
+
+    # --- queries -----------------------------------------------------------------
+
+    def query(
+        self,
+        goal: str,
+        *,
+        incremental: bool = True,
+        query_id: str | None = None,
+        chunk_size: int | None = None,
+    ) -> PrologQuery:
+        """Open a server-side query and return it (nothing is solved client-side).
+
+        Syntax errors are raised here; errors while solving are raised while
+        iterating :meth:`PrologQuery.solutions`.
+
+        Args:
+            goal: Prolog goal text, e.g. ``"triple(S, rdf:type, artprof:Cup)"``.
+            incremental: ``True`` (json_prolog's incremental mode) computes
+                solutions as they are asked for; ``False`` computes all of them at
+                once on the server.
+            query_id: the id to open the query under (the server picks one when
+                ``None``); :class:`QueryIdInUseError` if an open query has it.
+            chunk_size: solutions per round trip, default the client's ``chunk_size``.
+        """
+        call = _base.open_query(goal, query_id, _base.mode_for(incremental))
+        new_id = self._run(call)
+        cursor = QueryCursor(new_id, goal, chunk_size or self._config.chunk_size)
+        return PrologQuery(self, cursor)
+
+    def once(self, goal: str) -> Solution:
+        """The first solution of ``goal``, or ``{}`` when it has none.
+
+        As in json_prolog, ``{}`` is also the solution of a goal that succeeds without
+        binding variables: use :meth:`all_solutions` to tell the two apart.
+        """
+        result = self._run(_base.run_query(goal, 1))
+        return dict(result["solutions"][0]) if result["solutions"] else {}
+
+    def all_solutions(self, goal: str, limit: int | None = None) -> list[Solution]:
+        """All solutions of ``goal`` (at most ``limit``), in one request.
+
+        The server caps one reply at its ``max_solutions_per_request``; to read more
+        than that, iterate :meth:`query`'s solutions instead.
+        """
+        return list(self._run(_base.run_query(goal, limit))["solutions"])
+
+    def finish_all(self) -> None:
+        """Finish every open query on the server (``DELETE /queries``)."""
+        self._run(_base.finish_all())
+
+    # --- knowledge -----------------------------------------------------------------
+
+    def assert_triples(self, triples: Iterable[TripleLike]) -> Any:
+        """Add triples: ``(subject, predicate, object)`` tuples or mappings.
+
+        The object is an IRI (or ``prefix:local``) string, a Python ``bool``, ``int``
+        or ``float`` (sent as an ``xsd:`` typed literal), or a literal mapping
+        ``{"value": ..., "datatype": iri}`` / ``{"value": ..., "lang": "en"}``.
+        Returns the server's reply.
+        """
+        return self._run(_base.triples("POST", triples))
+
+    def retract_triples(self, triples: Iterable[TripleLike]) -> Any:
+        """Remove triples (same forms as :meth:`assert_triples`)."""
+        return self._run(_base.triples("DELETE", triples))
+
+    def load_rules(self, text: str, *, source: str | None = None) -> Any:
+        """Add Prolog clauses; ``source`` names them (e.g. the file) in errors."""
+        return self._run(_base.load_rules(text, source))
+
+    def load_ontology(self, data: str | bytes, content_type: str = "text/turtle") -> Any:
+        """Load an RDF document (``text/turtle``, ``application/rdf+xml``,
+        ``application/n-triples``)."""
+        return self._run(_base.load_ontology(data, content_type))
+
+    def prefixes(self) -> dict[str, str]:
+        """The server's prefix table, ``{prefix: namespace IRI}``."""
+        return self._run(_base.prefixes())
+
+    def register_prefix(self, prefix: str, iri: str) -> Any:
+        """Register ``prefix`` for the namespace ``iri`` (``rdf_register_prefix/2``)."""
+        return self._run(_base.register_prefix(prefix, iri))
+
+    def sparql(self, query: str, *, accept: str = "application/sparql-results+json") -> Any:
+        """Run a SPARQL 1.1 query; JSON replies are decoded, others returned as text."""
+        return self._run(_base.sparql(query, accept))
+
+    def health(self) -> dict[str, Any]:
+        """``GET /health``: ``{"status": "ok", ...}``."""
+        return self._run(_base.health())
+
+    def request(
+        self,
+        method: str,
+        path: str,
+        *,
+        params: Mapping[str, str | int] | None = None,
+        json: Any = None,
+        content: str | bytes | None = None,
+        headers: Mapping[str, str] | None = None,
+    ) -> Any:
+        """Call any route; returns the decoded JSON (text if not JSON, ``None`` if
+        empty). Error replies raise the mapped exception, as everywhere else."""
+        return self._run(
+            _base.raw(method, path, params=params, json=json, content=content, headers=headers)
+        )
+
+
+class PrologQuery:
+    """An open server-side query, as returned by :meth:`Prolog.query`.
+
+    A query is **single-pass**: :meth:`solutions` can be iterated once. The query is
+    finished on the server when the iteration ends (all solutions read, ``break``,
+    or an error), when the ``with`` block ends, or by :meth:`finish`; iterating
+    again afterwards raises :class:`QueryFinishedError`.
+    """
+
+    def __init__(self, prolog: Prolog, cursor: QueryCursor) -> None:
+        self._prolog = prolog
+        self._cursor = cursor
+
+    @property
+    def id(self) -> str:
+        """The server's id of the query."""
+        return self._cursor.query_id
+
+    @property
+    def goal(self) -> str:
+        """The goal text."""
+        return self._cursor.goal
+
+    @property
+    def finished(self) -> bool:
+        """Whether :meth:`finish` has run."""
+        return self._cursor.finished
+
+    def solutions(self) -> Iterator[Solution]:
+        """Iterate the solutions, fetching ``chunk_size`` of them per round trip.
+
+        Raises :class:`QueryFinishedError` at once when called a second time.
+        """
+        self._cursor.start()
+        return self._iterate()
+
+    def _iterate(self) -> Iterator[Solution]:
+        cursor = self._cursor
+        try:
+            while True:
+                while cursor.buffer:
+                    yield cursor.buffer.popleft()
+                if cursor.exhausted:
+                    break
+                cursor.feed(self._prolog._run(cursor.next_call()))
+        except BaseException:  # an error, or GeneratorExit on break: finish, keep it
+            self._finish_quietly()
+            raise
+        self.finish()
+
+    def _finish_quietly(self) -> None:
+        with contextlib.suppress(PrologException, RuntimeError):
+            self.finish()
+
+    def finish(self) -> None:
+        """Finish the query on the server; later calls do nothing."""
+        call = self._cursor.finish_call()
+        if call is not None:
+            self._prolog._run(call)
+
+    def __enter__(self) -> PrologQuery:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if exc is None:
+            self.finish()
+        else:
+            self._finish_quietly()
+
+    def __repr__(self) -> str:
+        state = "finished" if self.finished else "open"
+        return f"<PrologQuery {self.id!r} {state}: {self.goal!r}>"
