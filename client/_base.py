@@ -192,8 +192,8 @@ def run_query(goal: str, limit: int | None) -> Call[dict[str, Any]]:
     """``POST /query``: all solutions up to ``limit``, as ``{"solutions", "more"}``."""
     body: dict[str, Any] = {"query": goal}
     if limit is not None:
-        if limit < 0:
-            raise ValueError("limit must not be negative")
+        if limit < 1:
+            raise ValueError("limit must be at least 1")
         body["limit"] = limit
     return Call("POST", "/query", _parse_query_result, json=body)
 
