@@ -1,0 +1,92 @@
+"""End to end: a real uvicorn on 127.0.0.1, spoken to through the Python client."""
+
+from __future__ import annotations
+
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import artprof
+import pytest
+
+APPLE_NS = "http://artprof.org/kb/e2e/apple_"
+
+
+def test_incremental_query_survives_concurrent_asserts(live_server) -> None:
+    with artprof.Prolog(live_server.url) as prolog:
+        prolog.assert_triples((f"{APPLE_NS}{i}", "rdf:type", "artprof:Apple") for i in range(200))
+        seen: list[str] = []
+        stop = threading.Event()
+
+        def writer() -> None:
+            with artprof.Prolog(live_server.url) as other:
+                i = 200
+                while not stop.is_set() and i < 600:
+                    other.assert_triples([(f"{APPLE_NS}{i}", "rdf:type", "artprof:Apple")])
+                    i += 1
+
+        thread = threading.Thread(target=writer)
+        thread.start()
+        try:
+            with prolog.query("rdf(X, rdf:type, artprof:'Apple')", chunk_size=7) as q:
+                for solution in q.solutions():
+                    seen.append(solution["X"])
+        finally:
+            stop.set()
+            thread.join()
+        assert len(seen) == len(set(seen)), "a solution was repeated"
+        assert {f"{APPLE_NS}{i}" for i in range(200)} <= set(seen)
+
+
+def test_ten_concurrent_clients_get_their_own_answers(live_server) -> None:
+    def client(n: int) -> list[int]:
+        with (
+            artprof.Prolog(live_server.url) as prolog,
+            prolog.query(f"between(1, {n}, X)", chunk_size=3) as q,
+        ):
+            return [s["X"] for s in q.solutions()]
+
+    with ThreadPoolExecutor(max_workers=10) as pool:
+        results = list(pool.map(client, range(10, 20)))
+    assert results == [list(range(1, n + 1)) for n in range(10, 20)]
+
+
+def test_runaway_query_does_not_block_other_clients(live_server) -> None:
+    with artprof.Prolog(live_server.url) as prolog:
+        prolog.load_rules("spin :- spin.\n", source="spin")
+        errors: list[Exception] = []
+
+        def runaway() -> None:
+            with artprof.Prolog(live_server.url) as other:
+                try:
+                    other.once("spin")
+                except artprof.QueryTimeoutError as exc:
+                    errors.append(exc)
+
+        thread = threading.Thread(target=runaway)
+        started = time.monotonic()
+        thread.start()
+        time.sleep(0.1)
+        answers = [prolog.once("X is 6 * 7") for _ in range(20)]
+        answered_in = time.monotonic() - started
+        thread.join()
+        assert answers == [{"X": 42}] * 20
+        assert len(errors) == 1 and errors[0].code == "time_limit_exceeded"
+        # the other client's twenty answers came while the runaway was still spinning
+        assert answered_in < live_server.settings.query_time_limit
+
+
+def test_once_without_solution_and_finish_all(live_server) -> None:
+    with artprof.Prolog(live_server.url) as prolog:
+        assert prolog.once("rdf(X, rdf:type, artprof:'Unicorn')") == {}
+        queries = [prolog.query("member(X, [a, b, c])") for _ in range(3)]
+        prolog.finish_all()
+        with pytest.raises(artprof.WrongQueryIdError):
+            list(queries[0].solutions())
+
+
+def test_syntax_error_reaches_the_client_with_position(live_server) -> None:
+    with artprof.Prolog(live_server.url) as prolog:
+        with pytest.raises(artprof.PrologSyntaxError) as info:
+            prolog.once("member(X, [a,\n b")
+        assert info.value.line == 2
