@@ -1,0 +1,150 @@
+"""Small knowledge-base helpers shared by the similarity model and operator selection.
+
+Caching: :func:`kb_cache` gives one dictionary per knowledge base that is emptied
+whenever ``kb.generation`` moved on, so anything derived from the KB (class features, the
+similarity model, operator records) stays valid exactly as long as nothing was written.
+"""
+
+from __future__ import annotations
+
+import threading
+import weakref
+from collections.abc import Iterable
+from typing import Any
+
+from artprof_server.errors import NotFound
+from artprof_server.kb import KnowledgeBase
+from rdflib import OWL, RDF, RDFS, Literal, URIRef
+from rdflib.term import Node
+
+_SCHEMA_NAMESPACES = (str(OWL), str(RDF), str(RDFS))
+_CACHES: weakref.WeakKeyDictionary[KnowledgeBase, tuple[int, dict[Any, Any]]] = (
+    weakref.WeakKeyDictionary()
+)
+_CACHES_LOCK = threading.Lock()
+
+
+def kb_cache(kb: KnowledgeBase) -> dict[Any, Any]:
+    """The derived-data cache of ``kb`` for its current generation (a fresh dict after any
+    write). Values stored in it must be immutable or never mutated after being stored."""
+    generation = kb.generation
+    entry = _CACHES.get(kb)
+    if entry is not None and entry[0] == generation:
+        return entry[1]
+    with _CACHES_LOCK:
+        entry = _CACHES.get(kb)
+        if entry is None or entry[0] != generation:
+            entry = (generation, {})
+            _CACHES[kb] = entry
+        return entry[1]
+
+
+def show(node: Node | None) -> str:
+    """A node for messages: its IRI, lexical form, or 'nothing'."""
+    return "nothing" if node is None else str(node)
+
+
+def require_known(kb: KnowledgeBase, node: Node, what: str) -> None:
+    """Raise NotFound unless the KB says something about ``node`` (it is the subject of at
+    least one triple)."""
+    if kb.value(node, None) is None:  # type: ignore[arg-type]
+        raise NotFound(f"unknown {what} {show(node)}", iri=str(node))
+
+
+def is_class(kb: KnowledgeBase, node: Node) -> bool:
+    """True when ``node`` is declared a class (owl:Class / rdfs:Class) or has a
+    superclass; an individual otherwise."""
+    types = kb.direct_types(node)
+    if OWL.Class in types or RDFS.Class in types:
+        return True
+    return kb.value(node, RDFS.subClassOf) is not None
+
+
+def is_schema_term(node: Node) -> bool:
+    """True for owl:/rdf:/rdfs: terms (owl:NamedIndividual, owl:Thing, ...), which are not
+    domain classes."""
+    return str(node).startswith(_SCHEMA_NAMESPACES)
+
+
+def named_types(kb: KnowledgeBase, individual: Node) -> list[Node]:
+    """The individual's direct domain classes (no owl:NamedIndividual and the like),
+    sorted by IRI."""
+    return sorted(
+        (t for t in kb.direct_types(individual) if isinstance(t, URIRef) and not is_schema_term(t)),
+        key=str,
+    )
+
+
+def direct_superclasses(kb: KnowledgeBase, cls: Node) -> list[Node]:
+    """Named direct superclasses (restrictions and schema terms left out), sorted by IRI."""
+    return sorted(
+        (
+            s
+            for s in kb.objects(cls, RDFS.subClassOf)
+            if isinstance(s, URIRef) and not is_schema_term(s) and s != cls
+        ),
+        key=str,
+    )
+
+
+def class_distances(kb: KnowledgeBase, start: Iterable[Node]) -> dict[Node, int]:
+    """Each named class at or above ``start`` with its subclass distance (start = 0).
+
+    Classes reached only through owl:equivalentClass get the distance of the deepest
+    reached class plus one, so every member of the superclass closure is present.
+    """
+    distances: dict[Node, int] = {}
+    frontier = sorted(set(start), key=str)
+    level = 0
+    while frontier:
+        nxt: list[Node] = []
+        for cls in frontier:
+            if cls in distances:
+                continue
+            distances[cls] = level
+            nxt.extend(s for s in direct_superclasses(kb, cls) if s not in distances)
+        frontier = sorted(set(nxt), key=str)
+        level += 1
+    closure: set[Node] = set()
+    for cls in list(distances):
+        closure |= kb.superclasses_of(cls)
+    for cls in closure:
+        distances.setdefault(cls, level)
+    return distances
+
+
+def nearest_value(kb: KnowledgeBase, start: Iterable[Node], prop: Node) -> Node | None:
+    """The value of ``prop`` on the nearest class at or above ``start`` that has one
+    (breadth first; within one level, and among several values, the smallest IRI or
+    lexical form wins)."""
+    seen: set[Node] = set()
+    frontier = sorted(set(start), key=str)
+    while frontier:
+        for cls in frontier:
+            values = kb.objects(cls, prop)
+            if values:
+                return min(values, key=str)
+        seen.update(frontier)
+        frontier = sorted(
+            {s for cls in frontier for s in direct_superclasses(kb, cls) if s not in seen},
+            key=str,
+        )
+    return None
+
+
+def number(node: Node | None) -> float | None:
+    """The float value of a numeric literal, else None."""
+    if not isinstance(node, Literal):
+        return None
+    value = node.toPython()
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        try:
+            return float(str(node))
+        except ValueError:
+            return None
+    return float(value)
+
+
+def string(node: Node | None) -> str | None:
+    """The lexical form of a literal, else None."""
+    return str(node) if isinstance(node, Literal) else None
