@@ -238,7 +238,7 @@ SUBCOMMANDS: list[Subcommand] = [
     Subcommand(
         "health",
         "check that the server is up",
-        "example:\n  artprof --server http://robot:8000 health",
+        "examples:\n  artprof health\n  artprof --server http://robot:8000 health --json",
         _health_arguments,
         _run_health,
     ),

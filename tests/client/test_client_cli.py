@@ -1,0 +1,153 @@
+"""The ``artprof`` command line, run as a subprocess against the live server."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from client_support import NUMBERS
+
+
+def artprof_cli(server_url: str, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "artprof.cli", "--server", server_url, *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+
+
+def test_query_table(server_url: str) -> None:
+    result = artprof_cli(server_url, "query", "clienttest_pair(A, B)", "--all")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines() == [
+        "A              B",
+        "-------------  -----",
+        "a              1",
+        "'hello world'  [x,y]",
+    ]
+
+
+def test_query_table_shortens_iris(server_url: str) -> None:
+    result = artprof_cli(server_url, "query", "clienttest_lit(L), clienttest_iri(I)")
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[0].split() == ["L", "I"]
+    assert lines[2].split() == ["literal(type(xsd:double,0.08))", "xsd:double"]
+
+
+def test_query_first_solution_by_default(server_url: str) -> None:
+    result = artprof_cli(server_url, "query", "clienttest_num(X)")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["X", "-", "1"]
+    assert "more solutions" in result.stderr
+
+
+def test_query_json(server_url: str) -> None:
+    result = artprof_cli(server_url, "query", "clienttest_num(X)", "--all", "--json")
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout) == [{"X": i} for i in range(1, NUMBERS + 1)]
+    result = artprof_cli(server_url, "query", "clienttest_num(X)", "--limit", "2", "--json")
+    assert json.loads(result.stdout) == [{"X": 1}, {"X": 2}]
+
+
+def test_query_true_and_false(server_url: str) -> None:
+    assert artprof_cli(server_url, "query", "clienttest_yes").stdout.strip() == "true."
+    assert artprof_cli(server_url, "query", "clienttest_num(0)").stdout.strip() == "false."
+
+
+def test_query_syntax_error(server_url: str) -> None:
+    result = artprof_cli(server_url, "query", "clienttest_num(X")
+    assert result.returncode == 1
+    assert result.stdout == ""
+    first = result.stderr.splitlines()[0]
+    assert first.startswith("error: syntax_error: ")
+    assert "line 1" in first and "column" in first
+    assert "^" in result.stderr  # a caret under the error
+
+
+def test_unknown_predicate_error(server_url: str) -> None:
+    result = artprof_cli(server_url, "query", "clienttest_nope(X)")
+    assert result.returncode == 1
+    assert result.stderr.startswith("error: unknown_predicate: ")
+
+
+def test_health(server_url: str) -> None:
+    result = artprof_cli(server_url, "health")
+    assert result.returncode == 0, result.stderr
+    assert "status: ok" in result.stdout
+
+
+def test_assert_and_retract(server_url: str) -> None:
+    triple = ["http://example.org/cli#cup", "http://example.org/cli#height"]
+    literal = ["--literal", "0.1", "--datatype", "http://www.w3.org/2001/XMLSchema#double"]
+    result = artprof_cli(server_url, "assert", *triple, *literal)
+    assert (result.returncode, result.stdout.strip()) == (0, "added 1"), result.stderr
+    result = artprof_cli(server_url, "retract", *triple, *literal)
+    assert (result.returncode, result.stdout.strip()) == (0, "removed 1"), result.stderr
+    result = artprof_cli(server_url, "assert", triple[0], "rdf:type", "http://example.org/cli#Cup")
+    assert (result.returncode, result.stdout.strip()) == (0, "added 1"), result.stderr
+
+
+def test_load_rules_and_ontology(server_url: str, tmp_path: Path) -> None:
+    rules = tmp_path / "cli_rules.pl"
+    rules.write_text("cli_loaded(yes).\n", encoding="utf-8")
+    onto = tmp_path / "cli_onto.ttl"
+    onto.write_text(
+        "<http://example.org/cli#Box> a <http://www.w3.org/2002/07/owl#Class> .\n",
+        encoding="utf-8",
+    )
+    result = artprof_cli(server_url, "load", str(rules), str(onto))
+    assert result.returncode == 0, result.stderr
+    assert "cli_loaded/1" in result.stdout
+    assert "added 1 triples" in result.stdout
+    result = artprof_cli(server_url, "query", "cli_loaded(X)", "--json")
+    assert json.loads(result.stdout) == [{"X": "yes"}]
+
+
+def test_load_syntax_error(server_url: str, tmp_path: Path) -> None:
+    rules = tmp_path / "cli_broken.pl"
+    rules.write_text("fine(1).\nbroken( :- .\n", encoding="utf-8")
+    result = artprof_cli(server_url, "load", str(rules))
+    assert result.returncode == 1
+    assert result.stderr.startswith("error: syntax_error: ")
+    assert "line 2" in result.stderr
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["query"],  # missing GOAL
+        ["query", "true", "--limit", "0"],
+        ["assert", "ex:s", "ex:p"],  # no object
+        ["assert", "ex:s", "ex:p", "ex:o", "--literal", "1"],
+        ["load", "/no/such/file.pl"],
+        ["no-such-command"],
+    ],
+)
+def test_usage_errors_exit_2(server_url: str, args: list[str]) -> None:
+    result = artprof_cli(server_url, *args)
+    assert result.returncode == 2
+    assert "usage:" in result.stderr
+
+
+def test_help_has_examples() -> None:
+    for command in ("query", "health", "assert", "retract", "load"):
+        result = subprocess.run(
+            [sys.executable, "-m", "artprof.cli", command, "--help"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert result.returncode == 0
+        assert "example" in result.stdout and "artprof " + command in result.stdout
+
+
+def test_connection_failure_exit_1() -> None:
+    result = artprof_cli("http://127.0.0.1:1", "health")
+    assert result.returncode == 1
+    assert result.stderr.startswith("error: connection_failed: ")
