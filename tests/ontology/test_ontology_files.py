@@ -79,7 +79,7 @@ def restrictions(kb: KnowledgeBase, cls: Node) -> set[tuple[Node, Node, Node]]:
 
 def test_every_file_is_there_and_the_main_file_is_turtle() -> None:
     names = {p.name for p in DIRECTORY.iterdir() if p.suffix in (".owl", ".ttl")}
-    assert names == EXPECTED_FILES
+    assert names >= EXPECTED_FILES  # other packages may add files (planning.ttl)
     text = (DIRECTORY / "artprof.owl").read_text(encoding="utf-8")
     assert not text.lstrip().startswith("<")
     assert "@prefix artprof: <http://artprof.org/ontology#>" in text
@@ -299,3 +299,5 @@ def test_sub_action_order_is_data(kb: KnowledgeBase) -> None:
 def test_containers_name_their_opening_action(kb: KnowledgeBase) -> None:
     assert kb.value(A.Box, A.openingAction) == A.OpeningABox
     assert kb.value(A.Drawer, A.openingAction) == A.OpeningADrawer
+    assert kb.is_subclass_of(A.OpeningABox, A.OpeningAContainer)
+    assert kb.is_subclass_of(A.OpeningADrawer, A.OpeningAContainer)
