@@ -1,0 +1,66 @@
+# ARTProF: knowledge server + simulated robot bridge.
+#   docker compose -f docker/compose.yaml up --build
+# Paths are relative to this file: the build context ".." is the repository root.
+# Not built in CI (no Docker daemon there); CI runs `docker compose config` on this file
+# and hadolint on both Dockerfiles (tests/docker/test_docker_files.py).
+
+name: artprof
+
+services:
+  server:
+    build:
+      context: ..
+      dockerfile: docker/server.Dockerfile
+    image: artprof-server:latest
+    ports:
+      - "8000:8000"
+    environment:
+      ARTPROF_HOST: 0.0.0.0
+      ARTPROF_PORT: "8000"
+      # JSON list of ontology files/folders loaded at start: the mounted folder below.
+      ARTPROF_ONTOLOGY: '["/ontology"]'
+      # Uncomment to require "Authorization: Bearer <token>" on everything but /health
+      # (then give the bridge the same value as ARTPROF_TOKEN).
+      # ARTPROF_API_TOKEN: change-me
+    volumes:
+      # The ontology folder (*.owl, *.ttl, *.rdf, *.nt, rules/*.pl), read-only. Set
+      # ONTOLOGY_DIR (a compose variable, relative to this file or absolute) to load your
+      # own folder instead; a missing folder is an error, not an empty mount.
+      - type: bind
+        source: ${ONTOLOGY_DIR:-../ontology}
+        target: /ontology
+        read_only: true
+        bind:
+          create_host_path: false
+      # Mounted now, unused for the moment: ready for the durable knowledge store that
+      # comes later (today ARTPROF_STORE=memory keeps nothing across restarts).
+      - type: volume
+        source: artprof-data
+        target: /data
+    healthcheck:
+      test:
+        - CMD
+        - python
+        - -c
+        - "import json, urllib.request; r = urllib.request.urlopen('http://127.0.0.1:8000/health', timeout=4); raise SystemExit(0 if json.load(r).get('status') == 'ok' else 1)"
+      interval: 15s
+      timeout: 5s
+      start_period: 30s
+      retries: 3
+    restart: unless-stopped
+
+  bridge:
+    build:
+      context: ..
+      dockerfile: docker/bridge.Dockerfile
+    image: artprof-bridge:latest
+    depends_on:
+      server:
+        condition: service_healthy
+    environment:
+      ARTPROF_SERVER: http://server:8000
+      # ARTPROF_TOKEN: change-me   # when the server has ARTPROF_API_TOKEN
+    command: ["--server", "http://server:8000", "--scene", "scene1"]
+
+volumes:
+  artprof-data:
