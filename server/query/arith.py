@@ -1,0 +1,368 @@
+"""Arithmetic evaluation (``is/2`` and the comparison built-ins), SWI-Prolog style.
+
+Integers are unbounded; ``/`` on two integers gives an integer when the division is
+exact and a float otherwise (SWI with ``prefer_rationals=false``: ``7/2 =:= 3.5``).
+``**`` on two integers is an integer power (a float for a negative exponent) and ``^``
+is the integer power that refuses a negative exponent, as in SWI. Errors use SWI's
+wording: instantiation errors, ``Type error: `evaluable' expected ...``, and
+``Arithmetic: evaluation error: zero_divisor`` / ``undefined``.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import time
+from collections.abc import Callable
+
+from artprof_server.errors import EvaluationError, InstantiationError, QueryTypeError
+from artprof_server.query.terms import Atom, Struct, Term, Var, deref
+
+__all__ = ["compare_numbers", "evaluate"]
+
+Number = int | float
+
+
+def _type_name(value: Term) -> str:
+    t = type(value)
+    if t is int:
+        return "an integer"
+    if t is float:
+        return "a float"
+    if t is Atom:
+        return "an atom"
+    if t is str:
+        return "a string"
+    if t is Struct:
+        return "a compound"
+    return "a variable"
+
+
+def _need_int(value: Number) -> int:
+    if type(value) is not int:
+        from artprof_server.query.writer import term_to_text
+
+        raise QueryTypeError(
+            f"Type error: `integer' expected, found `{term_to_text(value)}' ({_type_name(value)})",
+            expected="integer",
+        )
+    return value
+
+
+def _zero() -> EvaluationError:
+    return EvaluationError("Arithmetic: evaluation error: zero_divisor", error="zero_divisor")
+
+
+def _undefined() -> EvaluationError:
+    return EvaluationError("Arithmetic: evaluation error: undefined", error="undefined")
+
+
+def _div(a: Number, b: Number) -> Number:
+    if type(a) is int and type(b) is int:
+        if b == 0:
+            raise _zero()
+        q, r = divmod(a, b)
+        return q if r == 0 else a / b
+    if b == 0:
+        raise _zero()
+    return a / b
+
+
+def _intdiv(a: Number, b: Number) -> int:
+    a, b = _need_int(a), _need_int(b)
+    if b == 0:
+        raise _zero()
+    q = abs(a) // abs(b)
+    return q if (a >= 0) == (b >= 0) else -q
+
+
+def _mod(a: Number, b: Number) -> int:
+    a, b = _need_int(a), _need_int(b)
+    if b == 0:
+        raise _zero()
+    return a % b
+
+
+def _rem(a: Number, b: Number) -> int:
+    a, b = _need_int(a), _need_int(b)
+    if b == 0:
+        raise _zero()
+    return a - b * _intdiv(a, b)
+
+
+def _floor_div(a: Number, b: Number) -> int:
+    a, b = _need_int(a), _need_int(b)
+    if b == 0:
+        raise _zero()
+    return a // b
+
+
+def _power_star(a: Number, b: Number) -> Number:
+    if type(a) is int and type(b) is int:
+        if b < 0:
+            if a == 0:
+                raise _zero()
+            return a ** float(b)
+        return a**b
+    return _float_pow(a, b)
+
+
+def _power_caret(a: Number, b: Number) -> Number:
+    if type(a) is int and type(b) is int:
+        if b < 0:
+            if a in (1, -1):
+                return a**b if a == 1 else (1 if b % 2 == 0 else -1)
+            if a == 0:
+                raise _zero()
+            raise QueryTypeError(
+                "Arithmetic: must be a non-negative integer or the base must be 1 or -1",
+                expected="not_less_than_zero",
+            )
+        return a**b
+    return _float_pow(a, b)
+
+
+def _float_pow(a: Number, b: Number) -> float:
+    try:
+        result = float(a) ** float(b)
+    except ZeroDivisionError:
+        raise _zero() from None
+    except OverflowError:
+        raise EvaluationError("Arithmetic: evaluation error: float_overflow") from None
+    if isinstance(result, complex):
+        raise _undefined()
+    return result
+
+
+def _checked(fn: Callable[[float], float]) -> Callable[[Number], float]:
+    def wrapped(x: Number) -> float:
+        try:
+            return fn(x)
+        except ValueError:
+            raise _undefined() from None
+        except OverflowError:
+            raise EvaluationError("Arithmetic: evaluation error: float_overflow") from None
+
+    return wrapped
+
+
+def _log(x: Number, base: Number | None = None) -> float:
+    if x <= 0:  # NaN compares false and flows through as NaN
+        raise _undefined()
+    if base is None:
+        return math.log(x)
+    if base <= 0 or base == 1:
+        raise _undefined()
+    return math.log(x) / math.log(base)
+
+
+def _to_int(fn: Callable[[float], float]) -> Callable[[Number], int]:
+    def wrapped(x: Number) -> int:
+        if type(x) is int:
+            return x
+        if math.isinf(x) or math.isnan(x):
+            raise _undefined()
+        return int(fn(x))
+
+    return wrapped
+
+
+def _round(x: Number) -> int:
+    if type(x) is int:
+        return x
+    if math.isinf(x) or math.isnan(x):
+        raise _undefined()
+    # SWI rounds half away from zero (Python's round() is banker's rounding)
+    return int(math.floor(abs(x) + 0.5)) * (1 if x >= 0 else -1)
+
+
+def _sign(x: Number) -> Number:
+    if type(x) is int:
+        return (x > 0) - (x < 0)
+    return math.copysign(1.0, x) if x != 0 else 0.0
+
+
+def _min(a: Number, b: Number) -> Number:
+    return b if b < a else a
+
+
+def _max(a: Number, b: Number) -> Number:
+    return b if b > a else a
+
+
+def _shift_left(a: Number, b: Number) -> int:
+    return _need_int(a) << _need_int(b)
+
+
+def _shift_right(a: Number, b: Number) -> int:
+    return _need_int(a) >> _need_int(b)
+
+
+def _gcd(a: Number, b: Number) -> int:
+    return math.gcd(_need_int(a), _need_int(b))
+
+
+def _msb(a: Number) -> int:
+    return _need_int(a).bit_length() - 1
+
+
+def _random(n: Number) -> int:
+    return random.randrange(_need_int(n))
+
+
+def _cot(x: Number) -> float:
+    t = math.tan(x)
+    if t == 0:
+        raise _undefined()
+    return 1.0 / t
+
+
+_BINARY: dict[str, Callable[[Number, Number], Number]] = {
+    "+": lambda a, b: a + b,
+    "-": lambda a, b: a - b,
+    "*": lambda a, b: a * b,
+    "/": _div,
+    "//": _intdiv,
+    "mod": _mod,
+    "rem": _rem,
+    "div": _floor_div,
+    "min": _min,
+    "max": _max,
+    "**": _power_star,
+    "^": _power_caret,
+    "atan2": lambda a, b: _atan2(a, b),
+    "atan": lambda a, b: _atan2(a, b),
+    ">>": _shift_right,
+    "<<": _shift_left,
+    "/\\": lambda a, b: _need_int(a) & _need_int(b),
+    "\\/": lambda a, b: _need_int(a) | _need_int(b),
+    "xor": lambda a, b: _need_int(a) ^ _need_int(b),
+    "gcd": _gcd,
+    "copysign": lambda a, b: math.copysign(a, b),
+    "log": lambda a, b: _log(b, a),
+}
+
+
+def _atan2(a: Number, b: Number) -> float:
+    if a == 0 and b == 0:
+        raise _undefined()
+    return math.atan2(a, b)
+
+
+_UNARY: dict[str, Callable[[Number], Number]] = {
+    "-": lambda a: -a,
+    "+": lambda a: a,
+    "abs": abs,
+    "sign": _sign,
+    "sqrt": _checked(math.sqrt),
+    "sin": _checked(math.sin),
+    "cos": _checked(math.cos),
+    "tan": _checked(math.tan),
+    "asin": _checked(math.asin),
+    "acos": _checked(math.acos),
+    "atan": _checked(math.atan),
+    "sinh": _checked(math.sinh),
+    "cosh": _checked(math.cosh),
+    "tanh": _checked(math.tanh),
+    "asinh": _checked(math.asinh),
+    "acosh": _checked(math.acosh),
+    "atanh": _checked(math.atanh),
+    "cot": _cot,
+    "exp": _checked(math.exp),
+    "log": lambda a: _log(a),
+    "log2": lambda a: _log(a, 2),
+    "float": float,
+    "integer": _round,
+    "float_integer_part": lambda a: float(math.trunc(a)),
+    "float_fractional_part": lambda a: a - math.trunc(a),
+    "truncate": _to_int(math.trunc),
+    "round": _round,
+    "ceiling": _to_int(math.ceil),
+    "floor": _to_int(math.floor),
+    "\\": lambda a: ~_need_int(a),
+    "msb": _msb,
+    "random": _random,
+    "random_float": lambda a: random.random(),
+    "succ": lambda a: _need_int(a) + 1,
+}
+
+_CONSTANTS: dict[str, Callable[[], Number]] = {
+    "pi": lambda: math.pi,
+    "e": lambda: math.e,
+    "inf": lambda: math.inf,
+    "infinite": lambda: math.inf,
+    "nan": lambda: math.nan,
+    "epsilon": lambda: 2.220446049250313e-16,
+    "max_tagged_integer": lambda: (1 << 60) - 1,
+    "min_tagged_integer": lambda: -(1 << 60),
+    "random": lambda: random.random(),
+    "random_float": lambda: random.random(),
+    "cputime": time.process_time,
+    "realtime": lambda: int(time.time()),
+    "max_integer": lambda: 9223372036854775807,
+    "min_integer": lambda: -9223372036854775808,
+}
+
+
+def evaluate(term: Term) -> Number:
+    """The value of an arithmetic expression; raises InstantiationError, QueryTypeError or
+    EvaluationError like SWI-Prolog."""
+    t = type(term)
+    if t is int or t is float:
+        return term
+    term = deref(term)
+    t = type(term)
+    if t is int or t is float:
+        return term
+    if t is Struct:
+        args = term.args
+        name = term.name
+        if len(args) == 2:
+            fn2 = _BINARY.get(name)
+            if fn2 is not None:
+                a = evaluate(args[0])
+                b = evaluate(args[1])
+                try:
+                    return fn2(a, b)
+                except OverflowError:
+                    raise EvaluationError(
+                        "Arithmetic: evaluation error: float_overflow"
+                    ) from None
+        elif len(args) == 1:
+            fn1 = _UNARY.get(name)
+            if fn1 is not None:
+                return fn1(evaluate(args[0]))
+        if name == "." and len(args) == 2 and deref(args[1]) == Atom("[]"):
+            return evaluate(args[0])  # "[X]" evaluates X, as in SWI
+        raise QueryTypeError(
+            f"Arithmetic: evaluable `{name}/{len(args)}' does not exist",
+            expected="evaluable",
+            culprit=f"{name}/{len(args)}",
+        )
+    if t is Var:
+        raise InstantiationError("Arguments are not sufficiently instantiated")
+    if t is Atom:
+        const = _CONSTANTS.get(term.name)
+        if const is not None:
+            return const()
+        if term.name == "[]":
+            raise QueryTypeError("Type error: `evaluable' expected, found `[]'")
+        raise QueryTypeError(
+            f"Arithmetic: evaluable `{term.name}/0' does not exist",
+            expected="evaluable",
+            culprit=f"{term.name}/0",
+        )
+    if t is str and len(term) == 1:
+        return ord(term)
+    from artprof_server.query.writer import term_to_text
+
+    raise QueryTypeError(
+        f"Type error: `evaluable' expected, found `{term_to_text(term, quoted=True)}' "
+        f"({_type_name(term)})",
+        expected="evaluable",
+    )
+
+
+def compare_numbers(a: Number, b: Number) -> int:
+    """-1, 0 or 1 comparing two numbers by value (an int and a float compare exactly)."""
+    return (a > b) - (a < b)

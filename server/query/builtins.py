@@ -1,0 +1,286 @@
+"""The built-in predicate registry and the context a built-in runs in.
+
+How other packages add predicates (see also ``docs/contracts.md``)::
+
+    from artprof_server.query import Builtins, CallContext, Term
+
+    def register(builtins: Builtins) -> None:
+        @builtins.deterministic("object_similarity", 3)
+        def object_similarity(ctx: CallContext, a: Term, b: Term, s: Term) -> bool:
+            node_a = ctx.to_node(a)           # rdflib node; InstantiationError if unbound
+            ...
+            return ctx.unify(s, 0.95)         # Python values convert to terms
+
+        @builtins.nondeterministic("select_operator", 4)
+        def select_operator(ctx, action, obj, op, score):
+            for operator, value in ranking:
+                if ctx.unify(op, ctx.from_node(operator)) and ctx.unify(score, value):
+                    yield                     # one solution
+
+Semantics:
+
+* Arguments arrive dereferenced (``ctx.deref`` is still safe to call).
+* A deterministic built-in returns a truth value; a true result keeps its bindings.
+* A nondeterministic built-in is a generator function; each ``yield`` is one solution.
+  Before resuming the generator for the next solution the engine undoes every binding
+  made since the call (so ``ctx.undo()`` after ``yield`` is unnecessary but harmless).
+  If the generator stops, the call fails. A bindings-then-``yield`` generator is fine.
+* ``ctx.unify`` is atomic: when it fails it leaves no bindings behind, so a built-in may
+  try several candidates in a loop.
+* Built-ins may raise any :mod:`artprof_server.errors` class; other exceptions are
+  reported as :class:`~artprof_server.errors.QueryError` naming the predicate.
+* Registering a name/arity twice raises ValueError unless ``replace=True``; the engine's
+  control constructs (``,``/2, ``!``/0, ``findall/3``, ...) can never be replaced.
+  Registrations made after the engine was built take effect for the next call.
+
+Optional fast path: ``@builtins.enumerator(name, arity)`` attaches to an already
+registered nondeterministic built-in a function ``fn(ctx, *args) -> (i, items, convert)
+| None`` saying "all solutions bind argument ``i`` (an unbound variable) to
+``convert(item)`` for each item, in order, and bind nothing else". ``findall/3``,
+``aggregate_all/3`` (count, bag, set) use it to skip the per-solution machinery; return
+None when the call's modes do not fit and the generator runs as usual.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING, Any
+
+from artprof_server.query import rdf_terms
+from artprof_server.query.terms import (
+    FALSE,
+    NIL,
+    TRUE,
+    Atom,
+    Struct,
+    Term,
+    Var,
+    deref,
+    list_to_python,
+    make_list,
+)
+from rdflib.term import Node
+
+if TYPE_CHECKING:
+    from artprof_server.kb.knowledge_base import KnowledgeBase
+    from artprof_server.query.engine import Engine, Machine
+
+__all__ = ["CONTROL", "DET", "NONDET", "Builtins", "CallContext"]
+
+CONTROL = 0
+DET = 1
+NONDET = 2
+
+DeterministicFn = Callable[..., bool]
+NondeterministicFn = Callable[..., Iterator[Any]]
+EnumeratorFn = Callable[..., "tuple[int, list[Any], Callable[[Any], Term] | None] | None"]
+
+
+class Builtins:
+    """Registry of built-in predicates, keyed by ``(name, arity)``.
+
+    ``_table`` maps a key to ``(kind, fn)`` and is read by the engine on every call, so
+    later registrations are visible at once (dict assignment is atomic).
+    """
+
+    def __init__(self) -> None:
+        self._table: dict[tuple[str, int], tuple[int, Any]] = {}
+        self._enumerators: dict[tuple[str, int], EnumeratorFn] = {}
+        self._docs: dict[tuple[str, int], str] = {}
+
+    # -------------------------------------------------------------- register
+
+    def register(
+        self,
+        name: str,
+        arity: int,
+        fn: Callable[..., Any],
+        *,
+        nondeterministic: bool = False,
+        replace: bool = False,
+    ) -> None:
+        """Register ``fn`` as ``name/arity`` (the decorators call this)."""
+        key = (name, arity)
+        existing = self._table.get(key)
+        if existing is not None:
+            if existing[0] == CONTROL:
+                raise ValueError(f"{name}/{arity} is a control construct and cannot be replaced")
+            if not replace:
+                raise ValueError(f"built-in {name}/{arity} is already registered")
+        self._table[key] = (NONDET if nondeterministic else DET, fn)
+        self._enumerators.pop(key, None)
+        if fn.__doc__:
+            self._docs[key] = fn.__doc__.strip().splitlines()[0]
+
+    def deterministic(
+        self, name: str, arity: int, *, replace: bool = False
+    ) -> Callable[[DeterministicFn], DeterministicFn]:
+        """Decorator: ``fn(ctx, *args) -> bool``."""
+
+        def decorate(fn: DeterministicFn) -> DeterministicFn:
+            self.register(name, arity, fn, replace=replace)
+            return fn
+
+        return decorate
+
+    def nondeterministic(
+        self, name: str, arity: int, *, replace: bool = False
+    ) -> Callable[[NondeterministicFn], NondeterministicFn]:
+        """Decorator: a generator function ``fn(ctx, *args)`` yielding once per solution."""
+
+        def decorate(fn: NondeterministicFn) -> NondeterministicFn:
+            self.register(name, arity, fn, nondeterministic=True, replace=replace)
+            return fn
+
+        return decorate
+
+    def enumerator(self, name: str, arity: int) -> Callable[[EnumeratorFn], EnumeratorFn]:
+        """Decorator: attach the optional bulk fast path to ``name/arity`` (see module doc)."""
+
+        def decorate(fn: EnumeratorFn) -> EnumeratorFn:
+            if (name, arity) not in self._table:
+                raise ValueError(f"register {name}/{arity} before its enumerator")
+            self._enumerators[(name, arity)] = fn
+            return fn
+
+        return decorate
+
+    def _control(self, name: str, arity: int, opcode: int) -> None:
+        self._table[(name, arity)] = (CONTROL, opcode)
+
+    # ---------------------------------------------------------------- lookup
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._table
+
+    def is_builtin(self, name: str, arity: int) -> bool:
+        return (name, arity) in self._table
+
+    def indicators(self) -> list[str]:
+        """Every registered ``name/arity``, sorted."""
+        return sorted(f"{n}/{a}" for n, a in self._table)
+
+    def unregister(self, name: str, arity: int) -> None:
+        """Remove a (non-control) built-in; unknown keys are ignored."""
+        entry = self._table.get((name, arity))
+        if entry is not None and entry[0] != CONTROL:
+            del self._table[(name, arity)]
+            self._enumerators.pop((name, arity), None)
+
+
+class CallContext:
+    """What a built-in sees: the knowledge base, the engine, and term helpers bound to the
+    running query's trail. One context per running query (not thread-shared)."""
+
+    __slots__ = ("_machine", "_mark", "engine", "kb")
+
+    def __init__(self, machine: Machine) -> None:
+        self._machine = machine
+        self.engine: Engine = machine.engine
+        self.kb: KnowledgeBase = machine.engine.kb
+        self._mark = 0
+
+    # ----------------------------------------------------------------- terms
+
+    @staticmethod
+    def deref(term: Term) -> Term:
+        """Follow bindings to the representative term."""
+        return deref(term)
+
+    def unify(self, a: Any, b: Any) -> bool:
+        """Unify two terms (Python values are converted with :meth:`to_term`); atomic."""
+        if not _is_term(a):
+            a = self.to_term(a)
+        if not _is_term(b):
+            b = self.to_term(b)
+        return self._machine.unify_atomic(a, b)
+
+    def undo(self) -> None:
+        """Undo the bindings made since the current built-in call (or last resumption)."""
+        self._machine.undo_to(self._mark)
+
+    def to_node(self, term: Term, strict: bool = True) -> Node:
+        """The rdflib node for a resource or literal term; InstantiationError if unbound,
+        InvalidTerm if it is not one (``strict=False`` skips IRI validation)."""
+        return rdf_terms.to_node(term, strict)
+
+    @staticmethod
+    def from_node(node: Node) -> Term:
+        """The term for an rdflib node (``literal(...)`` for literals)."""
+        return rdf_terms.from_node(node)
+
+    def to_term(self, value: Any) -> Term:
+        """A Python value as a term: bool -> true/false, int/float as is, str -> a Prolog
+        string (wrap text in ``Atom`` for an atom),
+        list/tuple -> list, dict -> list of ``Key-Value``, rdflib node -> its term, None ->
+        a fresh variable; terms pass through."""
+        return to_term(value)
+
+    @staticmethod
+    def to_python(term: Term) -> Any:
+        """A term as a Python value: atom -> str, number/string as is, list -> list,
+        compound -> ``(name, *args)`` tuple, unbound variable -> None."""
+        return to_python(term)
+
+    # ------------------------------------------------------------- callbacks
+
+    def solve(self, goal: Term) -> Iterator[None]:
+        """Run ``goal`` as a sub-query; yields once per solution with its bindings in place
+        (they are undone by backtracking, like any binding). Cut inside is local."""
+        return self._machine.sub_solve(goal)
+
+    def check_time(self) -> None:
+        """Raise QueryTimeout if the running query is past its time limit."""
+        self._machine.check_limits()
+
+    @property
+    def output(self) -> list[str]:
+        """Text written by ``format/1,2`` and ``write/1`` in this query."""
+        return self._machine.output
+
+
+def _is_term(value: Any) -> bool:
+    t = type(value)
+    return t is Atom or t is Var or t is Struct or t is int or t is float or t is str
+
+
+def to_term(value: Any) -> Term:
+    """See :meth:`CallContext.to_term`."""
+    t = type(value)
+    if t is Atom or t is Var or t is Struct or t is int or t is float or t is str:
+        return value
+    if t is bool:
+        return TRUE if value else FALSE
+    if isinstance(value, Node):
+        return rdf_terms.from_node(value)
+    if isinstance(value, str):
+        return str.__str__(value)
+    if isinstance(value, int):
+        return int(value)
+    if isinstance(value, float):
+        return float(value)
+    if value is None:
+        return Var()
+    if isinstance(value, list | tuple):
+        return make_list([to_term(v) for v in value])
+    if isinstance(value, dict):
+        return make_list([Struct("-", (to_term(k), to_term(v))) for k, v in value.items()])
+    raise TypeError(f"cannot convert {type(value).__name__} to a term")
+
+
+def to_python(term: Term) -> Any:
+    """See :meth:`CallContext.to_python`."""
+    term = deref(term)
+    t = type(term)
+    if t is Atom:
+        return "[]" if term is NIL else term.name
+    if t is int or t is float or t is str:
+        return term
+    if t is Var:
+        return None
+    if t is Struct:
+        items = list_to_python(term)
+        if items is not None:
+            return [to_python(x) for x in items]
+        return (term.name, *(to_python(a) for a in term.args))
+    return term

@@ -1,0 +1,396 @@
+"""Semweb (``library(semweb/rdf_db)`` / ``rdfs``) built-ins over the KnowledgeBase.
+
+Every enumeration iterates a snapshot list taken from the knowledge base at call time,
+so writes made while a query is open (by this query or another thread) never break it
+and never make it repeat a solution; they are seen by the *next* call.
+
+Resources are atoms holding full IRIs, literals are ``literal(...)`` terms (see
+:mod:`artprof_server.query.rdf_terms`). A non-IRI atom in a pattern simply matches
+nothing; asserting one raises InvalidTerm.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+from artprof_server.errors import InstantiationError, InvalidTerm
+from artprof_server.kb.store import GRAPH_NAMES
+from artprof_server.namespaces import is_valid_iri
+from artprof_server.query.builtins import Builtins, CallContext
+from artprof_server.query.rdf_terms import (
+    LITERAL,
+    from_node,
+    is_literal_term,
+    literal_value_term,
+    to_node,
+)
+from artprof_server.query.terms import Atom, Struct, Term, Var, deref
+from artprof_server.query.writer import term_to_text
+from rdflib import RDF, RDFS, XSD, BNode, Literal, URIRef
+from rdflib.term import Node
+
+__all__ = ["register"]
+
+Gen = Iterator[None]
+
+
+def _pattern_node(term: Term) -> tuple[Node | None, bool]:
+    """(node for lookup or None for a wildcard, whether the result must be unified)."""
+    t = type(term)
+    if t is Var:
+        return None, True
+    if t is Atom:
+        name = term.name
+        return (BNode(name[2:]) if name.startswith("_:") else URIRef(name)), False
+    if t is Struct and term.name == LITERAL and len(term.args) == 1:
+        # literals match by value (typed numbers) or as plain/xsd:string: scan and unify
+        return None, True
+    try:
+        return to_node(term, strict=False), False
+    except InvalidTerm:
+        return _NO_MATCH, False
+
+
+_NO_MATCH = BNode("artprof-query-no-match")  # a pattern node no stored triple uses
+
+
+def _rdf(ctx: CallContext, s: Term, p: Term, o: Term) -> Gen:
+    sn, s_open = _pattern_node(s)
+    pn, p_open = _pattern_node(p)
+    on, o_open = _pattern_node(o)
+    kb = ctx.kb
+    if _NO_MATCH in (sn, pn, on):
+        return
+    if type(o) is Struct and sn is None and pn is None:
+        # a literal object with subject and predicate open: exact candidates only
+        triples = []
+        for candidate in _literal_candidates(o):
+            triples.extend(kb.triples(None, None, candidate))
+    else:
+        triples = kb.triples(sn, pn, on)
+    machine = ctx._machine
+    for ts, tp, to in triples:
+        if s_open and not machine.unify(s, from_node(ts)):
+            machine.undo_to(ctx._mark)
+            continue
+        if p_open and not machine.unify(p, from_node(tp)):
+            machine.undo_to(ctx._mark)
+            continue
+        if o_open and not machine.unify(o, from_node(to)):
+            machine.undo_to(ctx._mark)
+            continue
+        yield
+
+
+def _literal_candidates(term: Term) -> list[Node]:
+    try:
+        node = to_node(term, strict=False)
+    except (InstantiationError, InvalidTerm):
+        return []
+    if isinstance(node, Literal) and node.datatype is None and not node.language:
+        return [node, Literal(str(node), datatype=XSD.string)]
+    return [node]
+
+
+def _rdf_has(ctx: CallContext, s: Term, p: Term, o: Term) -> Gen:
+    if type(p) is Var:
+        yield from _rdf(ctx, s, p, o)
+        return
+    if type(p) is not Atom:
+        raise InvalidTerm(f"rdf_has/3: predicate must be an IRI, found {term_to_text(p, True)}")
+    seen: set[tuple[Term, Term]] = set()
+    props = sorted(ctx.kb.subproperties_of(URIRef(p.name)), key=lambda n: (n != URIRef(p.name),
+                                                                           str(n)))
+    for prop in props:
+        for _ in _rdf(ctx, s, from_node(prop), o):
+            key = (_key(deref(s)), _key(deref(o)))
+            if key in seen:
+                continue
+            seen.add(key)
+            yield
+
+
+def _key(term: Term) -> object:
+    if type(term) is Struct:
+        return term_to_text(term, quoted=True)
+    return term
+
+
+def _resource(term: Term, what: str) -> URIRef | BNode:
+    if type(term) is Var:
+        raise InstantiationError(f"Arguments are not sufficiently instantiated ({what})")
+    if type(term) is not Atom:
+        raise InvalidTerm(f"{what} must be an IRI, found {term_to_text(term, True, 5)}")
+    if term.name.startswith("_:"):
+        return BNode(term.name[2:])
+    if not is_valid_iri(term.name):
+        raise InvalidTerm(f"invalid IRI {term.name!r} as {what}", iri=term.name)
+    return URIRef(term.name)
+
+
+def _sorted_nodes(nodes: frozenset[Node], first: Node | None = None) -> list[Node]:
+    # closures are sets; a stable order keeps solution order reproducible
+    return sorted(nodes, key=lambda n: (n != first, str(n)))
+
+
+def register(b: Builtins) -> None:
+    det = b.deterministic
+    nondet = b.nondeterministic
+
+    b.register("rdf", 3, _rdf, nondeterministic=True)
+    b.register("rdf_has", 3, _rdf_has, nondeterministic=True)
+
+    @nondet("rdf_has", 4)
+    def _rdf_has4(ctx: CallContext, s: Term, p: Term, o: Term, real: Term) -> Gen:
+        if type(p) is Var:
+            for _ in _rdf(ctx, s, p, o):
+                if ctx.unify(real, p):
+                    yield
+            return
+        for prop in _sorted_nodes(ctx.kb.subproperties_of(URIRef(p.name)), URIRef(p.name)):
+            prop_term = from_node(prop)
+            for _ in _rdf(ctx, s, prop_term, o):
+                if ctx.unify(real, prop_term):
+                    yield
+
+    @nondet("rdfs_subclass_of", 2)
+    def _subclass_of(ctx: CallContext, sub: Term, sup: Term) -> Gen:
+        kb = ctx.kb
+        machine = ctx._machine
+        if type(sub) is Atom:
+            node = URIRef(sub.name)
+            if type(sup) is Atom:
+                if URIRef(sup.name) in kb.superclasses_of(node):
+                    yield
+                return
+            for cls in _sorted_nodes(kb.superclasses_of(node), node):
+                if machine.unify(sup, from_node(cls)):
+                    yield
+                machine.undo_to(ctx._mark)
+            return
+        if type(sup) is Atom:
+            node = URIRef(sup.name)
+            for cls in _sorted_nodes(kb.subclasses_of(node), node):
+                if machine.unify(sub, from_node(cls)):
+                    yield
+                machine.undo_to(ctx._mark)
+            return
+        classes = dict.fromkeys(t[0] for t in kb.triples(None, RDFS.subClassOf, None))
+        for cls in classes:
+            for sup_cls in _sorted_nodes(kb.superclasses_of(cls), cls):
+                if machine.unify(sub, from_node(cls)) and machine.unify(sup, from_node(sup_cls)):
+                    yield
+                machine.undo_to(ctx._mark)
+
+    @nondet("rdfs_subproperty_of", 2)
+    def _subproperty_of(ctx: CallContext, sub: Term, sup: Term) -> Gen:
+        kb = ctx.kb
+        if type(sub) is Atom:
+            node = URIRef(sub.name)
+            if type(sup) is Atom:
+                if URIRef(sup.name) in kb.superproperties_of(node):
+                    yield
+                return
+            for prop in _sorted_nodes(kb.superproperties_of(node), node):
+                if ctx.unify(sup, from_node(prop)):
+                    yield
+            return
+        if type(sup) is Atom:
+            node = URIRef(sup.name)
+            for prop in _sorted_nodes(kb.subproperties_of(node), node):
+                if ctx.unify(sub, from_node(prop)):
+                    yield
+            return
+        props = dict.fromkeys(t[0] for t in kb.triples(None, RDFS.subPropertyOf, None))
+        for prop in props:
+            for sup_prop in _sorted_nodes(kb.superproperties_of(prop), prop):
+                if ctx.unify(sub, from_node(prop)) and ctx.unify(sup, from_node(sup_prop)):
+                    yield
+                ctx.undo()
+
+    @nondet("rdfs_individual_of", 2)
+    def _individual_of(ctx: CallContext, ind: Term, cls: Term) -> Gen:
+        kb = ctx.kb
+        if type(cls) is Atom:
+            cnode = URIRef(cls.name)
+            if type(ind) is Atom:
+                if kb.is_individual_of(_lookup_node(ind), cnode):
+                    yield
+                return
+            if type(ind) is not Var:
+                return
+            machine = ctx._machine
+            for node in kb.individuals_of(cnode):
+                # ind is an unbound variable: bind it directly, the engine undoes it
+                ind.ref = from_node(node)
+                machine.trail.append(ind)
+                yield
+            return
+        if type(ind) is Atom:
+            node = _lookup_node(ind)
+            for cnode in _sorted_nodes(kb.types_of(node)):
+                if ctx.unify(cls, from_node(cnode)):
+                    yield
+            return
+        if type(ind) is Var and type(cls) is Var:
+            individuals = dict.fromkeys(t[0] for t in kb.triples(None, RDF.type, None))
+            for node in individuals:
+                for cnode in _sorted_nodes(kb.types_of(node)):
+                    if ctx.unify(ind, from_node(node)) and ctx.unify(cls, from_node(cnode)):
+                        yield
+                    ctx.undo()
+
+    @b.enumerator("rdfs_individual_of", 2)
+    def _individual_of_all(ctx: CallContext, ind: Term, cls: Term):  # type: ignore[no-untyped-def]
+        if type(ind) is Var and type(cls) is Atom:
+            return 0, ctx.kb.individuals_of(URIRef(cls.name)), from_node
+        return None
+
+    @det("rdf_assert", 3)
+    def _rdf_assert(ctx: CallContext, s: Term, p: Term, o: Term) -> bool:
+        ctx.kb.add([_triple(s, p, o)], graph="abox")
+        return True
+
+    @det("rdf_assert", 4)
+    def _rdf_assert4(ctx: CallContext, s: Term, p: Term, o: Term, g: Term) -> bool:
+        ctx.kb.add([_triple(s, p, o)], graph=_graph(g))
+        return True
+
+    @det("rdf_retract", 3)
+    def _rdf_retract(ctx: CallContext, s: Term, p: Term, o: Term) -> bool:
+        doomed = _matching(ctx, s, p, o)
+        if doomed:
+            ctx.kb.remove(doomed)
+        return True
+
+    @det("rdf_retract", 4)
+    def _rdf_retract4(ctx: CallContext, s: Term, p: Term, o: Term, g: Term) -> bool:
+        doomed = _matching(ctx, s, p, o)
+        if doomed:
+            ctx.kb.remove(doomed, graph=_graph(g))
+        return True
+
+    @det("rdf_equal", 2)
+    def _rdf_equal(ctx: CallContext, a: Term, c: Term) -> bool:
+        return ctx.unify(a, c)
+
+    @det("rdf_register_prefix", 2)
+    def _register_prefix(ctx: CallContext, prefix: Term, iri: Term) -> bool:
+        ctx.kb.prefixes.register(_text(prefix), _text(iri))
+        return True
+
+    @det("rdf_register_prefix", 3)
+    def _register_prefix3(ctx: CallContext, prefix: Term, iri: Term, options: Term) -> bool:
+        ctx.kb.prefixes.register(_text(prefix), _text(iri))
+        return True
+
+    @nondet("rdf_current_prefix", 2)
+    def _current_prefix(ctx: CallContext, prefix: Term, iri: Term) -> Gen:
+        for name, base in ctx.kb.prefixes.items():
+            if ctx.unify(prefix, Atom(name)) and ctx.unify(iri, Atom(base)):
+                yield
+            ctx.undo()
+
+    @det("rdf_global_id", 2)
+    def _global_id(ctx: CallContext, short: Term, full: Term) -> bool:
+        if type(short) is Struct and short.name == ":" and len(short.args) == 2:
+            prefix, local = deref(short.args[0]), deref(short.args[1])
+            if type(prefix) is Atom and type(local) is Atom:
+                return ctx.unify(full, Atom(ctx.kb.prefixes.expand(prefix.name, local.name)))
+        if type(short) is Atom:
+            return ctx.unify(full, short)
+        if type(full) is Atom:
+            best = None
+            for name, base in ctx.kb.prefixes.items():
+                if full.name.startswith(base) and (best is None or len(base) > len(best[1])):
+                    best = (name, base)
+            if best is None:
+                return ctx.unify(short, full)
+            local = full.name[len(best[1]) :]
+            return ctx.unify(short, Struct(":", (Atom(best[0]), Atom(local))))
+        raise InstantiationError("Arguments are not sufficiently instantiated (rdf_global_id/2)")
+
+    @det("rdf_is_resource", 1)
+    def _is_resource(ctx: CallContext, t: Term) -> bool:
+        return type(t) is Atom
+
+    @det("rdf_is_bnode", 1)
+    def _is_bnode(ctx: CallContext, t: Term) -> bool:
+        return type(t) is Atom and t.name.startswith("_:")
+
+    @det("rdf_is_literal", 1)
+    def _is_literal(ctx: CallContext, t: Term) -> bool:
+        return is_literal_term(t)
+
+    @det("rdf_literal_value", 2)
+    def _literal_value(ctx: CallContext, lit: Term, value: Term) -> bool:
+        inner = literal_value_term(lit)
+        return inner is not None and ctx.unify(value, inner)
+
+    @nondet("rdf_subject", 1)
+    def _rdf_subject(ctx: CallContext, s: Term) -> Gen:
+        if type(s) is Atom:
+            if ctx.kb.triples(_lookup_node(s), None, None):
+                yield
+            return
+        for node in dict.fromkeys(t[0] for t in ctx.kb.triples(None, None, None)):
+            if ctx.unify(s, from_node(node)):
+                yield
+
+    @nondet("rdf_resource", 1)
+    def _rdf_resource(ctx: CallContext, r: Term) -> Gen:
+        yield from _rdf_subject(ctx, r)
+
+
+def _lookup_node(term: Atom) -> Node:
+    name = term.name
+    return BNode(name[2:]) if name.startswith("_:") else URIRef(name)
+
+
+def _text(term: Term) -> str:
+    if type(term) is Atom:
+        return term.name
+    if type(term) is str:
+        return term
+    if type(term) is Var:
+        raise InstantiationError("Arguments are not sufficiently instantiated")
+    raise InvalidTerm(f"expected an atom, found {term_to_text(term, True)}")
+
+
+def _triple(s: Term, p: Term, o: Term) -> tuple[Node, Node, Node]:
+    subject = _resource(s, "subject")
+    predicate = _resource(p, "predicate")
+    if isinstance(predicate, BNode):
+        raise InvalidTerm("a predicate cannot be a blank node")
+    if type(o) is Var:
+        raise InstantiationError("Arguments are not sufficiently instantiated (object)")
+    obj = to_node(o, strict=True)
+    return (subject, predicate, obj)
+
+
+def _graph(g: Term) -> str:
+    name = _text(g)
+    if name == "user":
+        return "abox"
+    if name not in GRAPH_NAMES:
+        raise InvalidTerm(
+            f"unknown graph {name!r}; expected one of {', '.join(GRAPH_NAMES)}", graph=name
+        )
+    return name
+
+
+def _matching(ctx: CallContext, s: Term, p: Term, o: Term) -> list[tuple[Node, Node, Node]]:
+    """Every triple matching the pattern (variables are wildcards; nothing is bound)."""
+    found: list[tuple[Node, Node, Node]] = []
+    machine = ctx._machine
+    sn, s_open = _pattern_node(s)
+    pn, p_open = _pattern_node(p)
+    on, o_open = _pattern_node(o)
+    if _NO_MATCH in (sn, pn, on):
+        return found
+    for triple in ctx.kb.triples(sn, pn, on):
+        if o_open and type(o) is Struct:
+            if not machine.can_unify(o, from_node(triple[2])):
+                continue
+        found.append(triple)
+    return found

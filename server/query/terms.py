@@ -1,0 +1,218 @@
+"""Prolog terms, represented for speed.
+
+* :class:`Atom` -- interned: ``Atom("foo") is Atom("foo")``, so atoms compare by identity.
+  An IRI is the atom whose name is the full IRI; a blank node is the atom ``'_:' + id``.
+* :class:`Var` -- a mutable binding cell. ``ref`` is ``None`` while unbound; binding sets
+  it to another term (the engine trails it so backtracking can reset it).
+* :class:`Struct` -- a compound term ``name(args...)``; ``args`` is a non-empty tuple.
+* Python ``int`` and ``float`` are Prolog numbers (``bool`` is never a term).
+* Python ``str`` is a Prolog string (SWI-7 ``"double quoted"`` text).
+
+Lists use the traditional functor ``'.'/2`` (not SWI-7's ``'[|]'``) and end in the atom
+``[]`` (:data:`NIL`); ``'.'`` keeps ``=..`` and ``functor/3`` portable and is never an
+operator in the supported syntax, so nothing is ambiguous.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Iterable
+from typing import Union
+
+__all__ = [
+    "EMPTY_CURLY",
+    "FALSE",
+    "LIST_FUNCTOR",
+    "NIL",
+    "TRUE",
+    "Atom",
+    "Struct",
+    "Term",
+    "Var",
+    "deref",
+    "is_callable",
+    "list_to_python",
+    "make_list",
+    "resolve",
+]
+
+
+class Atom:
+    """An interned Prolog atom; identity is equality."""
+
+    __slots__ = ("__weakref__", "name")
+    _table: dict[str, Atom] = {}  # noqa: RUF012 - the intern table is deliberately shared
+    _lock = threading.Lock()
+    name: str
+
+    def __new__(cls, name: str) -> Atom:
+        found = cls._table.get(name)
+        if found is not None:
+            return found
+        # str subclasses (rdflib URIRef) would be stored as keys that compare unequal to
+        # plain str; normalise so every lookup hits the same entry.
+        key = str.__str__(name) if type(name) is not str else name
+        with cls._lock:
+            found = cls._table.get(key)
+            if found is None:
+                found = object.__new__(cls)
+                found.name = key
+                cls._table[key] = found
+            return found
+
+    def __reduce__(self) -> tuple[type[Atom], tuple[str]]:
+        return (Atom, (self.name,))
+
+    def __repr__(self) -> str:
+        return f"Atom({self.name!r})"
+
+    def __str__(self) -> str:
+        return self.name
+
+
+class Var:
+    """A logic variable. ``ref is None`` means unbound; ``name`` is only for reporting."""
+
+    __slots__ = ("name", "ref")
+
+    def __init__(self, name: str = "_") -> None:
+        self.ref: Term | None = None
+        self.name = name
+
+    def __repr__(self) -> str:
+        if self.ref is not None:
+            return f"Var({self.name}={self.ref!r})"
+        return f"Var({self.name})"
+
+
+class Struct:
+    """A compound term. Equality is structural (after dereferencing), for tests and
+    dictionaries of ground terms; the engine itself unifies instead."""
+
+    __slots__ = ("args", "name")
+
+    def __init__(self, name: str, args: tuple[Term, ...]) -> None:
+        self.name = name
+        self.args = args
+
+    def __repr__(self) -> str:
+        return f"Struct({self.name!r}, {self.args!r})"
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Struct):
+            return NotImplemented
+        return _structurally_equal(self, other)
+
+    def __hash__(self) -> int:
+        return hash((self.name, len(self.args)))
+
+    @property
+    def arity(self) -> int:
+        return len(self.args)
+
+
+Term = Union[Atom, Var, Struct, int, float, str]  # noqa: UP007 - a runtime alias
+
+LIST_FUNCTOR = "."
+NIL = Atom("[]")
+EMPTY_CURLY = Atom("{}")
+TRUE = Atom("true")
+FALSE = Atom("false")
+
+
+def deref(term: Term) -> Term:
+    """Follow variable bindings to the representative term."""
+    while type(term) is Var:
+        ref = term.ref
+        if ref is None:
+            return term
+        term = ref
+    return term
+
+
+def _structurally_equal(a: Term, b: Term) -> bool:
+    stack = [(a, b)]
+    while stack:
+        x, y = stack.pop()
+        x = deref(x)
+        y = deref(y)
+        if x is y:
+            continue
+        tx = type(x)
+        if tx is not type(y):
+            return False
+        if tx is Struct:
+            if x.name != y.name or len(x.args) != len(y.args):
+                return False
+            stack.extend(zip(x.args, y.args, strict=True))
+        elif tx is Var or x != y:
+            return False
+    return True
+
+
+def make_list(items: Iterable[Term], tail: Term = NIL) -> Term:
+    """A Prolog list of ``items`` ending in ``tail``."""
+    seq = items if isinstance(items, list | tuple) else list(items)
+    result = tail
+    for item in reversed(seq):
+        result = Struct(LIST_FUNCTOR, (item, result))
+    return result
+
+
+def list_to_python(term: Term) -> list[Term] | None:
+    """The elements of a proper list (dereferenced), or None if ``term`` is not one."""
+    items: list[Term] = []
+    term = deref(term)
+    while True:
+        if term is NIL:
+            return items
+        if type(term) is not Struct or term.name != LIST_FUNCTOR or len(term.args) != 2:
+            return None
+        items.append(deref(term.args[0]))
+        term = deref(term.args[1])
+
+
+def is_callable(term: Term) -> bool:
+    return type(term) is Atom or type(term) is Struct
+
+
+def resolve(term: Term, fresh: dict[Var, Var] | None = None) -> Term:
+    """A copy of ``term`` with every binding substituted.
+
+    Unbound variables are replaced by fresh ones (consistently, through ``fresh``), so
+    the copy stays valid after the engine backtracks. Long lists are copied in a loop
+    over the tail, so they cost no Python stack.
+    """
+    if fresh is None:
+        fresh = {}
+    term = deref(term)
+    t = type(term)
+    if t is Var:
+        copy = fresh.get(term)
+        if copy is None:
+            copy = fresh[term] = Var(term.name)
+        return copy
+    if t is not Struct:
+        return term
+    # Walk down the last argument iteratively; recurse only into the others.
+    cells: list[tuple[str, list[Term]]] = []
+    while True:
+        args = term.args
+        last = len(args) - 1
+        new_args = [resolve(a, fresh) for a in args[:last]]
+        cells.append((term.name, new_args))
+        nxt = deref(args[last])
+        if type(nxt) is Struct:
+            term = nxt
+            continue
+        if type(nxt) is Var:
+            copy = fresh.get(nxt)
+            if copy is None:
+                copy = fresh[nxt] = Var(nxt.name)
+            nxt = copy
+        break
+    result: Term = nxt
+    for name, new_args in reversed(cells):
+        new_args.append(result)
+        result = Struct(name, tuple(new_args))
+    return result

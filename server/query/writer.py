@@ -1,0 +1,234 @@
+"""Terms to text, operator-aware (``write/1``, ``writeq/1``, ``format ~w ~q``, messages).
+
+Output follows SWI-Prolog's conventions closely enough to read back with the parser:
+operators are written infix/prefix with the parentheses their priorities need,
+alphabetic operators get spaces, ``-(1)`` is written ``- 1`` so that it does not read
+back as the number -1, and ``quoted=True`` quotes atoms and strings that need it.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+from artprof_server.query.terms import LIST_FUNCTOR, NIL, Atom, Struct, Term, Var, deref
+
+__all__ = ["INFIX_OPS", "PREFIX_OPS", "format_atom", "term_to_text"]
+
+# name -> (priority, left max, right max)
+INFIX_OPS: dict[str, tuple[int, int, int]] = {}
+PREFIX_OPS: dict[str, tuple[int, int]] = {}
+
+
+def _infix(priority: int, kind: str, *names: str) -> None:
+    left = priority - 1 if kind[0] == "x" else priority
+    right = priority - 1 if kind[2] == "x" else priority
+    for name in names:
+        INFIX_OPS[name] = (priority, left, right)
+
+
+def _prefix(priority: int, kind: str, *names: str) -> None:
+    arg = priority - 1 if kind == "fx" else priority
+    for name in names:
+        PREFIX_OPS[name] = (priority, arg)
+
+
+_infix(1200, "xfx", ":-", "-->")
+_infix(1100, "xfy", ";", "|")
+_infix(1050, "xfy", "->", "*->")
+_infix(1000, "xfy", ",")
+_infix(
+    700, "xfx", "=", "\\=", "==", "\\==", "@<", "@>", "@=<", "@>=", "=..", "is",
+    "=:=", "=\\=", "<", ">", "=<", ">=", ">:<", ":<",
+)  # fmt: skip
+_infix(500, "yfx", "+", "-", "/\\", "\\/", "xor")
+_infix(400, "yfx", "*", "/", "//", "mod", "rem", "<<", ">>", "div", "rdiv", "divmod")
+_infix(200, "xfx", "**")
+_infix(200, "xfy", "^", ":")
+_prefix(1200, "fx", ":-", "?-")
+_prefix(1150, "fx", "dynamic", "discontiguous", "multifile", "initialization", "table")
+_prefix(900, "fy", "\\+")
+_prefix(200, "fy", "-", "+", "\\")
+
+_PLAIN_ATOM = re.compile(r"^[a-z][A-Za-z0-9_]*$")
+_SYMBOL_ATOM = re.compile(r"^[+\-*/\\^<>=~:.?@#&$]+$")
+_SOLO = {"[]", "!", ";", "{}", ","}
+_ALPHA_OP = re.compile(r"^[a-z]")
+
+
+def format_atom(name: str, quoted: bool) -> str:
+    """An atom's text; quoted (with escapes) when ``quoted`` and it needs quotes."""
+    if not quoted:
+        return name
+    if _PLAIN_ATOM.match(name) or (_SYMBOL_ATOM.match(name) and name != ".") or name in _SOLO:
+        if name == ",":
+            return "','"
+        return name
+    return "'" + _escape(name, "'") + "'"
+
+
+def _escape(text: str, quote: str) -> str:
+    out = []
+    for ch in text:
+        if ch == "\\":
+            out.append("\\\\")
+        elif ch == quote:
+            out.append("\\" + quote)
+        elif ch == "\n":
+            out.append("\\n")
+        elif ch == "\t":
+            out.append("\\t")
+        elif ord(ch) < 32:
+            out.append(f"\\x{ord(ch):x}\\")
+        else:
+            out.append(ch)
+    return "".join(out)
+
+
+def format_float(value: float) -> str:
+    if math.isnan(value):
+        return "nan"
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    text = repr(value)
+    if "e" in text and "." not in text.split("e")[0]:
+        mantissa, exponent = text.split("e")
+        text = f"{mantissa}.0e{exponent}"
+    return text
+
+
+def term_to_text(term: Term, quoted: bool = False, max_depth: int = 0) -> str:
+    """Write ``term`` as text. ``max_depth`` > 0 abbreviates deep or long terms with
+    ``...`` (for messages)."""
+    out: list[str] = []
+    try:
+        _write(term, quoted, 1200, out, max_depth, 0)
+    except RecursionError:
+        out.append("...")
+    return "".join(out)
+
+
+def _write(
+    term: Term, quoted: bool, priority: int, out: list[str], max_depth: int, depth: int
+) -> None:
+    term = deref(term)
+    t = type(term)
+    if max_depth and depth > max_depth:
+        out.append("...")
+        return
+    if t is Atom:
+        name = term.name
+        text = format_atom(name, quoted)
+        if (name in INFIX_OPS or name in PREFIX_OPS) and priority < 1200:
+            op_priority = max(INFIX_OPS.get(name, (0,))[0], PREFIX_OPS.get(name, (0,))[0])
+            if op_priority > priority:
+                text = f"({text})"
+        out.append(text)
+        return
+    if t is int:
+        out.append(str(term))
+        return
+    if t is float:
+        out.append(format_float(term))
+        return
+    if t is str:
+        out.append('"' + _escape(term, '"') + '"' if quoted else term)
+        return
+    if t is Var:
+        out.append(_var_name(term))
+        return
+    if t is not Struct:
+        out.append(repr(term))
+        return
+    name = term.name
+    args = term.args
+    if name == LIST_FUNCTOR and len(args) == 2:
+        _write_list(term, quoted, out, max_depth, depth)
+        return
+    if name == "{}" and len(args) == 1:
+        out.append("{")
+        _write(args[0], quoted, 1200, out, max_depth, depth + 1)
+        out.append("}")
+        return
+    if len(args) == 2 and name in INFIX_OPS:
+        op_priority, left, right = INFIX_OPS[name]
+        open_paren = op_priority > priority
+        if open_paren:
+            out.append("(")
+        _write(args[0], quoted, left, out, max_depth, depth + 1)
+        if name == ",":
+            out.append(",")
+        elif _ALPHA_OP.match(name) or name in ("->", ":-", "*->", "-->"):
+            out.append(f" {format_atom(name, quoted)} ")
+        else:
+            op_text = format_atom(name, quoted)
+            # keep ``1- -1`` and ``a- (-)`` readable
+            nxt = deref(args[1])
+            if (type(nxt) in (int, float) and nxt < 0) or (
+                type(nxt) is Atom and _SYMBOL_ATOM.match(nxt.name)
+            ) or (type(nxt) is Struct and nxt.name in PREFIX_OPS and len(nxt.args) == 1):
+                op_text += " "
+            out.append(op_text)
+        _write(args[1], quoted, right, out, max_depth, depth + 1)
+        if open_paren:
+            out.append(")")
+        return
+    if (len(args) == 1 and name in PREFIX_OPS and name not in ("-", "+")) or (
+        len(args) == 1 and name in ("-", "+")
+    ):
+        op_priority, arg_max = PREFIX_OPS[name]
+        open_paren = op_priority > priority
+        if open_paren:
+            out.append("(")
+        out.append(format_atom(name, quoted))
+        arg = deref(args[0])
+        if (
+            type(arg) in (int, float)
+            or _ALPHA_OP.match(name)
+            or (type(arg) is Atom and (arg.name in INFIX_OPS or arg.name in PREFIX_OPS))
+            or (type(arg) is Struct and (arg.name in PREFIX_OPS or arg.name in INFIX_OPS))
+        ):
+            out.append(" ")
+        _write(arg, quoted, arg_max, out, max_depth, depth + 1)
+        if open_paren:
+            out.append(")")
+        return
+    out.append(format_atom(name, quoted))
+    out.append("(")
+    for i, arg in enumerate(args):
+        if i:
+            out.append(",")
+        _write(arg, quoted, 999, out, max_depth, depth + 1)
+    out.append(")")
+
+
+def _write_list(term: Struct, quoted: bool, out: list[str], max_depth: int, depth: int) -> None:
+    out.append("[")
+    first = True
+    count = 0
+    cur: Term = term
+    while True:
+        cur = deref(cur)
+        if type(cur) is Struct and cur.name == LIST_FUNCTOR and len(cur.args) == 2:
+            if not first:
+                out.append(",")
+            if max_depth and count >= max_depth * 4:
+                out.append("...")
+                break
+            _write(cur.args[0], quoted, 999, out, max_depth, depth + 1)
+            first = False
+            count += 1
+            cur = cur.args[1]
+            continue
+        if cur is not NIL:
+            out.append("|")
+            _write(cur, quoted, 999, out, max_depth, depth + 1)
+        break
+    out.append("]")
+
+
+def _var_name(var: Var) -> str:
+    name = var.name
+    if name.startswith("_G"):
+        return name
+    return f"_G{id(var) % 100000}"
