@@ -1,0 +1,152 @@
+"""Perception over HTTP: detections in (one request or a WebSocket stream), and the
+registry of synchronous perception services behind ``comp_object_detect/2``.
+
+Ingest runs in the thread pool: it takes the knowledge base's write lock, and the event
+loop must keep serving other requests meanwhile.
+"""
+
+from __future__ import annotations
+
+import json
+import secrets
+from typing import Any
+
+from artprof_server.api.deps import ServicesDep
+from artprof_server.api.schemas.common import error_responses
+from artprof_server.api.schemas.perception import (
+    DetectedObject,
+    IngestResponse,
+    ServiceIn,
+    ServiceList,
+    ServiceOut,
+    ServiceRemoved,
+)
+from artprof_server.errors import ArtprofError
+from artprof_server.perception import Detection3DArray, IngestResult, Perception, parse_message
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect, status
+from starlette.concurrency import run_in_threadpool
+
+router = APIRouter(tags=["perception"])
+
+# WebSocket close code for a refused bearer token (the 4000-4999 range is ours).
+WS_UNAUTHORIZED = 4401
+
+
+def _response(result: IngestResult) -> IngestResponse:
+    return IngestResponse(
+        objects=[DetectedObject.model_validate(o.as_dict()) for o in result.objects],
+        perceptions=result.perceptions,
+    )
+
+
+def _perception(services: Any) -> Perception:
+    return services.perception
+
+
+@router.post(
+    "/detections",
+    operation_id="postDetections",
+    response_model=IngestResponse,
+    responses=error_responses(400, 422),
+)
+async def post_detections(message: Detection3DArray, services: ServicesDep) -> IngestResponse:
+    """Ingest one ``vision_msgs/Detection3DArray`` (ROS 2, as JSON): each detection becomes
+    a sighting (``artprof:Perception``) of a new or a known object. The message is applied
+    whole or not at all; a 422 names the detection index and the field
+    (``body.detections.2.bbox.size.x``)."""
+    result = await run_in_threadpool(_perception(services).ingest, message)
+    return _response(result)
+
+
+def _token_ok(websocket: WebSocket) -> bool:
+    """The bearer-token check of the HTTP routes, for a WebSocket: ``Authorization:
+    Bearer <token>`` or, for clients that cannot set headers, ``?token=<token>``."""
+    token = websocket.app.state.services.settings.api_token
+    if token is None:
+        return True
+    header = websocket.headers.get("authorization", "")
+    given = header[7:] if header.lower().startswith("bearer ") else ""
+    given = given or websocket.query_params.get("token", "")
+    return secrets.compare_digest(given.encode(), token.get_secret_value().encode())
+
+
+@router.websocket("/detections/stream")
+async def detections_stream(websocket: WebSocket) -> None:
+    """Each text (or binary) frame is one Detection3DArray JSON, answered by one frame:
+    ``{"seq": n, "ok": true, "objects": [...], "perceptions": k}``, or for a bad message
+    ``{"seq": n, "ok": false, "error": code, "message": text, "details": {...}}`` — the
+    connection stays open. ``seq`` counts the frames received on the connection from 1."""
+    if not _token_ok(websocket):
+        await websocket.close(code=WS_UNAUTHORIZED, reason="missing or wrong bearer token")
+        return
+    await websocket.accept()
+    perception = _perception(websocket.app.state.services)
+    seq = 0
+    try:
+        while True:
+            frame = await websocket.receive()
+            if frame["type"] == "websocket.disconnect":
+                return
+            data = frame.get("text")
+            if data is None:
+                data = frame.get("bytes") or b""
+            seq += 1
+            reply: dict[str, Any]
+            try:
+                message = parse_message(data)
+                result = await run_in_threadpool(perception.ingest, message)
+            except ArtprofError as exc:  # InvalidDetectionMessage included
+                reply = {
+                    "seq": seq,
+                    "ok": False,
+                    "error": exc.code,
+                    "message": exc.message,
+                    "details": exc.details,
+                }
+            else:
+                body = _response(result).model_dump(mode="json", by_alias=True)
+                reply = {"seq": seq, "ok": True, **body}
+            await websocket.send_text(json.dumps(reply))
+    except WebSocketDisconnect:
+        return
+
+
+@router.post(
+    "/perception/services",
+    operation_id="registerPerceptionService",
+    status_code=status.HTTP_201_CREATED,
+    response_model=ServiceOut,
+    responses=error_responses(400, 422),
+)
+def register_perception_service(body: ServiceIn, services: ServicesDep) -> ServiceOut:
+    """Register a synchronous perception service for ``comp_object_detect/2``: a URL
+    answering ``GET`` (or ``POST`` with ``{}``) with a Detection3DArray JSON."""
+    service = _perception(services).services.register(body.name, body.url, body.method)
+    return ServiceOut(name=service.name, url=service.url, method=service.method)
+
+
+@router.get(
+    "/perception/services",
+    operation_id="listPerceptionServices",
+    response_model=ServiceList,
+)
+def list_perception_services(services: ServicesDep) -> ServiceList:
+    """The registered perception services, by name."""
+    return ServiceList(
+        services=[
+            ServiceOut(name=s.name, url=s.url, method=s.method)
+            for s in _perception(services).services.list()
+        ]
+    )
+
+
+@router.delete(
+    "/perception/services/{name}",
+    operation_id="removePerceptionService",
+    response_model=ServiceRemoved,
+    responses=error_responses(404),
+)
+def remove_perception_service(name: str, services: ServicesDep) -> ServiceRemoved:
+    """Remove a perception service (404 when none has that name)."""
+    _perception(services).services.remove(name)
+    return ServiceRemoved(removed=name)
