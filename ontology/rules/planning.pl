@@ -1,0 +1,204 @@
+% Dynamic task planning (paper §5): preconditions, pre-action candidates (Algorithm 1's
+% getPreActionsList) and effects of actions, as knowledge.
+%
+% Everything is keyed by ACTION CLASS and inherited along rdfs:subClassOf: an action
+% individual A of class C has the preconditions and effects of C and of every superclass
+% of C (OpeningAFridge ⊑ OpeningAContainer gets the container clauses). A new action or
+% container class needs no code, only knowledge and, if it differs, new clauses.
+%
+% EXTENSION POINTS (add clauses with POST /rules; clauses from several sources add up):
+%
+%   precondition(+ActionClass, +Action, -Condition)
+%       Condition must hold before Action can execute. Clause order is the order in
+%       which the preconditions of one class are checked.
+%   satisfied(+Condition)
+%       How a condition is checked (define it for a new kind of condition).
+%   pre_action_candidate(+Action, +Condition, -Sequence, -Reason)
+%       A sequence of actions that may make Condition hold: a list of
+%       action(ActionClass, Object) or action(ActionClass, Object, Location);
+%       Reason is any term saying which rule or prior proposed it. Solutions are tried
+%       in the order they come.
+%   effect(+ActionClass, +Action, -Effect)
+%       What a succeeded Action changes: add(S, P, O) or del(S, P, O) (an unbound
+%       argument of del matches anything). Robot-reported facts win over effects.
+%
+% USED BY THE PLANNER:
+%
+%   unmet_precondition(+Action, -Condition)   the first precondition that does not hold
+%   action_effect(+Action, -Effect)           every effect of a succeeded Action
+%   resolve_object(+ClassOrIndividual, -Individual)
+%       the individual a role names: an individual itself; for a class, the instance
+%       the robot holds, else the nearest perceived instance.
+%
+% CONDITIONS DEFINED HERE:
+%
+%   perceived(X)     X (or, X a class, some instance of it) has a latestDetection
+%   within_reach(X)  planar distance robot–X ≤ the robot's armReach (X a class: its
+%                    nearest perceived instance)
+%   gripper_free     the robot holds nothing
+%   held(X)          the robot holds X (X a class: an instance of it)
+%   closed(X)        X is not isOpen true
+%   known(X)         X has a position: a latest detection, or its own positionX/Y
+%
+% The robot is the individual of class artprof:Robot (or a subclass); its pose is
+% artprof:positionX/Y, its reach artprof:armReach (metres), its load artprof:holds.
+
+% ---------------------------------------------------------------- preconditions
+
+precondition(artprof:'PickingUpAnObject', A, perceived(O)) :- action_object(A, O).
+precondition(artprof:'PickingUpAnObject', A, within_reach(O)) :- action_object(A, O).
+precondition(artprof:'PickingUpAnObject', _, gripper_free).
+
+precondition(artprof:'PuttingDownAnObject', A, held(O)) :- action_object(A, O).
+precondition(artprof:'PuttingDownAnObject', A, known(L)) :- action_location(A, L).
+precondition(artprof:'PuttingDownAnObject', A, within_reach(L)) :- action_location(A, L).
+
+precondition(artprof:'OpeningAContainer', A, known(C)) :- action_object(A, C).
+precondition(artprof:'OpeningAContainer', A, closed(C)) :- action_object(A, C).
+precondition(artprof:'OpeningAContainer', A, within_reach(C)) :- action_object(A, C).
+
+precondition(artprof:'NavigatingTo', A, known(O)) :- action_object(A, O).
+
+% ------------------------------------------------------- pre-action candidates
+
+% Out of reach: drive next to it.
+pre_action_candidate(_, within_reach(X), [action(artprof:'NavigatingTo', O)],
+                     navigate_next_to(O)) :-
+    resolve_object(X, O),
+    object_position(O, _, _).
+
+% Not seen: open the known, still closed containers where the containment priors say
+% such objects may be — by prior rank, then nearest container first.
+pre_action_candidate(_, perceived(C), [action(Open, K)],
+                     containment_prior(P, ObjectClass, ContainerClass, Rank)) :-
+    is_class(C),
+    findall(k(Rank0, D)-c(P0, OC0, KC0, K0, Open0),
+            ( prior_for(C, P0, OC0, KC0, Rank0),
+              rdfs_individual_of(K0, KC0),
+              \+ is_open(K0),
+              opening_action(K0, Open0),
+              container_distance(K0, D) ),
+            Keyed),
+    keysort(Keyed, Sorted),
+    member(k(Rank, _)-c(P, ObjectClass, ContainerClass, K, Open), Sorted).
+
+% A location (or target) that is not known is looked for the same way.
+pre_action_candidate(A, known(C), Seq, Reason) :-
+    is_class(C),
+    pre_action_candidate(A, perceived(C), Seq, Reason).
+
+% -------------------------------------------------------------------- effects
+
+effect(artprof:'PickingUpAnObject', A, del(R, artprof:holds, _)) :- planning_robot(R), action_object(A, _).
+effect(artprof:'PickingUpAnObject', A, add(R, artprof:holds, O)) :- planning_robot(R), action_object(A, O).
+effect(artprof:'PickingUpAnObject', A, del(O, artprof:on, _)) :- action_object(A, O).
+effect(artprof:'PickingUpAnObject', A, del(O, artprof:in, _)) :- action_object(A, O).
+
+effect(artprof:'PuttingDownAnObject', A, del(R, artprof:holds, O)) :- planning_robot(R), action_object(A, O).
+effect(artprof:'PuttingDownAnObject', A, add(O, artprof:on, L)) :- action_object(A, O), action_location(A, L).
+
+effect(artprof:'OpeningAContainer', A, del(C, artprof:isOpen, _)) :- action_object(A, C).
+effect(artprof:'OpeningAContainer', A, add(C, artprof:isOpen, literal(type(xsd:boolean, true)))) :-
+    action_object(A, C).
+
+% ------------------------------------------------------------------- planner API
+
+unmet_precondition(A, Cond) :-
+    action_precondition(A, Cond),
+    \+ satisfied(Cond),
+    !.
+
+action_precondition(A, Cond) :-
+    rdf(A, rdf:type, T),
+    rdfs_subclass_of(T, C),
+    precondition(C, A, Cond).
+
+action_effect(A, Effect) :-
+    rdf(A, rdf:type, T),
+    rdfs_subclass_of(T, C),
+    effect(C, A, Effect).
+
+resolve_object(X, O) :-
+    is_class(X), !,
+    (   held_instance(X, O0) -> O = O0
+    ;   nearest_perceived(X, O)
+    ).
+resolve_object(X, X).
+
+% ------------------------------------------------------------------ conditions
+
+satisfied(perceived(X)) :- is_class(X), !, perceived_instance(X, _), !.
+satisfied(perceived(X)) :- rdf(X, artprof:latestDetection, _), !.
+satisfied(within_reach(X)) :-
+    resolve_object(X, O),
+    planning_robot(R),
+    rdf(R, artprof:armReach, literal(type(_, Reach))),
+    robot_distance(O, D),
+    D =< Reach, !.
+satisfied(gripper_free) :- planning_robot(R), \+ rdf(R, artprof:holds, _).
+satisfied(held(X)) :-
+    planning_robot(R),
+    rdf(R, artprof:holds, O),
+    (   is_class(X) -> rdfs_individual_of(O, X) ; O == X ), !.
+satisfied(closed(X)) :- resolve_object(X, O), \+ is_open(O).
+satisfied(known(X)) :- resolve_object(X, O), object_position(O, _, _), !.
+
+% ------------------------------------------------------------------- helpers
+
+action_object(A, O) :- rdf(A, artprof:objectActedOn, O), !.
+action_location(A, L) :- rdf(A, artprof:toLocation, L), !.
+
+planning_robot(R) :- rdfs_individual_of(R, artprof:'Robot'), !.
+
+is_class(X) :- rdf(X, rdf:type, owl:'Class'), !.
+is_class(X) :- rdf(X, rdf:type, rdfs:'Class'), !.
+
+is_open(K) :- rdf(K, artprof:isOpen, literal(type(_, true))).
+
+perceived_instance(C, O) :-
+    rdfs_individual_of(O, C),
+    rdf(O, artprof:latestDetection, _).
+
+held_instance(C, O) :-
+    planning_robot(R),
+    rdf(R, artprof:holds, O),
+    rdfs_individual_of(O, C), !.
+
+nearest_perceived(C, O) :-
+    findall(D-X, (perceived_instance(C, X), robot_distance(X, D)), Pairs),
+    keysort(Pairs, [_-O|_]).
+
+% object_position(+X, -PX, -PY): where X is: its latest detection, else its own
+% positionX/Y (a mapped location, or the robot).
+object_position(X, PX, PY) :-
+    rdf(X, artprof:latestDetection, P), !,
+    rdf(P, artprof:positionX, literal(type(_, PX))),
+    rdf(P, artprof:positionY, literal(type(_, PY))).
+object_position(X, PX, PY) :-
+    rdf(X, artprof:positionX, literal(type(_, PX))),
+    rdf(X, artprof:positionY, literal(type(_, PY))).
+
+robot_distance(X, D) :-
+    planning_robot(R),
+    object_position(R, RX, RY),
+    object_position(X, PX, PY),
+    D is sqrt((PX - RX) ** 2 + (PY - RY) ** 2).
+
+container_distance(K, D) :- robot_distance(K, D), !.
+container_distance(_, inf).
+
+% prior_for(+Class, -Prior, -ObjectClass, -ContainerClass, -Rank): the containment
+% priors that apply to Class (their object class is Class or a superclass of it).
+prior_for(C, P, OC, KC, Rank) :-
+    rdf(P, rdf:type, artprof:'ContainmentPrior'),
+    rdf(P, artprof:priorObjectClass, OC),
+    rdfs_subclass_of(C, OC),
+    rdf(P, artprof:priorContainerClass, KC),
+    (   rdf(P, artprof:priorRank, literal(type(_, Rank))) -> true ; Rank = 1000 ).
+
+% opening_action(+Container, -ActionClass): the openingAction of the container's
+% class or of its nearest superclass that has one.
+opening_action(K, Open) :-
+    rdf(K, rdf:type, T),
+    rdfs_subclass_of(T, S),
+    rdf(S, artprof:openingAction, Open), !.

@@ -1,0 +1,117 @@
+"""Dynamic task planning over HTTP: the robot asks for its next action and reports the
+result (paper §5). The planner is ``services.planner`` (or ``services.extras["planner"]``).
+
+Decisions run in the thread pool: they query the rules and write the knowledge base.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from artprof_server.api.deps import ServicesDep
+from artprof_server.api.schemas.common import error_responses
+from artprof_server.api.schemas.plans import (
+    CreatePlan,
+    NextAction,
+    PlanCreated,
+    PlanDeleted,
+    PlanDetail,
+    PlanList,
+    ReportResult,
+)
+from artprof_server.errors import NotFound
+from artprof_server.services import Services
+from fastapi import APIRouter, Path, status
+from starlette.concurrency import run_in_threadpool
+
+router = APIRouter(tags=["plans"])
+
+PlanId = Path(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_-]+$")
+
+
+def planner_of(services: Services) -> Any:
+    found = getattr(services, "planner", None) or services.extras.get("planner")
+    if found is None:
+        raise NotFound("task planning is not enabled on this server")
+    return found
+
+
+@router.post(
+    "/plans",
+    operation_id="createPlan",
+    status_code=status.HTTP_201_CREATED,
+    response_model=PlanCreated,
+    responses=error_responses(400, 404, 422),
+)
+async def create_plan(body: CreatePlan, services: ServicesDep) -> PlanCreated:
+    """Instantiate a task class as temporary knowledge and decide its first step."""
+    planner = planner_of(services)
+    created = await run_in_threadpool(
+        lambda: planner.create(
+            body.task,
+            obj=body.object,
+            location=body.location,
+            maxlen=body.maxlen,
+            retries=body.retries,
+        )
+    )
+    return PlanCreated.model_validate(created)
+
+
+@router.get("/plans", operation_id="listPlans", response_model=PlanList)
+def list_plans(services: ServicesDep) -> PlanList:
+    return PlanList.model_validate({"plans": planner_of(services).list()})
+
+
+@router.get(
+    "/plans/{plan_id}",
+    operation_id="getPlan",
+    response_model=PlanDetail,
+    responses=error_responses(404),
+)
+def get_plan(services: ServicesDep, plan_id: str = PlanId) -> PlanDetail:
+    """The plan with every executed step, its outcome and reason."""
+    return PlanDetail.model_validate(planner_of(services).get(plan_id))
+
+
+@router.get(
+    "/plans/{plan_id}/next",
+    operation_id="nextAction",
+    response_model=NextAction,
+    response_model_exclude_none=True,
+    responses=error_responses(404),
+)
+def next_action(services: ServicesDep, plan_id: str = PlanId) -> NextAction:
+    """The step to execute now (the same one until its result is reported), or done."""
+    return NextAction.model_validate(planner_of(services).next(plan_id))
+
+
+@router.post(
+    "/plans/{plan_id}/actions/{step}/result",
+    operation_id="reportResult",
+    response_model=NextAction,
+    response_model_exclude_none=True,
+    responses=error_responses(400, 404, 409, 422),
+)
+async def report_result(
+    body: ReportResult, services: ServicesDep, step: int, plan_id: str = PlanId
+) -> NextAction:
+    """Report the outcome of step ``step`` (with what the robot sees and knows now);
+    returns the next step. 409 when ``step`` is not the current one."""
+    planner = planner_of(services)
+    facts = [t.model_dump() for t in body.facts] if body.facts else None
+    state = await run_in_threadpool(
+        lambda: planner.report(plan_id, step, body.status, detections=body.detections, facts=facts)
+    )
+    return NextAction.model_validate(state)
+
+
+@router.delete(
+    "/plans/{plan_id}",
+    operation_id="deletePlan",
+    response_model=PlanDeleted,
+    responses=error_responses(404),
+)
+def delete_plan(services: ServicesDep, plan_id: str = PlanId) -> PlanDeleted:
+    """Forget the plan and remove its temporary knowledge."""
+    return PlanDeleted.model_validate(planner_of(services).delete(plan_id))

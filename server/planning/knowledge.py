@@ -1,0 +1,336 @@
+"""The knowledge side of planning: Algorithm 1's :class:`~.algorithm.Domain` over the
+knowledge base and the rules of ``ontology/rules/planning.pl``.
+
+Everything action-specific is knowledge; this module only asks the rules:
+
+=====================================  ==============================================
+Domain method                          rule it asks (planning.pl)
+=====================================  ==============================================
+``unmet(a)``                           ``unmet_precondition(A, Cond)`` (first solution)
+``pre_actions(a, cond)``               ``pre_action_candidate(A, Cond, Seq, Reason)``
+                                       (every solution, in order; ``Seq`` a list of
+                                       ``action(Class, Object)`` or
+                                       ``action(Class, Object, Location)``)
+effects of a succeeded action          ``action_effect(A, Effect)``, Effect one of
+                                       ``add(S, P, O)`` / ``del(S, P, O)`` (unbound =
+                                       any)
+a class role at issue time             ``resolve_object(ClassOrIndividual, Individual)``
+=====================================  ==============================================
+
+Goals are built as terms (no parsing per call). Plan actions are individuals in the
+``plans`` graph, so the rules read their roles with plain ``rdf/3``.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from artprof_server.errors import ArtprofError, InvalidInput
+from artprof_server.kb import Batch, KnowledgeBase
+from artprof_server.namespaces import ARTPROF
+from artprof_server.planning.algorithm import Candidate, Condition
+from artprof_server.planning.tasks import PLAN_NS, ROLES
+from artprof_server.query import rdf_terms, terms
+from rdflib import OWL, RDF, RDFS, Literal, URIRef
+from rdflib.term import Node
+
+if TYPE_CHECKING:
+    from artprof_server.query import Engine
+
+
+@dataclass(eq=False)
+class PlanAction:
+    """One action of a plan (identity-hashed: two NavigatingTo(plate) are two actions).
+
+    ``iri`` is None until the action is materialised in the plans graph (depth-0
+    actions at plan creation; pre-actions when their candidate is entered)."""
+
+    cls: URIRef
+    roles: dict[URIRef, Node] = field(default_factory=dict)
+    depth: int = 0
+    iri: URIRef | None = None
+    parent: PlanAction | None = None
+    reason: str = ""
+    status: str = "pending"  # pending, issued, succeeded, failed
+    attempts: int = 0
+
+    @property
+    def obj(self) -> Node | None:
+        return self.roles.get(ARTPROF.objectActedOn)
+
+    @property
+    def location(self) -> Node | None:
+        return self.roles.get(ARTPROF.toLocation)
+
+
+def local_name(node: object) -> str:
+    text = str(node)
+    cut = max(text.rfind("#"), text.rfind("/"))
+    return text[cut + 1 :] if cut >= 0 else text
+
+
+class Rules:
+    """Calls into the query engine with terms (the planner's only way to the rules)."""
+
+    def __init__(self, engine: Engine, kb: KnowledgeBase) -> None:
+        self.engine = engine
+        self.kb = kb
+
+    def solve(self, name: str, *args: object, limit: int | None = None) -> list[list[object]]:
+        """Solutions of ``name(args...)``; an argument None is an output variable. Each
+        solution lists the output values (resolved terms) in argument order."""
+        goal_args = []
+        outputs = []
+        for arg in args:
+            if arg is None:
+                var = terms.Var("_")
+                goal_args.append(var)
+                outputs.append(var)
+            else:
+                goal_args.append(self.to_term(arg))
+        goal = terms.Struct(name, tuple(goal_args))
+        found: list[list[object]] = []
+        with self.engine.query(goal) as query:
+            while limit is None or len(found) < limit:
+                if query.next_solution() is None:
+                    break
+                found.append([terms.resolve(v) for v in outputs])
+        return found
+
+    def first(self, name: str, *args: object) -> list[object] | None:
+        found = self.solve(name, *args, limit=1)
+        return found[0] if found else None
+
+    def to_term(self, value: object) -> object:
+        if isinstance(value, Node):
+            return rdf_terms.from_node(value)
+        if isinstance(value, str):
+            return terms.Atom(value)
+        return value
+
+    def to_node(self, term: object) -> Node | None:
+        """A term to an rdflib node; None for an unbound variable (a wildcard)."""
+        term = terms.deref(term)
+        if type(term) is terms.Var:
+            return None
+        return rdf_terms.to_node(term, strict=False)
+
+
+class Show:
+    """Short readable names: prefix:local for vocabulary, the local name for plan
+    actions and perceived objects, Prolog-ish text for condition terms."""
+
+    def __init__(self, kb: KnowledgeBase) -> None:
+        self.kb = kb
+
+    def iri(self, node: object) -> str:
+        text = str(node)
+        if text.startswith("http://artprof.org/kb/"):
+            return local_name(text)
+        best = ""
+        best_prefix = ""
+        for prefix, namespace in self.kb.prefixes.items():
+            if text.startswith(namespace) and len(namespace) > len(best):
+                best, best_prefix = namespace, prefix
+        if best and text[len(best) :].replace("_", "a").isalnum():
+            return f"{best_prefix}:{text[len(best) :]}"
+        return text
+
+    def term(self, term: object) -> str:
+        term = terms.deref(term)
+        t = type(term)
+        if t is terms.Atom:
+            return self.iri(term.name) if ":" in term.name else term.name
+        if t is terms.Var:
+            return "_"
+        if t is terms.Struct:
+            items = terms.list_to_python(term)
+            if items is not None and term.name == terms.LIST_FUNCTOR:
+                return "[" + ", ".join(self.term(i) for i in items) + "]"
+            if term.name == "literal" and len(term.args) == 1:
+                inner = terms.deref(term.args[0])
+                if type(inner) is terms.Struct and inner.name == "type" and len(inner.args) == 2:
+                    return self.term(inner.args[1])
+                return self.term(inner)
+            return f"{term.name}({', '.join(self.term(a) for a in term.args)})"
+        if isinstance(term, str):
+            return repr(term)
+        return str(term)
+
+    def action(self, action: PlanAction) -> str:
+        name = local_name(action.iri) if action.iri is not None else local_name(action.cls)
+        args = [self.iri(v) for v in (action.obj, action.location) if v is not None]
+        return f"{name}({', '.join(args)})"
+
+
+class KnowledgeDomain:
+    """Algorithm 1's Domain for one plan (its own action instances and status)."""
+
+    def __init__(
+        self, kb: KnowledgeBase, rules: Rules, plan_id: str, counters: Iterator[int] | None = None
+    ) -> None:
+        self.kb = kb
+        self.rules = rules
+        self.show = Show(kb)
+        self.plan_id = plan_id
+        self.namespace = f"{PLAN_NS}{plan_id}/"
+        self.actions: list[PlanAction] = []
+        self._numbers: dict[str, itertools.count[int]] = {}
+        self.subjects: set[URIRef] = set()
+
+    # ------------------------------------------------------------ Domain
+
+    def unmet(self, action: PlanAction) -> Condition | None:
+        found = self.rules.first("unmet_precondition", action.iri, None)
+        if found is None:
+            return None
+        (term,) = found
+        return Condition(self.show.term(term), term)
+
+    def pre_actions(self, action: PlanAction, unmet: Condition) -> Iterable[Candidate[PlanAction]]:
+        seen: set[tuple[object, ...]] = set()
+        for seq_term, reason_term in self.rules.solve(
+            "pre_action_candidate", action.iri, unmet.term, None, None
+        ):
+            actions = self._sequence(seq_term, action)
+            key = tuple((a.cls, tuple(sorted(a.roles.items()))) for a in actions)
+            if not actions or key in seen:
+                continue
+            seen.add(key)
+            yield Candidate(tuple(actions), self.show.term(reason_term))
+
+    def achieved(self, action: PlanAction) -> bool:
+        return action.status == "succeeded"
+
+    def enter(self, candidate: Candidate[PlanAction], depth: int, parent: PlanAction) -> None:
+        with self.kb.transaction("plans") as batch:
+            for action in candidate.actions:
+                if action.iri is None:
+                    action.depth = depth
+                    action.parent = parent
+                    action.reason = f"pre-action for {self.show.action(parent)}: {candidate.reason}"
+                    self.materialise(action, batch)
+
+    def describe(self, action: PlanAction) -> str:
+        return self.show.action(action)
+
+    # ----------------------------------------------------------- helpers
+
+    def new_action(self, cls: URIRef, roles: dict[URIRef, Node], depth: int = 0) -> PlanAction:
+        return PlanAction(cls=cls, roles=dict(roles), depth=depth)
+
+    def mint(self, cls: Node) -> URIRef:
+        name = local_name(cls)
+        counter = self._numbers.setdefault(name, itertools.count(1))
+        return URIRef(f"{self.namespace}{name}_{next(counter):03d}")
+
+    def materialise(self, action: PlanAction, batch: Batch) -> URIRef:
+        """Give the action an IRI and write it (type, roles, bookkeeping) into ``batch``
+        (a plans-graph batch)."""
+        action.iri = self.mint(action.cls)
+        self.actions.append(action)
+        self.subjects.add(action.iri)
+        batch.add(action.iri, RDF.type, action.cls)
+        for prop, value in action.roles.items():
+            batch.add(action.iri, prop, value)
+        batch.add(action.iri, ARTPROF.actionStatus, Literal(action.status))
+        if action.parent is not None and action.parent.iri is not None:
+            batch.add(action.iri, ARTPROF.preActionFor, action.parent.iri)
+        if action.reason:
+            batch.add(action.iri, ARTPROF.planReason, Literal(action.reason))
+        return action.iri
+
+    def set_status(self, action: PlanAction, status: str, batch: Batch) -> None:
+        if action.iri is not None:
+            batch.remove(action.iri, ARTPROF.actionStatus, Literal(action.status))
+            batch.add(action.iri, ARTPROF.actionStatus, Literal(status))
+        action.status = status
+
+    def is_class(self, node: Node) -> bool:
+        return self.kb.contains(node, RDF.type, OWL.Class) or self.kb.contains(
+            node, RDF.type, RDFS.Class
+        )
+
+    def resolve_roles(self, action: PlanAction, batch: Batch) -> None:
+        """Replace every class-valued role by the individual ``resolve_object/2`` gives
+        (the held one, else the nearest perceived one); leave it when there is none."""
+        for prop in ROLES:
+            value = action.roles.get(prop)
+            if value is None or not self.is_class(value):
+                continue
+            found = self.rules.first("resolve_object", value, None)
+            if found is None:
+                continue
+            node = self.rules.to_node(found[0])
+            if node is None or node == value:
+                continue
+            if action.iri is not None:
+                batch.remove(action.iri, prop, value)
+                batch.add(action.iri, prop, node)
+            action.roles[prop] = node
+
+    def effects(self, action: PlanAction) -> tuple[list[tuple], list[tuple]]:
+        """(deletion patterns, additions) of ``action_effect/2`` for a succeeded action."""
+        deletions: list[tuple] = []
+        additions: list[tuple] = []
+        for (effect,) in self.rules.solve("action_effect", action.iri, None):
+            effect = terms.deref(effect)
+            if type(effect) is not terms.Struct or effect.name not in ("add", "del"):
+                raise InvalidInput(f"action_effect/2 gave {self.show.term(effect)}")
+            if len(effect.args) != 3:
+                raise InvalidInput(f"action_effect/2 gave {self.show.term(effect)}")
+            try:
+                triple = tuple(self.rules.to_node(a) for a in effect.args)
+            except ArtprofError as exc:
+                raise InvalidInput(
+                    f"action_effect/2 gave {self.show.term(effect)}: {exc.message}"
+                ) from None
+            if effect.name == "add":
+                if None in triple:
+                    raise InvalidInput(f"add effect with a variable: {self.show.term(effect)}")
+                additions.append(triple)
+            else:
+                deletions.append(triple)
+        return deletions, additions
+
+    def _sequence(self, seq_term: object, parent: PlanAction) -> list[PlanAction]:
+        items = terms.list_to_python(terms.deref(seq_term))
+        if items is None:
+            raise InvalidInput(
+                f"pre_action_candidate/4 for {self.show.action(parent)} gave a sequence "
+                f"that is not a list: {self.show.term(seq_term)}"
+            )
+        actions: list[PlanAction] = []
+        for item in items:
+            item = terms.deref(item)
+            if (
+                type(item) is not terms.Struct
+                or item.name != "action"
+                or len(item.args)
+                not in (
+                    2,
+                    3,
+                )
+            ):
+                raise InvalidInput(
+                    "pre_action_candidate/4: a sequence holds action(Class, Object) or "
+                    f"action(Class, Object, Location), not {self.show.term(item)}"
+                )
+            cls = self.rules.to_node(item.args[0])
+            if not isinstance(cls, URIRef):
+                raise InvalidInput(
+                    f"pre_action_candidate/4: bad action class in {self.show.term(item)}"
+                )
+            roles: dict[URIRef, Node] = {}
+            obj = self.rules.to_node(item.args[1])
+            if obj is not None:
+                roles[ARTPROF.objectActedOn] = obj
+            if len(item.args) == 3:
+                loc = self.rules.to_node(item.args[2])
+                if loc is not None:
+                    roles[ARTPROF.toLocation] = loc
+            actions.append(PlanAction(cls=cls, roles=roles, depth=parent.depth + 1))
+        return actions
