@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 import pybullet as p
 
-from .geometry import matrix_from_quat, polygons_overlap, tool_orientation, wrap_angle
+from .geometry import matrix_from_quat, tool_orientation, wrap_angle
+from .navigation import Footprint, plan
 from .world import Entity, World
 
 PrimitiveFn = Callable[[World, dict[str, Any]], "Outcome"]
@@ -42,6 +43,7 @@ REACH_TOL = 0.02  # IK/tracking error tolerated at a grasp or pre-grasp pose
 GAP = 0.003  # stop the tool this far from the surface before closing the grasp
 DEFAULT_STANDOFF = 0.5  # shoulder-to-target distance navigate aims for
 REST_SPEED = 0.01  # m/s below which a released object counts as at rest
+MAX_GOALS_TRIED = 8  # standing poses navigate plans a route to before giving up
 
 
 @dataclass
@@ -427,13 +429,14 @@ def _approach_direction(world: World, entity: Entity) -> np.ndarray | None:
     return -_horizontal_unit(outward)  # the robot moves against the outward direction
 
 
-def _obstacles(world: World, exclude: set[str]) -> list[np.ndarray]:
-    """Footprints (xy rectangles) of everything the base could bump into.
+def _obstacles(world: World, exclude: set[str]) -> list[list[float]]:
+    """Footprints (xmin, ymin, xmax, ymax) of everything the base could bump into.
 
     Drawers count at their fully open extent, so the robot does not park where a drawer
     it is about to open would hit it.
     """
     base_top = world.robot.base_size[2] + 0.05
+    margin = 0.03
     out = []
     for eid, e in world.entities.items():
         if eid in exclude or (e.parent in exclude and e.link >= 0):
@@ -444,109 +447,44 @@ def _obstacles(world: World, exclude: set[str]) -> list[np.ndarray]:
         lo, hi = lo.copy(), hi.copy()
         if e.joint is not None and e.joint["type"] == "prismatic" and e.link >= 0:
             rot = matrix_from_quat(world.pose(eid)[1])
-            shift = rot @ np.asarray(e.joint["axis"]) * (e.joint["open"] - e.joint["initial"])
+            travel = e.joint["open"] - world.joint_position(eid)
+            shift = rot @ np.asarray(e.joint["axis"]) * max(travel, 0.0)
             lo, hi = np.minimum(lo, lo + shift), np.maximum(hi, hi + shift)
-        margin = 0.03
-        out.append(
-            np.array(
-                [
-                    [lo[0] - margin, lo[1] - margin],
-                    [hi[0] + margin, lo[1] - margin],
-                    [hi[0] + margin, hi[1] + margin],
-                    [lo[0] - margin, hi[1] + margin],
-                ]
-            )
-        )
+        out.append([lo[0] - margin, lo[1] - margin, hi[0] + margin, hi[1] + margin])
     return out
-
-
-def _pose_free(world: World, obstacles: list[np.ndarray], x: float, y: float, yaw: float) -> bool:
-    corners = world.robot.base_corners_at(x, y, yaw)
-    return not any(polygons_overlap(corners, ob) for ob in obstacles)
-
-
-def _segment_free(
-    world: World,
-    obstacles: list[np.ndarray],
-    a: tuple[float, float, float],
-    b: tuple[float, float, float],
-) -> bool:
-    """Sample a turn-move-turn leg: turn at a to face b, drive, (the final turn is separate)."""
-    heading = math.atan2(b[1] - a[1], b[0] - a[0])
-    for k in range(9):  # the turn in place at a
-        yaw = a[2] + (heading - a[2]) * k / 8 if abs(heading - a[2]) <= math.pi else heading
-        if not _pose_free(world, obstacles, a[0], a[1], yaw):
-            return False
-    n = max(1, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / 0.05))
-    for k in range(n + 1):
-        f = k / n
-        if not _pose_free(
-            world, obstacles, a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, heading
-        ):
-            return False
-    return True
-
-
-def _plan_path(
-    world: World,
-    obstacles: list[np.ndarray],
-    start: tuple[float, float, float],
-    goal: tuple[float, float, float],
-) -> list[tuple[float, float, float]] | None:
-    """Straight turn-drive-turn, or via one grid waypoint when the straight line is blocked."""
-
-    def legs(points: list[tuple[float, float]]) -> list[tuple[float, float, float]]:
-        poses, yaw = [], start[2]
-        prev = (start[0], start[1])
-        for pt in points:
-            heading = math.atan2(pt[1] - prev[1], pt[0] - prev[0])
-            if math.hypot(pt[0] - prev[0], pt[1] - prev[1]) > 1e-6:
-                poses += [(prev[0], prev[1], heading), (pt[0], pt[1], heading)]
-                yaw = heading
-            prev = pt
-        poses.append((goal[0], goal[1], goal[2]))
-        del yaw
-        return poses
-
-    def turn_free(x: float, y: float, yaw0: float, yaw1: float) -> bool:
-        d = math.atan2(math.sin(yaw1 - yaw0), math.cos(yaw1 - yaw0))
-        return all(_pose_free(world, obstacles, x, y, yaw0 + d * k / 8) for k in range(9))
-
-    def leg_free(a: tuple[float, float], b: tuple[float, float], yaw_in: float) -> bool:
-        heading = math.atan2(b[1] - a[1], b[0] - a[0])
-        if not turn_free(a[0], a[1], yaw_in, heading):
-            return False
-        return _segment_free(world, obstacles, (a[0], a[1], heading), (b[0], b[1], heading))
-
-    s, g = (start[0], start[1]), (goal[0], goal[1])
-    if math.hypot(g[0] - s[0], g[1] - s[1]) < 1e-6:
-        return [goal] if turn_free(s[0], s[1], start[2], goal[2]) else None
-    heading = math.atan2(g[1] - s[1], g[0] - s[0])
-    if leg_free(s, g, start[2]) and turn_free(g[0], g[1], heading, goal[2]):
-        return legs([g])
-    best: tuple[float, tuple[float, float]] | None = None
-    xs = np.arange(min(s[0], g[0]) - 1.5, max(s[0], g[0]) + 1.5, 0.25)
-    ys = np.arange(min(s[1], g[1]) - 1.5, max(s[1], g[1]) + 1.5, 0.25)
-    for wx in xs:
-        for wy in ys:
-            w = (float(wx), float(wy))
-            length = math.dist(s, w) + math.dist(w, g)
-            if best is not None and length >= best[0]:
-                continue
-            h1 = math.atan2(w[1] - s[1], w[0] - s[0])
-            h2 = math.atan2(g[1] - w[1], g[0] - w[0])
-            if (
-                leg_free(s, w, start[2])
-                and leg_free(w, g, h1)
-                and turn_free(g[0], g[1], h2, goal[2])
-            ):
-                best = (length, w)
-    return legs([best[1], g]) if best else None
 
 
 def _nav_reference(world: World, entity: Entity) -> np.ndarray:
     handle = _handle_world(world, entity)
     return handle if handle is not None else _support_point(world, entity)
+
+
+def _goal_candidates(
+    world: World, footprint: Footprint, entity: Entity, ref: np.ndarray, standoff: float
+) -> list[tuple[float, float, float]]:
+    """Free base poses facing ``ref`` with the shoulder at ``standoff`` (or a bit more)."""
+    robot = world.robot
+    fixed_dir = _approach_direction(world, entity)
+    sx, sy = robot.shoulder_xy()
+    base_dir = (
+        fixed_dir if fixed_dir is not None else _horizontal_unit(ref - np.array([sx, sy, ref[2]]))
+    )
+    base_angle = math.atan2(base_dir[1], base_dir[0])
+    mount = robot.arm_mount[0]
+    turns = [0, 15, -15, 30, -30, 45, -45, 60, -60, 90, -90, 120, -120, 150, -150, 180]
+    if fixed_dir is not None:
+        turns = [t for t in turns if abs(t) <= 30]  # articulated furniture: stay in front
+    poses = []
+    for turn_deg in turns:
+        angle = base_angle + math.radians(turn_deg)
+        u = np.array([math.cos(angle), math.sin(angle)])
+        for dist in np.arange(standoff, robot.arm_reach - 0.02, 0.04):
+            x, y = ref[:2] - u * (dist + mount)
+            poses.append((float(x), float(y), angle))
+    if not poses:
+        return []
+    free = footprint.free(np.array(poses))
+    return [pose for pose, ok in zip(poses, free, strict=True) if ok]
 
 
 @register("navigate")
@@ -555,6 +493,7 @@ def navigate(world: World, request: dict[str, Any]) -> Outcome:
 
     The base is kinematic (interpolated in small steps with physics stepping between), so
     the planner keeps its footprint off the furniture instead of relying on contacts.
+    ``request["standoff"]`` (m, shoulder to target) overrides the scene's/default 0.5 m.
     """
     robot = world.robot
     entity = _entity(world, request)
@@ -565,40 +504,26 @@ def navigate(world: World, request: dict[str, Any]) -> Outcome:
     exclude = {entity.id} if entity.link >= 0 else set()
     if robot.held:
         exclude.add(robot.held)
-    obstacles = _obstacles(world, exclude)
     start = (robot.x, robot.y, robot.yaw)
-    # Obstacles the base already overlaps (e.g. a scene that starts close to a table) must
-    # not make every path "blocked"; leave them out of the check.
-    start_corners = robot.base_corners_at(*start)
-    obstacles = [ob for ob in obstacles if not polygons_overlap(start_corners, ob)]
-
-    fixed_dir = _approach_direction(world, entity)
-    sx, sy = robot.shoulder_xy()
-    base_dir = (
-        fixed_dir if fixed_dir is not None else _horizontal_unit(ref - np.array([sx, sy, ref[2]]))
-    )
-    base_angle = math.atan2(base_dir[1], base_dir[0])
-    mount = robot.arm_mount[0]
-    goal = None
-    for turn_deg in (0, 15, -15, 30, -30, 45, -45, 60, -60, 90, -90, 120, -120, 150, -150, 180):
-        angle = base_angle + math.radians(turn_deg)
-        u = np.array([math.cos(angle), math.sin(angle)])
-        for s in np.arange(standoff, reach - 0.02, 0.04):
-            x, y = ref[:2] - u * (s + mount)
-            if _pose_free(world, obstacles, float(x), float(y), angle):
-                goal = (float(x), float(y), angle)
-                break
-        if goal:
-            break
-    if goal is None:
+    footprint = Footprint(robot.base_size[0], robot.base_size[1], _obstacles(world, exclude))
+    footprint = footprint.drop_overlapping(start)
+    candidates = _goal_candidates(world, footprint, entity, ref, standoff)
+    if not candidates:
         raise _Refused(f"no free place to stand within reach of {entity.id}")
+    path = None
+    for detour in (False, True):  # direct routes to every goal first: they are cheap
+        for goal in candidates[:MAX_GOALS_TRIED]:
+            path = plan(footprint, start, goal, detour=detour)
+            if path:
+                break
+        if path:
+            break
+    if path is None:
+        raise _Refused(f"no collision-free path to {entity.id}", goal=candidates[0])
     if robot.held:
         _carry_posture(world)
     else:
         robot.go_home()
-    path = _plan_path(world, obstacles, start, goal)
-    if path is None:
-        raise _Refused(f"no collision-free path to {entity.id}", goal=goal)
     robot.drive_base(path)
     world.step(24)
     sx, sy = robot.shoulder_xy()
@@ -649,13 +574,21 @@ def _open(world: World, request: dict[str, Any], joint_type: str) -> Outcome:
     _check_reach(world, entity.id, handle, "'s handle")
     sx, sy = robot.shoulder_xy()
     d = _horizontal_unit(handle - np.array([sx, sy, handle[2]]))
-    orn = _tcp_orientation(world, "top", d)
-    err = robot.move_tcp(handle + np.array([0, 0, 0.10]), orn)
+    if joint_type == "revolute":
+        # A lid handle is hooked from above.
+        orn = _tcp_orientation(world, "top", d)
+    else:
+        # A drawer handle sits under the cabinet top: come in obliquely (45 degrees down)
+        # so the wrist stays clear of the top's front edge.
+        orn = tool_orientation(d * math.cos(math.pi / 4) + np.array([0, 0, -0.7071]), [0, 0, -1])
+    axis = _tool_axis(orn)
+    hook = -axis * 0.02  # the TCP stops 2 cm short of the handle's centre, on its surface
+    err = robot.move_tcp(handle + hook - axis * 0.10, orn)
     if err > REACH_TOL:
         return _fail_and_home(
             world, f"the arm cannot reach {entity.id}'s handle (error {err:.3f} m)", error=err
         )
-    robot.move_tcp_linear(handle + np.array([0, 0, 0.01]), orn)
+    robot.move_tcp_linear(handle + hook, orn)
     # The tool hooks the handle: the arm now follows the handle while the joint is driven,
     # so arm-link contacts are switched off for the moving link only.
     robot.set_link_collision(entity.uid, index, enabled=False)
@@ -679,7 +612,7 @@ def _open(world: World, request: dict[str, Any], joint_type: str) -> Outcome:
             else:
                 h = _handle_world(world, entity)
                 if h is not None:
-                    robot._command(robot.solve_ik(h + np.array([0, 0, 0.01]), orn))
+                    robot._command(robot.solve_ik(h + hook, orn))
     world.hold_joint(entity.uid, index, q_open, joint["drive_force"])
     world.step(120)
     if following:
