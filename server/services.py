@@ -22,7 +22,7 @@ from artprof_server.sessions import QueryManager
 log = logging.getLogger("artprof.server")
 
 # Packages that add query built-ins: each has ``register(builtins)`` (docs/contracts.md).
-BUILTIN_EXTENSIONS: tuple[str, ...] = ()
+BUILTIN_EXTENSIONS: tuple[str, ...] = ("artprof_server.operators.builtins",)
 
 
 @dataclass

@@ -45,14 +45,19 @@ def status_for(exc: ArtprofError) -> int:
 
 
 def error_response(
-    status: int, code: str, message: str, details: dict | None = None, **extra: object
+    http_status: int,
+    code: str,
+    message: str,
+    details: dict | None = None,
+    json_prolog_status: str | None = None,
 ) -> JSONResponse:
     body: dict[str, object] = {"error": code, "message": message, "details": details or {}}
-    body.update({k: v for k, v in extra.items() if v is not None})
-    return JSONResponse(status_code=status, content=body)
+    if json_prolog_status is not None:
+        body["status"] = json_prolog_status
+    return JSONResponse(status_code=http_status, content=body)
 
 
-def json_prolog_status(exc: ArtprofError) -> str | None:
+def status_word(exc: ArtprofError) -> str | None:
     if isinstance(exc, WrongQueryId):
         return "WRONG_ID"
     if isinstance(exc, QueryError):
@@ -63,7 +68,7 @@ def json_prolog_status(exc: ArtprofError) -> str | None:
 async def _artprof_error(_: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ArtprofError)
     return error_response(
-        status_for(exc), exc.code, exc.message, exc.details, status=json_prolog_status(exc)
+        status_for(exc), exc.code, exc.message, exc.details, status_word(exc)
     )
 
 
