@@ -27,6 +27,12 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect, status
 from starlette.concurrency import run_in_threadpool
 
 router = APIRouter(tags=["perception"])
+"""The HTTP routes; include with the app's bearer-token dependency like the others."""
+
+stream_router = APIRouter(tags=["perception"])
+"""The WebSocket route. It checks the bearer token itself (``Authorization`` header or
+``?token=``): FastAPI cannot give a WebSocket route the HTTP ``Request`` that
+``require_token`` needs, so include this router without that dependency."""
 
 # WebSocket close code for a refused bearer token (the 4000-4999 range is ours).
 WS_UNAUTHORIZED = 4401
@@ -70,7 +76,7 @@ def _token_ok(websocket: WebSocket) -> bool:
     return secrets.compare_digest(given.encode(), token.get_secret_value().encode())
 
 
-@router.websocket("/detections/stream")
+@stream_router.websocket("/detections/stream")
 async def detections_stream(websocket: WebSocket) -> None:
     """Each text (or binary) frame is one Detection3DArray JSON, answered by one frame:
     ``{"seq": n, "ok": true, "objects": [...], "perceptions": k}``, or for a bad message
