@@ -211,10 +211,12 @@ class Prolog:
 class PrologQuery:
     """An open server-side query, as returned by :meth:`Prolog.query`.
 
-    A query is **single-pass**: :meth:`solutions` can be iterated once. The query is
-    finished on the server when the iteration ends (all solutions read, ``break``,
-    or an error), when the ``with`` block ends, or by :meth:`finish`; iterating
-    again afterwards raises :class:`QueryFinishedError`.
+    A query is **single-pass**: :meth:`solutions` can be called once. The query is
+    finished on the server when that iterator ends (all solutions read, an error,
+    ``break`` or the iterator being dropped: it is a generator, closed then), when
+    the ``with`` block ends, or by :meth:`finish`; calling :meth:`solutions` again
+    raises :class:`QueryFinishedError`. To take solutions one at a time, keep the
+    iterator: ``it = q.solutions(); first = next(it); second = next(it)``.
     """
 
     def __init__(self, prolog: Prolog, cursor: QueryCursor) -> None:

@@ -99,7 +99,8 @@ def test_finish_twice(prolog: artprof.Prolog) -> None:
 
 def test_context_manager_finishes(prolog: artprof.Prolog) -> None:
     with prolog.query("clienttest_num(X)") as q:
-        assert next(q.solutions()) == {"X": 1}
+        solutions = q.solutions()  # held: dropping the iterator would finish the query
+        assert next(solutions) == {"X": 1}
         assert not q.finished
     assert q.finished
     assert_gone_on_server(prolog, q.id)
@@ -112,6 +113,12 @@ def test_break_finishes(prolog: artprof.Prolog) -> None:
             break
     assert q.finished
     assert_gone_on_server(prolog, q.id)
+
+
+def test_dropping_the_iterator_finishes(prolog: artprof.Prolog) -> None:
+    q = prolog.query("clienttest_num(X)")
+    assert next(q.solutions()) == {"X": 1}  # the generator is closed when dropped
+    assert q.finished
 
 
 def test_single_pass(prolog: artprof.Prolog) -> None:
