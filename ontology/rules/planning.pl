@@ -33,8 +33,8 @@
 % CONDITIONS DEFINED HERE:
 %
 %   perceived(X)     X (or, X a class, some instance of it) has a latestDetection
-%   within_reach(X)  planar distance robot–X ≤ the robot's armReach (X a class: its
-%                    nearest perceived instance)
+%   within_reach(X)  planar distance robot–X ≤ the robot's armReach (X a class: some
+%                    perceived instance of it)
 %   gripper_free     the robot holds nothing
 %   held(X)          the robot holds X (X a class: an instance of it)
 %   closed(X)        X is not isOpen true
@@ -130,11 +130,10 @@ resolve_object(X, X).
 satisfied(perceived(X)) :- is_class(X), !, perceived_instance(X, _), !.
 satisfied(perceived(X)) :- rdf(X, artprof:latestDetection, _), !.
 satisfied(within_reach(X)) :-
-    resolve_object(X, O),
-    planning_robot(R),
-    rdf(R, artprof:armReach, literal(type(_, Reach))),
-    robot_distance(O, D),
-    D =< Reach, !.
+    robot_pose(RX, RY, Reach),
+    reach_target(X, O),
+    object_position(O, PX, PY),
+    (PX - RX) ** 2 + (PY - RY) ** 2 =< Reach ** 2, !.
 satisfied(gripper_free) :- planning_robot(R), \+ rdf(R, artprof:holds, _).
 satisfied(held(X)) :-
     planning_robot(R),
@@ -165,8 +164,25 @@ held_instance(C, O) :-
     rdfs_individual_of(O, C), !.
 
 nearest_perceived(C, O) :-
-    findall(D-X, (perceived_instance(C, X), robot_distance(X, D)), Pairs),
+    robot_pose(RX, RY, _),
+    findall(D2-X,
+            ( perceived_instance(C, X),
+              object_position(X, PX, PY),
+              D2 is (PX - RX) ** 2 + (PY - RY) ** 2 ),
+            Pairs),
     keysort(Pairs, [_-O|_]).
+
+% reach_target(+X, -O): what must be within reach for within_reach(X): X itself, or
+% (X a class) any perceived instance of it.
+reach_target(X, O) :- is_class(X), !, perceived_instance(X, O).
+reach_target(X, X).
+
+% robot_pose(-X, -Y, -Reach): the robot's planar position and arm reach.
+robot_pose(RX, RY, Reach) :-
+    planning_robot(R),
+    rdf(R, artprof:positionX, literal(type(_, RX))),
+    rdf(R, artprof:positionY, literal(type(_, RY))),
+    rdf(R, artprof:armReach, literal(type(_, Reach))), !.
 
 % object_position(+X, -PX, -PY): where X is: its latest detection, else its own
 % positionX/Y (a mapped location, or the robot).
@@ -179,8 +195,7 @@ object_position(X, PX, PY) :-
     rdf(X, artprof:positionY, literal(type(_, PY))).
 
 robot_distance(X, D) :-
-    planning_robot(R),
-    object_position(R, RX, RY),
+    robot_pose(RX, RY, _),
     object_position(X, PX, PY),
     D is sqrt((PX - RX) ** 2 + (PY - RY) ** 2).
 

@@ -24,7 +24,7 @@ Goals are built as terms (no parsing per call). Plan actions are individuals in 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -169,9 +169,7 @@ class Show:
 class KnowledgeDomain:
     """Algorithm 1's Domain for one plan (its own action instances and status)."""
 
-    def __init__(
-        self, kb: KnowledgeBase, rules: Rules, plan_id: str, counters: Iterator[int] | None = None
-    ) -> None:
+    def __init__(self, kb: KnowledgeBase, rules: Rules, plan_id: str) -> None:
         self.kb = kb
         self.rules = rules
         self.show = Show(kb)
@@ -180,15 +178,28 @@ class KnowledgeDomain:
         self.actions: list[PlanAction] = []
         self._numbers: dict[str, itertools.count[int]] = {}
         self.subjects: set[URIRef] = set()
+        self._unmet: dict[tuple[PlanAction, int], Condition | None] = {}
 
     # ------------------------------------------------------------ Domain
 
     def unmet(self, action: PlanAction) -> Condition | None:
+        # Algorithm 1 asks about the same action several times within one decision;
+        # between two writes of the knowledge base the answer cannot change, so it is
+        # memoised per kb.generation (the planner also clears the memo before every
+        # decision, so rules consulted meanwhile are seen).
+        key = (action, self.kb.generation)
+        if key in self._unmet:
+            return self._unmet[key]
         found = self.rules.first("unmet_precondition", action.iri, None)
-        if found is None:
-            return None
-        (term,) = found
-        return Condition(self.show.term(term), term)
+        condition = None if found is None else Condition(self.show.term(found[0]), found[0])
+        if len(self._unmet) > 256:
+            self._unmet.clear()
+        self._unmet[key] = condition
+        return condition
+
+    def forget(self) -> None:
+        """Drop memoised answers (before a decision)."""
+        self._unmet.clear()
 
     def pre_actions(self, action: PlanAction, unmet: Condition) -> Iterable[Candidate[PlanAction]]:
         seen: set[tuple[object, ...]] = set()
@@ -244,9 +255,15 @@ class KnowledgeDomain:
         return action.iri
 
     def set_status(self, action: PlanAction, status: str, batch: Batch) -> None:
+        """Record ``status`` in ``batch`` (a plans batch that may already hold a status
+        change of the same action: the last one wins)."""
         if action.iri is not None:
-            batch.remove(action.iri, ARTPROF.actionStatus, Literal(action.status))
-            batch.add(action.iri, ARTPROF.actionStatus, Literal(status))
+            iri = action.iri
+            batch.additions = [
+                t for t in batch.additions if not (t[0] == iri and t[1] == ARTPROF.actionStatus)
+            ]
+            batch.removals.extend(self.kb.triples(iri, ARTPROF.actionStatus, None))
+            batch.add(iri, ARTPROF.actionStatus, Literal(status))
         action.status = status
 
     def is_class(self, node: Node) -> bool:

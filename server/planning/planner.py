@@ -303,6 +303,7 @@ class Planner:
     def _advance(self, found: Plan, outcome: Outcome | None) -> None:
         """Mark the current action, run Algorithm 1 to its next step, issue it."""
         domain = found.domain
+        domain.forget()
         batch = Batch(graph="plans", remove_from="plans")
         if found.current is not None and outcome is not None:
             action = found.current.step.action
@@ -310,13 +311,12 @@ class Planner:
             domain.set_status(
                 action, "succeeded" if outcome is Outcome.SUCCEEDED else "failed", batch
             )
-            self.kb.apply(batch)
-            batch = Batch(graph="plans", remove_from="plans")
         try:
             step = next(found.run) if outcome is None else found.run.send(outcome)
         except StopIteration as stop:
             found.result = stop.value
             found.current = None
+            self.kb.apply(batch)
             return
         action = step.action
         domain.resolve_roles(action, batch)

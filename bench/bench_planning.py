@@ -1,0 +1,177 @@
+"""Benchmark: the next-action decision of dynamic task planning on scene 4's knowledge.
+
+Scene 4 of Experiment 2 (box empty, apple in the closed drawer): seven steps, pre-actions
+at depths 1 and 2. A scripted world (tests/server/planning/world.py) executes each step
+and reports the result; we time what the server does with it.
+
+* in-process: ``Planner.report()`` called directly — the whole decision (ingest the
+  detections, apply effects and robot facts, run Algorithm 1 to the next step, rank its
+  operator) — and the same without the perception ingest; ``Planner.next()`` (the
+  repeated GET) alone;
+* HTTP: a real uvicorn on 127.0.0.1: ``POST /plans/{id}/actions/{n}/result`` (the
+  decision) and ``GET /plans/{id}/next`` after it.
+
+Run: ``.venv/bin/python bench/bench_planning.py [--runs N]``. Prints medians (p50) and
+p90 in milliseconds. Not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import socket
+import statistics
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import uvicorn
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tests" / "server" / "planning"))
+
+from artprof_server.api.app import create_app  # noqa: E402
+from artprof_server.api.routes import plans  # noqa: E402
+from artprof_server.config import Settings  # noqa: E402
+from artprof_server.kb import nodes  # noqa: E402
+from artprof_server.perception import Perception  # noqa: E402
+from artprof_server.planning.planner import Planner  # noqa: E402
+from artprof_server.services import Services, build_services  # noqa: E402
+from world import World, scene  # noqa: E402
+
+TASK = "artprof:TakeAnAppleToPlate"
+
+
+def setup(services: Services, perception: Perception, world: World) -> None:
+    kb = services.kb
+    kb.clear("abox")
+    perception.ingest(world.detections())
+    kb.add(
+        [
+            nodes.triple(f["subject"], f["predicate"], f["object"], kb.prefixes)
+            for f in world.facts()
+        ]
+    )
+
+
+class Timed:
+    """Wraps a perception so the ingest time inside a report can be subtracted."""
+
+    def __init__(self, inner: Perception) -> None:
+        self.inner = inner
+        self.spent = 0.0
+
+    def ingest(self, message: Any) -> Any:
+        start = time.perf_counter()
+        try:
+            return self.inner.ingest(message)
+        finally:
+            self.spent += time.perf_counter() - start
+
+
+def in_process(runs: int) -> dict[str, list[float]]:
+    settings = Settings()
+    services = build_services(settings)
+    perception = Perception(services.kb, settings)
+    timed = Timed(perception)
+    planner = Planner(services.kb, services.engine, perception=timed)
+    out: dict[str, list[float]] = {"report": [], "decision": [], "next": []}
+    for _ in range(runs):
+        world = scene(4)
+        setup(services, perception, world)
+        created = planner.create(TASK)
+        state = planner.next(created["id"])
+        while not state["done"]:
+            result = world.result(world.execute(state))
+            timed.spent = 0.0
+            start = time.perf_counter()
+            state = planner.report(created["id"], state["step"], **result)
+            spent = time.perf_counter() - start
+            out["report"].append(spent * 1000)
+            out["decision"].append((spent - timed.spent) * 1000)
+            start = time.perf_counter()
+            planner.next(created["id"])
+            out["next"].append((time.perf_counter() - start) * 1000)
+        assert state["status"] == "succeeded", state
+        planner.delete(created["id"])
+    return out
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def over_http(runs: int) -> dict[str, list[float]]:
+    settings = Settings()
+    services = build_services(settings)
+    perception = Perception(services.kb, settings)
+    services.extras["planner"] = Planner(services.kb, services.engine, perception=perception)
+    app = create_app(settings, services)
+    app.include_router(plans.router)
+    port = free_port()
+    server = uvicorn.Server(
+        uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="on")
+    )
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    out: dict[str, list[float]] = {"result": [], "next": []}
+    try:
+        with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30) as http:
+            deadline = time.monotonic() + 20
+            while True:
+                try:
+                    if http.get("/health").status_code == 200:
+                        break
+                except httpx.TransportError:
+                    if time.monotonic() > deadline:
+                        raise
+                    time.sleep(0.05)
+            for _ in range(runs):
+                world = scene(4)
+                setup(services, perception, world)
+                plan_id = http.post("/plans", json={"task": TASK}).json()["id"]
+                state = http.get(f"/plans/{plan_id}/next").json()
+                while not state["done"]:
+                    body = world.result(world.execute(state))
+                    start = time.perf_counter()
+                    reply = http.post(f"/plans/{plan_id}/actions/{state['step']}/result", json=body)
+                    out["result"].append((time.perf_counter() - start) * 1000)
+                    reply.raise_for_status()
+                    start = time.perf_counter()
+                    state = http.get(f"/plans/{plan_id}/next").json()
+                    out["next"].append((time.perf_counter() - start) * 1000)
+                assert state["status"] == "succeeded", state
+                http.delete(f"/plans/{plan_id}")
+    finally:
+        server.should_exit = True
+        thread.join(timeout=20)
+    return out
+
+
+def row(name: str, samples: list[float]) -> str:
+    ordered = sorted(samples)
+    p90 = ordered[min(len(ordered) - 1, int(len(ordered) * 0.9))]
+    return f"{name:<58} {len(samples):>6} {statistics.median(samples):>9.2f} {p90:>9.2f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=30, help="plans per measurement")
+    args = parser.parse_args()
+    in_proc = in_process(args.runs)
+    http = over_http(args.runs)
+    print(f"scene 4, {args.runs} plans x 7 steps; milliseconds")
+    print(f"{'measurement':<58} {'n':>6} {'p50':>9} {'p90':>9}")
+    print(row("in-process  report(): ingest + effects + decision", in_proc["report"]))
+    print(row("in-process  decision (report() minus perception ingest)", in_proc["decision"]))
+    print(row("in-process  next() (repeated GET, no new result)", in_proc["next"]))
+    print(row("HTTP        POST /plans/{id}/actions/{n}/result", http["result"]))
+    print(row("HTTP        GET /plans/{id}/next after the result", http["next"]))
+
+
+if __name__ == "__main__":
+    main()
