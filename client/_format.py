@@ -2,7 +2,9 @@
 
 json_prolog encodes atoms and IRIs as strings, numbers as numbers, lists as arrays
 and compounds as ``{"term": [functor, arg1, ...]}``. :func:`format_term` turns such a
-value back into Prolog text, shortening IRIs to ``prefix:local`` with a prefix table::
+value back into Prolog text, shortening IRIs to ``prefix:local`` with a prefix table
+(the local name is left bare, ``artprof:Cup`` rather than ``artprof:'Cup'``, for
+reading; blank nodes show as ``_:id``)::
 
     >>> xsd = "http://www.w3.org/2001/XMLSchema#"
     >>> format_term({"term": ["literal", {"term": ["type", xsd + "double", 0.08]}]},
@@ -21,6 +23,7 @@ _PLAIN_ATOM = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
 _SYMBOL_ATOM = re.compile(r"[+\-*/\\^<>=~:.?@#&$]+\Z")
 _SOLO_ATOMS = frozenset({"[]", "!", ";", ",", "{}", "|"})
 _LOCAL_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*\Z")
+_BLANK_NODE = re.compile(r"_:[A-Za-z0-9_.\-]+\Z")
 _ESCAPES = {"\\": "\\\\", "'": "\\'", "\n": "\\n", "\t": "\\t"}
 
 
@@ -62,6 +65,8 @@ def format_term(value: Any, prefixes: Mapping[str, str] | None = None) -> str:
             return "inf" if value > 0 else "-inf"
         return repr(value)
     if isinstance(value, str):
+        if _BLANK_NODE.match(value):
+            return value
         if "://" in value or value.startswith("urn:"):
             short = shorten_iri(value, table)
             if short is not None:

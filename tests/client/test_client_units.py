@@ -120,6 +120,7 @@ def test_public_names() -> None:
         (XSD + "double", "xsd:double"),
         ("http://example.org/kb#Cup", "exk:Cup"),
         ("http://other.org/x", "'http://other.org/x'"),
+        ("_:b0", "_:b0"),
         (
             {"term": ["literal", {"term": ["type", XSD + "double", 0.08]}]},
             "literal(type(xsd:double,0.08))",
