@@ -9,7 +9,7 @@ from collections.abc import AsyncIterator
 from artprof_server import __version__
 from artprof_server.api.deps import require_token
 from artprof_server.api.errors import install_error_handlers
-from artprof_server.api.routes import health, knowledge, queries, sparql
+from artprof_server.api.routes import health, knowledge, operators, queries, sparql
 from artprof_server.config import Settings, load_settings
 from artprof_server.services import Services, build_services
 from fastapi import Depends, FastAPI
@@ -23,7 +23,7 @@ Every error has the body `{"error", "message", "details"}`.
 """
 
 # Routers that need the bearer token when one is configured; /health never does.
-PROTECTED_ROUTERS = (queries.router, knowledge.router, sparql.router)
+PROTECTED_ROUTERS = (queries.router, knowledge.router, sparql.router, operators.router)
 
 
 async def _expire_idle_queries(services: Services) -> None:
