@@ -52,7 +52,7 @@ def measure_enumeration(n: int, repeat: int) -> list[object]:
     def index_only() -> None:
         assert len(kb.individuals_of(ARTPROF.Fruit)) == n
 
-    sparql_text = "SELECT ?x WHERE { ?c rdfs:subClassOf* artprof:Fruit . ?x a ?c }"
+    sparql_text = "SELECT DISTINCT ?x WHERE { ?c rdfs:subClassOf* artprof:Fruit . ?x a ?c }"
 
     def sparql() -> None:
         assert len(kb.sparql(sparql_text).bindings) == n

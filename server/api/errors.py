@@ -67,9 +67,7 @@ def status_word(exc: ArtprofError) -> str | None:
 
 async def _artprof_error(_: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ArtprofError)
-    return error_response(
-        status_for(exc), exc.code, exc.message, exc.details, status_word(exc)
-    )
+    return error_response(status_for(exc), exc.code, exc.message, exc.details, status_word(exc))
 
 
 async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
