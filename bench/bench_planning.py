@@ -32,6 +32,8 @@ import uvicorn
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests" / "server" / "planning"))
 
+from planning_world import World, scene  # noqa: E402
+
 from artprof_server.api.app import create_app  # noqa: E402
 from artprof_server.api.routes import plans  # noqa: E402
 from artprof_server.config import Settings  # noqa: E402
@@ -39,7 +41,6 @@ from artprof_server.kb import nodes  # noqa: E402
 from artprof_server.perception import Perception  # noqa: E402
 from artprof_server.planning.planner import Planner  # noqa: E402
 from artprof_server.services import Services, build_services  # noqa: E402
-from world import World, scene  # noqa: E402
 
 TASK = "artprof:TakeAnAppleToPlate"
 

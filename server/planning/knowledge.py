@@ -28,14 +28,15 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from rdflib import OWL, RDF, RDFS, Literal, URIRef
+from rdflib.term import Node
+
 from artprof_server.errors import ArtprofError, InvalidInput
 from artprof_server.kb import Batch, KnowledgeBase
 from artprof_server.namespaces import ARTPROF
 from artprof_server.planning.algorithm import Candidate, Condition
 from artprof_server.planning.tasks import PLAN_NS, ROLES
 from artprof_server.query import rdf_terms, terms
-from rdflib import OWL, RDF, RDFS, Literal, URIRef
-from rdflib.term import Node
 
 if TYPE_CHECKING:
     from artprof_server.query import Engine

@@ -29,14 +29,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from rdflib import RDF, URIRef
+from rdflib.term import Node
+
 from artprof_server.errors import Conflict, InvalidInput, NotFound
 from artprof_server.kb import Batch, KnowledgeBase, nodes
 from artprof_server.namespaces import ARTPROF
 from artprof_server.planning.algorithm import Outcome, PlanResult, PlanRun, Step, plan
 from artprof_server.planning.knowledge import KnowledgeDomain, PlanAction, Rules, local_name
 from artprof_server.planning.tasks import read_task, step_roles
-from rdflib import RDF, URIRef
-from rdflib.term import Node
 
 PlanStatus = Literal["running", "succeeded", "failed"]
 RankOperators = Callable[[KnowledgeBase, Node, Node], list[Any]]

@@ -23,11 +23,12 @@ from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
+from rdflib import OWL, RDF, RDFS, BNode, URIRef
+from rdflib.term import Node
+
 from artprof_server.errors import InvalidInput, NotFound
 from artprof_server.kb import KnowledgeBase
 from artprof_server.namespaces import ARTPROF
-from rdflib import OWL, RDF, RDFS, BNode, URIRef
-from rdflib.term import Node
 
 ROLES: tuple[URIRef, ...] = (ARTPROF.objectActedOn, ARTPROF.toLocation, ARTPROF.fromLocation)
 PLAN_NS = "http://artprof.org/kb/plan/"

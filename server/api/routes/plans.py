@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from fastapi import APIRouter, Path, status
+from starlette.concurrency import run_in_threadpool
+
 from artprof_server.api.deps import ServicesDep
 from artprof_server.api.schemas.common import error_responses
 from artprof_server.api.schemas.plans import (
@@ -21,8 +24,6 @@ from artprof_server.api.schemas.plans import (
 )
 from artprof_server.errors import NotFound
 from artprof_server.services import Services
-from fastapi import APIRouter, Path, status
-from starlette.concurrency import run_in_threadpool
 
 router = APIRouter(tags=["plans"])
 

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from typing import Literal
 
+from pydantic import BaseModel, ConfigDict, Field
+
 from artprof_server.api.schemas.common import StrictModel
 from artprof_server.api.schemas.knowledge import TripleIn
 from artprof_server.perception.messages import Detection3DArray
-from pydantic import BaseModel, ConfigDict, Field
 
 
 class CreatePlan(StrictModel):

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 
 import pytest
+
 from artprof_server.planning.algorithm import (
     Candidate,
     Condition,
