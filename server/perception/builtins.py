@@ -22,6 +22,9 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+from rdflib import URIRef
+from rdflib.term import Node
+
 from artprof_server.errors import InstantiationError, PerceptionUnavailable, QueryTypeError
 from artprof_server.kb import KnowledgeBase
 from artprof_server.perception import vocabulary as v
@@ -29,8 +32,6 @@ from artprof_server.perception.ingest import Perception
 from artprof_server.perception.vocabulary import float_value as _float
 from artprof_server.query import Builtins, CallContext, Term
 from artprof_server.query.terms import Struct, Var
-from rdflib import URIRef
-from rdflib.term import Node
 
 
 def pose_term(kb: KnowledgeBase, perception: Node) -> Term | None:

@@ -42,15 +42,16 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
+from rdflib import Literal as RdfLiteral
+from rdflib import URIRef
+from rdflib.term import Node
+
 from artprof_server.config import Settings
 from artprof_server.kb import Batch, KnowledgeBase
 from artprof_server.perception import vocabulary as v
 from artprof_server.perception.labels import LabelIndex, local_name, normalize
 from artprof_server.perception.messages import Detection3D, Detection3DArray, parse_message
 from artprof_server.perception.vocabulary import float_value as _float
-from rdflib import Literal as RdfLiteral
-from rdflib import URIRef
-from rdflib.term import Node
 
 log = logging.getLogger("artprof.perception")
 
@@ -59,6 +60,8 @@ GroupKey = tuple[URIRef, str, str | None]  # (class, frame, normalised unknown l
 Cell = tuple[int, int, int]
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._~-]+")
+_ZERO = v.double(0.0)
+_NEGATIVE_ZERO = v.double(-0.0)
 _KEEP = object()  # "leave unchanged" for _move's optional arguments
 _SINGLE_VALUED = (v.LATEST_DETECTION, v.LENGTH, v.WIDTH, v.HEIGHT, v.DETECTED_LABEL)
 
@@ -223,8 +226,10 @@ class Perception:
         self._epoch = 0
         self._arrivals = 0
         self._next_perception = 1
+        self._check_mints = False
         self._next_object: dict[str, int] = {}
         self._frames: dict[str, RdfLiteral] = {}
+        self._doubles: dict[float, RdfLiteral] = {}
         self._label_literals: dict[str, RdfLiteral] = {}
         with kb.lock:
             self._resync()
@@ -254,6 +259,7 @@ class Perception:
                     self._foreign_write()
                 batch, outcomes, written = self._plan(message)
                 summary = kb.apply(batch)
+                self._check_mints = False
             except BaseException:
                 # The indexes were updated while planning; rebuild them from the KB, which
                 # holds the truth (the batch was applied whole or not at all).
@@ -288,6 +294,7 @@ class Perception:
         classes or their labels differ) and any object may have been retracted (re-check
         each object on its next touch)."""
         self._epoch += 1
+        self._check_mints = True
         if self._labels is not None:
             signature = LabelIndex.read_signature(self.kb)
             if signature != self._labels.signature:
@@ -469,12 +476,26 @@ class Perception:
     def _mint_perception(self) -> URIRef:
         n = self._next_perception
         iri = URIRef(f"{v.PERCEPTION_NS}{n}")
-        # A foreign write may have used the IRI (e.g. an ABox loaded after start).
-        while self._epoch and self.kb.value(iri, None) is not None:  # type: ignore[arg-type]
-            n += 1
-            iri = URIRef(f"{v.PERCEPTION_NS}{n}")
+        if self._check_mints:
+            # A foreign write may have used the IRI (e.g. triples posted by a client);
+            # only checked after one, since the check is a KB read per sighting.
+            while self.kb.value(iri, None) is not None:  # type: ignore[arg-type]
+                n += 1
+                iri = URIRef(f"{v.PERCEPTION_NS}{n}")
         self._next_perception = n + 1
         return iri
+
+    def _common_double(self, value: float) -> RdfLiteral:
+        """An xsd:double literal from a small cache of recently used values."""
+        if value == 0.0:
+            # 0.0 and -0.0 are one dict key but two literals ("0.0", "-0.0")
+            return _ZERO if math.copysign(1.0, value) > 0 else _NEGATIVE_ZERO
+        lit = self._doubles.get(value)
+        if lit is None:
+            if len(self._doubles) >= 4096:
+                self._doubles.clear()
+            lit = self._doubles[value] = v.double(value)
+        return lit
 
     def _frame_literal(self, frame: str) -> RdfLiteral:
         lit = self._frames.get(frame)
@@ -522,7 +543,8 @@ class Perception:
 
     def _replace(self, state: _Tracked, predicate: URIRef, value: Node, batch: Batch) -> None:
         old = state.props.get(predicate) or []
-        if len(old) == 1 and old[0] == value:
+        # Cached literals make an unchanged value the same object: no rdflib __eq__.
+        if len(old) == 1 and (old[0] is value or old[0] == value):
             return
         for node in old:
             batch.removals.append((state.iri, predicate, node))
@@ -556,11 +578,14 @@ class Perception:
         add((perception, v.POSITION_X, double(item.x)))
         add((perception, v.POSITION_Y, double(item.y)))
         add((perception, v.POSITION_Z, double(item.z)))
-        add((perception, v.ORIENTATION_X, double(orientation.x)))
-        add((perception, v.ORIENTATION_Y, double(orientation.y)))
-        add((perception, v.ORIENTATION_Z, double(orientation.z)))
-        add((perception, v.ORIENTATION_W, double(orientation.w)))
-        add((perception, v.DETECTION_SCORE, double(det.best.score)))
+        # Orientation, score and size repeat often (identity quaternions, fixed-size
+        # boxes): shared literals save their construction and make comparisons cheap.
+        common = self._common_double
+        add((perception, v.ORIENTATION_X, common(orientation.x)))
+        add((perception, v.ORIENTATION_Y, common(orientation.y)))
+        add((perception, v.ORIENTATION_Z, common(orientation.z)))
+        add((perception, v.ORIENTATION_W, common(orientation.w)))
+        add((perception, v.DETECTION_SCORE, common(det.best.score)))
         add((perception, v.FRAME_ID, self._frame_literal(item.frame)))
         self._arrivals += 1
         entry = (item.stamp, self._arrivals, perception)
@@ -574,9 +599,9 @@ class Perception:
             state.latest_ts = item.stamp
             self._replace(state, v.LATEST_DETECTION, perception, batch)
             size = det.bbox.size
-            self._replace(state, v.LENGTH, double(size.x), batch)
-            self._replace(state, v.WIDTH, double(size.y), batch)
-            self._replace(state, v.HEIGHT, double(size.z), batch)
+            self._replace(state, v.LENGTH, common(size.x), batch)
+            self._replace(state, v.WIDTH, common(size.y), batch)
+            self._replace(state, v.HEIGHT, common(size.z), batch)
             if not new:
                 self._replace(state, v.DETECTED_LABEL, self._label_literal(item.label), batch)
                 retype = item.cls != state.cls and state.tracking_id is not None

@@ -16,10 +16,11 @@ from __future__ import annotations
 
 import re
 
-from artprof_server.kb import KnowledgeBase
-from artprof_server.perception.vocabulary import OBJECT
 from rdflib import RDFS, SKOS, URIRef
 from rdflib.term import Node
+
+from artprof_server.kb import KnowledgeBase
+from artprof_server.perception.vocabulary import OBJECT
 
 _IGNORED = re.compile(r"[\s_\-]+")
 

@@ -21,8 +21,9 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any
 
-from artprof_server.errors import InvalidInput
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from artprof_server.errors import InvalidInput
 
 QUATERNION_TOLERANCE = 1e-3
 

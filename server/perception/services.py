@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 import httpx
+
 from artprof_server.errors import InvalidInput, NotFound, PerceptionUnavailable
 from artprof_server.namespaces import is_valid_iri
 from artprof_server.perception.messages import InvalidDetectionMessage, parse_message

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from artprof_server.namespaces import ARTPROF
 from rdflib import RDF, XSD, Literal, Namespace, URIRef
+
+from artprof_server.namespaces import ARTPROF
 
 KB_NS = Namespace("http://artprof.org/kb/")
 OBJECT_NS = "http://artprof.org/kb/object/"

@@ -11,6 +11,9 @@ import json
 import secrets
 from typing import Any
 
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect, status
+from starlette.concurrency import run_in_threadpool
+
 from artprof_server.api.deps import ServicesDep
 from artprof_server.api.schemas.common import error_responses
 from artprof_server.api.schemas.perception import (
@@ -23,8 +26,6 @@ from artprof_server.api.schemas.perception import (
 )
 from artprof_server.errors import ArtprofError
 from artprof_server.perception import Detection3DArray, IngestResult, Perception, parse_message
-from fastapi import APIRouter, WebSocket, WebSocketDisconnect, status
-from starlette.concurrency import run_in_threadpool
 
 router = APIRouter(tags=["perception"])
 """The HTTP routes; include with the app's bearer-token dependency like the others."""

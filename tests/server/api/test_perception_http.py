@@ -15,13 +15,14 @@ import httpx
 import pytest
 import uvicorn
 import websockets
+from fastapi import Depends
+
 from artprof_server.api.app import create_app
 from artprof_server.api.deps import require_token
 from artprof_server.api.routes import perception as perception_routes
 from artprof_server.config import Settings
 from artprof_server.perception import Perception
 from artprof_server.perception import builtins as perception_builtins
-from fastapi import Depends
 
 
 def detection(label: str, x: float = 0.0, *, tracking_id: str = "", size: float = 0.08) -> dict:

@@ -10,13 +10,14 @@ from collections.abc import Iterator
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
+from perception_support import detection, message
+
 from artprof_ontology import DIRECTORY
 from artprof_server.errors import PerceptionUnavailable
 from artprof_server.kb import KnowledgeBase
 from artprof_server.perception import Perception
 from artprof_server.perception import builtins as perception_builtins
 from artprof_server.query import Engine
-from conftest import detection, message
 
 OBJ = "http://artprof.org/kb/object/"
 

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import pytest
+from perception_support import detection, message
+from rdflib import RDF, RDFS, SKOS, Literal, URIRef
+
 from artprof_server.kb import KnowledgeBase
 from artprof_server.namespaces import ARTPROF as A
 from artprof_server.perception import Perception
 from artprof_server.perception import vocabulary as v
-from conftest import detection, message
-from rdflib import RDF, RDFS, SKOS, Literal, URIRef
 
 XSD_DOUBLE = URIRef("http://www.w3.org/2001/XMLSchema#double")
 

@@ -6,9 +6,10 @@ import copy
 import json
 
 import pytest
+from perception_support import detection, message
+
 from artprof_server.perception import InvalidDetectionMessage, parse_message
 from artprof_server.perception.messages import EXAMPLE_MESSAGE, Detection3DArray
-from conftest import detection, message
 
 
 def good() -> dict:
