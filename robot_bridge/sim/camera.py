@@ -34,6 +34,7 @@ MIN_PIXELS = 12  # fewer pixels than this are not a detection (too little to mea
 FULL_CONFIDENCE_PIXELS = 60  # blobs at least this large are not penalised for size
 POSITION_SIGMA_MIN = 0.005  # m; floor of the reported position standard deviation
 ORIENTATION_VARIANCE = math.pi**2  # the box is axis-aligned: orientation is not measured
+SUPPORT_SHARE = 0.3  # a support level needs this share of the fullest 1 cm level
 TOP_BAND_SHARE = 0.08  # the top band must hold this share of an object's pixels
 OCCLUDER_GAP = 0.05  # m; a neighbour nearer than this by more counts as hiding the object
 
@@ -271,7 +272,13 @@ class RobotCamera:
         )
         if near.sum() < 5:
             return z_min_visible  # floating or nothing visible below: trust what is seen
-        support = float(np.percentile(pts[near, 2], 90))
+        # The support is the highest *well-populated* level below the object: a few
+        # pixels of a neighbour's foot must not count as the surface (histogram, 1 cm bins).
+        z = pts[near, 2]
+        bins = np.floor((z - z.min()) / 0.01).astype(int)
+        counts = np.bincount(bins)
+        level = int(np.flatnonzero(counts >= SUPPORT_SHARE * counts.max())[-1])
+        support = float(np.median(z[bins == level]))
         return min(support, z_min_visible)
 
     def _score(self, mask: np.ndarray, depth: np.ndarray) -> float:

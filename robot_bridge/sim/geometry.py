@@ -90,3 +90,19 @@ def polygons_overlap(a: np.ndarray, b: np.ndarray) -> bool:
             if pa.max() < pb.min() or pb.max() < pa.min():
                 return False
     return True
+
+
+def slerp(q0: Sequence[float], q1: Sequence[float], t: float) -> Quat:
+    """Spherical linear interpolation between quaternions (x, y, z, w)."""
+    a = np.asarray(q0, dtype=float)
+    b = np.asarray(q1, dtype=float)
+    dot = float(np.dot(a, b))
+    if dot < 0:  # take the short way round
+        b, dot = -b, -dot
+    if dot > 0.9995:
+        out = a + t * (b - a)
+    else:
+        theta = math.acos(dot)
+        out = (math.sin((1 - t) * theta) * a + math.sin(t * theta) * b) / math.sin(theta)
+    out /= np.linalg.norm(out)
+    return (float(out[0]), float(out[1]), float(out[2]), float(out[3]))

@@ -43,6 +43,8 @@ REACH_TOL = 0.02  # IK/tracking error tolerated at a grasp or pre-grasp pose
 GAP = 0.003  # stop the tool this far from the surface before closing the grasp
 DEFAULT_STANDOFF = 0.5  # shoulder-to-target distance navigate aims for
 REST_SPEED = 0.01  # m/s below which a released object counts as at rest
+TRANSFER_CLEARANCE = 0.05  # m above the higher of start and above-target for a transfer
+PLACE_DISTANCE = 0.55  # m from the shoulder where put_down prefers to set things on tables
 MAX_GOALS_TRIED = 8  # standing poses navigate plans a route to before giving up
 
 
@@ -174,9 +176,10 @@ def _fail_and_home(world: World, reason: str, **details: Any) -> Outcome:
 # ------------------------------------------------------------------ picking
 GRASPS: dict[str, dict[str, float]] = {
     # pre: distance of the pre-grasp pose from the grasp point along the approach axis.
-    "top": {"pre": 0.12},
-    "side": {"pre": 0.10},
-    "wide": {"pre": 0.18},
+    # up: extra height of the pre-grasp pose above that line.
+    "top": {"pre": 0.12, "up": 0.0},
+    "side": {"pre": 0.04, "up": 0.10},
+    "wide": {"pre": 0.18, "up": 0.0},
 }
 
 
@@ -188,6 +191,7 @@ def _pick(world: World, request: dict[str, Any], mode: str) -> Outcome:
     if entity.link >= 0 or entity.spec["fixed"]:
         raise _Refused(f"{entity.id} is fixed furniture and cannot be picked")
     pos, _ = world.pose(entity.id)
+    _check_reach(world, entity.id, pos)
     lo, hi = world.aabb(entity.id)
     size = hi - lo
     width = float(min(size[0], size[1]))
@@ -204,7 +208,6 @@ def _pick(world: World, request: dict[str, Any], mode: str) -> Outcome:
             f"{robot.gripper_opening:.2f} m at least",
             width=round(width, 3),
         )
-    _check_reach(world, entity.id, pos)
     sx, sy = robot.shoulder_xy()
     d = _horizontal_unit(pos - np.array([sx, sy, pos[2]]))
     orn = _tcp_orientation(world, mode, d)
@@ -219,7 +222,9 @@ def _pick(world: World, request: dict[str, Any], mode: str) -> Outcome:
     else:
         radius = float(max(size)) / 2
         grasp = centre - axis * (radius + GAP)
-    pre = grasp - axis * GRASPS[mode]["pre"]
+    pre = grasp - axis * GRASPS[mode]["pre"] + np.array([0, 0, GRASPS[mode]["up"]])
+    # The last part of every approach runs along the tool axis; a side grasp comes down
+    # beside the object first (backing straight off would fold the arm too far).
     _check_approach(world, entity, pre, grasp)
 
     err = robot.move_tcp(pre, orn)
@@ -304,6 +309,21 @@ def _support_point(world: World, target: Entity) -> np.ndarray:
     return np.array([x, y, hi[2]])
 
 
+def _place_point(world: World, target: Entity) -> np.ndarray:
+    """Where to set an object down on a target: its centre if small; on a large surface,
+    the point nearest to a comfortable spot in front of the arm (every grasp mode can
+    reach ~0.55 m out; closer in, side grasps fold the arm beyond its joint limits)."""
+    lo, hi = world.aabb(target.id)
+    robot = world.robot
+    sx, sy = robot.shoulder_xy()
+    px = sx + math.cos(robot.yaw) * PLACE_DISTANCE
+    py = sy + math.sin(robot.yaw) * PLACE_DISTANCE
+    inset = np.minimum(0.15, (hi[:2] - lo[:2]) / 2)
+    x = float(np.clip(px, lo[0] + inset[0], hi[0] - inset[0]))
+    y = float(np.clip(py, lo[1] + inset[1], hi[1] - inset[1]))
+    return np.array([x, y, hi[2]])
+
+
 @register("put_down")
 def put_down(world: World, request: dict[str, Any]) -> Outcome:
     """Carry the held object over ``target``, lower it, release it and let it settle."""
@@ -314,7 +334,7 @@ def put_down(world: World, request: dict[str, Any]) -> Outcome:
     if request.get("object") not in (None, held.id):
         raise _Refused(f"the gripper holds {held.id}, not {request['object']}", holds=held.id)
     target = _entity(world, request, "target")
-    spot = _support_point(world, target)
+    spot = _place_point(world, target)
     if "position" in request:  # an explicit spot on the target, e.g. from the planner
         spot[:2] = [float(v) for v in request["position"][:2]]
     _check_reach(world, target.id, spot)
@@ -331,12 +351,25 @@ def put_down(world: World, request: dict[str, Any]) -> Outcome:
     obj_goal = np.array([spot[0], spot[1], spot[2] + bottom_offset + 0.015])
     tcp_goal = obj_goal - matrix_from_quat(orn) @ offset_tool
     above = tcp_goal + np.array([0, 0, 0.12])
-    err = robot.move_tcp(above, orn)
+    # Lift - transfer - lower: rise to a transfer height first and cross over at it, so the
+    # held object does not sweep through whatever stands between here and there.
+    transfer_z = max(float(tcp[2]), float(above[2])) + TRANSFER_CLEARANCE
+    robot.move_tcp_linear([tcp[0], tcp[1], transfer_z], tcp_orn)
+    robot.move_tcp_linear([above[0], above[1], transfer_z], orn, step=0.02)
+    err = robot.move_tcp_linear(above, orn)
     if err > REACH_TOL:
         return Outcome(
             False, f"the arm cannot reach above {target.id} (error {err:.3f} m)", {"error": err}
         )
-    robot.move_tcp_linear(tcp_goal, orn)
+    err = robot.move_tcp_linear(tcp_goal, orn)
+    if err > REACH_TOL:
+        # Letting go from the wrong place would drop the object; keep holding it.
+        robot.move_tcp_linear(above, orn)
+        return Outcome(
+            False,
+            f"the arm cannot lower {held.id} onto {target.id} (error {err:.3f} m)",
+            {"error": err},
+        )
     robot.release()
     rest_steps = 0
     for _ in range(720):  # up to 3 s to settle

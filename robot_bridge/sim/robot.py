@@ -18,7 +18,7 @@ import numpy as np
 import pybullet as p
 import pybullet_data
 
-from .geometry import Quat, Vec3, matrix_from_quat, wrap_angle, yaw_quat
+from .geometry import Quat, Vec3, matrix_from_quat, slerp, wrap_angle, yaw_quat
 
 if TYPE_CHECKING:
     from .world import World
@@ -157,23 +157,73 @@ class MobileManipulator:
         pos, orn = np.array(ls[4]), ls[5]
         return pos + matrix_from_quat(orn)[:, 2] * TCP_OFFSET, orn
 
-    def solve_ik(self, tcp: Sequence[float], orn: Quat) -> list[float]:
-        """Joint targets putting the TCP at ``tcp`` with the tool axis per ``orn``."""
+    def solve_ik(
+        self,
+        tcp: Sequence[float],
+        orn: Quat,
+        iterations: int = 6,
+        seed: Sequence[float] | None = None,
+    ) -> list[float]:
+        """Joint targets putting the TCP at ``tcp`` with the tool oriented as ``orn``.
+
+        pybullet's IK is one damped-least-squares solve from the current posture and is
+        often centimetres (or a flipped wrist roll) off for a 7-DoF arm; re-seeding it from
+        its own answer converges. The joints are moved only for the forward kinematics of
+        each iterate and restored exactly afterwards (no physics step happens meanwhile).
+        ``seed`` starts the search from another posture than the current one.
+        """
         link_pos = np.asarray(tcp, dtype=float) - matrix_from_quat(orn)[:, 2] * TCP_OFFSET
-        q = p.calculateInverseKinematics(
-            self.arm_uid,
-            EE_LINK,
-            link_pos.tolist(),
-            list(orn),
-            lowerLimits=self.lower,
-            upperLimits=self.upper,
-            jointRanges=self.ranges,
-            restPoses=list(REST_POSE),
-            maxNumIterations=200,
-            residualThreshold=1e-5,
-            physicsClientId=self.cid,
-        )
-        return [min(max(v, lo), hi) for v, lo, hi in zip(q, self.lower, self.upper, strict=True)]
+        target_rot = matrix_from_quat(orn)
+        joints = list(range(N_ARM_JOINTS))
+        saved = p.getJointStates(self.arm_uid, joints, physicsClientId=self.cid)
+        best_q, best_err = [s[0] for s in saved], math.inf
+        try:
+            if seed is not None:
+                for j in joints:
+                    p.resetJointState(self.arm_uid, j, seed[j], physicsClientId=self.cid)
+            for i in range(iterations):
+                # The first solve uses the null space (limits + rest posture) to pick a tidy
+                # elbow-up posture; the plain solves after it only polish that posture
+                # (the null-space variant stalls centimetres short).
+                nullspace = (
+                    {
+                        "lowerLimits": self.lower,
+                        "upperLimits": self.upper,
+                        "jointRanges": self.ranges,
+                        "restPoses": list(REST_POSE),
+                    }
+                    if i == 0
+                    else {}
+                )
+                q = p.calculateInverseKinematics(
+                    self.arm_uid,
+                    EE_LINK,
+                    link_pos.tolist(),
+                    list(orn),
+                    **nullspace,
+                    maxNumIterations=100,
+                    residualThreshold=1e-6,
+                    physicsClientId=self.cid,
+                )
+                q = [
+                    min(max(v, lo), hi) for v, lo, hi in zip(q, self.lower, self.upper, strict=True)
+                ]
+                for j in joints:
+                    p.resetJointState(self.arm_uid, j, q[j], physicsClientId=self.cid)
+                ls = p.getLinkState(
+                    self.arm_uid, EE_LINK, computeForwardKinematics=True, physicsClientId=self.cid
+                )
+                pos_err = float(np.linalg.norm(np.asarray(ls[4]) - link_pos))
+                rot_err = float(np.linalg.norm(matrix_from_quat(ls[5]) - target_rot))
+                err = pos_err + 0.1 * rot_err  # 0.1 m per unit of rotation-matrix error
+                if err < best_err:
+                    best_q, best_err = list(q), err
+                if pos_err < 5e-4 and rot_err < 1e-2:
+                    break
+        finally:
+            for j, state in zip(joints, saved, strict=True):
+                p.resetJointState(self.arm_uid, j, state[0], state[1], physicsClientId=self.cid)
+        return best_q
 
     def settle_arm(
         self,
@@ -193,9 +243,19 @@ class MobileManipulator:
                 return True
         return False
 
+    def reach_seed(self, tcp: Sequence[float]) -> list[float]:
+        """The rest posture turned towards ``tcp``: an elbow-up IK start for big moves."""
+        sx, sy = self.shoulder_xy()
+        bearing = wrap_angle(math.atan2(tcp[1] - sy, tcp[0] - sx) - self.yaw)
+        return [bearing, *REST_POSE[1:]]
+
     def move_tcp(self, tcp: Sequence[float], orn: Quat, max_steps: int = 600) -> float:
-        """Move (joint-interpolated) to a TCP pose; returns the remaining position error (m)."""
-        self.settle_arm(self.solve_ik(tcp, orn), max_steps=max_steps)
+        """Move (joint-interpolated) to a TCP pose; returns the remaining position error (m).
+
+        The IK starts from the rest posture turned towards the goal, not from wherever
+        the arm is, so the solution keeps the elbow up, away from the table.
+        """
+        self.settle_arm(self.solve_ik(tcp, orn, seed=self.reach_seed(tcp)), max_steps=max_steps)
         # A second IK pass from the reached posture removes most of the single-shot IK error.
         self.settle_arm(self.solve_ik(tcp, orn), max_steps=120)
         return float(np.linalg.norm(self.tcp_pose()[0] - np.asarray(tcp)))
@@ -213,12 +273,13 @@ class MobileManipulator:
         ``on_progress(fraction)`` is called after every waypoint; the fault injector uses
         it to drop an object mid-lift. Returns the final position error (m).
         """
-        start = self.tcp_pose()[0]
+        start, start_orn = self.tcp_pose()
         goal_v = np.asarray(goal, dtype=float)
         n = max(1, math.ceil(np.linalg.norm(goal_v - start) / step))
         for i in range(1, n + 1):
             f = i / n
-            q = self.solve_ik(start + (goal_v - start) * f, orn)
+            # Orientation is blended along the path, so a re-oriented tool turns gradually.
+            q = self.solve_ik(start + (goal_v - start) * f, slerp(start_orn, orn, f))
             self._command(q)
             for _ in range(steps_per_waypoint):
                 self.world.step()

@@ -30,7 +30,7 @@ ROBOT_DEFAULTS: dict[str, Any] = {
     "camera": {
         "position": [0.25, 0.0, 1.2],
         "pitch_deg": -40.0,
-        "fov_deg": 70.0,
+        "fov_deg": 75.0,
         "width": 320,
         "height": 240,
         "near": 0.05,
