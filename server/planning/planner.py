@@ -68,7 +68,9 @@ class Plan:
     history: list[dict[str, Any]] = field(default_factory=list)
     numbers: itertools.count[int] = field(default_factory=lambda: itertools.count(1))
     created: float = field(default_factory=time.time)
-    lock: threading.Lock = field(default_factory=threading.Lock)
+    # Re-entrant: create() deletes its own plan under this lock when the first decision
+    # fails, and delete() takes it so no decision writes after the knowledge is gone.
+    lock: threading.RLock = field(default_factory=threading.RLock)
 
     @property
     def status(self) -> PlanStatus:
@@ -280,11 +282,12 @@ class Planner:
             found = self._plans.pop(plan_id, None)
         if found is None:
             raise NotFound(f"no plan {plan_id}", plan=plan_id)
-        found.run.close()
-        batch = Batch(graph="plans", remove_from="plans")
-        for subject in found.domain.subjects:
-            batch.removals.extend(self.kb.triples(subject, None, None))
-        summary = self.kb.apply(batch)
+        with found.lock:
+            found.run.close()
+            batch = Batch(graph="plans", remove_from="plans")
+            for subject in found.domain.subjects:
+                batch.removals.extend(self.kb.triples(subject, None, None))
+            summary = self.kb.apply(batch)
         return {"id": plan_id, "removed": summary.removed}
 
     def get_plan(self, plan_id: str) -> Plan:
@@ -319,6 +322,14 @@ class Planner:
             found.current = None
             self.kb.apply(batch)
             return
+        except Exception as exc:
+            # A rule raised (a time limit, a broken clause added over HTTP): the run is
+            # over. The plan fails with the error as its reason; the caller sees it too.
+            message = getattr(exc, "message", None) or f"{type(exc).__name__}: {exc}"
+            found.result = PlanResult(False, f"planning stopped by an error: {message}")
+            found.current = None
+            self.kb.apply(batch)
+            raise
         action = step.action
         domain.resolve_roles(action, batch)
         domain.set_status(action, "issued", batch)

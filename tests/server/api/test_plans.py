@@ -419,3 +419,24 @@ async def test_the_task_instance_is_temporary_knowledge(http: httpx.AsyncClient)
     assert await query("rdf(P, artprof:preActionFor, _)") == []
     assert (await http.get(f"/plans/{created['id']}")).status_code == 404
     assert (await http.get("/plans")).json() == {"plans": []}
+
+
+async def test_a_rule_error_fails_the_plan_with_the_error(http: httpx.AsyncClient) -> None:
+    world = scene(1)
+    await observe(http, world)
+    created = (await http.post("/plans", json={"task": TASK})).json()
+    # A candidate rule that raises a type error when the planner asks it.
+    broken = "pre_action_candidate(_, within_reach(_), [], broken) :- X is foo + 1, X > 0.\n"
+    reply = await http.post(
+        "/rules", content=broken, headers={"content-type": "text/plain"}, params={"source": "b"}
+    )
+    assert reply.status_code == 200, reply.text
+    state = (await http.get(f"/plans/{created['id']}/next")).json()
+    reply = await http.post(
+        f"/plans/{created['id']}/actions/{state['step']}/result",
+        json=world.result(world.execute(state)),
+    )
+    assert reply.status_code == 400, reply.text
+    final = (await http.get(f"/plans/{created['id']}/next")).json()
+    assert final["done"] and final["status"] == "failed"
+    assert final["reason"].startswith("planning stopped by an error:")
