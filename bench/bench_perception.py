@@ -255,6 +255,7 @@ def main() -> None:
     width = max(len(r[0]) for r in rows)
     print(
         f"\nperception benchmark (history {args.history}, size jitter {args.size_jitter}, "
+        f"tuned {args.tune}, "
         f"{os.cpu_count()} CPUs)"
     )
     print("-" * (width + 14))

@@ -339,6 +339,10 @@ class Perception:
         for item in items:
             status: Status = "updated"
             target = item.target
+            if target is None and item.tracking_id is not None:
+                # an id seen for the first time earlier in this same message
+                known = self._by_track.get(item.tracking_id)
+                target = self._objects.get(known) if known is not None else None
             if target is None:
                 target, status = self._create(item, batch), "new"
             perception = self._sight(target, item, batch, planned, dropped, new=status == "new")

@@ -250,3 +250,16 @@ def test_many_known_objects_association_stays_fast(kb: KnowledgeBase, perception
     out = perception.ingest(message([detection("apple", 10.01, 10.0)], 1001)).objects[0]
     assert time.perf_counter() - start < 0.1
     assert out.status == "updated"
+
+
+def test_one_new_tracking_id_twice_in_a_message_is_one_object(
+    kb: KnowledgeBase, make_perception
+) -> None:
+    perception = make_perception(detection_history=1)
+    out = perception.ingest(
+        message([detection("cup", 0.0, tracking_id="c1"), detection("cup", 0.1, tracking_id="c1")])
+    ).objects
+    assert out[0].object == out[1].object and [o.status for o in out] == ["new", "updated"]
+    # history bound 1: the first sighting, planned in this very batch, is never written
+    assert out[0].perception is None
+    assert kb.subjects(v.DETECTION_OF, out[0].object) == [out[1].perception]
