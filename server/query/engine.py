@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from itertools import count as _count
 from pathlib import Path
 from typing import Any
@@ -66,6 +66,7 @@ __all__ = ["Engine", "Machine", "Query", "Solution"]
 
 Solution = dict[str, Term]
 
+_ATOMIC = (Atom, int, str, float)
 _FAIL_ATOM = Atom("fail")
 _TRUE_ATOM = Atom("true")
 _CALL = "call"
@@ -149,10 +150,84 @@ def _index_key(t: Any) -> Any:
     return t
 
 
-class Clause:
-    """A compiled clause: head argument templates, body goal templates, variable count."""
+def _template_depth(t: Any) -> int:
+    depth = 0
+    stack = [(t, 1)]
+    while stack:
+        x, d = stack.pop()
+        if type(x) is Tmpl:
+            depth = max(depth, d)
+            stack.extend((a, d + 1) for a in x.args)
+    return depth
 
-    __slots__ = ("body", "head_args", "key", "line", "nvars", "source", "term")
+
+def _slots_in(t: Any, out: set[int]) -> None:
+    stack = [t]
+    while stack:
+        x = stack.pop()
+        if type(x) is Slot:
+            out.add(x.index)
+        elif type(x) is Tmpl:
+            stack.extend(x.args)
+
+
+_MAX_CODEGEN_DEPTH = 40
+
+
+def compile_body(
+    body: tuple[Any, ...], head_slots: set[int]
+) -> Callable[[list[Any], int, Any], Any] | None:
+    """Generate a Python function ``f(env, barrier, cont)`` that builds the body goals in
+    front of ``cont`` in one call: the hot path of every clause call. Head variables are
+    read from ``env`` (head unification set them all); body-only variables are created
+    fresh. Returns None for a fact, and falls back to the generic :func:`build` when a
+    template is too deep for generated code."""
+    if not body:
+        return None
+    if any(_template_depth(g) > _MAX_CODEGEN_DEPTH for g in body):
+        def generic(env: list[Any], barrier: int, cont: Any) -> Any:
+            for i in range(len(body) - 1, -1, -1):
+                cont = (build(body[i], env), barrier, cont)
+            return cont
+
+        return generic
+    consts: dict[str, Any] = {"S": Struct, "V": Var}
+    body_slots: set[int] = set()
+    for goal in body:
+        _slots_in(goal, body_slots)
+    local = sorted(body_slots - head_slots)
+
+    def expr(t: Any) -> str:
+        c = type(t)
+        if c is Slot:
+            return f"v{t.index}" if t.index not in head_slots else f"e[{t.index}]"
+        if c is Tmpl:
+            key = f"n{len(consts)}"
+            consts[key] = t.name
+            return f"S({key}, ({', '.join(expr(a) for a in t.args)},))"
+        key = f"k{len(consts)}"
+        consts[key] = t
+        return key
+
+    code = ["def body(e, B, cont):"]
+    for i in local:
+        code.append(f"    v{i} = V()")
+    conts = "cont"
+    for goal in reversed(body):
+        conts = f"({expr(goal)}, B, {conts})"
+    code.append(f"    return {conts}")
+    namespace = dict(consts)
+    exec("\n".join(code), namespace)  # noqa: S102 - generated from compiled templates only
+    return namespace["body"]
+
+
+class Clause:
+    """A compiled clause: head argument templates, body goal templates, variable count,
+    and the generated body builder."""
+
+    __slots__ = (
+        "body", "body_fn", "head_args", "key", "line", "nvars", "source", "term",
+    )  # fmt: skip
 
     def __init__(
         self,
@@ -170,6 +245,10 @@ class Clause:
         self.term = term  # the clause as a term (for retract/1 and listing)
         self.line = line
         self.key = _index_key(head_args[0]) if head_args else None
+        head_slots: set[int] = set()
+        for arg in head_args:
+            _slots_in(arg, head_slots)
+        self.body_fn = compile_body(body, head_slots)
 
 
 def _flatten_conjunction(body: Term, out: list[Term]) -> None:
@@ -423,6 +502,9 @@ class Machine:
         self.ctx = CallContext(self)
         self.output: list[str] = parent.output if parent is not None else []
         self.parent = parent
+        # id -> term for lists the engine built ground (atoms only): resolving a solution
+        # can return them as they are instead of walking them
+        self.ground: dict[int, Term] = parent.ground if parent is not None else {}
         # the consult source a directive runs for (dynamic/1 records it), else None
         self.source: str | None = parent.source if parent is not None else None
 
@@ -581,11 +663,10 @@ class Machine:
                     continue
                 if c is Atom or not unify(tpl, arg):
                     return _FAIL
-        cont = nxt
-        body = clause.body
-        for i in range(len(body) - 1, -1, -1):
-            cont = (build(body[i], env), barrier, cont)
-        return cont
+        body_fn = clause.body_fn
+        if body_fn is None:
+            return nxt
+        return body_fn(env, barrier, nxt)
 
     def _unify_template(self, tpl: Tmpl, term: Term, env: list[Any]) -> bool:
         while type(term) is Var:
@@ -695,7 +776,10 @@ class Machine:
         if kind == COL_COUNT:
             return acc
         if kind == COL_FINDALL or kind == COL_BAG:
-            return make_list(acc, cp[7])
+            result = make_list(acc, cp[7])
+            if cp[7] is NIL and len(acc) > 64 and all(type(v) in _ATOMIC for v in acc):
+                self.ground[id(result)] = result
+            return result
         if kind == COL_SET:
             return make_list(sort_unique(acc))
         if kind == COL_SUM:
@@ -752,8 +836,11 @@ class Machine:
             return None
         values = items if convert is None else list(map(convert, items))
         if kind == COL_SET:
-            return make_list(sort_unique(values))
-        return make_list(values, tail)
+            values = sort_unique(values)
+        result = make_list(values, tail)
+        if tail is NIL and all(type(v) in _ATOMIC for v in values):
+            self.ground[id(result)] = result
+        return result
 
     # ------------------------------------------------------------ sub-solve
 
@@ -837,11 +924,22 @@ class Machine:
                     if entry is not None:
                         kind = entry[0]
                         if kind == DET:
-                            if args:
-                                ok = entry[1](ctx, *[deref(a) for a in args])
-                            else:
+                            n = len(args)
+                            if n == 2:
+                                a0, a1 = args
+                                if type(a0) is Var:
+                                    a0 = deref(a0)
+                                if type(a1) is Var:
+                                    a1 = deref(a1)
+                                ok = entry[1](ctx, a0, a1)
+                            elif n == 0:
                                 ok = entry[1](ctx)
-                            cont = nxt if ok else self._backtrack()
+                            else:
+                                ok = entry[1](ctx, *[deref(a) for a in args])
+                            if ok:
+                                cont = nxt
+                            else:
+                                cont = self._backtrack()
                             continue
                         if kind == NONDET:
                             gen = entry[1](ctx, *[deref(a) for a in args])
@@ -1147,7 +1245,8 @@ class Query:
             self.close()
             return None
         fresh: dict[Var, Var] = {}
-        solution = {name: resolve(var, fresh) for name, var in self.variables.items()}
+        ground = machine.ground or None
+        solution = {name: resolve(var, fresh, ground) for name, var in self.variables.items()}
         for var in fresh.values():
             if not var.name.startswith("_G"):
                 var.name = f"_G{next(_gensym)}"

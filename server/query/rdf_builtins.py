@@ -139,6 +139,7 @@ def register(b: Builtins) -> None:
 
     b.register("rdf", 3, _rdf, nondeterministic=True)
     b.register("rdf_has", 3, _rdf_has, nondeterministic=True)
+    register_enumerators(b)
 
     @nondet("rdf_has", 4)
     def _rdf_has4(ctx: CallContext, s: Term, p: Term, o: Term, real: Term) -> Gen:
@@ -394,3 +395,24 @@ def _matching(ctx: CallContext, s: Term, p: Term, o: Term) -> list[tuple[Node, N
                 continue
         found.append(triple)
     return found
+
+
+def _rdf_enumerator(ctx: CallContext, s: Term, p: Term, o: Term):  # type: ignore[no-untyped-def]
+    """Bulk path of rdf/3: exactly one argument an unbound variable, the others plain
+    resources (no literal patterns, which match by value)."""
+    args = (s, p, o)
+    open_positions = [i for i, a in enumerate(args) if type(a) is Var]
+    if len(open_positions) != 1 or any(
+        type(a) is not Atom for i, a in enumerate(args) if i != open_positions[0]
+    ):
+        return None
+    position = open_positions[0]
+    if position != 2 and len({id(a) for a in args}) < 3:
+        return None
+    nodes = [None if i == position else _lookup_node(a) for i, a in enumerate(args)]
+    triples = ctx.kb.triples(*nodes)
+    return position, [t[position] for t in triples], from_node
+
+
+def register_enumerators(b: Builtins) -> None:
+    b.enumerator("rdf", 3)(_rdf_enumerator)

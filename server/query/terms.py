@@ -176,12 +176,22 @@ def is_callable(term: Term) -> bool:
     return type(term) is Atom or type(term) is Struct
 
 
-def resolve(term: Term, fresh: dict[Var, Var] | None = None) -> Term:
+_ATOMIC = (Atom, int, str, float)
+
+
+def known_ground(term: Term, ground: dict[int, Term] | None) -> bool:
+    return ground is not None and ground.get(id(term)) is term
+
+
+def resolve(
+    term: Term, fresh: dict[Var, Var] | None = None, ground: dict[int, Term] | None = None
+) -> Term:
     """A copy of ``term`` with every binding substituted.
 
     Unbound variables are replaced by fresh ones (consistently, through ``fresh``), so
-    the copy stays valid after the engine backtracks. Long lists are copied in a loop
-    over the tail, so they cost no Python stack.
+    the copy stays valid after the engine backtracks. Sub-terms that contain no
+    variables are shared, not copied (a collected list of atoms costs one walk and no
+    allocation). Long lists are walked in a loop over the tail: no Python stack.
     """
     if fresh is None:
         fresh = {}
@@ -194,16 +204,35 @@ def resolve(term: Term, fresh: dict[Var, Var] | None = None) -> Term:
         return copy
     if t is not Struct:
         return term
-    # Walk down the last argument iteratively; recurse only into the others.
-    cells: list[tuple[str, list[Term]]] = []
+    if ground is not None and ground.get(id(term)) is term:
+        return term  # built ground by the engine (a collected list of atoms)
+    spine: list[tuple[Struct, list[Term] | None]] = []
+    cur = term
     while True:
-        args = term.args
+        args = cur.args
         last = len(args) - 1
-        new_args = [resolve(a, fresh) for a in args[:last]]
-        cells.append((term.name, new_args))
-        nxt = deref(args[last])
+        prefix: list[Term] | None = None
+        for i in range(last):
+            a = args[i]
+            ta = type(a)
+            if ta is Atom or ta is int or ta is str or ta is float:
+                continue
+            r = resolve(a, fresh, ground)
+            if r is not a:
+                if prefix is None:
+                    prefix = list(args[:last])
+                prefix[i] = r
+        spine.append((cur, prefix))
+        nxt = args[last]
+        while type(nxt) is Var:
+            ref = nxt.ref
+            if ref is None:
+                break
+            nxt = ref
         if type(nxt) is Struct:
-            term = nxt
+            if ground is not None and ground.get(id(nxt)) is nxt:
+                break
+            cur = nxt
             continue
         if type(nxt) is Var:
             copy = fresh.get(nxt)
@@ -212,7 +241,11 @@ def resolve(term: Term, fresh: dict[Var, Var] | None = None) -> Term:
             nxt = copy
         break
     result: Term = nxt
-    for name, new_args in reversed(cells):
-        new_args.append(result)
-        result = Struct(name, tuple(new_args))
+    for cell, prefix in reversed(spine):
+        raw_last = cell.args[-1]
+        if prefix is None and result is raw_last:
+            result = cell
+        else:
+            head = prefix if prefix is not None else cell.args[:-1]
+            result = Struct(cell.name, (*head, result))
     return result
