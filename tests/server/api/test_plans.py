@@ -440,3 +440,26 @@ async def test_a_rule_error_fails_the_plan_with_the_error(http: httpx.AsyncClien
     final = (await http.get(f"/plans/{created['id']}/next")).json()
     assert final["done"] and final["status"] == "failed"
     assert final["reason"].startswith("planning stopped by an error:")
+
+
+async def test_an_object_that_rolls_away_is_followed(http: httpx.AsyncClient) -> None:
+    """The grasp slips and the apple rolls out of reach: the failed pick no longer meets
+    within_reach, so instead of a blind retry the planner navigates to the apple."""
+    world = scene(1)
+    world.faults[("pick", "apple_1")] = 1
+    world.rolls["apple_1"] = (1.4, 0.0)
+    _, final = await plan_scene(http, world)
+    assert final["status"] == "succeeded"
+    assert world.log == [PICK, f"{NAV}(apple_1)", PICK, f"{NAV}(plate_1)", PUT]
+
+
+async def test_defaults_come_from_the_settings() -> None:
+    app, _ = build_planning_app(Settings(query_time_limit=2.0, plan_max_depth=1, plan_retries=0))
+    transport = httpx.ASGITransport(app=app)
+    async with httpx.AsyncClient(transport=transport, base_url="http://artprof.test") as http:
+        created, final = await plan_scene(http, scene(3))
+        assert (created["maxlen"], created["retries"]) == (1, 0)
+        assert final["status"] == "failed"
+        _, final = await plan_scene(http, scene(2))  # the slip is not retried
+        assert final["status"] == "failed"
+        assert "failed 1 time(s) (retry bound 0)" in final["reason"]

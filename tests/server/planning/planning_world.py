@@ -46,6 +46,8 @@ class World:
     holds: str | None = None
     # (service-name prefix, object name or None for any) -> how many more times it fails
     faults: dict[tuple[str, str | None], int] = field(default_factory=dict)
+    # object name -> where it rolls to when a pick of it fails (once)
+    rolls: dict[str, tuple[float, float]] = field(default_factory=dict)
     log: list[str] = field(default_factory=list)
     clock: int = 1_700_000_000
 
@@ -137,6 +139,8 @@ class World:
             if ok:
                 self.holds = obj
                 self.things[obj].inside = None
+            elif obj in self.rolls:
+                self.things[obj].x, self.things[obj].y = self.rolls.pop(obj)
             return ok
         if service == "put_down":
             ok = self.holds == obj and loc in self.things and self.in_reach(loc) and not fault
