@@ -40,6 +40,13 @@ from artprof_server.planning.knowledge import KnowledgeDomain, PlanAction, Rules
 from artprof_server.planning.tasks import read_task, step_roles
 
 PlanStatus = Literal["running", "succeeded", "failed"]
+# What the planner asks the rules (ontology/rules/planning.pl).
+REQUIRED_RULES = (
+    ("unmet_precondition", 2),
+    ("pre_action_candidate", 4),
+    ("action_effect", 2),
+    ("resolve_object", 2),
+)
 RankOperators = Callable[[KnowledgeBase, Node, Node], list[Any]]
 
 
@@ -146,6 +153,13 @@ class Planner:
     ) -> dict[str, Any]:
         """Instantiate ``task`` and decide the first step. NotFound for an unknown task
         IRI; InvalidInput for a class that is not a task or an invalid override."""
+        for name, arity in REQUIRED_RULES:
+            if not self.rules.engine.is_defined(name, arity):
+                raise InvalidInput(
+                    f"the planning rules are not loaded: {name}/{arity} is undefined "
+                    "(consult ontology/rules/planning.pl)",
+                    predicate=f"{name}/{arity}",
+                )
         task_iri = self._iri(task, "task")
         shape = read_task(self.kb, task_iri)
         if obj is not None:

@@ -463,3 +463,15 @@ async def test_defaults_come_from_the_settings() -> None:
         _, final = await plan_scene(http, scene(2))  # the slip is not retried
         assert final["status"] == "failed"
         assert "failed 1 time(s) (retry bound 0)" in final["reason"]
+
+
+async def test_without_the_planning_rules_plans_are_refused() -> None:
+    from artprof_ontology import DIRECTORY
+
+    settings = Settings(ontology=[*DIRECTORY.glob("*.ttl"), DIRECTORY / "artprof.owl"])
+    app, _ = build_planning_app(settings)
+    transport = httpx.ASGITransport(app=app)
+    async with httpx.AsyncClient(transport=transport, base_url="http://artprof.test") as http:
+        reply = await http.post("/plans", json={"task": TASK})
+        assert reply.status_code == 400
+        assert "unmet_precondition/2 is undefined" in reply.json()["message"]
