@@ -1,6 +1,6 @@
 """Terms to JSON in json_prolog's shape (what ``POST /queries`` returns).
 
-* atoms (IRIs included) -> JSON strings (the full IRI; ``[]`` -> ``"[]"``)
+* atoms (IRIs included) -> JSON strings (the full IRI); the empty list ``[]`` -> ``[]``
 * integers and floats -> JSON numbers; non-finite floats -> the strings ``"inf"``,
   ``"-inf"``, ``"nan"`` (JSON has no literal for them)
 * Prolog strings -> JSON strings
@@ -25,7 +25,7 @@ def encode_term(term: Term) -> Any:
     term = deref(term)
     t = type(term)
     if t is Atom:
-        return term.name
+        return [] if term is NIL else term.name
     if t is int:
         return term
     if t is float:

@@ -873,6 +873,8 @@ class Machine:
                 while True:
                     if cont is None:
                         self.cont = None
+                        if len(trail) > self.max_trail:
+                            self.check_limits()
                         return True
                     if cont is _FAIL:
                         self.cont = _FAIL

@@ -27,7 +27,7 @@ def fruit_kb() -> KnowledgeBase:
         (ARTPROF.apple1, ARTPROF.trackingId, Literal("apple")),
         (ARTPROF.apple2, ARTPROF.trackingId, Literal("apple-2", datatype=XSD.string)),
         (ARTPROF.apple1, RDFS.label, Literal("Apfel", lang="de")),
-        (ARTPROF.apple1, ARTPROF.count, Literal(3)),
+        (ARTPROF.apple1, ARTPROF["count"], Literal(3)),
         (ARTPROF.apple1, ARTPROF.isRipe, Literal(True)),
         (ARTPROF.apple1, ARTPROF.seenAt, Literal("2024-01-01", datatype=XSD.date)),
         (ARTPROF.inside, RDFS.subPropertyOf, ARTPROF.locatedAt),
