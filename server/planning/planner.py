@@ -257,7 +257,8 @@ class Planner:
             found.history.append(
                 {
                     "step": current.number,
-                    "action": self._action_json(action),
+                    # the action as reported on: its status is this step's outcome
+                    "action": {**self._action_json(action), "status": status},
                     "operator": current.operator,
                     "reason": current.step.reason,
                     "depth": current.step.depth,
