@@ -16,13 +16,17 @@ from typing import Any
 from artprof_server.config import Settings
 from artprof_server.kb import KnowledgeBase, open_store
 from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX
+from artprof_server.perception import Perception
 from artprof_server.query import Engine
 from artprof_server.sessions import QueryManager
 
 log = logging.getLogger("artprof.server")
 
 # Packages that add query built-ins: each has ``register(builtins)`` (docs/contracts.md).
-BUILTIN_EXTENSIONS: tuple[str, ...] = ("artprof_server.operators.builtins",)
+BUILTIN_EXTENSIONS: tuple[str, ...] = (
+    "artprof_server.operators.builtins",
+    "artprof_server.perception.builtins",
+)
 
 
 @dataclass
@@ -31,10 +35,12 @@ class Services:
     kb: KnowledgeBase
     engine: Engine
     queries: QueryManager
+    perception: Perception
     extras: dict[str, Any] = field(default_factory=dict)
 
     def close(self) -> None:
         self.queries.finish_all()
+        self.perception.services.close()
         self.kb.store.close()
 
 
@@ -70,4 +76,7 @@ def build_services(settings: Settings) -> Services:
         max_open=settings.max_open_queries,
         max_solutions=settings.max_solutions_per_request,
     )
-    return Services(settings=settings, kb=kb, engine=engine, queries=queries)
+    perception = Perception(kb, settings)
+    return Services(
+        settings=settings, kb=kb, engine=engine, queries=queries, perception=perception
+    )

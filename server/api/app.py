@@ -9,7 +9,7 @@ from collections.abc import AsyncIterator
 from artprof_server import __version__
 from artprof_server.api.deps import require_token
 from artprof_server.api.errors import install_error_handlers
-from artprof_server.api.routes import health, knowledge, operators, queries, sparql
+from artprof_server.api.routes import health, knowledge, operators, perception, queries, sparql
 from artprof_server.config import Settings, load_settings
 from artprof_server.services import Services, build_services
 from fastapi import Depends, FastAPI
@@ -23,7 +23,13 @@ Every error has the body `{"error", "message", "details"}`.
 """
 
 # Routers that need the bearer token when one is configured; /health never does.
-PROTECTED_ROUTERS = (queries.router, knowledge.router, sparql.router, operators.router)
+PROTECTED_ROUTERS = (
+    queries.router,
+    knowledge.router,
+    sparql.router,
+    operators.router,
+    perception.router,
+)
 
 
 async def _expire_idle_queries(services: Services) -> None:
@@ -57,6 +63,8 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
     app.state.services = services
     install_error_handlers(app)
     app.include_router(health.router)
+    # The WebSocket checks the token itself: HTTP dependencies cannot run on a socket.
+    app.include_router(perception.stream_router)
     for router in PROTECTED_ROUTERS:
         app.include_router(router, dependencies=[Depends(require_token)])
     return app

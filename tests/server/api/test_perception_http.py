@@ -5,24 +5,15 @@ from __future__ import annotations
 
 import asyncio
 import json
-import socket
-import threading
-import time
 from collections.abc import Iterator
 from typing import Any
 
 import httpx
 import pytest
-import uvicorn
 import websockets
-from fastapi import Depends
+from live_server import LiveServer
 
-from artprof_server.api.app import create_app
-from artprof_server.api.deps import require_token
-from artprof_server.api.routes import perception as perception_routes
 from artprof_server.config import Settings
-from artprof_server.perception import Perception
-from artprof_server.perception import builtins as perception_builtins
 
 
 def detection(label: str, x: float = 0.0, *, tracking_id: str = "", size: float = 0.08) -> dict:
@@ -46,43 +37,12 @@ def message(detections: list[dict], sec: int = 1000) -> dict[str, Any]:
     }
 
 
-class Server:
-    """uvicorn on a socket bound before start, serving create_app() + the perception
-    router, wired as services.py will wire it."""
+class Server(LiveServer):
+    """A real uvicorn serving the app as ``artprof-server`` builds it."""
 
     def __init__(self, **options: Any) -> None:
-        settings = Settings(query_time_limit=2.0, **options)
-        self.app = create_app(settings)
-        self.services = self.app.state.services
-        self.services.perception = Perception(self.services.kb, settings)
-        perception_builtins.register(self.services.engine.builtins)
-        self.app.include_router(perception_routes.router, dependencies=[Depends(require_token)])
-        self.app.include_router(perception_routes.stream_router)
-        self.socket = socket.socket()
-        self.socket.bind(("127.0.0.1", 0))
-        self.port = self.socket.getsockname()[1]
-        self.server = uvicorn.Server(uvicorn.Config(self.app, log_level="warning"))
-        self.thread = threading.Thread(
-            target=self.server.run, kwargs={"sockets": [self.socket]}, daemon=True
-        )
-        self.thread.start()
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline:
-            try:
-                if httpx.get(self.url + "/health", timeout=1).status_code == 200:
-                    return
-            except httpx.TransportError:
-                time.sleep(0.05)
-        raise RuntimeError("server did not start")
-
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
-
-    def stop(self) -> None:
-        self.server.should_exit = True
-        self.thread.join(timeout=15)
-        self.socket.close()
+        super().__init__(Settings(query_time_limit=2.0, **options))
+        self.start()
 
 
 @pytest.fixture(scope="module")

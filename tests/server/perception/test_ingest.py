@@ -241,15 +241,15 @@ def test_per_detection_header_overrides_stamp_and_frame(kb: KnowledgeBase, perce
     assert number(kb, d, v.TIMESTAMP) == 42.25 and str(kb.value(d, v.FRAME_ID)) == "camera"
 
 
-def test_many_known_objects_association_stays_fast(kb: KnowledgeBase, perception) -> None:
-    import time
-
+def test_association_finds_the_nearest_among_many_known_objects(
+    kb: KnowledgeBase, perception
+) -> None:
+    # Speed with many objects known is measured in bench/bench_perception.py.
     grid = [detection("apple", 0.5 * (i % 100), 0.5 * (i // 100)) for i in range(5000)]
-    perception.ingest(message(grid))
-    start = time.perf_counter()
+    first = perception.ingest(message(grid))
     out = perception.ingest(message([detection("apple", 10.01, 10.0)], 1001)).objects[0]
-    assert time.perf_counter() - start < 0.1
     assert out.status == "updated"
+    assert out.object == first.objects[20 * 100 + 20].object
 
 
 def test_one_new_tracking_id_twice_in_a_message_is_one_object(
