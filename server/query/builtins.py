@@ -196,8 +196,13 @@ class CallContext:
         return self._machine.unify_atomic(a, b)
 
     def undo(self) -> None:
-        """Undo the bindings made since the current built-in call (or last resumption)."""
+        """In a nondeterministic built-in: undo the bindings made since the call (or the
+        last resumption). Deterministic built-ins should test with ``can_unify``."""
         self._machine.undo_to(self._mark)
+
+    def can_unify(self, a: Term, b: Term) -> bool:
+        """Whether two terms unify, leaving no bindings."""
+        return self._machine.can_unify(a, b)
 
     def to_node(self, term: Term, strict: bool = True) -> Node:
         """The rdflib node for a resource or literal term; InstantiationError if unbound,

@@ -1368,7 +1368,11 @@ class Engine:
         """Raise UnknownPredicate for a goal (looking through control constructs and
         meta-calls with a known goal argument) that is neither built-in nor defined."""
         table = self.builtins._table
-        known = preds if preds is not None else self._dbh.preds
+        known: Any = preds if preds is not None else self._dbh.preds
+        asserted = _asserted_keys(goal)
+        if asserted:
+            # a query may assert clauses and then call them
+            known = {**known, **dict.fromkeys(asserted)}
         stack: list[tuple[Term, int]] = [(goal, 0)]
         while stack:
             g, extra = stack.pop()
@@ -1592,6 +1596,27 @@ _LIST_META: dict[tuple[str, int], int] = {
     ("include", 3): 1, ("exclude", 3): 1, ("partition", 4): 1,
     ("foldl", 4): 3, ("foldl", 5): 4, ("foldl", 6): 5,
 }  # fmt: skip
+
+
+_ASSERTS = frozenset({("assert", 1), ("asserta", 1), ("assertz", 1), ("retract", 1)})
+
+
+def _asserted_keys(goal: Term) -> set[tuple[str, int]]:
+    """Predicates whose clauses ``goal`` asserts (anywhere inside it)."""
+    found: set[tuple[str, int]] = set()
+    stack = [goal]
+    while stack:
+        g = deref(stack.pop())
+        if type(g) is not Struct:
+            continue
+        if (g.name, len(g.args)) in _ASSERTS:
+            head, _ = clause_parts(g.args[0])
+            key = goal_key(head)
+            if key is not None:
+                found.add(key)
+            continue
+        stack.extend(g.args)
+    return found
 
 
 def goal_key(goal: Term) -> tuple[str, int] | None:

@@ -1105,8 +1105,7 @@ def _register_db(b: Builtins) -> None:
             return True
         for stored in pred.clauses:
             shead, _ = clause_parts(resolve(stored.term))
-            if ctx.unify(head, shead):
-                ctx.undo()
+            if ctx._machine.can_unify(head, shead):
                 ctx.engine.remove_clause(key, stored, dbh)
         return True
 
