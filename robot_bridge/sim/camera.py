@@ -213,6 +213,12 @@ class RobotCamera:
             band *= 2
             top = pts[pts[:, 2] >= z_max - band]
         axis_xy = (top[:, :2].min(axis=0) + top[:, :2].max(axis=0)) / 2
+        # Across the line of sight the silhouette's two limbs bound the object, so their
+        # midpoint is the better estimate of that component of the axis.
+        v = axis_xy - eye[:2]
+        v = np.array([-v[1], v[0]]) / max(float(np.linalg.norm(v)), 1e-9)
+        all_v = pts[:, :2] @ v
+        axis_xy = axis_xy + ((all_v.min() + all_v.max()) / 2 - axis_xy @ v) * v
         # Fill in the hidden side by point reflection through the vertical axis.
         mirrored = 2.0 * axis_xy - pts[:, :2]
         xy = np.vstack([pts[:, :2], mirrored])
