@@ -25,8 +25,10 @@ Semantics:
   Before resuming the generator for the next solution the engine undoes every binding
   made since the call (so ``ctx.undo()`` after ``yield`` is unnecessary but harmless).
   If the generator stops, the call fails. A bindings-then-``yield`` generator is fine.
-* ``ctx.unify`` is atomic: when it fails it leaves no bindings behind, so a built-in may
-  try several candidates in a loop.
+* ``ctx.unify`` is atomic: when it fails it leaves no bindings behind. A candidate that
+  needs several unifications and fails half-way keeps the earlier ones until the engine
+  backtracks, so either unify one compound per candidate or call ``ctx.undo()`` before
+  trying the next (as in the example above).
 * Built-ins may raise any :mod:`artprof_server.errors` class; other exceptions are
   reported as :class:`~artprof_server.errors.QueryError` naming the predicate.
 * Registering a name/arity twice raises ValueError unless ``replace=True``; the engine's
@@ -46,6 +48,8 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING, Any
 
+from rdflib.term import Node
+
 from artprof_server.query import rdf_terms
 from artprof_server.query.terms import (
     FALSE,
@@ -59,7 +63,6 @@ from artprof_server.query.terms import (
     list_to_python,
     make_list,
 )
-from rdflib.term import Node
 
 if TYPE_CHECKING:
     from artprof_server.kb.knowledge_base import KnowledgeBase

@@ -217,7 +217,7 @@ def compile_body(
         conts = f"({expr(goal)}, B, {conts})"
     code.append(f"    return {conts}")
     namespace = dict(consts)
-    exec("\n".join(code), namespace)  # noqa: S102 - generated from compiled templates only
+    exec("\n".join(code), namespace)
     return namespace["body"]
 
 
@@ -357,8 +357,8 @@ class Pred:
     def _build_index(self) -> dict[Any, tuple[Clause, ...]]:
         keys = {c.key for c in self.clauses if c.key is not None}
         index = {
-            k: tuple(c for c in self.clauses if c.key is None or (c.key == k and type(c.key)
-                     is type(k)))
+            # 1 and 1.0 share a bucket (equal dict keys): a superset, unification decides
+            k: tuple(c for c in self.clauses if c.key is None or c.key == k)
             for k in keys
         }
         self._var_clauses = tuple(c for c in self.clauses if c.key is None)

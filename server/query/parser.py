@@ -19,6 +19,9 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
+from lark import Lark, Token, Tree
+from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
+
 from artprof_server.errors import QuerySyntaxError, UnknownPrefix
 from artprof_server.namespaces import PrefixMap
 from artprof_server.query.terms import (
@@ -31,8 +34,6 @@ from artprof_server.query.terms import (
     Var,
     make_list,
 )
-from lark import Lark, Token, Tree
-from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
 
 __all__ = [
     "ParsedClause",

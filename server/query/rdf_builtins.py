@@ -13,6 +13,9 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+from rdflib import RDF, RDFS, XSD, BNode, Literal, URIRef
+from rdflib.term import Node
+
 from artprof_server.errors import InstantiationError, InvalidTerm
 from artprof_server.kb.store import GRAPH_NAMES
 from artprof_server.namespaces import is_valid_iri
@@ -26,8 +29,6 @@ from artprof_server.query.rdf_terms import (
 )
 from artprof_server.query.terms import Atom, Struct, Term, Var, deref
 from artprof_server.query.writer import term_to_text
-from rdflib import RDF, RDFS, XSD, BNode, Literal, URIRef
-from rdflib.term import Node
 
 __all__ = ["register"]
 
@@ -54,7 +55,23 @@ def _pattern_node(term: Term) -> tuple[Node | None, bool]:
 _NO_MATCH = BNode("artprof-query-no-match")  # a pattern node no stored triple uses
 
 
+def normalize_literal(term: Term) -> Term:
+    """A query's literal pattern with Prolog strings as atoms (``literal("a")`` and
+    ``literal(a)`` mean the same plain literal); other terms unchanged."""
+    if type(term) is not Struct or term.name != LITERAL or len(term.args) != 1:
+        return term
+    inner = deref(term.args[0])
+    if type(inner) is str:
+        return Struct(LITERAL, (Atom(inner),))
+    if type(inner) is Struct and len(inner.args) == 2 and inner.name in ("lang", "type"):
+        value = deref(inner.args[1])
+        if type(value) is str:
+            return Struct(LITERAL, (Struct(inner.name, (inner.args[0], Atom(value))),))
+    return term
+
+
 def _rdf(ctx: CallContext, s: Term, p: Term, o: Term) -> Gen:
+    o = normalize_literal(o)
     sn, s_open = _pattern_node(s)
     pn, p_open = _pattern_node(p)
     on, o_open = _pattern_node(o)
@@ -384,6 +401,7 @@ def _matching(ctx: CallContext, s: Term, p: Term, o: Term) -> list[tuple[Node, N
     """Every triple matching the pattern (variables are wildcards; nothing is bound)."""
     found: list[tuple[Node, Node, Node]] = []
     machine = ctx._machine
+    o = normalize_literal(o)
     sn, s_open = _pattern_node(s)
     pn, p_open = _pattern_node(p)
     on, o_open = _pattern_node(o)

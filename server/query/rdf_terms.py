@@ -23,12 +23,13 @@ from __future__ import annotations
 import math
 import re
 
+from rdflib import XSD, BNode, Literal, URIRef
+from rdflib.term import Node
+
 from artprof_server.errors import InstantiationError, InvalidTerm
 from artprof_server.namespaces import is_valid_iri
 from artprof_server.query.terms import FALSE, TRUE, Atom, Struct, Term, Var, deref
 from artprof_server.query.writer import term_to_text
-from rdflib import XSD, BNode, Literal, URIRef
-from rdflib.term import Node
 
 __all__ = [
     "LITERAL",

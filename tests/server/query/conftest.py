@@ -5,10 +5,11 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
+from rdflib import RDF, RDFS, XSD, Literal, URIRef
+
 from artprof_server.kb.knowledge_base import KnowledgeBase
 from artprof_server.namespaces import ARTPROF
 from artprof_server.query import Engine
-from rdflib import RDF, RDFS, XSD, Literal, URIRef
 
 EX = "http://example.org/"
 

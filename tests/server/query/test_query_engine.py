@@ -6,6 +6,8 @@ import threading
 import time
 
 import pytest
+from conftest import ask, col, one
+
 from artprof_server.errors import (
     InstantiationError,
     QueryError,
@@ -16,7 +18,6 @@ from artprof_server.errors import (
 )
 from artprof_server.kb.knowledge_base import KnowledgeBase
 from artprof_server.query import Engine
-from conftest import ask, col, one
 
 RULES = """
 parent(tom, bob).
@@ -295,7 +296,7 @@ def test_concurrent_queries_in_threads(rules: Engine) -> None:
             q = rules.query(f"between(1, inf, X), X mod {i + 2} =:= 0")
             results[i] = [q.next_solution()["X"] for _ in range(3)]
             q.close()
-        except BaseException as exc:  # noqa: BLE001 - reported below
+        except BaseException as exc:
             errors.append(exc)
 
     threads = [threading.Thread(target=work, args=(i,)) for i in range(6)]

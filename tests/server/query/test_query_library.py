@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from conftest import ask, col, one
+
 from artprof_server.errors import (
     EvaluationError,
     InstantiationError,
@@ -12,7 +14,6 @@ from artprof_server.errors import (
     QueryTypeError,
 )
 from artprof_server.query import Engine
-from conftest import ask, col, one
 
 
 @pytest.mark.parametrize(

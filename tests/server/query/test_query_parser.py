@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import pytest
+
 from artprof_server.errors import QuerySyntaxError, UnknownPrefix
 from artprof_server.namespaces import PrefixMap
 from artprof_server.query import parse_program, parse_query, parse_term

@@ -1,12 +1,21 @@
 from __future__ import annotations
 
-from artprof_server.query.terms import NIL, Atom, Struct, Var, deref, list_to_python, make_list, resolve
+from artprof_server.query.terms import (
+    NIL,
+    Atom,
+    Struct,
+    Var,
+    deref,
+    list_to_python,
+    make_list,
+    resolve,
+)
 
 
 def test_atoms_are_interned() -> None:
     assert Atom("foo") is Atom("foo")
     assert Atom("foo") is not Atom("bar")
-    assert Atom(str("fo") + "o") is Atom("foo")
+    assert Atom("fo" + "o") is Atom("foo")
 
 
 def test_atom_from_str_subclass_is_the_same_atom() -> None:
