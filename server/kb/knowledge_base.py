@@ -21,14 +21,18 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from artprof_server.errors import OntologyLoadError
-from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, Store
-from artprof_server.namespaces import PrefixMap
 from rdflib import OWL, RDF, RDFS, Graph, Literal, URIRef
 from rdflib.term import Node
 
+from artprof_server.errors import OntologyLoadError
+from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, Store
+from artprof_server.namespaces import PrefixMap
+
 Triple = tuple[Node, Node, Node]
 Pattern = tuple[Node | None, Node | None, Node | None]
+
+# rdflib builds a new URIRef on every ``RDF.type`` attribute access: look it up once.
+RDF_TYPE = RDF.type
 
 _HIERARCHY_PREDICATES = frozenset(
     {RDFS.subClassOf, RDFS.subPropertyOf, OWL.equivalentClass, OWL.equivalentProperty}
@@ -78,8 +82,8 @@ class KnowledgeBase:
         self.store = store if store is not None else MemoryStore()
         self.prefixes = prefixes if prefixes is not None else PrefixMap()
         self.lock = threading.RLock()
-        self._graphs = {name: self.store.graph(name) for name in GRAPH_NAMES}
-        self._graph_list = list(self._graphs.values())
+        self._indexes = {name: self.store.index(name) for name in GRAPH_NAMES}
+        self._index_list = list(self._indexes.values())
         self._union = self.store.union()
         self._generation = 0
         self._listeners: list[Callable[[ChangeSummary], None]] = []
@@ -101,42 +105,51 @@ class KnowledgeBase:
     def triples(self, s: Node | None, p: Node | None, o: Node | None) -> list[Triple]:
         """All triples matching the pattern (None is a wildcard), as a snapshot; a triple
         held by several graphs is listed once."""
-        pattern = (s, p, o)
         with self.lock:
             found: list[Triple] = []
             parts = 0
-            for graph in self._graph_list:
-                before = len(found)
-                found.extend(graph.triples(pattern))
-                parts += len(found) > before
+            for index in self._index_list:
+                matched = index.match(s, p, o)
+                if matched:
+                    found = matched if not found else found + matched
+                    parts += 1
             return list(dict.fromkeys(found)) if parts > 1 else found
 
     def contains(self, s: Node, p: Node, o: Node) -> bool:
-        triple = (s, p, o)
         with self.lock:
-            return any(triple in graph for graph in self._graph_list)
+            return any(index.has(s, p, o) for index in self._index_list)
 
     def objects(self, s: Node, p: Node) -> list[Node]:
-        return [t[2] for t in self.triples(s, p, None)]
+        with self.lock:
+            found = [o for index in self._index_list for o in index.objects_of(s, p)]
+        return list(dict.fromkeys(found)) if len(found) > 1 else found
 
     def subjects(self, p: Node, o: Node) -> list[Node]:
-        return [t[0] for t in self.triples(None, p, o)]
-
-    def value(self, s: Node, p: Node) -> Node | None:
-        """One object of (s, p, ?), or None."""
         with self.lock:
-            for graph in self._graph_list:
-                for obj in graph.objects(s, p):
-                    return obj
+            found = [s for index in self._index_list for s in index.subjects_of(p, o)]
+        return list(dict.fromkeys(found)) if len(found) > 1 else found
+
+    def value(self, s: Node, p: Node | None) -> Node | None:
+        """One object of (s, p, ?), or None; ``p`` None matches any predicate."""
+        with self.lock:
+            for index in self._index_list:
+                if p is None:
+                    matched = index.match(s, None, None)
+                    if matched:
+                        return matched[0][2]
+                else:
+                    found = index.objects_of(s, p)
+                    if found:
+                        return found[0]
         return None
 
     def graph_triples(self, graph: GraphName) -> list[Triple]:
         with self.lock:
-            return list(self._graphs[graph])
+            return self._indexes[graph].match(None, None, None)
 
     def __len__(self) -> int:
         with self.lock:
-            return sum(len(g) for g in self._graphs.values())
+            return sum(len(index) for index in self._index_list)
 
     # ------------------------------------------------------------ hierarchies
 
@@ -202,7 +215,7 @@ class KnowledgeBase:
         return sup in self.superclasses_of(sub)
 
     def direct_types(self, individual: Node) -> list[Node]:
-        return self.objects(individual, RDF.type)
+        return self.objects(individual, RDF_TYPE)
 
     def types_of(self, individual: Node) -> frozenset[Node]:
         """Every class the individual belongs to: its types and all their superclasses."""
@@ -237,37 +250,42 @@ class KnowledgeBase:
 
     def apply(self, batch: Batch) -> ChangeSummary:
         """Apply a validated batch atomically: removals first, then additions."""
+        hierarchy = _HIERARCHY_PREDICATES
         with self.lock:
-            target = self._graphs[batch.graph]
+            target = self._indexes[batch.graph]
+            sources = (
+                [self._indexes[batch.remove_from]]
+                if batch.remove_from is not None
+                else self._index_list
+            )
             removed = 0
             touched_hierarchy = False
-            for triple in batch.removals:
-                graphs = (
-                    [self._graphs[batch.remove_from]]
-                    if batch.remove_from is not None
-                    else list(self._graphs.values())
-                )
+            for s, p, o in batch.removals:
                 hit = False
-                for graph in graphs:
-                    if triple in graph:
-                        graph.remove(triple)
-                        hit = True
+                for index in sources:
+                    hit |= index.remove_triple(s, p, o)
                 if hit:
                     removed += 1
-                    touched_hierarchy |= triple[1] in _HIERARCHY_PREDICATES
-                    if triple[1] == RDF.type and not self.contains(*triple):
-                        members = self._instances.get(triple[2])
+                    if p in hierarchy:
+                        touched_hierarchy = True
+                    elif p == RDF_TYPE and not self.contains(s, p, o):
+                        members = self._instances.get(o)
                         if members is not None:
-                            members.pop(triple[0], None)
+                            members.pop(s, None)
             added = 0
-            for triple in batch.additions:
-                if triple in target:
+            add_triple = target.add_triple
+            instances = self._instances
+            for s, p, o in batch.additions:
+                if not add_triple(s, p, o):
                     continue
-                target.add(triple)
                 added += 1
-                touched_hierarchy |= triple[1] in _HIERARCHY_PREDICATES
-                if triple[1] == RDF.type:
-                    self._instances.setdefault(triple[2], {})[triple[0]] = None
+                if p == RDF_TYPE:
+                    members = instances.get(o)
+                    if members is None:
+                        members = instances[o] = {}
+                    members[s] = None
+                elif p in hierarchy:
+                    touched_hierarchy = True
             if touched_hierarchy:
                 self._drop_hierarchy_caches()
             if added or removed:
@@ -369,7 +387,7 @@ class KnowledgeBase:
     def _rebuild_type_index(self) -> None:
         with self.lock:
             self._instances.clear()
-            for s, _, o in self.triples(None, RDF.type, None):
+            for s, _, o in self.triples(None, RDF_TYPE, None):
                 self._instances.setdefault(o, {})[s] = None
 
 

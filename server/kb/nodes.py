@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from artprof_server.errors import InvalidTerm
-from artprof_server.namespaces import PrefixMap, is_valid_iri
 from rdflib import XSD, BNode, Literal, URIRef
 from rdflib.term import Node
+
+from artprof_server.errors import InvalidTerm
+from artprof_server.namespaces import PrefixMap, is_valid_iri
 
 _LANG = __import__("re").compile(r"^[A-Za-z]{1,8}(-[A-Za-z0-9]{1,8})*$")
 

@@ -16,6 +16,8 @@ from typing import ClassVar, Literal
 from rdflib import Graph, URIRef
 from rdflib.graph import ReadOnlyGraphAggregate
 
+from artprof_server.kb.index import TripleIndex
+
 GraphName = Literal["tbox", "abox", "plans"]
 GRAPH_NAMES: tuple[GraphName, ...] = ("tbox", "abox", "plans")
 GRAPH_IRIS: dict[GraphName, URIRef] = {
@@ -35,8 +37,14 @@ class Store(ABC):
     supports_sparql: ClassVar[bool] = True
 
     @abstractmethod
+    def index(self, name: GraphName) -> TripleIndex:
+        """The triple index holding the named graph (what the knowledge base reads and
+        writes)."""
+
+    @abstractmethod
     def graph(self, name: GraphName) -> Graph:
-        """The named graph."""
+        """The named graph as an rdflib ``Graph`` over the same index (for SPARQL and
+        serialisation)."""
 
     def union(self) -> Graph:
         """A read-only graph over all named graphs (what SPARQL queries see)."""
@@ -52,11 +60,15 @@ class MemoryStore(Store):
     name = "memory"
 
     def __init__(self) -> None:
-        # SimpleMemory: no per-triple context bookkeeping, about 4x faster adds and scans
-        # than rdflib's context-aware Memory store; one store per named graph instead.
+        # One context-unaware index per named graph: no per-triple context bookkeeping.
+        self._indexes = {name: TripleIndex(identifier=GRAPH_IRIS[name]) for name in GRAPH_NAMES}
         self._graphs = {
-            name: Graph(store="SimpleMemory", identifier=GRAPH_IRIS[name]) for name in GRAPH_NAMES
+            name: Graph(store=self._indexes[name], identifier=GRAPH_IRIS[name])
+            for name in GRAPH_NAMES
         }
+
+    def index(self, name: GraphName) -> TripleIndex:
+        return self._indexes[name]
 
     def graph(self, name: GraphName) -> Graph:
         return self._graphs[name]

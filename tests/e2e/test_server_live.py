@@ -6,8 +6,10 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 
-import artprof
 import pytest
+
+import artprof
+from artprof_server.config import Settings
 
 APPLE_NS = "http://artprof.org/kb/e2e/apple_"
 
@@ -51,29 +53,32 @@ def test_ten_concurrent_clients_get_their_own_answers(live_server) -> None:
     assert results == [list(range(1, n + 1)) for n in range(10, 20)]
 
 
-def test_runaway_query_does_not_block_other_clients(live_server) -> None:
-    with artprof.Prolog(live_server.url) as prolog:
+def test_runaway_query_does_not_block_other_clients(live_server_factory) -> None:
+    server = live_server_factory(Settings(query_time_limit=5.0))
+    with artprof.Prolog(server.url) as prolog:
         prolog.load_rules("spin :- spin.\n", source="spin")
         errors: list[Exception] = []
+        runaway_stopped = threading.Event()
 
         def runaway() -> None:
-            with artprof.Prolog(live_server.url) as other:
+            with artprof.Prolog(server.url) as other:
                 try:
                     other.once("spin")
                 except artprof.QueryTimeoutError as exc:
                     errors.append(exc)
+                finally:
+                    runaway_stopped.set()
 
         thread = threading.Thread(target=runaway)
-        started = time.monotonic()
         thread.start()
-        time.sleep(0.1)
+        time.sleep(0.2)
         answers = [prolog.once("X is 6 * 7") for _ in range(20)]
-        answered_in = time.monotonic() - started
+        # all twenty answers came while the runaway was still spinning
+        assert not runaway_stopped.is_set()
         thread.join()
         assert answers == [{"X": 42}] * 20
         assert len(errors) == 1 and errors[0].code == "time_limit_exceeded"
-        # the other client's twenty answers came while the runaway was still spinning
-        assert answered_in < live_server.settings.query_time_limit
+        assert prolog.health()["status"] == "ok"
 
 
 def test_once_without_solution_and_finish_all(live_server) -> None:

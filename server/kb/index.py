@@ -1,0 +1,158 @@
+"""An in-memory triple index that is also an rdflib ``Store``.
+
+Three nested-dict indexes (subject→predicate→object, predicate→object→subject,
+object→subject→predicate) answer every triple pattern with dictionary lookups. The
+innermost level is a dict, not a set, so iteration follows insertion order and a
+query's solutions come in the same order on every run (Python randomises str hashes).
+
+The knowledge base calls the direct methods (:meth:`match`, :meth:`add_triple`, ...):
+they skip rdflib's per-triple event dispatch and generator layers, about 5x cheaper
+than ``Graph.add``/``Graph.triples`` on rdflib's SimpleMemory. rdflib itself (SPARQL,
+serialisation) sees an ordinary context-unaware store through the ``Store`` API.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+from rdflib.store import Store as RdflibStore
+from rdflib.term import Node, URIRef
+
+Triple = tuple[Node, Node, Node]
+_Level = dict[Node, dict[Node, dict[Node, None]]]
+
+
+class TripleIndex(RdflibStore):
+    context_aware = False
+    formula_aware = False
+    transaction_aware = False
+    graph_aware = False
+
+    def __init__(self, configuration: Any = None, identifier: Any = None) -> None:
+        super().__init__(configuration)
+        self.identifier = identifier
+        self._spo: _Level = {}
+        self._pos: _Level = {}
+        self._osp: _Level = {}
+        self._size = 0
+        self._namespaces: dict[str, URIRef] = {}
+        self._prefixes: dict[URIRef, str] = {}
+
+    # ---------------------------------------------------------- direct access
+
+    def has(self, s: Node, p: Node, o: Node) -> bool:
+        ps = self._spo.get(s)
+        if ps is None:
+            return False
+        objects = ps.get(p)
+        return objects is not None and o in objects
+
+    def add_triple(self, s: Node, p: Node, o: Node) -> bool:
+        """Add a triple; False when it was there already."""
+        ps = self._spo.get(s)
+        if ps is None:
+            ps = self._spo[s] = {}
+        objects = ps.get(p)
+        if objects is None:
+            objects = ps[p] = {}
+        elif o in objects:
+            return False
+        objects[o] = None
+        self._pos.setdefault(p, {}).setdefault(o, {})[s] = None
+        self._osp.setdefault(o, {}).setdefault(s, {})[p] = None
+        self._size += 1
+        return True
+
+    def remove_triple(self, s: Node, p: Node, o: Node) -> bool:
+        """Remove a triple; False when it was not there."""
+        if not self.has(s, p, o):
+            return False
+        _drop(self._spo, s, p, o)
+        _drop(self._pos, p, o, s)
+        _drop(self._osp, o, s, p)
+        self._size -= 1
+        return True
+
+    def match(self, s: Node | None, p: Node | None, o: Node | None) -> list[Triple]:
+        """Every triple matching the pattern (None is a wildcard), as a new list."""
+        if s is not None:
+            ps = self._spo.get(s)
+            if not ps:
+                return []
+            if p is not None:
+                objects = ps.get(p)
+                if not objects:
+                    return []
+                if o is not None:
+                    return [(s, p, o)] if o in objects else []
+                return [(s, p, x) for x in objects]
+            if o is not None:
+                return [(s, x, o) for x in self._osp.get(o, {}).get(s, ())]
+            return [(s, x, y) for x, ys in ps.items() for y in ys]
+        if p is not None:
+            by_object = self._pos.get(p)
+            if not by_object:
+                return []
+            if o is not None:
+                return [(x, p, o) for x in by_object.get(o, ())]
+            return [(x, p, y) for y, xs in by_object.items() for x in xs]
+        if o is not None:
+            return [(x, y, o) for x, ys in self._osp.get(o, {}).items() for y in ys]
+        return [(x, y, z) for x, ys in self._spo.items() for y, zs in ys.items() for z in zs]
+
+    def subjects_of(self, p: Node, o: Node) -> list[Node]:
+        return list(self._pos.get(p, {}).get(o, ()))
+
+    def objects_of(self, s: Node, p: Node) -> list[Node]:
+        return list(self._spo.get(s, {}).get(p, ()))
+
+    # ------------------------------------------------------ rdflib Store API
+
+    def add(self, triple: Triple, context: Any, quoted: bool = False) -> None:
+        self.add_triple(*triple)
+
+    def remove(self, triple: tuple[Node | None, Node | None, Node | None], context: Any = None) -> None:
+        for found in self.match(*triple):
+            self.remove_triple(*found)
+
+    def triples(
+        self, triple_pattern: tuple[Node | None, Node | None, Node | None], context: Any = None
+    ) -> Iterator[tuple[Triple, Iterator[Any]]]:
+        for found in self.match(*triple_pattern):
+            yield found, iter(())
+
+    def __len__(self, context: Any = None) -> int:
+        return self._size
+
+    def contexts(self, triple: Any = None) -> Iterator[Any]:
+        return iter(())
+
+    def bind(self, prefix: str, namespace: URIRef, override: bool = True) -> None:
+        if not override and (prefix in self._namespaces or namespace in self._prefixes):
+            return
+        old = self._namespaces.pop(prefix, None)
+        if old is not None:
+            self._prefixes.pop(old, None)
+        self._prefixes.pop(namespace, None)
+        self._namespaces[prefix] = namespace
+        self._prefixes[namespace] = prefix
+
+    def namespace(self, prefix: str) -> URIRef | None:
+        return self._namespaces.get(prefix)
+
+    def prefix(self, namespace: URIRef) -> str | None:
+        return self._prefixes.get(namespace)
+
+    def namespaces(self) -> Iterator[tuple[str, URIRef]]:
+        yield from list(self._namespaces.items())
+
+
+def _drop(level: _Level, a: Node, b: Node, c: Node) -> None:
+    inner = level[a]
+    leaf = inner[b]
+    del leaf[c]
+    if not leaf:
+        del inner[b]
+        if not inner:
+            del level[a]
