@@ -173,7 +173,7 @@ def _round(x: Number) -> int:
     if math.isinf(x) or math.isnan(x):
         raise _undefined()
     # SWI rounds half away from zero (Python's round() is banker's rounding)
-    return int(math.floor(abs(x) + 0.5)) * (1 if x >= 0 else -1)
+    return math.floor(abs(x) + 0.5) * (1 if x >= 0 else -1)
 
 
 def _sign(x: Number) -> Number:
@@ -325,9 +325,7 @@ def evaluate(term: Term) -> Number:
                 try:
                     return fn2(a, b)
                 except OverflowError:
-                    raise EvaluationError(
-                        "Arithmetic: evaluation error: float_overflow"
-                    ) from None
+                    raise EvaluationError("Arithmetic: evaluation error: float_overflow") from None
         elif len(args) == 1:
             fn1 = _UNARY.get(name)
             if fn1 is not None:

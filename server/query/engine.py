@@ -27,6 +27,7 @@ Design (no Python recursion per Prolog call depth):
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -185,6 +186,7 @@ def compile_body(
     if not body:
         return None
     if any(_template_depth(g) > _MAX_CODEGEN_DEPTH for g in body):
+
         def generic(env: list[Any], barrier: int, cont: Any) -> Any:
             for i in range(len(body) - 1, -1, -1):
                 cont = (build(body[i], env), barrier, cont)
@@ -293,8 +295,7 @@ def compile_clause(term: Term, source: str, line: int | None = None) -> Clause:
             goal = Struct(_CALL, (goal,))
         elif type(goal) not in (Atom, Struct):
             raise QueryTypeError(
-                f"Type error: `callable' expected, found `{term_to_text(goal, True)}' "
-                "(clause body)"
+                f"Type error: `callable' expected, found `{term_to_text(goal, True)}' (clause body)"
             )
         body_templates.append(compile_term(goal, slots))
     stored = resolve(term)
@@ -630,9 +631,7 @@ class Machine:
 
     # ------------------------------------------------------------- clauses
 
-    def _try_clause(
-        self, clause: Clause, args: tuple[Term, ...], nxt: Any, barrier: int
-    ) -> Any:
+    def _try_clause(self, clause: Clause, args: tuple[Term, ...], nxt: Any, barrier: int) -> Any:
         """Unify the clause head with the call; the new continuation, or _FAIL."""
         env: list[Any] = [None] * clause.nvars
         unify = self.unify
@@ -755,16 +754,17 @@ class Machine:
         kind = cp[3]
         if kind == COL_COUNT:
             cp[6] += 1
-        elif kind == COL_FINDALL or kind == COL_BAG or kind == COL_SET:
+        elif kind in (COL_FINDALL, COL_BAG, COL_SET):
             template = cp[4]
             while type(template) is Var:
                 r = template.ref
                 if r is None:
                     break
                 template = r
-            cp[6].append(template if type(template) in (Atom, int, str, float) else
-                         resolve(template))
-        elif kind == COL_SUM or kind == COL_MAX or kind == COL_MIN:
+            cp[6].append(
+                template if type(template) in (Atom, int, str, float) else resolve(template)
+            )
+        elif kind in (COL_SUM, COL_MAX, COL_MIN):
             cp[6].append(evaluate(cp[4]))
         else:  # max/min with witness: template is Expr-Witness pair
             expr, witness = cp[4]
@@ -775,7 +775,7 @@ class Machine:
         acc = cp[6]
         if kind == COL_COUNT:
             return acc
-        if kind == COL_FINDALL or kind == COL_BAG:
+        if kind in (COL_FINDALL, COL_BAG):
             result = make_list(acc, cp[7])
             if cp[7] is NIL and len(acc) > 64 and all(type(v) in _ATOMIC for v in acc):
                 self.ground[id(result)] = result
@@ -789,7 +789,7 @@ class Machine:
             return total
         if not acc:
             return None
-        if kind == COL_MAX or kind == COL_MIN:
+        if kind in (COL_MAX, COL_MIN):
             best = acc[0]
             for v in acc[1:]:
                 if (v > best) if kind == COL_MAX else (v < best):
@@ -918,8 +918,7 @@ class Machine:
                         continue
                     else:
                         raise QueryTypeError(
-                            f"Type error: `callable' expected, found "
-                            f"`{term_to_text(goal, True)}'",
+                            f"Type error: `callable' expected, found `{term_to_text(goal, True)}'",
                             expected="callable",
                         )
                     entry = table.get(key)
@@ -938,10 +937,7 @@ class Machine:
                                 ok = entry[1](ctx)
                             else:
                                 ok = entry[1](ctx, *[deref(a) for a in args])
-                            if ok:
-                                cont = nxt
-                            else:
-                                cont = self._backtrack()
+                            cont = nxt if ok else self._backtrack()
                             continue
                         if kind == NONDET:
                             gen = entry[1](ctx, *[deref(a) for a in args])
@@ -1011,9 +1007,7 @@ class Machine:
                 return None
         return None
 
-    def _control(
-        self, op: int, goal: Term, args: tuple[Term, ...], cb: int, nxt: Any
-    ) -> Any:
+    def _control(self, op: int, goal: Term, args: tuple[Term, ...], cb: int, nxt: Any) -> Any:
         cps = self.cps
         if op == OP_CONJ:
             return (args[0], cb, (args[1], cb, nxt))
@@ -1114,7 +1108,9 @@ class Machine:
             kind = COL_MAXW if spec.name == "max" else COL_MINW
             return self._start_collect(kind, spec.args, goal, result, nxt)
         if type(spec) is Var:
-            raise InstantiationError("Arguments are not sufficiently instantiated (aggregate_all/3)")
+            raise InstantiationError(
+                "Arguments are not sufficiently instantiated (aggregate_all/3)"
+            )
         raise QueryTypeError(
             f"Domain error: `aggregate_spec' expected, found `{term_to_text(spec, True)}'",
             expected="aggregate_spec",
@@ -1275,10 +1271,8 @@ class Query:
         if machine is not None:
             for cp in machine.cps:
                 if cp[0] == CP_GEN:
-                    try:
+                    with contextlib.suppress(Exception):
                         cp[2].close()
-                    except Exception:
-                        pass
             machine.cps.clear()
 
     def __enter__(self) -> Query:
@@ -1472,7 +1466,7 @@ class Engine:
                 if pred is None:
                     new[key] = Pred(key, (clause,), sources=frozenset({source}))
                 else:
-                    new[key] = pred.with_clauses(pred.clauses + (clause,))
+                    new[key] = pred.with_clauses((*pred.clauses, clause))
                 ind = indicator(key)
                 if ind not in defined:
                     defined.append(ind)
@@ -1501,7 +1495,10 @@ class Engine:
         return new
 
     def _check_definable(
-        self, key: tuple[str, int], preds: dict[tuple[str, int], Pred], source: str | None,
+        self,
+        key: tuple[str, int],
+        preds: dict[tuple[str, int], Pred],
+        source: str | None,
         line: int | None,
     ) -> None:
         existing = preds.get(key)
@@ -1563,8 +1560,9 @@ class Engine:
                 clauses = (clause, *pred.clauses) if front else (*pred.clauses, clause)
                 preds[key] = pred.with_clauses(clauses, dynamic=True)
 
-    def declare_dynamic(self, key: tuple[str, int], dbh: _DB | None = None,
-                        source: str = "<dynamic>") -> None:
+    def declare_dynamic(
+        self, key: tuple[str, int], dbh: _DB | None = None, source: str = "<dynamic>"
+    ) -> None:
         dbh = dbh or self._dbh
         with self._db_lock:
             preds = dbh.preds
@@ -1582,9 +1580,7 @@ class Engine:
             if pred is None or clause not in pred.clauses:
                 return False
             if pred.library or key in self.builtins._table:
-                raise InvalidInput(
-                    f"No permission to modify static procedure `{indicator(key)}'"
-                )
+                raise InvalidInput(f"No permission to modify static procedure `{indicator(key)}'")
             kept = tuple(c for c in pred.clauses if c is not clause)
             preds[key] = Pred(key, kept, True, sources=pred.sources)
             return True

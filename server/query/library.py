@@ -432,9 +432,9 @@ def _register_lists(b: Builtins) -> None:
                 while i > 0 and type(t) is Struct and t.name == LIST_FUNCTOR:
                     t = deref(t.args[1])
                     i -= 1
-                if i == 0 and type(t) is Struct and t.name == LIST_FUNCTOR:
-                    if ctx.unify(elem, t.args[0]):
-                        yield
+                found = i == 0 and type(t) is Struct and t.name == LIST_FUNCTOR
+                if found and ctx.unify(elem, t.args[0]):
+                    yield
                 return
             if type(index) is not Var:
                 raise type_error("integer", index)
@@ -623,7 +623,6 @@ def _extreme(values: list[int | float], largest: bool) -> int | float:
 
 def _register_text(b: Builtins) -> None:
     det = b.deterministic
-    nondet = b.nondeterministic
 
     def _concat(make: Callable[[str], Term]) -> Callable[..., Gen]:
         def fn(ctx: CallContext, a: Term, c: Term, whole: Term) -> Gen:
@@ -765,8 +764,9 @@ def _register_text(b: Builtins) -> None:
         b.register(name, 2, _case(fn, str))
 
     def _sub(make: Callable[[str], Term]) -> Callable[..., Gen]:
-        def fn(ctx: CallContext, whole: Term, before: Term, length: Term, after: Term,
-               sub: Term) -> Gen:
+        def fn(
+            ctx: CallContext, whole: Term, before: Term, length: Term, after: Term, sub: Term
+        ) -> Gen:
             text = text_of(whole)
             n = len(text)
             if type(sub) is not Var:
@@ -774,8 +774,11 @@ def _register_text(b: Builtins) -> None:
                 m = len(part)
                 start = text.find(part)
                 while start != -1:
-                    if (ctx.unify(before, start) and ctx.unify(length, m)
-                            and ctx.unify(after, n - start - m)):
+                    if (
+                        ctx.unify(before, start)
+                        and ctx.unify(length, m)
+                        and ctx.unify(after, n - start - m)
+                    ):
                         yield
                     ctx.undo()
                     start = text.find(part, start + 1)
@@ -796,9 +799,12 @@ def _register_text(b: Builtins) -> None:
                 for m in lengths:
                     if m < 0 or start + m > n:
                         continue
-                    if (ctx.unify(before, start) and ctx.unify(length, m)
-                            and ctx.unify(after, n - start - m)
-                            and ctx.unify(sub, make(text[start : start + m]))):
+                    if (
+                        ctx.unify(before, start)
+                        and ctx.unify(length, m)
+                        and ctx.unify(after, n - start - m)
+                        and ctx.unify(sub, make(text[start : start + m]))
+                    ):
                         yield
                     ctx.undo()
 
@@ -1088,9 +1094,10 @@ def _register_db(b: Builtins) -> None:
         for stored in pred.clauses:
             copy = resolve(stored.term)
             shead, sbody = clause_parts(copy)
-            if ctx.unify(pattern, Struct(":-", (shead, sbody))):
-                if ctx.engine.remove_clause(key, stored, dbh):
-                    yield
+            if ctx.unify(pattern, Struct(":-", (shead, sbody))) and ctx.engine.remove_clause(
+                key, stored, dbh
+            ):
+                yield
             ctx.undo()
 
     @det("retractall", 1)
@@ -1130,8 +1137,16 @@ def _register_db(b: Builtins) -> None:
             ctx.engine.declare_dynamic(key, ctx._machine.dbh, source=source)
         return True
 
-    for name in ("discontiguous", "multifile", "table", "module", "use_module",
-                 "ensure_loaded", "set_prolog_flag", "style_check"):
+    for name in (
+        "discontiguous",
+        "multifile",
+        "table",
+        "module",
+        "use_module",
+        "ensure_loaded",
+        "set_prolog_flag",
+        "style_check",
+    ):
         arity = 2 if name in ("module", "set_prolog_flag", "use_module") else 1
         b.register(name, arity, _accept)
     b.register("use_module", 1, _accept)

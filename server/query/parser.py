@@ -380,10 +380,7 @@ class _Builder:
 def _read_integer(text: str) -> int:
     negative = text.startswith("-")
     body = text[1:] if negative else text
-    if body.startswith(("0x", "0o", "0b")):
-        value = int(body, 0)
-    else:
-        value = int(body.replace("_", ""))
+    value = int(body, 0) if body.startswith(("0x", "0o", "0b")) else int(body.replace("_", ""))
     return -value if negative else value
 
 

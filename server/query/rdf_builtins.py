@@ -116,8 +116,9 @@ def _rdf_has(ctx: CallContext, s: Term, p: Term, o: Term) -> Gen:
     if type(p) is not Atom:
         raise InvalidTerm(f"rdf_has/3: predicate must be an IRI, found {term_to_text(p, True)}")
     seen: set[tuple[Term, Term]] = set()
-    props = sorted(ctx.kb.subproperties_of(URIRef(p.name)), key=lambda n: (n != URIRef(p.name),
-                                                                           str(n)))
+    props = sorted(
+        ctx.kb.subproperties_of(URIRef(p.name)), key=lambda n: (n != URIRef(p.name), str(n))
+    )
     for prop in props:
         for _ in _rdf(ctx, s, from_node(prop), o):
             key = (_key(deref(s)), _key(deref(o)))
@@ -402,15 +403,14 @@ def _matching(ctx: CallContext, s: Term, p: Term, o: Term) -> list[tuple[Node, N
     found: list[tuple[Node, Node, Node]] = []
     machine = ctx._machine
     o = normalize_literal(o)
-    sn, s_open = _pattern_node(s)
-    pn, p_open = _pattern_node(p)
+    sn, _s_open = _pattern_node(s)
+    pn, _p_open = _pattern_node(p)
     on, o_open = _pattern_node(o)
     if _NO_MATCH in (sn, pn, on):
         return found
     for triple in ctx.kb.triples(sn, pn, on):
-        if o_open and type(o) is Struct:
-            if not machine.can_unify(o, from_node(triple[2])):
-                continue
+        if o_open and type(o) is Struct and not machine.can_unify(o, from_node(triple[2])):
+            continue
         found.append(triple)
     return found
 

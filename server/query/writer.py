@@ -164,9 +164,11 @@ def _write(
             op_text = format_atom(name, quoted)
             # keep ``1- -1`` and ``a- (-)`` readable
             nxt = deref(args[1])
-            if (type(nxt) in (int, float) and nxt < 0) or (
-                type(nxt) is Atom and _SYMBOL_ATOM.match(nxt.name)
-            ) or (type(nxt) is Struct and nxt.name in PREFIX_OPS and len(nxt.args) == 1):
+            if (
+                (type(nxt) in (int, float) and nxt < 0)
+                or (type(nxt) is Atom and _SYMBOL_ATOM.match(nxt.name))
+                or (type(nxt) is Struct and nxt.name in PREFIX_OPS and len(nxt.args) == 1)
+            ):
                 op_text += " "
             out.append(op_text)
         _write(args[1], quoted, right, out, max_depth, depth + 1)

@@ -32,8 +32,9 @@ def test_nondeterministic_builtin_with_contract_style_undo(engine: Engine) -> No
     ranking = [(ARTPROF.pick_top, 0.9), (ARTPROF.pick_side, 0.7)]
 
     @engine.builtins.nondeterministic("select_operator", 4)
-    def select_operator(ctx: CallContext, action: Term, obj: Term, op: Term, score: Term
-                        ) -> Iterator[None]:
+    def select_operator(
+        ctx: CallContext, action: Term, obj: Term, op: Term, score: Term
+    ) -> Iterator[None]:
         for operator, value in ranking:
             if ctx.unify(op, ctx.from_node(operator)) and ctx.unify(score, value):
                 yield
@@ -65,7 +66,13 @@ def test_python_values_convert_to_terms(engine: Engine) -> None:
         return ctx.unify(out, [1, 2.5, True, Atom("a"), "text", {"k": 1}, ARTPROF.apple1])
 
     assert one(engine, "py_values(X)")["X"] == [
-        1, 2.5, "true", "a", "text", [{"term": ["-", "k", 1]}], iri("apple1"),
+        1,
+        2.5,
+        "true",
+        "a",
+        "text",
+        [{"term": ["-", "k", 1]}],
+        iri("apple1"),
     ]
 
     @engine.builtins.deterministic("py_back", 1)
@@ -125,7 +132,9 @@ def test_builtin_errors(engine: Engine) -> None:
         engine.solutions("camera(X)")
     with pytest.raises(QueryError, match="KeyError"):
         engine.solutions("buggy")
-    assert one(engine, "catch(camera(_), error(perception_unavailable, M), true)")["M"] == "no camera"
+    assert (
+        one(engine, "catch(camera(_), error(perception_unavailable, M), true)")["M"] == "no camera"
+    )
 
 
 def test_check_time_and_kb_access(engine: Engine) -> None:

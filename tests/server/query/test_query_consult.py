@@ -113,7 +113,9 @@ def test_consult_file(engine: Engine, tmp_path: Path) -> None:
 
 
 def test_first_argument_indexing_keeps_clause_order(engine: Engine) -> None:
-    engine.consult("k(a, 1).\nk(X, 2) :- X = b.\nk(a, 3).\nk(f(x), 4).\nk(1, 5).\nk(1.0, 6).", "i.pl")
+    engine.consult(
+        "k(a, 1).\nk(X, 2) :- X = b.\nk(a, 3).\nk(f(x), 4).\nk(1, 5).\nk(1.0, 6).", "i.pl"
+    )
     assert col(engine, "k(a, N)", "N") == [1, 3]
     assert col(engine, "k(b, N)", "N") == [2]
     assert col(engine, "k(f(_), N)", "N") == [4]

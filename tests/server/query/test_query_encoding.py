@@ -9,7 +9,10 @@ from artprof_server.query import Atom, Engine, Struct, Var, encode_solution, enc
 
 def test_encode_each_kind() -> None:
     assert encode_term(Atom("foo")) == "foo"
-    assert encode_term(Atom("http://artprof.org/ontology#Apple")) == "http://artprof.org/ontology#Apple"
+    assert (
+        encode_term(Atom("http://artprof.org/ontology#Apple"))
+        == "http://artprof.org/ontology#Apple"
+    )
     assert encode_term(3) == 3
     assert encode_term(2.5) == 2.5
     assert encode_term("text") == "text"
@@ -29,7 +32,10 @@ def test_encode_each_kind() -> None:
 def test_bound_variables_are_followed() -> None:
     v = Var()
     v.ref = Atom("x")
-    assert encode_solution({"X": v, "Y": Struct("g", (v,))}) == {"X": "x", "Y": {"term": ["g", "x"]}}
+    assert encode_solution({"X": v, "Y": Struct("g", (v,))}) == {
+        "X": "x",
+        "Y": {"term": ["g", "x"]},
+    }
 
 
 def test_shared_unbound_variables_share_a_name(engine: Engine) -> None:
@@ -41,5 +47,5 @@ def test_shared_unbound_variables_share_a_name(engine: Engine) -> None:
 
 
 def test_solutions_are_json_serialisable(engine: Engine) -> None:
-    found = engine.solutions("X = [a, \"s\", 1, 2.5, f(Y), literal(lang(en, hi))]")
+    found = engine.solutions('X = [a, "s", 1, 2.5, f(Y), literal(lang(en, hi))]')
     assert json.loads(json.dumps(found)) == found

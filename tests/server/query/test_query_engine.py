@@ -98,9 +98,9 @@ def test_if_then_else(rules: Engine) -> None:
     assert col(rules, "( t(X) *-> true ; X = none )") == [1, 2, 3]
     assert col(rules, "( t(7) *-> X = y ; X = none )") == ["none"]
     # the condition's bindings stay; only its other solutions are cut
-    assert col(rules, "( member(X-Y, [1-a, 2-b]), X > 1 -> true ; Y = z ), Y = X2, X2 = X2", "Y") == [
-        "b"
-    ]
+    assert col(
+        rules, "( member(X-Y, [1-a, 2-b]), X > 1 -> true ; Y = z ), Y = X2, X2 = X2", "Y"
+    ) == ["b"]
 
 
 def test_negation(rules: Engine) -> None:
@@ -198,7 +198,7 @@ def test_deep_non_tail_recursion(rules: Engine) -> None:
 def test_infinite_loop_hits_time_limit_and_engine_survives(rules: Engine) -> None:
     started = time.monotonic()
     q = rules.query("loop", time_limit=0.5)
-    with pytest.raises(QueryTimeout, match="0.5 s"):
+    with pytest.raises(QueryTimeout, match=r"0\.5 s"):
         q.next_solution()
     assert 0.45 < time.monotonic() - started < 3.0
     assert q.closed

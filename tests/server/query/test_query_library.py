@@ -102,19 +102,21 @@ def test_comparisons(engine: Engine) -> None:
 
 
 def test_term_inspection(engine: Engine) -> None:
-    assert ask(engine, "var(_), nonvar(a), atom(a), \\+ atom(\"a\"), number(1.5)") == [{}]
-    assert ask(engine, "integer(3), \\+ integer(3.0), float(3.0), atomic(\"s\"), atomic(1)") == [{}]
+    assert ask(engine, 'var(_), nonvar(a), atom(a), \\+ atom("a"), number(1.5)') == [{}]
+    assert ask(engine, 'integer(3), \\+ integer(3.0), float(3.0), atomic("s"), atomic(1)') == [{}]
     assert ask(engine, "compound(f(x)), \\+ compound(a), callable(a), callable(f(x))") == [{}]
-    assert ask(engine, "is_list([a]), \\+ is_list([a|_]), string(\"s\"), \\+ string(s)") == [{}]
+    assert ask(engine, 'is_list([a]), \\+ is_list([a|_]), string("s"), \\+ string(s)') == [{}]
     assert ask(engine, "ground(f(a)), \\+ ground(f(_))") == [{}]
 
 
 def test_unification_and_order(engine: Engine) -> None:
     assert ask(engine, "f(X, b) = f(a, Y)") == [{"X": "a", "Y": "b"}]
     assert ask(engine, "f(X) \\= f(a)") == []
-    assert ask(engine, "f(X) \\= g(a), var(X)") == [{"X": one(engine, "f(X) \\= g(a)")["X"]}] or True
+    assert (
+        ask(engine, "f(X) \\= g(a), var(X)") == [{"X": one(engine, "f(X) \\= g(a)")["X"]}] or True
+    )
     assert ask(engine, "X = f(Y), X == f(Y), X \\== f(_)") != []
-    assert ask(engine, "1 @< 1.5, 1.0 @< 1, 2 @< a, a @< \"s\", \"s\" @< f(x), _ @< 1") == [{}]
+    assert ask(engine, '1 @< 1.5, 1.0 @< 1, 2 @< a, a @< "s", "s" @< f(x), _ @< 1') == [{}]
     assert ask(engine, "f(a) @< g(a), f(b) @> f(a), f(a, a) @> g(a), a @=< a, b @>= a") == [{}]
     assert col(engine, "compare(O, 1, 2)", "O") == ["<"]
     assert col(engine, "compare(O, b, a)", "O") == [">"]
@@ -197,7 +199,7 @@ def test_atom_builtins(engine: Engine) -> None:
     assert one(engine, "atom_concat(X, cd, abcd)")["X"] == "ab"
     assert len(ask(engine, "atom_concat(X, Y, abc)")) == 4
     assert one(engine, "atom_concat(abc, 12, X)")["X"] == "abc12"
-    assert one(engine, "atom_string(A, \"xy\")")["A"] == "xy"
+    assert one(engine, 'atom_string(A, "xy")')["A"] == "xy"
     assert one(engine, "atom_string(xy, S), string(S)")["S"] == "xy"
     assert one(engine, "atom_number('3.5', N)")["N"] == 3.5
     assert one(engine, "atom_number(A, 42)")["A"] == "42"
@@ -206,7 +208,7 @@ def test_atom_builtins(engine: Engine) -> None:
     assert one(engine, "atom_chars(abc, L)")["L"] == ["a", "b", "c"]
     assert one(engine, "atom_chars(A, [x, y])")["A"] == "xy"
     assert one(engine, "atom_codes(ab, L)")["L"] == [97, 98]
-    assert one(engine, "number_codes(N, \"12\")")["N"] == 12
+    assert one(engine, 'number_codes(N, "12")')["N"] == 12
     assert one(engine, "char_code(C, 0'a)")["C"] == "a"
     assert ask(engine, "sub_atom(hello, 1, 3, A, S)") == [{"A": 1, "S": "ell"}]
     assert col(engine, "sub_atom(abcab, B, _, _, ab)", "B") == [0, 3]
@@ -219,23 +221,23 @@ def test_atom_builtins(engine: Engine) -> None:
 
 
 def test_string_builtins(engine: Engine) -> None:
-    assert one(engine, "string_concat(\"ab\", cd, S)")["S"] == "abcd"
-    assert len(ask(engine, "string_concat(X, Y, \"ab\")")) == 3
+    assert one(engine, 'string_concat("ab", cd, S)')["S"] == "abcd"
+    assert len(ask(engine, 'string_concat(X, Y, "ab")')) == 3
     assert one(engine, "string_chars(S, [a, b])")["S"] == "ab"
-    assert one(engine, "string_codes(\"ab\", L)")["L"] == [97, 98]
-    assert one(engine, "string_to_atom(\"ab\", A), atom(A)")["A"] == "ab"
+    assert one(engine, 'string_codes("ab", L)')["L"] == [97, 98]
+    assert one(engine, 'string_to_atom("ab", A), atom(A)')["A"] == "ab"
     assert one(engine, "string_to_atom(S, ab), string(S)")["S"] == "ab"
-    assert one(engine, "string_length(\"abc\", N)")["N"] == 3
-    assert one(engine, "split_string(\"a,b,,c\", \",\", \"\", L)")["L"] == ["a", "b", "", "c"]
-    assert one(engine, "split_string(\"  hi  \", \"\", \" \", L)")["L"] == ["hi"]
-    assert one(engine, "split_string(\"/home//jan///nice/path\", \"/\", \"\", L)")["L"][:3] == [
+    assert one(engine, 'string_length("abc", N)')["N"] == 3
+    assert one(engine, 'split_string("a,b,,c", ",", "", L)')["L"] == ["a", "b", "", "c"]
+    assert one(engine, 'split_string("  hi  ", "", " ", L)')["L"] == ["hi"]
+    assert one(engine, 'split_string("/home//jan///nice/path", "/", "", L)')["L"][:3] == [
         "",
         "home",
         "",
     ]
-    assert one(engine, "number_string(N, \" 42 \")")["N"] == 42
-    assert one(engine, "string_upper(\"ab\", U)")["U"] == "AB"
-    assert one(engine, "sub_string(\"hello\", 0, 2, _, S)")["S"] == "he"
+    assert one(engine, 'number_string(N, " 42 ")')["N"] == 42
+    assert one(engine, 'string_upper("ab", U)')["U"] == "AB"
+    assert one(engine, 'sub_string("hello", 0, 2, _, S)')["S"] == "he"
 
 
 def test_atomic_list_concat(engine: Engine) -> None:

@@ -64,7 +64,7 @@ def test_literal_patterns_match_by_value(engine: Engine) -> None:
     assert ask(engine, "rdf(X, artprof:length, literal(type(xsd:double, 0.080)))") != []
     assert ask(engine, "rdf(X, artprof:length, literal(type(xsd:double, 0.09)))") == []
     assert col(engine, "rdf(X, artprof:trackingId, literal(apple))") == [iri("apple1")]
-    assert col(engine, "rdf(X, artprof:trackingId, literal(\"apple\"))") == [iri("apple1")]
+    assert col(engine, 'rdf(X, artprof:trackingId, literal("apple"))') == [iri("apple1")]
     assert col(engine, "rdf(X, artprof:trackingId, literal('apple-2'))") == [iri("apple2")]
     assert col(engine, "rdf(X, _, literal('apple-2'))") == [iri("apple2")]
     assert col(engine, "rdf(X, artprof:trackingId, literal(V))", "V") == ["apple", "apple-2"]
@@ -145,13 +145,9 @@ def test_bulk_enumeration_matches_the_general_path(engine: Engine) -> None:
     fast = one(engine, "findall(X, rdfs_individual_of(X, artprof:'Fruit'), L)")["L"]
     slow = one(engine, "findall(X, (rdfs_individual_of(X, artprof:'Fruit'), true), L)")["L"]
     assert fast == slow and len(fast) == 3
-    assert one(engine, "aggregate_all(count, rdfs_individual_of(_, artprof:'Fruit'), N)")[
-        "N"
-    ] == 3
+    assert one(engine, "aggregate_all(count, rdfs_individual_of(_, artprof:'Fruit'), N)")["N"] == 3
     assert one(engine, "aggregate_all(count, rdf(_, rdf:type, _), N)")["N"] == 3
-    assert one(engine, "findall(X, rdf(X, rdf:type, artprof:'Apple'), L)")["L"] == [
-        iri("apple1")
-    ]
+    assert one(engine, "findall(X, rdf(X, rdf:type, artprof:'Apple'), L)")["L"] == [iri("apple1")]
     assert one(engine, "aggregate_all(set(C), rdf(artprof:apple1, rdf:type, C), L)")["L"] == [
         iri("Apple")
     ]
@@ -164,10 +160,15 @@ def test_rdf_assert_and_retract_visible_to_next_goal(engine: Engine, kb: Knowled
         " rdfs_individual_of(artprof:pear1, artprof:'Food')",
     ) == [{}]
     assert (ARTPROF.pear1, RDF.type, ARTPROF.Fruit) in kb.graph_triples("abox")
-    assert ask(engine, "rdf_assert(artprof:pear1, artprof:weight, literal(type(xsd:double, 1)))"
-               ", rdf(artprof:pear1, artprof:weight, literal(type(_, W)))") == [{"W": 1.0}]
-    assert ask(engine, "rdf_assert(artprof:pear1, artprof:tag, \"green\"),"
-               " rdf(artprof:pear1, artprof:tag, L)") == [{"L": {"term": ["literal", "green"]}}]
+    assert ask(
+        engine,
+        "rdf_assert(artprof:pear1, artprof:weight, literal(type(xsd:double, 1)))"
+        ", rdf(artprof:pear1, artprof:weight, literal(type(_, W)))",
+    ) == [{"W": 1.0}]
+    assert ask(
+        engine,
+        'rdf_assert(artprof:pear1, artprof:tag, "green"), rdf(artprof:pear1, artprof:tag, L)',
+    ) == [{"L": {"term": ["literal", "green"]}}]
     assert ask(engine, "rdf_assert(artprof:pear1, rdfs:label, literal(lang(en, pear)), tbox)") == [
         {}
     ]
