@@ -17,6 +17,7 @@ from artprof_server.config import Settings
 from artprof_server.kb import KnowledgeBase, open_store
 from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX
 from artprof_server.perception import Perception
+from artprof_server.planning import Planner
 from artprof_server.query import Engine
 from artprof_server.sessions import QueryManager
 
@@ -36,11 +37,13 @@ class Services:
     engine: Engine
     queries: QueryManager
     perception: Perception
+    planner: Planner
     extras: dict[str, Any] = field(default_factory=dict)
 
     def close(self) -> None:
         self.queries.finish_all()
         self.perception.services.close()
+        self.planner.close()
         self.kb.store.close()
 
 
@@ -77,6 +80,19 @@ def build_services(settings: Settings) -> Services:
         max_solutions=settings.max_solutions_per_request,
     )
     perception = Perception(kb, settings)
+    planner = Planner(
+        kb,
+        engine,
+        max_depth=settings.plan_max_depth,
+        retries=settings.plan_retries,
+        perception=perception,
+        settings=settings,
+    )
     return Services(
-        settings=settings, kb=kb, engine=engine, queries=queries, perception=perception
+        settings=settings,
+        kb=kb,
+        engine=engine,
+        queries=queries,
+        perception=perception,
+        planner=planner,
     )

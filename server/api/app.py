@@ -6,13 +6,22 @@ import asyncio
 import contextlib
 from collections.abc import AsyncIterator
 
+from fastapi import Depends, FastAPI
+
 from artprof_server import __version__
 from artprof_server.api.deps import require_token
 from artprof_server.api.errors import install_error_handlers
-from artprof_server.api.routes import health, knowledge, operators, perception, queries, sparql
+from artprof_server.api.routes import (
+    health,
+    knowledge,
+    operators,
+    perception,
+    plans,
+    queries,
+    sparql,
+)
 from artprof_server.config import Settings, load_settings
 from artprof_server.services import Services, build_services
-from fastapi import Depends, FastAPI
 
 DESCRIPTION = """
 ARTProF knowledge server: an OWL knowledge base (TBox from ontology files, ABox from
@@ -29,6 +38,7 @@ PROTECTED_ROUTERS = (
     sparql.router,
     operators.router,
     perception.router,
+    plans.router,
 )
 
 

@@ -1,12 +1,10 @@
 """Dynamic task planning over HTTP: the robot asks for its next action and reports the
-result (paper §5). The planner is ``services.planner`` (or ``services.extras["planner"]``).
+result (paper §5).
 
 Decisions run in the thread pool: they query the rules and write the knowledge base.
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 from fastapi import APIRouter, Path, status
 from starlette.concurrency import run_in_threadpool
@@ -22,7 +20,7 @@ from artprof_server.api.schemas.plans import (
     PlanList,
     ReportResult,
 )
-from artprof_server.errors import NotFound
+from artprof_server.planning import Planner
 from artprof_server.services import Services
 
 router = APIRouter(tags=["plans"])
@@ -30,11 +28,8 @@ router = APIRouter(tags=["plans"])
 PlanId = Path(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_-]+$")
 
 
-def planner_of(services: Services) -> Any:
-    found = getattr(services, "planner", None) or services.extras.get("planner")
-    if found is None:
-        raise NotFound("task planning is not enabled on this server")
-    return found
+def planner_of(services: Services) -> Planner:
+    return services.planner
 
 
 @router.post(

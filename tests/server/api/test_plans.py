@@ -14,12 +14,8 @@ import httpx
 import pytest
 
 from artprof_server.api.app import create_app
-from artprof_server.api.routes import perception as perception_routes
-from artprof_server.api.routes import plans as plan_routes
 from artprof_server.config import Settings
-from artprof_server.perception import Perception
-from artprof_server.planning.planner import Planner
-from artprof_server.services import Services, build_services
+from artprof_server.services import Services
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "planning"))
 from planning_world import OBJECT_NS, Thing, World, scene
@@ -29,27 +25,9 @@ A = "http://artprof.org/ontology#"
 
 
 def build_planning_app(settings: Settings) -> tuple[Any, Services]:
-    """The app with the planner wired as the routes expect it (until services.py and
-    app.py do it): ``services.extras["planner"]`` and the /plans router; perception as
-    ``services.perception`` with its router, for the initial scan."""
-    services = build_services(settings)
-    perception = getattr(services, "perception", None) or Perception(services.kb, settings)
-    services.perception = perception  # type: ignore[attr-defined]
-    services.extras["planner"] = Planner(
-        services.kb,
-        services.engine,
-        max_depth=settings.plan_max_depth,
-        retries=settings.plan_retries,
-        perception=perception,
-        settings=settings,
-    )
-    app = create_app(settings, services)
-    paths = {getattr(route, "path", None) for route in app.routes}
-    if "/plans" not in paths:
-        app.include_router(plan_routes.router)
-    if "/detections" not in paths:
-        app.include_router(perception_routes.router)
-    return app, services
+    """The app exactly as ``artprof-server`` builds it."""
+    app = create_app(settings)
+    return app, app.state.services
 
 
 @pytest.fixture

@@ -3,54 +3,28 @@ plans driven from two threads at once (each plan has its own lock and state)."""
 
 from __future__ import annotations
 
-import socket
 import sys
 import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import httpx
 import pytest
-import uvicorn
+from live_server import running_server
 
 from artprof_server.config import Settings
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "planning"))
 from planning_world import World, scene
-from test_plans import SCENES, TASK, build_planning_app
-
-
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
+from test_plans import SCENES, TASK
 
 
 @pytest.fixture(scope="module")
 def base_url() -> Iterator[str]:
-    app, _ = build_planning_app(Settings(query_time_limit=2.0))
-    port = _free_port()
-    server = uvicorn.Server(
-        uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="on")
-    )
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 20
-    while True:
-        try:
-            if httpx.get(f"{url}/health", timeout=1).status_code == 200:
-                break
-        except httpx.TransportError:
-            if time.monotonic() > deadline:
-                raise
-            time.sleep(0.05)
-    yield url
-    server.should_exit = True
-    thread.join(timeout=20)
+    with running_server(Settings(query_time_limit=2.0)) as server:
+        yield server.url
 
 
 def drive(http: httpx.Client, world: World, plan_id: str) -> dict[str, Any]:
