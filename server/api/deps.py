@@ -5,9 +5,10 @@ from __future__ import annotations
 import secrets
 from typing import Annotated
 
-from artprof_server.services import Services
 from fastapi import Depends, HTTPException, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
+from artprof_server.services import Services
 
 _bearer = HTTPBearer(auto_error=False)
 

@@ -9,6 +9,11 @@ from __future__ import annotations
 
 import logging
 
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
 from artprof_server.errors import (
     ArtprofError,
     Conflict,
@@ -18,10 +23,6 @@ from artprof_server.errors import (
     QueryError,
     WrongQueryId,
 )
-from fastapi import FastAPI, Request
-from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
-from starlette.exceptions import HTTPException as StarletteHTTPException
 
 log = logging.getLogger("artprof.api")
 

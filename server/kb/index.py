@@ -112,7 +112,9 @@ class TripleIndex(RdflibStore):
     def add(self, triple: Triple, context: Any, quoted: bool = False) -> None:
         self.add_triple(*triple)
 
-    def remove(self, triple: tuple[Node | None, Node | None, Node | None], context: Any = None) -> None:
+    def remove(
+        self, triple: tuple[Node | None, Node | None, Node | None], context: Any = None
+    ) -> None:
         for found in self.match(*triple):
             self.remove_triple(*found)
 

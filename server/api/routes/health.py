@@ -1,9 +1,10 @@
 from __future__ import annotations
 
-from artprof_server import __version__
-from artprof_server.api.deps import ServicesDep
 from fastapi import APIRouter
 from pydantic import BaseModel
+
+from artprof_server import __version__
+from artprof_server.api.deps import ServicesDep
 
 router = APIRouter(tags=["health"])
 

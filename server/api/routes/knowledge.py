@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
+from fastapi import APIRouter, Body, Header, Query
+from starlette.concurrency import run_in_threadpool
+
 from artprof_server.api.deps import ServicesDep
 from artprof_server.api.schemas.common import error_responses
 from artprof_server.api.schemas.knowledge import (
@@ -15,8 +18,6 @@ from artprof_server.api.schemas.knowledge import (
 )
 from artprof_server.errors import InvalidInput
 from artprof_server.kb import nodes
-from fastapi import APIRouter, Body, Header, Query
-from starlette.concurrency import run_in_threadpool
 
 router = APIRouter(tags=["knowledge"])
 

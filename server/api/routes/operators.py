@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from typing import Annotated
 
+from fastapi import APIRouter, Query
+from starlette.concurrency import run_in_threadpool
+
 from artprof_server.api.deps import ServicesDep
 from artprof_server.api.schemas.common import error_responses
 from artprof_server.api.schemas.operators import (
@@ -14,8 +17,6 @@ from artprof_server.api.schemas.operators import (
 )
 from artprof_server.kb.nodes import resource
 from artprof_server.operators import rank_operators, similarity
-from fastapi import APIRouter, Query
-from starlette.concurrency import run_in_threadpool
 
 router = APIRouter(tags=["operators"])
 

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from typing import Annotated
 
+from fastapi import APIRouter, Query, status
+from starlette.concurrency import run_in_threadpool
+
 from artprof_server.api.deps import ServicesDep
 from artprof_server.api.schemas.common import error_responses
 from artprof_server.api.schemas.queries import (
@@ -18,8 +21,6 @@ from artprof_server.api.schemas.queries import (
     RunQuery,
     RunQueryResult,
 )
-from fastapi import APIRouter, Query, status
-from starlette.concurrency import run_in_threadpool
 
 router = APIRouter(tags=["queries"])
 

@@ -9,11 +9,12 @@ from __future__ import annotations
 from typing import Annotated
 from urllib.parse import parse_qs
 
+from fastapi import APIRouter, Header, Query, Request, Response
+from starlette.concurrency import run_in_threadpool
+
 from artprof_server.api.deps import ServicesDep
 from artprof_server.api.schemas.common import error_responses
 from artprof_server.errors import InvalidInput, QuerySyntaxError
-from fastapi import APIRouter, Header, Query, Request, Response
-from starlette.concurrency import run_in_threadpool
 
 router = APIRouter(tags=["sparql"])
 

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from artprof_server.api.schemas.common import StrictModel
 from pydantic import BaseModel, ConfigDict, Field
+
+from artprof_server.api.schemas.common import StrictModel
 
 Solution = dict[str, Any]
 
