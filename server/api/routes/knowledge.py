@@ -72,6 +72,19 @@ def retract_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
     return ChangeResult(removed=summary.removed)
 
 
+@router.delete(
+    "/graphs/{graph}",
+    operation_id="clearGraph",
+    response_model=ChangeResult,
+    responses=error_responses(422),
+)
+def clear_graph(graph: Literal["abox", "tbox"], services: ServicesDep) -> ChangeResult:
+    """Remove every triple of the ABox (what perception and the robot reported) or the
+    TBox, in one write. Plans keep their own graph; delete them with ``deletePlan``."""
+    summary = services.kb.clear(graph)
+    return ChangeResult(removed=summary.removed)
+
+
 @router.post(
     "/ontologies",
     operation_id="loadOntology",

@@ -152,3 +152,15 @@ async def test_every_route_has_an_operation_id(client: httpx.AsyncClient) -> Non
     ids = [op["operationId"] for path in spec["paths"].values() for op in path.values()]
     assert len(ids) == len(set(ids))
     assert {"runQuery", "createQuery", "nextSolution", "finishQuery", "sparqlQuery"} <= set(ids)
+
+
+async def test_clear_abox_keeps_the_tbox(client: httpx.AsyncClient) -> None:
+    t = {"subject": "artprof:apple_9", "predicate": "rdf:type", "object": "artprof:Apple"}
+    await client.post("/triples", json={"triples": [t]})
+    r = await client.delete("/graphs/abox")
+    assert r.status_code == 200 and r.json()["removed"] >= 1
+    r = await client.post("/query", json={"query": "rdfs_individual_of(X, artprof:'Apple')"})
+    assert r.json()["solutions"] == []
+    r = await client.post("/query", json={"query": "rdfs_subclass_of(artprof:'Apple', artprof:'Fruit')"})
+    assert r.json()["solutions"] == [{}]
+    assert (await client.delete("/graphs/plans")).status_code == 422
