@@ -51,6 +51,7 @@ from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import DET, NONDET, Builtins, CallContext
 from artprof_server.query.terms import (
     LIST_FUNCTOR,
+    CyclicTermError,
     NIL,
     Atom,
     Struct,
@@ -550,7 +551,12 @@ class Machine:
         on failure partial bindings stay until the caller backtracks."""
         trail = self.trail if self.cps else None
         stack: list[tuple[Term, Term]] | None = None
+        budget = 100_000  # cyclic terms make unification endless: check limits now and then
         while True:
+            budget -= 1
+            if not budget:
+                budget = 100_000
+                self.check_limits()
             while type(a) is Var:
                 r = a.ref
                 if r is None:
@@ -976,8 +982,8 @@ class Machine:
                 cont = self._handle_error(exc)
                 if cont is None:
                     raise
-            except RecursionError:
-                exc2 = ResourceLimitExceeded("a term is nested too deeply to process")
+            except (RecursionError, CyclicTermError):
+                exc2 = ResourceLimitExceeded("a term is cyclic or nested too deeply to process")
                 cont = self._handle_error(exc2)
                 if cont is None:
                     raise exc2 from None
@@ -1244,7 +1250,13 @@ class Query:
             return None
         fresh: dict[Var, Var] = {}
         ground = machine.ground or None
-        solution = {name: resolve(var, fresh, ground) for name, var in self.variables.items()}
+        try:
+            solution = {name: resolve(var, fresh, ground) for name, var in self.variables.items()}
+        except (CyclicTermError, RecursionError):
+            self.close()
+            raise ResourceLimitExceeded(
+                "a solution holds a cyclic or too deeply nested term"
+            ) from None
         for var in fresh.values():
             if not var.name.startswith("_G"):
                 var.name = f"_G{next(_gensym)}"

@@ -179,6 +179,11 @@ def is_callable(term: Term) -> bool:
 _ATOMIC = (Atom, int, str, float)
 
 
+class CyclicTermError(ValueError):
+    """Raised by :func:`resolve` for a cyclic term (the engine reports it as a resource
+    limit: such terms come from unification without occurs check, ``X = f(X)``)."""
+
+
 def known_ground(term: Term, ground: dict[int, Term] | None) -> bool:
     return ground is not None and ground.get(id(term)) is term
 
@@ -208,6 +213,9 @@ def resolve(
         return term  # built ground by the engine (a collected list of atoms)
     spine: list[tuple[Struct, list[Term] | None]] = []
     cur = term
+    tortoise: Term = term
+    steps = 0
+    power = 2
     while True:
         args = cur.args
         last = len(args) - 1
@@ -232,6 +240,13 @@ def resolve(
         if type(nxt) is Struct:
             if ground is not None and ground.get(id(nxt)) is nxt:
                 break
+            if nxt is tortoise:
+                raise CyclicTermError("cannot copy a cyclic term")
+            steps += 1
+            if steps == power:  # Brent's cycle detection: one identity test per cell
+                tortoise = nxt
+                power *= 2
+                steps = 0
             cur = nxt
             continue
         if type(nxt) is Var:

@@ -336,3 +336,13 @@ def test_lambda_and_maplist(engine: Engine) -> None:
     found = one(engine, "partition([X]>>(X > 1), [1, 2, 3], I, E)")
     assert (found["I"], found["E"]) == ([2, 3], [1])
     assert ask(engine, "maplist(=(a), [a, a])") == [{}]
+
+
+def test_cyclic_terms_do_not_hang(engine: Engine) -> None:
+    with pytest.raises(ResourceLimitExceeded, match="cyclic"):
+        engine.solutions("X = f(X)")
+    with pytest.raises(ResourceLimitExceeded):
+        engine.solutions("X = [a|X], copy_term(X, Y)")
+    with pytest.raises((QueryTimeout, ResourceLimitExceeded)):
+        engine.solutions("X = f(X), Y = f(Y), X = Y", time_limit=0.5)
+    assert engine.solutions("true") == [{}]
