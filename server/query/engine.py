@@ -51,9 +51,9 @@ from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import DET, NONDET, Builtins, CallContext
 from artprof_server.query.terms import (
     LIST_FUNCTOR,
-    CyclicTermError,
     NIL,
     Atom,
+    CyclicTermError,
     Struct,
     Term,
     Var,
