@@ -963,7 +963,14 @@ class Machine:
                                 continue
                             cont = nxt
                             continue
-                        cont = self._control(entry[1], goal, args, cb, nxt)
+                        op = entry[1]
+                        # the commonest control constructs inline, the rest in _control
+                        if op == OP_CONJ:
+                            cont = (args[0], cb, (args[1], cb, nxt))
+                        elif op == OP_TRUE:
+                            cont = nxt
+                        else:
+                            cont = self._control(op, goal, args, cb, nxt)
                         continue
                     pred = dbh.preds.get(key)
                     if pred is None:
