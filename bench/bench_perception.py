@@ -15,7 +15,6 @@ object's three size triples), ``--history N`` (``detection_history`` of the serv
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import os
 import random
@@ -45,24 +44,11 @@ def serve(port: int, history: int, tune: bool) -> None:
         gc.set_threshold(100_000, 50, 1000)
         sys.setswitchinterval(0.0005)
     import uvicorn
-    from fastapi import Depends
 
     from artprof_server.api.app import create_app
-    from artprof_server.api.deps import require_token
-    from artprof_server.api.routes import perception as routes
     from artprof_server.config import Settings
-    from artprof_server.perception import Perception
-    from artprof_server.perception import builtins as perception_builtins
 
-    settings = Settings(detection_history=history)
-    app = create_app(settings)
-    services = app.state.services
-    if getattr(services, "perception", None) is None:  # until services.py builds it
-        services.perception = Perception(services.kb, settings)
-        with contextlib.suppress(ValueError):  # already registered by services.py
-            perception_builtins.register(services.engine.builtins)
-        app.include_router(routes.router, dependencies=[Depends(require_token)])
-        app.include_router(routes.stream_router)
+    app = create_app(Settings(detection_history=history))
     uvicorn.run(app, host="127.0.0.1", port=port, log_level="warning", access_log=False)
 
 
