@@ -8,7 +8,7 @@ from fastapi import APIRouter, Body, Header, Query
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.api.deps import ServicesDep
-from artprof_server.api.schemas.common import error_responses
+from artprof_server.api.schemas.common import body_example, error_responses, model_example
 from artprof_server.api.schemas.knowledge import (
     ChangeResult,
     Prefix,
@@ -19,7 +19,8 @@ from artprof_server.api.schemas.knowledge import (
 from artprof_server.errors import InvalidInput
 from artprof_server.kb import nodes
 
-router = APIRouter(tags=["knowledge"])
+# Documented here, not in app.py: the app adds the token check to this whole router.
+router = APIRouter(tags=["knowledge"], responses=error_responses(401))
 
 RDF_CONTENT_TYPES = {
     "text/turtle": "turtle",
@@ -31,6 +32,16 @@ RDF_CONTENT_TYPES = {
     "application/n-triples": "nt",
     "text/n3": "n3",
     "application/ld+json": "json-ld",
+}
+
+# Request-body examples of loadOntology in the OpenAPI document.
+TURTLE_EXAMPLE = """@prefix artprof: <http://artprof.org/ontology#> .
+@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
+artprof:Pear rdfs:subClassOf artprof:Fruit .
+"""
+JSONLD_EXAMPLE = {
+    "@id": "http://artprof.org/ontology#Pear",
+    "http://www.w3.org/2000/01/rdf-schema#subClassOf": {"@id": "http://artprof.org/ontology#Fruit"},
 }
 
 
@@ -53,6 +64,7 @@ def _triples(batch: TripleBatch, services: ServicesDep) -> list:
     operation_id="assertTriples",
     response_model=ChangeResult,
     responses=error_responses(400, 422),
+    openapi_extra=body_example(model_example(TripleBatch)),
 )
 def assert_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
     """Add triples; the batch is validated whole and applied whole, or not at all."""
@@ -65,6 +77,7 @@ def assert_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
     operation_id="retractTriples",
     response_model=ChangeResult,
     responses=error_responses(400, 422),
+    openapi_extra=body_example(model_example(TripleBatch)),
 )
 def retract_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
     """Remove exactly these triples from the named graph, all together."""
@@ -93,7 +106,11 @@ def clear_graph(graph: Literal["abox", "tbox"], services: ServicesDep) -> Change
     openapi_extra={
         "requestBody": {
             "required": True,
-            "content": {ct: {"schema": {"type": "string"}} for ct in RDF_CONTENT_TYPES},
+            "content": {ct: {"schema": {"type": "string"}} for ct in RDF_CONTENT_TYPES}
+            | {
+                "text/turtle": {"schema": {"type": "string"}, "example": TURTLE_EXAMPLE},
+                "application/ld+json": {"schema": {"type": "string"}, "example": JSONLD_EXAMPLE},
+            },
         }
     },
 )
@@ -165,6 +182,7 @@ def list_prefixes(services: ServicesDep) -> PrefixTable:
     operation_id="registerPrefix",
     response_model=PrefixTable,
     responses=error_responses(400, 422),
+    openapi_extra=body_example(model_example(Prefix)),
 )
 def register_prefix(body: Prefix, services: ServicesDep) -> PrefixTable:
     """Register ``prefix`` for ``iri`` (``rdf_register_prefix/2``) for later queries."""

@@ -18,7 +18,8 @@ from artprof_server.api.schemas.operators import (
 from artprof_server.kb.nodes import resource
 from artprof_server.operators import rank_operators, similarity
 
-router = APIRouter(tags=["operators"])
+# Documented here, not in app.py: the app adds the token check to this whole router.
+router = APIRouter(tags=["operators"], responses=error_responses(401))
 
 IriParam = Annotated[str, Query(min_length=1, description="IRI, full or prefix:local.")]
 

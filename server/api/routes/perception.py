@@ -15,7 +15,7 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect, status
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.api.deps import ServicesDep
-from artprof_server.api.schemas.common import error_responses
+from artprof_server.api.schemas.common import body_example, error_responses, model_example
 from artprof_server.api.schemas.perception import (
     DetectedObject,
     IngestResponse,
@@ -27,7 +27,7 @@ from artprof_server.api.schemas.perception import (
 from artprof_server.errors import ArtprofError
 from artprof_server.perception import Detection3DArray, IngestResult, Perception, parse_message
 
-router = APIRouter(tags=["perception"])
+router = APIRouter(tags=["perception"], responses=error_responses(401))
 """The HTTP routes; include with the app's bearer-token dependency like the others."""
 
 stream_router = APIRouter(tags=["perception"])
@@ -55,6 +55,7 @@ def _perception(services: Any) -> Perception:
     operation_id="postDetections",
     response_model=IngestResponse,
     responses=error_responses(400, 422),
+    openapi_extra=body_example(model_example(Detection3DArray)),
 )
 async def post_detections(message: Detection3DArray, services: ServicesDep) -> IngestResponse:
     """Ingest one ``vision_msgs/Detection3DArray`` (ROS 2, as JSON): each detection becomes
@@ -124,6 +125,7 @@ async def detections_stream(websocket: WebSocket) -> None:
     status_code=status.HTTP_201_CREATED,
     response_model=ServiceOut,
     responses=error_responses(400, 422),
+    openapi_extra=body_example(model_example(ServiceIn)),
 )
 def register_perception_service(body: ServiceIn, services: ServicesDep) -> ServiceOut:
     """Register a synchronous perception service for ``comp_object_detect/2``: a URL
@@ -151,7 +153,7 @@ def list_perception_services(services: ServicesDep) -> ServiceList:
     "/perception/services/{name}",
     operation_id="removePerceptionService",
     response_model=ServiceRemoved,
-    responses=error_responses(404),
+    responses=error_responses(404, 422),
 )
 def remove_perception_service(name: str, services: ServicesDep) -> ServiceRemoved:
     """Remove a perception service (404 when none has that name)."""

@@ -10,7 +10,7 @@ from fastapi import APIRouter, Path, status
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.api.deps import ServicesDep
-from artprof_server.api.schemas.common import error_responses
+from artprof_server.api.schemas.common import body_example, error_responses, model_example
 from artprof_server.api.schemas.plans import (
     CreatePlan,
     NextAction,
@@ -23,7 +23,8 @@ from artprof_server.api.schemas.plans import (
 from artprof_server.planning import Planner
 from artprof_server.services import Services
 
-router = APIRouter(tags=["plans"])
+# Documented here, not in app.py: the app adds the token check to this whole router.
+router = APIRouter(tags=["plans"], responses=error_responses(401))
 
 PlanId = Path(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_-]+$")
 
@@ -38,6 +39,7 @@ def planner_of(services: Services) -> Planner:
     status_code=status.HTTP_201_CREATED,
     response_model=PlanCreated,
     responses=error_responses(400, 404, 422),
+    openapi_extra=body_example(model_example(CreatePlan)),
 )
 async def create_plan(body: CreatePlan, services: ServicesDep) -> PlanCreated:
     """Instantiate a task class as temporary knowledge and decide its first step."""
@@ -63,7 +65,7 @@ def list_plans(services: ServicesDep) -> PlanList:
     "/plans/{plan_id}",
     operation_id="getPlan",
     response_model=PlanDetail,
-    responses=error_responses(404),
+    responses=error_responses(404, 422),
 )
 def get_plan(services: ServicesDep, plan_id: str = PlanId) -> PlanDetail:
     """The plan with every executed step, its outcome and reason."""
@@ -75,7 +77,7 @@ def get_plan(services: ServicesDep, plan_id: str = PlanId) -> PlanDetail:
     operation_id="nextAction",
     response_model=NextAction,
     response_model_exclude_none=True,
-    responses=error_responses(404),
+    responses=error_responses(404, 422),
 )
 def next_action(services: ServicesDep, plan_id: str = PlanId) -> NextAction:
     """The step to execute now (the same one until its result is reported), or done."""
@@ -88,6 +90,7 @@ def next_action(services: ServicesDep, plan_id: str = PlanId) -> NextAction:
     response_model=NextAction,
     response_model_exclude_none=True,
     responses=error_responses(400, 404, 409, 422),
+    openapi_extra=body_example(model_example(ReportResult)),
 )
 async def report_result(
     body: ReportResult, services: ServicesDep, step: int, plan_id: str = PlanId
@@ -106,7 +109,7 @@ async def report_result(
     "/plans/{plan_id}",
     operation_id="deletePlan",
     response_model=PlanDeleted,
-    responses=error_responses(404),
+    responses=error_responses(404, 422),
 )
 def delete_plan(services: ServicesDep, plan_id: str = PlanId) -> PlanDeleted:
     """Forget the plan and remove its temporary knowledge."""

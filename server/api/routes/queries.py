@@ -12,7 +12,7 @@ from fastapi import APIRouter, Query, status
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.api.deps import ServicesDep
-from artprof_server.api.schemas.common import error_responses
+from artprof_server.api.schemas.common import body_example, error_responses, model_example
 from artprof_server.api.schemas.queries import (
     CreateQuery,
     CreateQueryResult,
@@ -22,7 +22,8 @@ from artprof_server.api.schemas.queries import (
     RunQueryResult,
 )
 
-router = APIRouter(tags=["queries"])
+# Documented here, not in app.py: the app adds the token check to this whole router.
+router = APIRouter(tags=["queries"], responses=error_responses(401))
 
 
 @router.post(
@@ -30,6 +31,7 @@ router = APIRouter(tags=["queries"])
     operation_id="runQuery",
     response_model=RunQueryResult,
     responses=error_responses(400, 422),
+    openapi_extra=body_example(model_example(RunQuery)),
 )
 async def run_query(body: RunQuery, services: ServicesDep) -> RunQueryResult:
     """All solutions of a goal (up to ``limit``): json_prolog's ``once`` / ``all_solutions``."""
@@ -43,6 +45,7 @@ async def run_query(body: RunQuery, services: ServicesDep) -> RunQueryResult:
     status_code=status.HTTP_201_CREATED,
     response_model=CreateQueryResult,
     responses=error_responses(400, 409, 422),
+    openapi_extra=body_example(model_example(CreateQuery)),
 )
 async def create_query(body: CreateQuery, services: ServicesDep) -> CreateQueryResult:
     """Open a query (json_prolog ``query``); step it with ``nextSolution``."""
@@ -75,7 +78,7 @@ async def next_solution(
     "/queries/{query_id}",
     operation_id="finishQuery",
     response_model=FinishResult,
-    responses=error_responses(404),
+    responses=error_responses(404, 422),
 )
 def finish_query(query_id: str, services: ServicesDep) -> FinishResult:
     """Finish one query (json_prolog ``finish``)."""

@@ -16,7 +16,8 @@ from artprof_server.api.deps import ServicesDep
 from artprof_server.api.schemas.common import error_responses
 from artprof_server.errors import InvalidInput, QuerySyntaxError
 
-router = APIRouter(tags=["sparql"])
+# Documented here, not in app.py: the app adds the token check to this whole router.
+router = APIRouter(tags=["sparql"], responses=error_responses(401))
 
 RESULT_FORMATS = {  # media type -> rdflib result serializer
     "application/sparql-results+json": "json",
@@ -38,8 +39,9 @@ _RESPONSES = {
         "description": "Results (SELECT/ASK) or a graph (CONSTRUCT/DESCRIBE), by Accept",
         "content": {mt: {} for mt in (*RESULT_FORMATS, *GRAPH_FORMATS)},
     },
-    **error_responses(400),
+    **error_responses(400, 422),
 }
+_EXAMPLE_QUERY = "SELECT ?c WHERE { ?c rdfs:subClassOf artprof:Fruit } LIMIT 10"
 
 
 def _negotiate(accept: str, table: dict[str, str], default: str) -> str:
@@ -106,13 +108,17 @@ async def sparql_get(
         "requestBody": {
             "required": True,
             "content": {
-                "application/sparql-query": {"schema": {"type": "string"}},
+                "application/sparql-query": {
+                    "schema": {"type": "string"},
+                    "example": _EXAMPLE_QUERY,
+                },
                 "application/x-www-form-urlencoded": {
                     "schema": {
                         "type": "object",
                         "properties": {"query": {"type": "string"}},
                         "required": ["query"],
-                    }
+                    },
+                    "example": {"query": _EXAMPLE_QUERY},
                 },
             },
         }

@@ -52,3 +52,27 @@ def error_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
         502: "A perception service did not answer",
     }
     return {s: {"model": ErrorBody, "description": text.get(s, "Error")} for s in statuses}
+
+
+def model_example(model: type[BaseModel]) -> Any:
+    """The first of the ``examples`` a model declares in its ``json_schema_extra``."""
+    extra = model.model_config.get("json_schema_extra")
+    if not isinstance(extra, dict) or not extra.get("examples"):
+        raise ValueError(f"{model.__name__} declares no examples")
+    return extra["examples"][0]  # type: ignore[index]
+
+
+def body_example(
+    example: Any, media_type: str = "application/json", *, required: bool | None = None
+) -> dict[str, Any]:
+    """``openapi_extra=`` putting ``example`` on the operation's request body.
+
+    FastAPI only copies a model's ``examples`` into its component schema; generators and
+    "try it out" UIs read the media type's ``example``, so the contract carries both.
+    FastAPI deep-merges ``openapi_extra`` into the operation it generated, so the
+    body's schema stays the one it derived from the model.
+    """
+    body: dict[str, Any] = {"content": {media_type: {"example": example}}}
+    if required is not None:
+        body["required"] = required
+    return {"requestBody": body}

@@ -89,6 +89,25 @@ class ReportResult(StrictModel):
         "replaces the values it had.",
     )
 
+    model_config = ConfigDict(
+        strict=True,
+        extra="forbid",
+        json_schema_extra={
+            "examples": [
+                {
+                    "status": "succeeded",
+                    "facts": [
+                        {
+                            "subject": "http://artprof.org/kb/robot/youbot1",
+                            "predicate": "artprof:positionX",
+                            "object": {"value": 1.7, "datatype": "xsd:double"},
+                        }
+                    ],
+                }
+            ]
+        },
+    )
+
 
 class HistoryEntry(BaseModel):
     step: int

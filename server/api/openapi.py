@@ -1,0 +1,36 @@
+"""The OpenAPI document as the committed contract (``client/openapi.json``).
+
+One serialisation (pretty-printed, sorted keys, trailing newline) so that the committed
+file and a fresh export compare byte for byte, and a diff of it reads as an API change.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from artprof_server.config import Settings
+
+
+def openapi_document(settings: Settings | None = None) -> dict[str, Any]:
+    """The app's OpenAPI document. Built with default settings: the routes and schemas do
+    not depend on them, only the services behind them do."""
+    # Imported here so that importing this module stays cheap (no FastAPI app at import).
+    from artprof_server.api.app import create_app
+
+    app = create_app(settings if settings is not None else Settings())
+    try:
+        return app.openapi()
+    finally:
+        app.state.services.close()
+
+
+def render_openapi(document: dict[str, Any]) -> str:
+    """The committed text of ``document``: indent 2, sorted keys, UTF-8, final newline."""
+    return json.dumps(document, indent=2, sort_keys=True, ensure_ascii=False) + "\n"
+
+
+def write_openapi(path: str | Path) -> None:
+    """Write the current OpenAPI document to ``path`` (the contract's one serialisation)."""
+    Path(path).write_text(render_openapi(openapi_document()), encoding="utf-8")
