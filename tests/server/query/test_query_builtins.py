@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
-from conftest import ask, col, iri, one
+from query_support import ask, col, iri, one
 from rdflib import URIRef
 
 from artprof_server.errors import InstantiationError, InvalidTerm, PerceptionUnavailable, QueryError

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import ask, col
+from query_support import ask, col
 
 from artprof_server.errors import InvalidInput, QuerySyntaxError, UnknownPredicate, UnknownPrefix
 from artprof_server.query import Engine

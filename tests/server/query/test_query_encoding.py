@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import json
 
-from conftest import one
+from query_support import one
 
 from artprof_server.query import Atom, Engine, Struct, Var, encode_solution, encode_term, make_list
 

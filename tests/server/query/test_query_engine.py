@@ -6,7 +6,7 @@ import threading
 import time
 
 import pytest
-from conftest import ask, col, one
+from query_support import ask, col, one
 
 from artprof_server.errors import (
     InstantiationError,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from conftest import ask, col, one
+from query_support import ask, col, one
 
 from artprof_server.errors import (
     EvaluationError,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import threading
 
 import pytest
-from conftest import ask, col, iri, one
+from query_support import ask, col, iri, one
 from rdflib import RDF, RDFS, XSD, BNode, Literal, URIRef
 
 from artprof_server.errors import InstantiationError, InvalidTerm
