@@ -17,6 +17,7 @@
 """
 
 from ._async_client import AsyncProlog, AsyncPrologQuery
+from ._base import GraphName, PlanStatus
 from ._client import Prolog, PrologQuery
 from ._exceptions import (
     ConflictError,
@@ -54,12 +55,14 @@ __all__ = [
     "ConflictError",
     "ConnectionFailed",
     "EvaluationError",
+    "GraphName",
     "InstantiationError",
     "InvalidInputError",
     "InvalidTermError",
     "NotFoundError",
     "OntologyError",
     "PerceptionUnavailableError",
+    "PlanStatus",
     "Prolog",
     "PrologException",
     "PrologQuery",
@@ -84,6 +87,7 @@ __all__ = [
 
 # Show the public names as artprof.X in tracebacks and reprs (as httpx does).
 for _name in __all__:
-    if _name != "__version__":
+    # (type aliases have no __module__ to set)
+    if _name not in ("__version__", "GraphName", "PlanStatus"):
         globals()[_name].__module__ = "artprof"
 del _name

@@ -20,6 +20,8 @@ from ._base import (
     DEFAULT_TIMEOUT,
     Call,
     ClientConfig,
+    GraphName,
+    PlanStatus,
     QueryCursor,
     Solution,
     TripleLike,
@@ -180,6 +182,99 @@ class AsyncProlog:
         return await self._run(
             _base.raw(method, path, params=params, json=json, content=content, headers=headers)
         )
+
+    # --- perception, plans, operators ---------------------------------------------
+
+    async def post_detections(self, message: Mapping[str, Any]) -> dict[str, Any]:
+        """Ingest one ``vision_msgs/Detection3DArray`` (a dict as JSON).
+
+        Returns ``{"objects": [{"index", "object", "class", "status", "label",
+        "unknown_label"}], "perceptions": n}``: ``objects[i]["object"]`` is the IRI of the
+        individual detection ``index`` became (a new or a known object)."""
+        return await self._run(_base.post_detections(message))
+
+    async def register_perception_service(
+        self, name: str, url: str, *, method: str = "GET"
+    ) -> dict[str, Any]:
+        """Register a synchronous perception service behind ``comp_object_detect/2``: the
+        server calls ``url`` (``GET``, or ``POST {}``) for a Detection3DArray. Registering a
+        name again replaces it."""
+        return await self._run(_base.register_perception_service(name, url, method))
+
+    async def create_plan(
+        self,
+        task: str,
+        *,
+        object: str | None = None,
+        location: str | None = None,
+        maxlen: int | None = None,
+        retries: int | None = None,
+    ) -> dict[str, Any]:
+        """Instantiate the task class ``task`` (IRI or ``prefix:local``) as a plan.
+
+        ``object`` / ``location`` override the task's objectActedOn / toLocation;
+        ``maxlen`` is Algorithm 1's MAXLEN and ``retries`` the retries of a failed,
+        still executable action (server defaults when ``None``). Returns ``{"id",
+        "task", "task_instance", "maxlen", "retries", "actions"}``; :class:`NotFoundError`
+        for an unknown task class."""
+        return await self._run(
+            _base.create_plan(task, obj=object, location=location, maxlen=maxlen, retries=retries)
+        )
+
+    async def next_action(self, plan_id: str) -> dict[str, Any]:
+        """The step to execute now: ``{"done": False, "step", "action": {"iri", "type",
+        "objectActedOn", "toLocation", ...}, "operator": {"operator", "serviceName", ...},
+        "reason", "depth", "attempt"}``, or ``{"done": True, "status", "reason"}`` at the
+        end. The same step until its result is reported; :class:`NotFoundError` for an
+        unknown plan."""
+        return await self._run(_base.next_action(plan_id))
+
+    async def report_result(
+        self,
+        plan_id: str,
+        step: int,
+        status: PlanStatus,
+        *,
+        detections: Mapping[str, Any] | None = None,
+        facts: Iterable[TripleLike] | None = None,
+    ) -> dict[str, Any]:
+        """Report step ``step``'s outcome (``"succeeded"`` / ``"failed"``) with what the
+        robot sees now (a Detection3DArray) and knows of itself (triples as in
+        :meth:`assert_triples`; each reported subject-predicate pair replaces its old
+        values). Returns the next step, as :meth:`next_action`; :class:`ConflictError`
+        when ``step`` is not the current step."""
+        return await self._run(
+            _base.report_result(plan_id, step, status, detections=detections, facts=facts)
+        )
+
+    async def get_plan(self, plan_id: str) -> dict[str, Any]:
+        """The plan with its status and history (every executed step with its outcome)."""
+        return await self._run(_base.get_plan(plan_id))
+
+    async def list_plans(self) -> list[dict[str, Any]]:
+        """Summaries of every plan on the server."""
+        return await self._run(_base.list_plans())
+
+    async def delete_plan(self, plan_id: str) -> dict[str, Any]:
+        """Forget a plan and remove its temporary knowledge (``{"id", "removed"}``)."""
+        return await self._run(_base.delete_plan(plan_id))
+
+    async def operators(self, action: str, obj: str) -> dict[str, Any]:
+        """The operators of the action class ``action`` ranked for ``obj`` (a class or a
+        detected individual), best first: ``{"action", "object", "operators": [{"operator",
+        "objectActedOn", "similarity", "exact", "serviceName", ...}]}``."""
+        return await self._run(_base.operators(action, obj))
+
+    async def similarity(self, a: str, b: str) -> dict[str, Any]:
+        """SIM(a, b) of Eq. 1 with each feature's values, deviation and score:
+        ``{"a", "b", "similarity", "features": [{"feature", "a", "b", "deviation",
+        "score"}], "sum", "k"}``."""
+        return await self._run(_base.similarity(a, b))
+
+    async def clear_graph(self, name: GraphName) -> dict[str, Any]:
+        """Remove every triple of the graph ``"abox"`` (what was learnt at run time) or
+        ``"tbox"``; returns ``{"added": 0, "removed": n}``."""
+        return await self._run(_base.clear_graph(name))
 
 
 class AsyncPrologQuery:

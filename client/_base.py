@@ -360,6 +360,128 @@ def raw(
     )
 
 
+# --- perception, plans, operators ------------------------------------------------
+
+PlanStatus: TypeAlias = Literal["succeeded", "failed"]
+"""An executed step's outcome, as ``report_result`` sends it."""
+
+GraphName: TypeAlias = Literal["abox", "tbox"]
+
+
+def _segment(value: str, what: str) -> str:
+    """One URL path segment (a plan id, a graph name), percent-encoded."""
+    if not isinstance(value, str) or not value:
+        raise ValueError(f"{what} must be a non-empty string, not {value!r}")
+    return quote(value, safe="")
+
+
+def _step_number(step: int) -> int:
+    if isinstance(step, bool) or not isinstance(step, int) or step < 1:
+        raise ValueError(f"a step number is a positive int, not {step!r}")
+    return step
+
+
+def post_detections(message: Mapping[str, Any]) -> Call[dict[str, Any]]:
+    """``POST /detections``: one Detection3DArray; the reply names each detection's
+    object IRI (``{"objects": [{"index", "object", "class", "status", ...}], ...}``)."""
+    return Call("POST", "/detections", parse_object, json=dict(message))
+
+
+def register_perception_service(name: str, url: str, method: str = "GET") -> Call[dict[str, Any]]:
+    """``POST /perception/services``: a synchronous detector the server calls."""
+    return Call(
+        "POST",
+        "/perception/services",
+        parse_object,
+        json={"name": name, "url": url, "method": method.upper()},
+    )
+
+
+def create_plan(
+    task: str,
+    *,
+    obj: str | None = None,
+    location: str | None = None,
+    maxlen: int | None = None,
+    retries: int | None = None,
+) -> Call[dict[str, Any]]:
+    """``POST /plans``: instantiate ``task``; the reply is ``{id, task_instance, actions, ...}``."""
+    body: dict[str, Any] = {"task": task}
+    for key, value in (("object", obj), ("location", location)):
+        if value is not None:
+            body[key] = value
+    for key, number in (("maxlen", maxlen), ("retries", retries)):
+        if number is not None:
+            if isinstance(number, bool) or not isinstance(number, int) or number < 0:
+                raise ValueError(f"{key} must be a non-negative int, not {number!r}")
+            body[key] = number
+    return Call("POST", "/plans", parse_object, json=body)
+
+
+def list_plans() -> Call[list[dict[str, Any]]]:
+    """``GET /plans``: the summaries of every plan."""
+
+    def parse(response: httpx.Response) -> list[dict[str, Any]]:
+        body = parse_object(response)
+        plans = body.get("plans")
+        if not isinstance(plans, list):
+            raise _unexpected(response, '{"plans": [...]}', body)
+        return plans
+
+    return Call("GET", "/plans", parse)
+
+
+def get_plan(plan_id: str) -> Call[dict[str, Any]]:
+    """``GET /plans/{id}``: the plan with its history."""
+    return Call("GET", "/plans/" + _segment(plan_id, "plan_id"), parse_object)
+
+
+def next_action(plan_id: str) -> Call[dict[str, Any]]:
+    """``GET /plans/{id}/next``: ``{step, action, operator, reason, depth, ...}`` or
+    ``{done: true, status, reason}``."""
+    return Call("GET", f"/plans/{_segment(plan_id, 'plan_id')}/next", parse_object)
+
+
+def report_result(
+    plan_id: str,
+    step: int,
+    status: PlanStatus,
+    *,
+    detections: Mapping[str, Any] | None = None,
+    facts: Iterable[TripleLike] | None = None,
+) -> Call[dict[str, Any]]:
+    """``POST /plans/{id}/actions/{n}/result``; the reply is the next step (as ``next``)."""
+    if status not in ("succeeded", "failed"):
+        raise ValueError(f"status is 'succeeded' or 'failed', not {status!r}")
+    body: dict[str, Any] = {"status": status}
+    if detections is not None:
+        body["detections"] = dict(detections)
+    if facts is not None:
+        body["facts"] = [triple_json(item) for item in facts]
+    path = f"/plans/{_segment(plan_id, 'plan_id')}/actions/{_step_number(step)}/result"
+    return Call("POST", path, parse_object, json=body)
+
+
+def delete_plan(plan_id: str) -> Call[dict[str, Any]]:
+    """``DELETE /plans/{id}``: forget the plan and its temporary knowledge."""
+    return Call("DELETE", "/plans/" + _segment(plan_id, "plan_id"), parse_object)
+
+
+def operators(action: str, obj: str) -> Call[dict[str, Any]]:
+    """``GET /operators``: the operators of ``action`` ranked for ``obj``, best first."""
+    return Call("GET", "/operators", parse_object, params={"action": action, "object": obj})
+
+
+def similarity(a: str, b: str) -> Call[dict[str, Any]]:
+    """``GET /similarity``: SIM(a, b) of Eq. 1 with the per-feature scores."""
+    return Call("GET", "/similarity", parse_object, params={"a": a, "b": b})
+
+
+def clear_graph(name: GraphName) -> Call[dict[str, Any]]:
+    """``DELETE /graphs/{abox|tbox}``: remove every triple of the graph."""
+    return Call("DELETE", "/graphs/" + _segment(name, "graph name"), parse_object)
+
+
 # --- incremental queries ---------------------------------------------------------
 
 

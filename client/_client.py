@@ -16,6 +16,8 @@ from ._base import (
     DEFAULT_TIMEOUT,
     Call,
     ClientConfig,
+    GraphName,
+    PlanStatus,
     QueryCursor,
     Solution,
     TripleLike,
@@ -206,6 +208,99 @@ class Prolog:
         return self._run(
             _base.raw(method, path, params=params, json=json, content=content, headers=headers)
         )
+
+    # --- perception, plans, operators ---------------------------------------------
+
+    def post_detections(self, message: Mapping[str, Any]) -> dict[str, Any]:
+        """Ingest one ``vision_msgs/Detection3DArray`` (a dict as JSON).
+
+        Returns ``{"objects": [{"index", "object", "class", "status", "label",
+        "unknown_label"}], "perceptions": n}``: ``objects[i]["object"]`` is the IRI of the
+        individual detection ``index`` became (a new or a known object)."""
+        return self._run(_base.post_detections(message))
+
+    def register_perception_service(
+        self, name: str, url: str, *, method: str = "GET"
+    ) -> dict[str, Any]:
+        """Register a synchronous perception service behind ``comp_object_detect/2``: the
+        server calls ``url`` (``GET``, or ``POST {}``) for a Detection3DArray. Registering a
+        name again replaces it."""
+        return self._run(_base.register_perception_service(name, url, method))
+
+    def create_plan(
+        self,
+        task: str,
+        *,
+        object: str | None = None,
+        location: str | None = None,
+        maxlen: int | None = None,
+        retries: int | None = None,
+    ) -> dict[str, Any]:
+        """Instantiate the task class ``task`` (IRI or ``prefix:local``) as a plan.
+
+        ``object`` / ``location`` override the task's objectActedOn / toLocation;
+        ``maxlen`` is Algorithm 1's MAXLEN and ``retries`` the retries of a failed,
+        still executable action (server defaults when ``None``). Returns ``{"id",
+        "task", "task_instance", "maxlen", "retries", "actions"}``; :class:`NotFoundError`
+        for an unknown task class."""
+        return self._run(
+            _base.create_plan(task, obj=object, location=location, maxlen=maxlen, retries=retries)
+        )
+
+    def next_action(self, plan_id: str) -> dict[str, Any]:
+        """The step to execute now: ``{"done": False, "step", "action": {"iri", "type",
+        "objectActedOn", "toLocation", ...}, "operator": {"operator", "serviceName", ...},
+        "reason", "depth", "attempt"}``, or ``{"done": True, "status", "reason"}`` at the
+        end. The same step until its result is reported; :class:`NotFoundError` for an
+        unknown plan."""
+        return self._run(_base.next_action(plan_id))
+
+    def report_result(
+        self,
+        plan_id: str,
+        step: int,
+        status: PlanStatus,
+        *,
+        detections: Mapping[str, Any] | None = None,
+        facts: Iterable[TripleLike] | None = None,
+    ) -> dict[str, Any]:
+        """Report step ``step``'s outcome (``"succeeded"`` / ``"failed"``) with what the
+        robot sees now (a Detection3DArray) and knows of itself (triples as in
+        :meth:`assert_triples`; each reported subject-predicate pair replaces its old
+        values). Returns the next step, as :meth:`next_action`; :class:`ConflictError`
+        when ``step`` is not the current step."""
+        return self._run(
+            _base.report_result(plan_id, step, status, detections=detections, facts=facts)
+        )
+
+    def get_plan(self, plan_id: str) -> dict[str, Any]:
+        """The plan with its status and history (every executed step with its outcome)."""
+        return self._run(_base.get_plan(plan_id))
+
+    def list_plans(self) -> list[dict[str, Any]]:
+        """Summaries of every plan on the server."""
+        return self._run(_base.list_plans())
+
+    def delete_plan(self, plan_id: str) -> dict[str, Any]:
+        """Forget a plan and remove its temporary knowledge (``{"id", "removed"}``)."""
+        return self._run(_base.delete_plan(plan_id))
+
+    def operators(self, action: str, obj: str) -> dict[str, Any]:
+        """The operators of the action class ``action`` ranked for ``obj`` (a class or a
+        detected individual), best first: ``{"action", "object", "operators": [{"operator",
+        "objectActedOn", "similarity", "exact", "serviceName", ...}]}``."""
+        return self._run(_base.operators(action, obj))
+
+    def similarity(self, a: str, b: str) -> dict[str, Any]:
+        """SIM(a, b) of Eq. 1 with each feature's values, deviation and score:
+        ``{"a", "b", "similarity", "features": [{"feature", "a", "b", "deviation",
+        "score"}], "sum", "k"}``."""
+        return self._run(_base.similarity(a, b))
+
+    def clear_graph(self, name: GraphName) -> dict[str, Any]:
+        """Remove every triple of the graph ``"abox"`` (what was learnt at run time) or
+        ``"tbox"``; returns ``{"added": 0, "removed": n}``."""
+        return self._run(_base.clear_graph(name))
 
 
 class PrologQuery:
