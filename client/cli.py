@@ -23,7 +23,7 @@ from typing import Any, TextIO
 from ._base import RDF_CONTENT_TYPES, XSD
 from ._client import Prolog
 from ._exceptions import PrologException, PrologSyntaxError
-from ._format import format_table
+from ._format import format_table, shorten_iri
 from ._version import __version__
 
 DEFAULT_SERVER = "http://127.0.0.1:8000"
@@ -46,6 +46,7 @@ class Context:
     prolog: Prolog
     out: TextIO
     err: TextIO
+    server_given: bool = False  # --server was on the command line
 
 
 @dataclass(frozen=True)
@@ -223,6 +224,292 @@ def _run_load(args: argparse.Namespace, ctx: Context) -> int:
     return EXIT_OK
 
 
+# --- operators / similarity / similarity-matrix ------------------------------------
+
+
+def _operators_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "action", metavar="ACTION", help="action class, e.g. artprof:PickingUpAnObject"
+    )
+    parser.add_argument("object", metavar="OBJECT", help="object class or detected individual")
+    parser.add_argument("--json", action="store_true", help="print the reply as JSON")
+
+
+def _run_operators(args: argparse.Namespace, ctx: Context) -> int:
+    reply = ctx.prolog.operators(args.action, args.object)
+    if args.json:
+        print(json.dumps(reply, indent=2), file=ctx.out)
+        return EXIT_OK
+    prefixes = _prefixes_quietly(ctx.prolog)
+    print(
+        f"{_short(reply['action'], prefixes)} on {_short(reply['object'], prefixes)}:", file=ctx.out
+    )
+    rows = [
+        {
+            "rank": str(i),
+            "operator": _short(op["operator"], prefixes),
+            "for": _short(str(op.get("objectActedOn") or "-"), prefixes),
+            "similarity": f"{op['similarity']:.3f}",
+            "exact": "yes" if op["exact"] else "no",
+            "serviceName": op.get("serviceName") or "-",
+        }
+        for i, op in enumerate(reply["operators"], 1)
+    ]
+    print(_text_table(rows) if rows else "(no operators)", file=ctx.out)
+    return EXIT_OK if rows else EXIT_ERROR
+
+
+def _similarity_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("a", metavar="A", help="object class or individual")
+    parser.add_argument("b", metavar="B", help="object class or individual")
+    parser.add_argument("--json", action="store_true", help="print the reply as JSON")
+
+
+def _run_similarity(args: argparse.Namespace, ctx: Context) -> int:
+    reply = ctx.prolog.similarity(args.a, args.b)
+    if args.json:
+        print(json.dumps(reply, indent=2), file=ctx.out)
+        return EXIT_OK
+    prefixes = _prefixes_quietly(ctx.prolog)
+    a, b = _short(reply["a"], prefixes), _short(reply["b"], prefixes)
+    print(f"SIM({a}, {b}) = {reply['similarity']:.4f}", file=ctx.out)
+    rows = [
+        {
+            "feature": _short(f["feature"], prefixes),
+            "a": _value(f.get("a"), prefixes),
+            "b": _value(f.get("b"), prefixes),
+            "deviation": "-" if f.get("deviation") is None else f"{f['deviation']:.3f} d",
+            "score": f"{f['score']:g}",
+        }
+        for f in reply["features"]
+    ]
+    print(_text_table(rows), file=ctx.out)
+    print(f"sum = {reply['sum']:g}; SIM = 1 / (1 + exp(-{reply['k']:g} * sum))", file=ctx.out)
+    return EXIT_OK
+
+
+def _similarity_matrix_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("objects", metavar="OBJ", nargs="+", help="classes or individuals")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        metavar="FILE.png",
+        default=Path("similarity_matrix.png"),
+        help="heat map to write (default: similarity_matrix.png)",
+    )
+    parser.add_argument("--no-plot", action="store_true", help="print the matrix only")
+
+
+def _run_similarity_matrix(args: argparse.Namespace, ctx: Context) -> int:
+    from .plots import format_matrix, plot_similarity_matrix, similarity_matrix
+
+    if len(args.objects) < 2:
+        raise UsageError("give at least two objects")
+    matrix = similarity_matrix(ctx.prolog, args.objects)
+    labels = [_label(name) for name in args.objects]
+    print(format_matrix(labels, matrix), file=ctx.out)
+    if not args.no_plot:
+        try:
+            written = plot_similarity_matrix(labels, matrix, args.out)
+        except ImportError as exc:
+            print(f"error: cannot plot ({exc}); pip install 'artprof[sim]'", file=ctx.err)
+            return EXIT_ERROR
+        print(f"heat map: {written}", file=ctx.out)
+    return EXIT_OK
+
+
+# --- detections --------------------------------------------------------------------
+
+
+def _detections_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", metavar="FILE.json", type=Path, help="a Detection3DArray JSON")
+    parser.add_argument("--json", action="store_true", help="print the reply as JSON")
+
+
+def _run_detections(args: argparse.Namespace, ctx: Context) -> int:
+    if not args.file.is_file():
+        raise UsageError(f"no such file: {args.file}")
+    try:
+        message = json.loads(args.file.read_text(encoding="utf-8"))
+    except ValueError as exc:
+        raise UsageError(f"{args.file}: not JSON ({exc})") from None
+    reply = ctx.prolog.post_detections(message)
+    if args.json:
+        print(json.dumps(reply, indent=2), file=ctx.out)
+        return EXIT_OK
+    prefixes = _prefixes_quietly(ctx.prolog)
+    detections = message.get("detections", []) if isinstance(message, dict) else []
+    rows = [
+        {
+            "#": str(o["index"]),
+            "id": str(detections[o["index"]].get("id", "")) if o["index"] < len(detections) else "",
+            "label": o.get("label", ""),
+            "object": _short(o["object"], prefixes),
+            "class": _short(o["class"], prefixes),
+            "status": o["status"] + (" (unknown label)" if o.get("unknown_label") else ""),
+        }
+        for o in reply.get("objects", [])
+    ]
+    print(_text_table(rows) if rows else "(no detections)", file=ctx.out)
+    return EXIT_OK
+
+
+# --- plan --------------------------------------------------------------------------
+
+
+def _plan_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "words", metavar="TASK | show ID", nargs="+", help="a task class to plan, or show ID"
+    )
+    parser.add_argument("--object", metavar="IRI", help="override the task's objectActedOn")
+    parser.add_argument("--location", metavar="IRI", help="override the task's toLocation")
+    parser.add_argument("--maxlen", type=int, metavar="N", help="Algorithm 1's MAXLEN")
+    parser.add_argument("--retries", type=int, metavar="N", help="retries of a failed action")
+    parser.add_argument("--json", action="store_true", help="print the reply as JSON")
+
+
+def _run_plan(args: argparse.Namespace, ctx: Context) -> int:
+    words: list[str] = args.words
+    if words[0] == "show":
+        if len(words) != 2:
+            raise UsageError("usage: artprof plan show ID")
+        return _show_plan(ctx, words[1], args.json)
+    if len(words) != 1:
+        raise UsageError("give one task class, or show ID")
+    created = ctx.prolog.create_plan(
+        words[0],
+        object=args.object,
+        location=args.location,
+        maxlen=args.maxlen,
+        retries=args.retries,
+    )
+    if args.json:
+        print(json.dumps(created, indent=2), file=ctx.out)
+        return EXIT_OK
+    print(f"plan {created['id']}: {created['task_instance']}", file=ctx.out)
+    return _show_plan(ctx, created["id"], False)
+
+
+def _show_plan(ctx: Context, plan_id: str, as_json: bool) -> int:
+    plan = ctx.prolog.get_plan(plan_id)
+    if as_json:
+        print(json.dumps(plan, indent=2), file=ctx.out)
+        return EXIT_OK
+    prefixes = _prefixes_quietly(ctx.prolog)
+    print(
+        f"plan {plan['id']} ({_short(plan['task'], prefixes)}): {plan['status']}, "
+        f"{plan['steps']} step(s) issued, maxlen {plan['maxlen']}, retries {plan['retries']}",
+        file=ctx.out,
+    )
+    if plan.get("reason"):
+        print(f"reason: {plan['reason']}", file=ctx.out)
+    print(
+        "task steps: " + ", ".join(_action_text(a, prefixes) for a in plan["actions"]), file=ctx.out
+    )
+    if plan["history"]:
+        rows = [
+            {
+                "step": str(h["step"]),
+                "action": _action_text(h["action"], prefixes),
+                "operator": _short((h.get("operator") or {}).get("operator") or "-", prefixes),
+                "depth": str(h["depth"]),
+                "status": h["status"],
+            }
+            for h in plan["history"]
+        ]
+        print(_text_table(rows), file=ctx.out)
+    current = plan.get("current") or {}
+    if not current.get("done") and current.get("action"):
+        op = (current.get("operator") or {}).get("serviceName") or "-"
+        print(
+            f"next: step {current['step']} {_action_text(current['action'], prefixes)} "
+            f"[{op}] — {current.get('reason', '')}",
+            file=ctx.out,
+        )
+    return EXIT_OK
+
+
+def _action_text(action: dict[str, Any], prefixes: dict[str, str]) -> str:
+    roles = [action.get("objectActedOn"), action.get("toLocation")]
+    args = ", ".join(_short(r, prefixes) for r in roles if r)
+    return f"{_short(action['type'], prefixes)}({args})"
+
+
+# --- demo --------------------------------------------------------------------------
+
+
+def _demo_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        default=Path("artprof-demo"),
+        help="where the PNGs go (default: ./artprof-demo)",
+    )
+    parser.add_argument(
+        "--scenes", nargs="+", metavar="SCENE", help="Experiment 2 scenes (default: scene1..4)"
+    )
+
+
+def _run_demo(args: argparse.Namespace, ctx: Context) -> int:
+    try:
+        # The bridge needs pybullet; the client package must import without it.
+        from artprof_bridge.demo import main_demo
+    except ImportError as exc:
+        print(
+            f"error: the demo needs the robot bridge ({exc}); pip install 'artprof[sim]'",
+            file=ctx.err,
+        )
+        return EXIT_ERROR
+    return main_demo(
+        args.server if ctx.server_given else None,
+        args.out,
+        args.scenes,
+        token=args.token,
+        timeout=args.timeout,
+        stream=ctx.out,
+    )
+
+
+# --- helpers of the knowledge subcommands ---------------------------------------------
+
+
+def _prefixes_quietly(prolog: Prolog) -> dict[str, str]:
+    try:
+        return prolog.prefixes()
+    except PrologException:
+        return {}
+
+
+def _short(iri: str, prefixes: dict[str, str]) -> str:
+    return shorten_iri(iri, prefixes) or iri
+
+
+def _value(value: Any, prefixes: dict[str, str]) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return _short(str(value), prefixes)
+
+
+def _label(name: str) -> str:
+    """A short axis label: the local name of an IRI or prefix:local."""
+    for sep in ("#", "/", ":"):
+        if sep in name:
+            name = name.rsplit(sep, 1)[-1]
+    return name
+
+
+def _text_table(rows: list[dict[str, str]]) -> str:
+    keys = list(rows[0])
+    widths = {k: max(len(k), *(len(r[k]) for r in rows)) for k in keys}
+    lines = ["  ".join(k.ljust(widths[k]) for k in keys).rstrip()]
+    lines.append("  ".join("-" * widths[k] for k in keys))
+    lines.extend("  ".join(r[k].ljust(widths[k]) for k in keys).rstrip() for r in rows)
+    return "\n".join(lines)
+
+
 # --- the table of subcommands ----------------------------------------------------
 
 SUBCOMMANDS: list[Subcommand] = [
@@ -265,6 +552,54 @@ SUBCOMMANDS: list[Subcommand] = [
         _load_arguments,
         _run_load,
     ),
+    Subcommand(
+        "operators",
+        "rank the operators of an action for an object (exact, then by similarity)",
+        "examples:\n"
+        "  artprof operators artprof:PickingUpAnObject artprof:Apple\n"
+        "  artprof operators artprof:PickingUpAnObject http://artprof.org/kb/object/apple_1",
+        _operators_arguments,
+        _run_operators,
+    ),
+    Subcommand(
+        "similarity",
+        "explain SIM(A, B) feature by feature (Eq. 1)",
+        "example:\n  artprof similarity artprof:Apple artprof:Orange",
+        _similarity_arguments,
+        _run_similarity,
+    ),
+    Subcommand(
+        "similarity-matrix",
+        "print the similarity matrix of objects and write its heat map",
+        "example:\n"
+        "  artprof similarity-matrix artprof:Apple artprof:Orange artprof:Cup --out sim.png",
+        _similarity_matrix_arguments,
+        _run_similarity_matrix,
+    ),
+    Subcommand(
+        "detections",
+        "post a Detection3DArray JSON file and show what each detection became",
+        "example:\n  artprof detections frame.json",
+        _detections_arguments,
+        _run_detections,
+    ),
+    Subcommand(
+        "plan",
+        "create a plan for a task and show it, or show a plan",
+        "examples:\n  artprof plan artprof:TakeAnAppleToPlate\n  artprof plan show 3f2a9c",
+        _plan_arguments,
+        _run_plan,
+    ),
+    Subcommand(
+        "demo",
+        "run the paper's experiments in simulation (starts a server unless --server)",
+        "examples:\n"
+        "  artprof demo\n"
+        "  artprof demo --out /tmp/demo --scenes scene1 scene3\n"
+        "  artprof --server http://127.0.0.1:8000 demo",
+        _demo_arguments,
+        _run_demo,
+    ),
 ]
 
 
@@ -298,10 +633,12 @@ def _global_options(parser: argparse.ArgumentParser, *, suppress: bool) -> None:
     def default(value: Any) -> Any:
         return argparse.SUPPRESS if suppress else value
 
+    # The default is resolved in main() (None here), so that a subcommand can tell an
+    # explicit --server from the default (``artprof demo`` starts its own server then).
     parser.add_argument(
         "--server",
         metavar="URL",
-        default=default(os.environ.get(SERVER_ENV) or DEFAULT_SERVER),
+        default=default(None),
         help=f"server URL (default: ${SERVER_ENV}, else {DEFAULT_SERVER})",
     )
     parser.add_argument(
@@ -357,9 +694,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     out, err = sys.stdout, sys.stderr
+    server_given = args.server is not None
+    server = args.server or os.environ.get(SERVER_ENV) or DEFAULT_SERVER
+    args.server = server
     try:
-        with Prolog(args.server, token=args.token, timeout=args.timeout) as prolog:
-            return int(args.run(args, Context(prolog, out, err)))
+        with Prolog(server, token=args.token, timeout=args.timeout) as prolog:
+            return int(args.run(args, Context(prolog, out, err, server_given)))
     except UsageError as exc:
         args.subparser.print_usage(err)
         print(f"artprof {args.command}: error: {exc}", file=err)

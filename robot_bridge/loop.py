@@ -245,8 +245,9 @@ class Bridge:
         state = self._next(plan_id)
         while not state.get("done"):
             if len(steps) >= self.max_steps:
-                return self._result("failed", f"stopped after {len(steps)} steps", steps, plans,
-                                    t0, replans)
+                return self._result(
+                    "failed", f"stopped after {len(steps)} steps", steps, plans, t0, replans
+                )
             step = self._execute(state, plan_id, len(steps) + 1)
             steps.append(step)
             self.log(

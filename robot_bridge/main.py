@@ -1,0 +1,87 @@
+"""``artprof-bridge``: run a task on a simulated robot against an ARTProF server.
+
+::
+
+    artprof-bridge --server http://127.0.0.1:8000 --scene scene3 --out runs/scene3
+
+Prints each executed step as it happens and the executed sequence at the end. Exit
+status 0 iff the plan succeeded (1: it failed; 2: usage or the server stayed
+unreachable).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from artprof import Prolog, PrologException
+
+from .loop import DEFAULT_TASK, Bridge, BridgeError, RetryPolicy
+from .sim import SceneError, SimRobot
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="artprof-bridge",
+        description="Connect a simulated robot (pybullet) to an ARTProF server and run a task.",
+    )
+    parser.add_argument("--server", required=True, metavar="URL", help="the server's URL")
+    parser.add_argument(
+        "--scene",
+        required=True,
+        metavar="NAME|PATH",
+        help="a packaged scene (scene1 ... scene4, experiment1) or a scene JSON file",
+    )
+    parser.add_argument("--out", type=Path, metavar="DIR", help="write a PNG per executed step")
+    parser.add_argument("--task", default=DEFAULT_TASK, metavar="IRI", help="the task class")
+    parser.add_argument("--token", help="bearer token of the server")
+    parser.add_argument(
+        "--retry-time",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="how long to keep retrying an unreachable server (default 30 s)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="simulation seed")
+    parser.add_argument("--quiet", action="store_true", help="print only the final sequence")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    log = None if args.quiet else (lambda line: print(line, flush=True))
+    try:
+        robot = SimRobot(args.scene, seed=args.seed)
+    except SceneError as exc:
+        print(f"artprof-bridge: {exc}", file=sys.stderr)
+        return 2
+    try:
+        with (
+            Prolog(args.server, token=args.token) as client,
+            Bridge(
+                client,
+                robot,
+                task=args.task,
+                out_dir=args.out,
+                retry=RetryPolicy(total=args.retry_time),
+                log=log,
+            ) as bridge,
+        ):
+            result = bridge.run()
+    except BridgeError as exc:
+        print(f"artprof-bridge: {exc}", file=sys.stderr)
+        return 2
+    except PrologException as exc:
+        print(f"artprof-bridge: error: {exc.code}: {exc.message}", file=sys.stderr)
+        return 2
+    finally:
+        robot.close()
+    print(f"{result.scene}: plan {result.status} in {result.seconds:.2f} s ({result.reason})")
+    for step in result.steps:
+        print(f"  {step.label}")
+    return 0 if result.succeeded else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
