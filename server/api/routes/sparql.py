@@ -10,6 +10,8 @@ from typing import Annotated
 from urllib.parse import parse_qs
 
 from fastapi import APIRouter, Header, Query, Request, Response
+from rdflib import BNode, Literal
+from rdflib.query import Result
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.api.deps import ServicesDep
@@ -25,8 +27,11 @@ RESULT_FORMATS = {  # media type -> rdflib result serializer
     "application/sparql-results+xml": "xml",
     "application/xml": "xml",
     "text/csv": "csv",
-    "text/tab-separated-values": "tsv",
+    "text/tab-separated-values": "tsv",  # rdflib has no TSV serializer: see _tsv
 }
+# ASK has a boolean, which only the JSON and XML result formats can carry (SPARQL 1.1
+# CSV/TSV define rows only); a client asking CSV for ASK gets the JSON default.
+BOOLEAN_FORMATS = {mt: f for mt, f in RESULT_FORMATS.items() if f in ("json", "xml")}
 GRAPH_FORMATS = {  # for CONSTRUCT / DESCRIBE
     "text/turtle": "turtle",
     "application/n-triples": "nt",
@@ -65,6 +70,37 @@ def _negotiate(accept: str, table: dict[str, str], default: str) -> str:
     return default
 
 
+def _tsv_term(term: object) -> str:
+    """One RDF term in SPARQL 1.1 TSV (Turtle syntax, one line, tabs escaped)."""
+    if term is None:
+        return ""
+    if isinstance(term, BNode):
+        return f"_:{term}"
+    if isinstance(term, Literal):
+        text = (
+            str(term)
+            .replace("\\", "\\\\")
+            .replace('"', '\\"')
+            .replace("\n", "\\n")
+            .replace("\r", "\\r")
+            .replace("\t", "\\t")
+        )
+        if term.language:
+            return f'"{text}"@{term.language}'
+        if term.datatype:
+            return f'"{text}"^^<{term.datatype}>'
+        return f'"{text}"'
+    return f"<{term}>"
+
+
+def _tsv(result: Result) -> str:
+    """SELECT results as text/tab-separated-values (rdflib serializes only csv/json/xml)."""
+    names = list(result.vars or [])
+    lines = ["\t".join(f"?{v}" for v in names)]
+    lines += ["\t".join(_tsv_term(row.get(v)) for v in names) for row in result.bindings]
+    return "\n".join(lines) + "\n"
+
+
 def _run(services: ServicesDep, query: str, accept: str) -> Response:
     try:
         result = services.kb.sparql(query)
@@ -80,11 +116,14 @@ def _run(services: ServicesDep, query: str, accept: str) -> Response:
         media = _negotiate(accept, GRAPH_FORMATS, "text/turtle")
         body = result.graph.serialize(format=GRAPH_FORMATS[media])
         return Response(content=body, media_type=media)
-    media = _negotiate(accept, RESULT_FORMATS, "application/sparql-results+json")
+    table = BOOLEAN_FORMATS if result.type == "ASK" else RESULT_FORMATS
+    media = _negotiate(accept, table, "application/sparql-results+json")
     if media == "application/json":
         media = "application/sparql-results+json"
     if media == "application/xml":
         media = "application/sparql-results+xml"
+    if RESULT_FORMATS[media] == "tsv":
+        return Response(content=_tsv(result), media_type=media)
     body = result.serialize(format=RESULT_FORMATS[media])
     return Response(content=body, media_type=media)
 
