@@ -38,11 +38,10 @@ def serve(port: int, history: int, tune: bool) -> None:
     ``tune``: the process settings suggested for the server's main (fewer cyclic-GC
     passes over the large, acyclic heap of triples; a shorter GIL switch interval so
     short queries are not queued behind a long ingest)."""
-    if tune:
-        import gc
+    if tune:  # what artprof-server's main does
+        from artprof_server.main import tune_runtime
 
-        gc.set_threshold(100_000, 50, 1000)
-        sys.setswitchinterval(0.0005)
+        tune_runtime()
     import uvicorn
 
     from artprof_server.api.app import create_app

@@ -37,6 +37,7 @@ import logging
 import math
 import re
 import threading
+import time
 import weakref
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -52,6 +53,9 @@ from artprof_server.perception import vocabulary as v
 from artprof_server.perception.labels import LabelIndex, local_name, normalize
 from artprof_server.perception.messages import Detection3D, Detection3DArray, parse_message
 from artprof_server.perception.vocabulary import float_value as _float
+
+# Detections planned between voluntary releases of the GIL (see _plan).
+YIELD_EVERY = 4
 
 log = logging.getLogger("artprof.perception")
 
@@ -251,23 +255,32 @@ class Perception:
         if not isinstance(message, Detection3DArray):
             message = parse_message(message)
         kb = self.kb
-        with self._lock, kb.lock:
-            # Holding the KB lock from reading the indexes to applying the batch: no other
-            # writer can slip in between, so what we planned from is what we write over.
+        with self._lock:
+            # Plan without the KB lock, so queries are not held up behind a long message,
+            # then apply under it if nobody wrote meanwhile (optimistic concurrency);
+            # when somebody did, plan again from the truth, holding the lock.
             try:
-                if kb.generation != self._seen_generation:
-                    self._foreign_write()
+                with kb.lock:
+                    if kb.generation != self._seen_generation:
+                        self._foreign_write()
+                    planned_at = kb.generation
                 batch, outcomes, written = self._plan(message)
-                summary = kb.apply(batch)
+                with kb.lock:
+                    if kb.generation != planned_at:
+                        self._resync()
+                        self._foreign_write()
+                        batch, outcomes, written = self._plan(message)
+                    summary = kb.apply(batch)
+                    self._seen_generation = kb.generation
                 self._check_mints = False
             except BaseException:
                 # The indexes were updated while planning; rebuild them from the KB, which
                 # holds the truth (the batch was applied whole or not at all).
                 log.exception("perception ingest failed; rebuilding indexes from the KB")
-                self._resync()
-                self._seen_generation = kb.generation
+                with kb.lock:
+                    self._resync()
+                    self._seen_generation = kb.generation
                 raise
-            self._seen_generation = kb.generation
         return IngestResult(outcomes, written, summary.added, summary.removed)
 
     def lookup_class(self, label: str) -> URIRef | None:
@@ -306,6 +319,10 @@ class Perception:
         default_stamp = header.stamp.seconds
         items: list[_Item] = []
         for index, det in enumerate(message.detections):
+            if index % YIELD_EVERY == YIELD_EVERY - 1:
+                # Let a waiting query thread have the interpreter: a big message is
+                # background work, a query is someone waiting for an answer.
+                time.sleep(0)
             hypothesis = det.best
             cls = labels.lookup(hypothesis.class_id)
             stamp, frame = default_stamp, header.frame_id
