@@ -17,10 +17,11 @@ import argparse
 
 import httpx
 from _common import median, percentile, print_table, running_server, time_calls
+from rdflib import RDF, URIRef
+
 from artprof_server.config import Settings
 from artprof_server.namespaces import ARTPROF
 from artprof_server.services import build_services
-from rdflib import RDF, URIRef
 
 SWI_SEMWEB_MS = {10_000: 0.33, 100_000: 4.6}
 FRUITS = ["Apple", "Orange", "Banana", "Watermelon"]
