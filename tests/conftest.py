@@ -7,7 +7,28 @@ from collections.abc import Callable, Iterator
 import pytest
 from live_server import LiveServer, running_server
 
+from artprof_ontology import DIRECTORY
 from artprof_server.config import Settings
+from artprof_server.kb import KnowledgeBase
+from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX, Triple
+
+
+@pytest.fixture(scope="session")
+def ontology_triples() -> list[Triple]:
+    """The shipped ontology's triples, parsed once per test session."""
+    loader = KnowledgeBase()
+    for path in sorted(DIRECTORY.iterdir()):
+        if path.suffix.lower() in RDF_FORMATS_BY_SUFFIX:
+            loader.load_file(path)
+    return loader.graph_triples("tbox")
+
+
+@pytest.fixture
+def kb(ontology_triples: list[Triple]) -> KnowledgeBase:
+    """A fresh knowledge base holding the shipped TBox (no rules, no engine)."""
+    fresh = KnowledgeBase()
+    fresh.add(ontology_triples, graph="tbox")
+    return fresh
 
 
 @pytest.fixture

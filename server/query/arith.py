@@ -23,7 +23,8 @@ __all__ = ["compare_numbers", "evaluate"]
 Number = int | float
 
 
-def _type_name(value: Term) -> str:
+def describe_type(value: Term) -> str:
+    """How an error message names the kind of a term ('an integer', 'a compound', ...)."""
     t = type(value)
     if t is int:
         return "an integer"
@@ -43,7 +44,7 @@ def _need_int(value: Number) -> int:
         from artprof_server.query.writer import term_to_text
 
         raise QueryTypeError(
-            f"Type error: `integer' expected, found `{term_to_text(value)}' ({_type_name(value)})",
+            f"Type error: `integer' expected, found `{term_to_text(value)}' ({describe_type(value)})",
             expected="integer",
         )
     return value
@@ -356,7 +357,7 @@ def evaluate(term: Term) -> Number:
 
     raise QueryTypeError(
         f"Type error: `evaluable' expected, found `{term_to_text(term, quoted=True)}' "
-        f"({_type_name(term)})",
+        f"({describe_type(term)})",
         expected="evaluable",
     )
 

@@ -17,7 +17,7 @@ from typing import Any
 
 from artprof_server.errors import InstantiationError, QueryError, QuerySyntaxError, QueryTypeError
 from artprof_server.query import parser as _parser
-from artprof_server.query.arith import evaluate
+from artprof_server.query.arith import describe_type, evaluate
 from artprof_server.query.builtins import Builtins, CallContext
 from artprof_server.query.order import compare, sort_key
 from artprof_server.query.terms import (
@@ -42,19 +42,7 @@ Gen = Iterator[None]
 # ----------------------------------------------------------------- errors
 
 
-def _describe(term: Term) -> str:
-    t = type(term)
-    if t is int:
-        return "an integer"
-    if t is float:
-        return "a float"
-    if t is Atom:
-        return "an atom"
-    if t is str:
-        return "a string"
-    if t is Struct:
-        return "a compound"
-    return "a variable"
+_describe = describe_type
 
 
 def type_error(expected: str, culprit: Term) -> QueryTypeError:
