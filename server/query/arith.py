@@ -44,7 +44,8 @@ def _need_int(value: Number) -> int:
         from artprof_server.query.writer import term_to_text
 
         raise QueryTypeError(
-            f"Type error: `integer' expected, found `{term_to_text(value)}' ({describe_type(value)})",
+            f"Type error: `integer' expected, found `{term_to_text(value)}' "
+            f"({describe_type(value)})",
             expected="integer",
         )
     return value
