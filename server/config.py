@@ -9,9 +9,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from artprof_ontology import DIRECTORY as ONTOLOGY_DIRECTORY
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from artprof_ontology import DIRECTORY as ONTOLOGY_DIRECTORY
 
 
 class Settings(BaseSettings):

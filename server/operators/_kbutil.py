@@ -12,10 +12,11 @@ import weakref
 from collections.abc import Iterable
 from typing import Any
 
-from artprof_server.errors import NotFound
-from artprof_server.kb import KnowledgeBase
 from rdflib import OWL, RDF, RDFS, Literal, URIRef
 from rdflib.term import Node
+
+from artprof_server.errors import NotFound
+from artprof_server.kb import KnowledgeBase
 
 _SCHEMA_NAMESPACES = (str(OWL), str(RDF), str(RDFS))
 _CACHES: weakref.WeakKeyDictionary[KnowledgeBase, tuple[int, dict[Any, Any]]] = (

@@ -24,6 +24,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from rdflib.term import Node
+
 from artprof_server.errors import NotFound
 from artprof_server.kb import KnowledgeBase
 from artprof_server.namespaces import ARTPROF
@@ -42,7 +44,6 @@ from artprof_server.operators.similarity import (
     load_model,
     object_features,
 )
-from rdflib.term import Node
 
 __all__ = [
     "OperatorRecord",

@@ -36,6 +36,9 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import NamedTuple
 
+from rdflib import RDF, Literal, URIRef
+from rdflib.term import Node
+
 from artprof_server.errors import InvalidInput
 from artprof_server.kb import KnowledgeBase
 from artprof_server.namespaces import ARTPROF
@@ -49,8 +52,6 @@ from artprof_server.operators._kbutil import (
     show,
     string,
 )
-from rdflib import RDF, Literal, URIRef
-from rdflib.term import Node
 
 __all__ = [
     "DEFAULT_MODEL",

@@ -14,10 +14,11 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
-import artprof
 import httpx
 import pytest
 from client_support import QUERY_TIME_LIMIT, TEST_RULES, TEST_SOURCE
+
+import artprof
 
 
 class LiveServer:

@@ -6,9 +6,10 @@ import asyncio
 from collections.abc import Awaitable, Callable
 from typing import TypeVar
 
-import artprof
 import pytest
 from client_support import NUMBERS
+
+import artprof
 
 T = TypeVar("T")
 ALL_NUMBERS = [{"X": i} for i in range(1, NUMBERS + 1)]

@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 import uuid
 
-import artprof
 import httpx
 import pytest
 from client_support import NUMBERS, QUERY_TIME_LIMIT, XSD
+
+import artprof
 
 ALL_NUMBERS = [{"X": i} for i in range(1, NUMBERS + 1)]
 

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import artprof
 import pytest
+
+import artprof
 from artprof import _base
 from artprof._exceptions import error_from_response
 from artprof._format import format_table, format_term, shorten_iri

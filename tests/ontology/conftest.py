@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from artprof_ontology import DIRECTORY
 from artprof_server.kb import KnowledgeBase
 from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import pytest
-from artprof_ontology import DIRECTORY
-from artprof_server.kb import KnowledgeBase
-from artprof_server.namespaces import ARTPROF
 from rdflib import OWL, RDF, RDFS, SKOS, BNode, Literal, URIRef
 from rdflib.collection import Collection
 from rdflib.term import Node
+
+from artprof_ontology import DIRECTORY
+from artprof_server.kb import KnowledgeBase
+from artprof_server.namespaces import ARTPROF
 
 A = ARTPROF
 NS = str(ARTPROF)

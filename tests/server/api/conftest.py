@@ -4,6 +4,7 @@ from collections.abc import AsyncIterator
 
 import httpx
 import pytest
+
 from artprof_server.api.app import create_app
 from artprof_server.config import Settings
 

@@ -5,10 +5,11 @@ from __future__ import annotations
 import threading
 
 import pytest
+from rdflib import OWL, RDF, RDFS, Literal, URIRef
+
 from artprof_server.errors import OntologyLoadError
 from artprof_server.kb import Batch, KnowledgeBase
 from artprof_server.namespaces import ARTPROF as A
-from rdflib import OWL, RDF, RDFS, Literal, URIRef
 
 
 @pytest.fixture

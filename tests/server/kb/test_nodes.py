@@ -1,10 +1,11 @@
 from __future__ import annotations
 
 import pytest
+from rdflib import XSD, BNode, Literal, URIRef
+
 from artprof_server.errors import InvalidTerm
 from artprof_server.kb.nodes import literal, resource, triple
 from artprof_server.namespaces import ARTPROF, PrefixMap
-from rdflib import XSD, BNode, Literal, URIRef
 
 
 @pytest.fixture

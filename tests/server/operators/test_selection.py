@@ -6,6 +6,8 @@ import random
 import time
 
 import pytest
+from rdflib import OWL, RDF, RDFS, XSD, Literal
+
 from artprof_server.errors import NotFound
 from artprof_server.kb import KnowledgeBase
 from artprof_server.namespaces import ARTPROF as A
@@ -15,7 +17,6 @@ from artprof_server.operators import (
     select_operator,
     similarity_value,
 )
-from rdflib import OWL, RDF, RDFS, XSD, Literal
 
 # Table 4 of the paper: object -> operator (known = the object has its own operator).
 TABLE_4 = {

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from rdflib import OWL, RDF, RDFS, XSD, Literal
+
 from artprof_server.errors import InvalidInput, NotFound
 from artprof_server.kb import KnowledgeBase
 from artprof_server.namespaces import ARTPROF as A
@@ -15,7 +17,6 @@ from artprof_server.operators import (
     similarity_value,
 )
 from artprof_server.operators.similarity import SizeFeature, TargetScorer, similarity_of_features
-from rdflib import OWL, RDF, RDFS, XSD, Literal
 
 # Table 3 of the paper (printed to 2 decimals), reproduced from the Table 4 features.
 TABLE_3 = [
