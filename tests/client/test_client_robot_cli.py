@@ -1,0 +1,98 @@
+"""The knowledge subcommands of ``artprof``: operators, similarity, similarity-matrix,
+detections, plan — subprocesses against a real server of their own."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from live_server import running_server
+
+from artprof_server.config import Settings
+
+FRAME = {
+    "header": {"stamp": {"sec": 1_700_000_000, "nanosec": 0}, "frame_id": "map"},
+    "detections": [
+        {
+            "id": "apple_1",
+            "results": [{"hypothesis": {"class_id": "apple", "score": 0.9}}],
+            "bbox": {
+                "center": {"position": {"x": 0.4, "y": 0.1, "z": 0.75}},
+                "size": {"x": 0.08, "y": 0.08, "z": 0.08},
+            },
+        }
+    ],
+}
+
+
+@pytest.fixture(scope="module")
+def url() -> Iterator[str]:
+    with running_server(Settings(query_time_limit=5.0)) as live:
+        yield live.url
+
+
+def cli(url: str, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "artprof.cli", "--server", url, *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+
+
+def test_operators(url: str) -> None:
+    result = cli(url, "operators", "artprof:PickingUpAnObject", "artprof:Apple")
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[0] == "artprof:PickingUpAnObject on artprof:Apple:"
+    assert lines[3].split()[:2] == ["1", "artprof:pickingUpOrange"]
+
+
+def test_similarity_explains_each_feature(url: str) -> None:
+    result = cli(url, "similarity", "artprof:Apple", "artprof:Orange")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("SIM(artprof:Apple, artprof:Orange) = 0.")
+    assert "feature" in result.stdout and "sum =" in result.stdout
+
+
+def test_similarity_matrix_prints_and_plots(url: str, tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    png = tmp_path / "m.png"
+    result = cli(
+        url,
+        "similarity-matrix",
+        "artprof:Apple",
+        "artprof:Orange",
+        "artprof:Cup",
+        "--out",
+        str(png),
+    )
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[0].split() == ["Apple", "Orange", "Cup"]
+    assert [line.split()[0] for line in lines[1:4]] == ["Apple", "Orange", "Cup"]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_detections_and_plan(url: str, tmp_path: Path) -> None:
+    frame = tmp_path / "frame.json"
+    frame.write_text(json.dumps(FRAME))
+    result = cli(url, "detections", str(frame))
+    assert result.returncode == 0, result.stderr
+    assert "apple_1" in result.stdout and "artprof:Apple" in result.stdout
+    created = cli(url, "plan", "artprof:TakeAnAppleToPlate", "--json")
+    assert created.returncode == 0, created.stderr
+    plan_id = json.loads(created.stdout)["id"]
+    shown = cli(url, "plan", "show", plan_id)
+    assert shown.returncode == 0, shown.stderr
+    assert shown.stdout.startswith(f"plan {plan_id} (artprof:TakeAnAppleToPlate)")
+    assert "task steps: artprof:PickingUpAnObject" in shown.stdout
+    missing = cli(url, "plan", "show", "no_such_plan")
+    assert missing.returncode == 1 and "not_found" in missing.stderr
+    usage = cli(url, "plan", "show")
+    assert usage.returncode == 2
