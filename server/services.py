@@ -15,7 +15,8 @@ from typing import Any
 
 from artprof_server.config import Settings
 from artprof_server.kb import KnowledgeBase, open_store
-from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX
+from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX, RDF_TYPE
+from artprof_server.namespaces import ARTPROF
 from artprof_server.perception import Perception
 from artprof_server.planning import Planner
 from artprof_server.query import Engine
@@ -70,6 +71,7 @@ def build_services(settings: Settings) -> Services:
             log.info("loaded %s (%d triples)", file, summary.added)
         rule_files.extend(rules)
     rule_files.extend(settings.rules)
+    kb.mark_volatile(kb.subjects(RDF_TYPE, ARTPROF.ObservedProperty))
     for file in rule_files:
         engine.consult(file.read_text(encoding="utf-8"), source=file.name)
         log.info("consulted %s", file)

@@ -11,6 +11,13 @@ Semantics worth knowing:
   an ordinary ABox write never re-materialises anything.
 * ``rdf:type`` triples are indexed by class, so instance enumeration of a class and its
   subclasses costs one dictionary walk per subclass.
+* Two change counters: :attr:`~KnowledgeBase.generation` moves with every write;
+  :attr:`~KnowledgeBase.schema_generation` only with writes that can change
+  schema-level derived data (class features, operators, model parameters). A write is
+  a schema change unless its predicate was marked volatile (:meth:`mark_volatile`:
+  what perception and the robot report all the time) — and an ``rdf:type`` triple is one
+  only when its class is watched (:meth:`watch_types`, e.g. operators' ``Algorithm``)
+  or a meta-class such as ``owl:Class``. TBox writes always are.
 """
 
 from __future__ import annotations
@@ -33,6 +40,18 @@ Pattern = tuple[Node | None, Node | None, Node | None]
 
 # rdflib builds a new URIRef on every ``RDF.type`` attribute access: look it up once.
 RDF_TYPE = RDF.type
+
+_META_CLASSES = frozenset(
+    {
+        OWL.Class,
+        RDFS.Class,
+        OWL.ObjectProperty,
+        OWL.DatatypeProperty,
+        OWL.AnnotationProperty,
+        RDF.Property,
+        OWL.Restriction,
+    }
+)
 
 _HIERARCHY_PREDICATES = frozenset(
     {RDFS.subClassOf, RDFS.subPropertyOf, OWL.equivalentClass, OWL.equivalentProperty}
@@ -86,6 +105,9 @@ class KnowledgeBase:
         self._index_list = list(self._indexes.values())
         self._union = self.store.union()
         self._generation = 0
+        self._schema_generation = 0
+        self._volatile: set[Node] = set()
+        self._watched_types: set[Node] = set()
         self._listeners: list[Callable[[ChangeSummary], None]] = []
         self._subclass_cache: dict[Node, frozenset[Node]] = {}
         self._superclass_cache: dict[Node, frozenset[Node]] = {}
@@ -101,6 +123,32 @@ class KnowledgeBase:
     def generation(self) -> int:
         """A counter bumped by every applied write (cheap change detection for caches)."""
         return self._generation
+
+    @property
+    def schema_generation(self) -> int:
+        """A counter bumped only by writes that can change schema-level derived data
+        (see the module docstring)."""
+        return self._schema_generation
+
+    def mark_volatile(self, predicates: Iterable[Node]) -> None:
+        """Declare predicates whose writes never change schema-level derived data (object
+        poses, sizes, timestamps, robot state ...)."""
+        with self.lock:
+            self._volatile.update(predicates)
+
+    def watch_types(self, classes: Iterable[Node]) -> None:
+        """Declare classes whose membership is schema-level: typing something with one
+        of them (or a subclass) moves :attr:`schema_generation`."""
+        with self.lock:
+            self._watched_types.update(classes)
+
+    def _is_schema_change(self, p: Node, o: Node) -> bool:
+        if p == RDF_TYPE:
+            if o in _META_CLASSES:
+                return True
+            watched = self._watched_types
+            return bool(watched) and not watched.isdisjoint(self.superclasses_of(o))
+        return p not in self._volatile
 
     def triples(self, s: Node | None, p: Node | None, o: Node | None) -> list[Triple]:
         """All triples matching the pattern (None is a wildcard), as a snapshot; a triple
@@ -260,12 +308,16 @@ class KnowledgeBase:
             )
             removed = 0
             touched_hierarchy = False
+            schema = False
+            is_schema_change = self._is_schema_change
             for s, p, o in batch.removals:
                 hit = False
                 for index in sources:
                     hit |= index.remove_triple(s, p, o)
                 if hit:
                     removed += 1
+                    if not schema and is_schema_change(p, o):
+                        schema = True
                     if p in hierarchy:
                         touched_hierarchy = True
                     elif p == RDF_TYPE and not self.contains(s, p, o):
@@ -275,10 +327,13 @@ class KnowledgeBase:
             added = 0
             add_triple = target.add_triple
             instances = self._instances
+            tbox = batch.graph == "tbox"
             for s, p, o in batch.additions:
                 if not add_triple(s, p, o):
                     continue
                 added += 1
+                if not schema and (tbox or is_schema_change(p, o)):
+                    schema = True
                 if p == RDF_TYPE:
                     members = instances.get(o)
                     if members is None:
@@ -288,8 +343,11 @@ class KnowledgeBase:
                     touched_hierarchy = True
             if touched_hierarchy:
                 self._drop_hierarchy_caches()
+                schema = True
             if added or removed:
                 self._generation += 1
+            if schema or (removed and batch.remove_from == "tbox"):
+                self._schema_generation += 1
             summary = ChangeSummary(added=added, removed=removed)
             for listener in self._listeners:
                 listener(summary)

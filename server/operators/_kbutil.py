@@ -1,8 +1,10 @@
 """Small knowledge-base helpers shared by the similarity model and operator selection.
 
-Caching: :func:`kb_cache` gives one dictionary per knowledge base that is emptied
-whenever ``kb.generation`` moved on, so anything derived from the KB (class features, the
-similarity model, operator records) stays valid exactly as long as nothing was written.
+Caching, two dictionaries per knowledge base: :func:`kb_cache` is emptied whenever
+``kb.generation`` moves (anything about individuals: their measured sizes and types);
+:func:`schema_cache` only when ``kb.schema_generation`` does (class features, the
+similarity model, operator records), so the stream of perception writes does not throw
+the operator ranking's work away.
 """
 
 from __future__ import annotations
@@ -17,27 +19,42 @@ from rdflib.term import Node
 
 from artprof_server.errors import NotFound
 from artprof_server.kb import KnowledgeBase
+from artprof_server.namespaces import ARTPROF
 
 _SCHEMA_NAMESPACES = (str(OWL), str(RDF), str(RDFS))
-_CACHES: weakref.WeakKeyDictionary[KnowledgeBase, tuple[int, dict[Any, Any]]] = (
+_CACHES: weakref.WeakKeyDictionary[KnowledgeBase, list[tuple[int, dict[Any, Any]]]] = (
     weakref.WeakKeyDictionary()
 )
 _CACHES_LOCK = threading.Lock()
 
 
-def kb_cache(kb: KnowledgeBase) -> dict[Any, Any]:
-    """The derived-data cache of ``kb`` for its current generation (a fresh dict after any
-    write). Values stored in it must be immutable or never mutated after being stored."""
-    generation = kb.generation
-    entry = _CACHES.get(kb)
-    if entry is not None and entry[0] == generation:
-        return entry[1]
+def _cache(kb: KnowledgeBase, slot: int, generation: int) -> dict[Any, Any]:
+    entries = _CACHES.get(kb)
+    if entries is not None and entries[slot][0] == generation:
+        return entries[slot][1]
     with _CACHES_LOCK:
-        entry = _CACHES.get(kb)
-        if entry is None or entry[0] != generation:
-            entry = (generation, {})
-            _CACHES[kb] = entry
-        return entry[1]
+        entries = _CACHES.get(kb)
+        if entries is None:
+            entries = [(-1, {}), (-1, {})]
+            _CACHES[kb] = entries
+            # Operators are Algorithm individuals: typing one is a schema-level change.
+            kb.watch_types([ARTPROF.Algorithm])
+        if entries[slot][0] != generation:
+            entries[slot] = (generation, {})
+        return entries[slot][1]
+
+
+def kb_cache(kb: KnowledgeBase) -> dict[Any, Any]:
+    """Derived data about individuals, valid for the KB's current generation (a fresh dict
+    after any write). Values stored in it must never be mutated."""
+    return _cache(kb, 0, kb.generation)
+
+
+def schema_cache(kb: KnowledgeBase) -> dict[Any, Any]:
+    """Derived data about classes, operators and the similarity model, valid until a
+    schema-level write (``kb.schema_generation``): perception and robot-state writes
+    leave it alone, so a ranking after a detection reuses it."""
+    return _cache(kb, 1, kb.schema_generation)
 
 
 def show(node: Node | None) -> str:

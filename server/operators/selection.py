@@ -15,7 +15,7 @@ action and an object (a class or a detected individual):
 * ties are broken by the operator's IRI, so the ranking is deterministic.
 
 An operator listing several objectActedOn classes is ranked once, by its best class.
-Operator records and class features are cached per ``kb.generation``: an operator added
+Operator records and class features are cached per ``kb.schema_generation``: an operator added
 as triples is used by the next call.
 """
 
@@ -35,6 +35,7 @@ from artprof_server.operators._kbutil import (
     kb_cache,
     named_types,
     require_known,
+    schema_cache,
     show,
     string,
 )
@@ -96,7 +97,7 @@ def operator_records(kb: KnowledgeBase, action: Node) -> tuple[OperatorRecord, .
     """Every (operator, object class) whose operator is an artprof:Algorithm with
     operatorAction ``action`` or a subclass of it, sorted by operator IRI (cached per
     generation). Raises NotFound for an action the KB knows nothing about."""
-    cache = kb_cache(kb)
+    cache = schema_cache(kb)
     key = ("operator-records", action)
     found = cache.get(key)
     if found is not None:
@@ -130,12 +131,13 @@ def operators_for(kb: KnowledgeBase, action: Node) -> list[Node]:
 
 def _object_classes(kb: KnowledgeBase, obj: Node) -> dict[Node, int]:
     """The object's classes with their distance from it (its own class or direct types
-    at 0), cached per generation."""
-    cache = kb_cache(kb)
+    at 0), cached per schema generation for a class, per generation for an individual."""
+    obj_is_class = is_class(kb, obj)
+    cache = schema_cache(kb) if obj_is_class else kb_cache(kb)
     key = ("object-classes", obj)
     found = cache.get(key)
     if found is None:
-        start = [obj] if is_class(kb, obj) else named_types(kb, obj)
+        start = [obj] if obj_is_class else named_types(kb, obj)
         found = class_distances(kb, start)
         cache[key] = found
     return found
@@ -146,7 +148,7 @@ def _candidate_keys(
 ) -> tuple[tuple[str | float | None, ...] | None, ...]:
     """The similarity feature keys of each record's object class (None for a record
     without one), cached per generation."""
-    cache = kb_cache(kb)
+    cache = schema_cache(kb)
     key = ("candidate-keys", action, model)
     found = cache.get(key)
     if found is None:

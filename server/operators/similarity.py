@@ -25,7 +25,8 @@ Features of an object (a class or an individual):
   banding, so 2.0000000001 units (float round-off of an exact 2 d) is in the ``<= 2 d``
   band.
 
-Derived data (the model, each object's features) is cached per ``kb.generation``.
+Derived data is cached: the model and class features until a schema-level write
+(``kb.schema_generation``), an individual's features until any write.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ from artprof_server.operators._kbutil import (
     nearest_value,
     number,
     require_known,
+    schema_cache,
     show,
     string,
 )
@@ -327,7 +329,7 @@ def load_model(kb: KnowledgeBase, model: Node = DEFAULT_MODEL) -> SimilarityMode
     Raises InvalidInput when the model is missing (``ontology/similarity.ttl`` not
     loaded) or any parameter is absent, duplicated or not a number.
     """
-    cache = kb_cache(kb)
+    cache = schema_cache(kb)
     key = ("similarity-model", model)
     found = cache.get(key)
     if found is not None:
@@ -417,7 +419,7 @@ def object_features(
     With ``check`` (the default) an IRI the KB knows nothing about raises NotFound.
     """
     loaded = load_model(kb, model)
-    cache = kb_cache(kb)
+    cache = schema_cache(kb) if is_class(kb, obj) else kb_cache(kb)
     key = ("features", model, obj)
     found = cache.get(key)
     if found is None:

@@ -35,7 +35,10 @@ def _text(value: object) -> str | float | None:
     responses=error_responses(400, 404, 422),
 )
 async def get_operators(
-    action: IriParam, object: IriParam, services: ServicesDep
+    action: IriParam,
+    object: IriParam,
+    services: ServicesDep,
+    limit: Annotated[int | None, Query(ge=1, description="Only the best `limit`.")] = None,
 ) -> OperatorRanking:
     """Every operator of ``action`` ranked for ``object`` (a class or a detected
     individual), best first: exact operators, then by similarity (Eq. 1)."""
@@ -57,7 +60,7 @@ async def get_operators(
                 serviceRes=r.service_res,
                 serviceSrv=r.service_srv,
             )
-            for r in ranking
+            for r in ranking[:limit]
         ],
     )
 

@@ -88,3 +88,9 @@ async def test_unknown_iris_and_actions_without_operators_are_404(
     assert r.status_code == 404
     r = await client.get("/similarity", params={"a": "artprof:Apple", "b": "not an iri"})
     assert r.status_code == 400 and r.json()["error"] == "invalid_term"
+
+
+async def test_limit_returns_only_the_best(client: httpx.AsyncClient) -> None:
+    params = {"action": "artprof:PickingUpAnObject", "object": "artprof:Apple", "limit": 1}
+    r = await client.get("/operators", params=params)
+    assert [op["operator"] for op in r.json()["operators"]] == [A + "pickingUpOrange"]

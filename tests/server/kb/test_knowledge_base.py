@@ -142,3 +142,20 @@ def test_sparql_sees_every_graph(kb: KnowledgeBase) -> None:
     kb.add([(URIRef("http://x/a1"), RDF.type, A.Apple)])
     rows = list(kb.sparql("SELECT ?x WHERE { ?x a ?c . ?c rdfs:subClassOf* artprof:Fruit }"))
     assert [r[0] for r in rows] == [URIRef("http://x/a1")]
+
+
+def test_schema_generation_ignores_volatile_writes(kb: KnowledgeBase) -> None:
+    kb.mark_volatile([A.positionX])
+    kb.watch_types([A.Algorithm])
+    apple = URIRef("http://x/apple_1")
+    g = kb.schema_generation
+    kb.add([(apple, RDF.type, A.Apple), (apple, A.positionX, Literal(0.5))])
+    assert kb.schema_generation == g  # a new individual and its pose: not schema
+    kb.add([(URIRef("http://x/op"), RDF.type, A.Algorithm)])
+    assert kb.schema_generation == g + 1  # a new operator is
+    kb.add([(A.Apple, A.shapeOfObject, A.Sphere)])
+    assert kb.schema_generation == g + 2  # a class feature written into the ABox is
+    kb.add([(URIRef("http://x/q"), A.positionX, Literal(1.0))], graph="tbox")
+    assert kb.schema_generation == g + 3  # and any TBox write is
+    kb.remove([(apple, A.positionX, Literal(0.5))])
+    assert kb.schema_generation == g + 3

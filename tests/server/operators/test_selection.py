@@ -266,3 +266,29 @@ def test_ranking_1000_operators_is_fast(kb: KnowledgeBase) -> None:
     assert ranking == first
     timings.sort()
     assert timings[len(timings) // 2] < 0.010, timings  # median under 10 ms
+
+
+def test_ranking_cache_survives_observations_but_not_new_operators(kb) -> None:
+    """Regression: every perception write used to drop the ranking's cached class
+    features and operator records (a 1,000-operator ranking then took ~250 ms)."""
+    from rdflib import RDF, Literal, URIRef
+
+    from artprof_server.namespaces import ARTPROF as A
+    from artprof_server.operators import rank_operators
+    from artprof_server.operators._kbutil import schema_cache
+
+    kb.mark_volatile([A.positionX, A.length, A.width, A.height])
+    apple = URIRef("http://artprof.org/kb/object/apple_1")
+    kb.add([(apple, RDF.type, A.Apple)])
+    rank_operators(kb, A.PickingUpAnObject, apple)
+    cached = schema_cache(kb)
+    kb.add([(apple, A.positionX, Literal(0.3)), (apple, A.length, Literal(0.2))])
+    assert schema_cache(kb) is cached
+    op = URIRef("http://artprof.org/ontology#pickingUpApple")
+    kb.add([
+        (op, RDF.type, A.Algorithm),
+        (op, A.operatorAction, A.PickingUpAnObject),
+        (op, A.objectActedOn, A.Apple),
+    ])
+    assert schema_cache(kb) is not cached
+    assert rank_operators(kb, A.PickingUpAnObject, apple)[0].operator == op
