@@ -471,6 +471,62 @@ def _run_demo(args: argparse.Namespace, ctx: Context) -> int:
     )
 
 
+def _openapi_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--out",
+        type=Path,
+        metavar="FILE",
+        default=Path(__file__).resolve().parent / "openapi.json",
+        help="where to write the spec (default: the client package's openapi.json)",
+    )
+    parser.add_argument(
+        "--from-server",
+        action="store_true",
+        help="fetch the live spec from --server instead of building it from the installed "
+        "server package",
+    )
+
+
+def _run_openapi(args: argparse.Namespace, ctx: Context) -> int:
+    if args.from_server:
+        spec = ctx.prolog.request("GET", "/openapi.json")
+        args.out.write_text(json.dumps(spec, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    else:
+        try:
+            # Only this subcommand needs the server package, and only when it runs.
+            from artprof_server.api.openapi import write_openapi
+        except ImportError as exc:
+            print(f"error: no server package here ({exc}); use --from-server", file=ctx.err)
+            return EXIT_ERROR
+        write_openapi(args.out)
+    print(f"wrote {args.out}", file=ctx.out)
+    return EXIT_OK
+
+
+def _serve_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--host", help="interface to listen on (default 127.0.0.1)")
+    parser.add_argument("--port", type=int, help="port (default 8000)")
+    parser.add_argument("--ontology", nargs="+", metavar="PATH", help="ontology files/folders")
+    parser.add_argument("--rules", nargs="+", metavar="FILE", help="extra rule files")
+    parser.add_argument("--log-level", default="info")
+
+
+def _run_serve(args: argparse.Namespace, ctx: Context) -> int:
+    try:
+        from artprof_server.main import main as serve_main
+    except ImportError as exc:
+        print(f"error: no server package here ({exc})", file=ctx.err)
+        return EXIT_ERROR
+    argv = ["--log-level", args.log_level]
+    for flag, value in (("--host", args.host), ("--port", args.port)):
+        if value is not None:
+            argv += [flag, str(value)]
+    for flag, values in (("--ontology", args.ontology), ("--rules", args.rules)):
+        if values:
+            argv += [flag, *values]
+    return serve_main(argv)
+
+
 # --- helpers of the knowledge subcommands ---------------------------------------------
 
 
@@ -599,6 +655,22 @@ SUBCOMMANDS: list[Subcommand] = [
         "  artprof --server http://127.0.0.1:8000 demo",
         _demo_arguments,
         _run_demo,
+    ),
+    Subcommand(
+        "openapi",
+        "write the server's OpenAPI spec (client/openapi.json by default)",
+        "examples:\n  artprof openapi\n"
+        "  artprof --server http://robot:8000 openapi --from-server --out api.json",
+        _openapi_arguments,
+        _run_openapi,
+    ),
+    Subcommand(
+        "serve",
+        "run the knowledge server here (same as artprof-server)",
+        "examples:\n  artprof serve --port 8000\n"
+        "  artprof serve --ontology ontology my_kitchen.ttl",
+        _serve_arguments,
+        _run_serve,
     ),
 ]
 

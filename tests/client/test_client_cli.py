@@ -151,3 +151,44 @@ def test_connection_failure_exit_1() -> None:
     result = artprof_cli("http://127.0.0.1:1", "health")
     assert result.returncode == 1
     assert result.stderr.startswith("error: connection_failed: ")
+
+
+def test_openapi_writes_the_committed_spec(tmp_path, server_url: str) -> None:
+    committed = Path(__file__).resolve().parents[2] / "client" / "openapi.json"
+    built = tmp_path / "built.json"
+    result = artprof_cli(server_url, "openapi", "--out", str(built))
+    assert result.returncode == 0, result.stderr
+    assert built.read_text() == committed.read_text()
+    fetched = tmp_path / "fetched.json"
+    result = artprof_cli(server_url, "openapi", "--from-server", "--out", str(fetched))
+    assert result.returncode == 0, result.stderr
+    assert json.loads(fetched.read_text())["paths"].keys() == json.loads(committed.read_text())["paths"].keys()
+
+
+def test_serve_runs_the_server(tmp_path) -> None:
+    import socket
+    import time
+
+    import httpx
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "artprof", "serve", "--port", str(port), "--log-level", "warning"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        deadline = time.monotonic() + 30
+        while True:
+            try:
+                assert httpx.get(f"http://127.0.0.1:{port}/health", timeout=1).json()["status"] == "ok"
+                break
+            except httpx.TransportError:
+                assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else ""
+                assert time.monotonic() < deadline, "artprof serve did not come up"
+                time.sleep(0.1)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
