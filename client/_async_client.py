@@ -237,14 +237,18 @@ class AsyncProlog:
         *,
         detections: Mapping[str, Any] | None = None,
         facts: Iterable[TripleLike] | None = None,
+        reason: str | None = None,
     ) -> dict[str, Any]:
-        """Report step ``step``'s outcome (``"succeeded"`` / ``"failed"``) with what the
-        robot sees now (a Detection3DArray) and knows of itself (triples as in
+        """Report step ``step``'s outcome (``"succeeded"`` / ``"failed"``), why
+        (``reason``, kept in the plan's history), what the robot sees now (a
+        Detection3DArray) and what it knows of itself (triples as in
         :meth:`assert_triples`; each reported subject-predicate pair replaces its old
         values). Returns the next step, as :meth:`next_action`; :class:`ConflictError`
         when ``step`` is not the current step."""
         return await self._run(
-            _base.report_result(plan_id, step, status, detections=detections, facts=facts)
+            _base.report_result(
+                plan_id, step, status, detections=detections, facts=facts, reason=reason
+            )
         )
 
     async def get_plan(self, plan_id: str) -> dict[str, Any]:

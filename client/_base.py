@@ -449,11 +449,14 @@ def report_result(
     *,
     detections: Mapping[str, Any] | None = None,
     facts: Iterable[TripleLike] | None = None,
+    reason: str | None = None,
 ) -> Call[dict[str, Any]]:
     """``POST /plans/{id}/actions/{n}/result``; the reply is the next step (as ``next``)."""
     if status not in ("succeeded", "failed"):
         raise ValueError(f"status is 'succeeded' or 'failed', not {status!r}")
     body: dict[str, Any] = {"status": status}
+    if reason is not None:
+        body["reason"] = reason
     if detections is not None:
         body["detections"] = dict(detections)
     if facts is not None:

@@ -306,7 +306,11 @@ class Bridge:
                     )
             try:
                 reply = self.client.report_result(
-                    plan_id, number, "succeeded" if step.succeeded else "failed", facts=facts
+                    plan_id,
+                    number,
+                    "succeeded" if step.succeeded else "failed",
+                    facts=facts,
+                    reason=step.reason or None,
                 )
             except ConflictError:
                 # The step was already reported: an earlier attempt reached the server but

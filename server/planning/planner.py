@@ -218,9 +218,11 @@ class Planner:
         *,
         detections: Any | None = None,
         facts: list[dict[str, Any]] | None = None,
+        reason: str | None = None,
     ) -> dict[str, Any]:
         """Apply the robot's result for step ``number`` and decide the next step.
-        Conflict when ``number`` is not the current step (or the plan has ended)."""
+        Conflict when ``number`` is not the current step (or the plan has ended).
+        ``reason`` is the robot's account of the outcome, kept in the history."""
         found = self.get_plan(plan_id)
         with found.lock:
             current = found.current
@@ -264,6 +266,7 @@ class Planner:
                     "depth": current.step.depth,
                     "attempt": current.step.attempt,
                     "status": status,
+                    "outcome_reason": reason,
                     "issued_at": current.issued_at,
                     "reported_at": time.time(),
                     "facts": len(triples),

@@ -100,7 +100,14 @@ async def report_result(
     planner = planner_of(services)
     facts = [t.model_dump() for t in body.facts] if body.facts else None
     state = await run_in_threadpool(
-        lambda: planner.report(plan_id, step, body.status, detections=body.detections, facts=facts)
+        lambda: planner.report(
+            plan_id,
+            step,
+            body.status,
+            detections=body.detections,
+            facts=facts,
+            reason=body.reason,
+        )
     )
     return NextAction.model_validate(state)
 

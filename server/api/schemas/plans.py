@@ -79,6 +79,12 @@ class NextAction(BaseModel):
 
 class ReportResult(StrictModel):
     status: Literal["succeeded", "failed"]
+    reason: str | None = Field(
+        default=None,
+        max_length=2000,
+        description="The robot's own account of the outcome (why a step failed); kept in "
+        "the plan's history.",
+    )
     detections: Detection3DArray | None = Field(
         default=None, description="What the robot sees now (ingested by perception)."
     )
@@ -117,6 +123,9 @@ class HistoryEntry(BaseModel):
     depth: int
     attempt: int
     status: Literal["succeeded", "failed"]
+    outcome_reason: str | None = Field(
+        default=None, description="What the robot said about the outcome, if anything."
+    )
     issued_at: float
     reported_at: float
     facts: int

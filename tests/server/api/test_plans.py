@@ -453,3 +453,19 @@ async def test_without_the_planning_rules_plans_are_refused() -> None:
         reply = await http.post("/plans", json={"task": TASK})
         assert reply.status_code == 400
         assert "unmet_precondition/2 is undefined" in reply.json()["message"]
+
+
+async def test_the_robots_reason_for_a_failure_is_kept_in_the_history(http: httpx.AsyncClient) -> None:
+    """Regression: the result schema had no field for the robot's own reason."""
+    world = scene(1)
+    await observe(http, world)
+    created = (await http.post("/plans", json={"task": TASK})).json()
+    state = (await http.get(f"/plans/{created['id']}/next")).json()
+    reply = await http.post(
+        f"/plans/{created['id']}/actions/{state['step']}/result",
+        json={"status": "failed", "reason": "apple_1 slipped out of the grasp"},
+    )
+    assert reply.status_code == 200, reply.text
+    history = (await http.get(f"/plans/{created['id']}")).json()["history"]
+    assert history[0]["status"] == "failed"
+    assert history[0]["outcome_reason"] == "apple_1 slipped out of the grasp"
