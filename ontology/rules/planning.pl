@@ -26,6 +26,7 @@
 %
 %   unmet_precondition(+Action, -Condition)   the first precondition that does not hold
 %   action_effect(+Action, -Effect)           every effect of a succeeded Action
+%   already_achieved(+Action)                 its goals hold already: skip it
 %   resolve_object(+ClassOrIndividual, -Individual)
 %       the individual a role names: an individual itself; for a class, the instance
 %       the robot holds, else the nearest perceived instance.
@@ -101,7 +102,28 @@ effect(artprof:'OpeningAContainer', A, del(C, artprof:isOpen, _)) :- action_obje
 effect(artprof:'OpeningAContainer', A, add(C, artprof:isOpen, literal(type(xsd:boolean, true)))) :-
     action_object(A, C).
 
+% ---------------------------------------------------------------------- goals
+
+% goal(+ActionClass, +A, -Cond): what holds once A is done. An action whose goals all
+% hold already is achieved without being executed (after a server restart the robot
+% may still hold the apple: picking it up again is not needed). An action class
+% without goals is never skipped.
+goal(artprof:'PickingUpAnObject', A, held(O)) :- action_object(A, O).
+goal(artprof:'OpeningAContainer', A, opened(C)) :- action_object(A, C).
+
+satisfied(opened(X)) :- \+ satisfied(closed(X)).
+
 % ------------------------------------------------------------------- planner API
+
+already_achieved(A) :-
+    findall(G, action_goal(A, G), Goals),
+    Goals \= [],
+    forall(member(G, Goals), satisfied(G)).
+
+action_goal(A, G) :-
+    rdf(A, rdf:type, T),
+    rdfs_subclass_of(T, C),
+    goal(C, A, G).
 
 unmet_precondition(A, Cond) :-
     action_precondition(A, Cond),

@@ -180,6 +180,7 @@ class KnowledgeDomain:
         self._numbers: dict[str, itertools.count[int]] = {}
         self.subjects: set[URIRef] = set()
         self._unmet: dict[tuple[PlanAction, int], Condition | None] = {}
+        self._achieved: dict[tuple[PlanAction, int], bool] = {}
 
     # ------------------------------------------------------------ Domain
 
@@ -201,6 +202,7 @@ class KnowledgeDomain:
     def forget(self) -> None:
         """Drop memoised answers (before a decision)."""
         self._unmet.clear()
+        self._achieved.clear()
 
     def pre_actions(self, action: PlanAction, unmet: Condition) -> Iterable[Candidate[PlanAction]]:
         seen: set[tuple[object, ...]] = set()
@@ -215,7 +217,19 @@ class KnowledgeDomain:
             yield Candidate(tuple(actions), self.show.term(reason_term))
 
     def achieved(self, action: PlanAction) -> bool:
-        return action.status == "succeeded"
+        """Executed with success, or its goals (``already_achieved/1``) hold already."""
+        if action.status == "succeeded":
+            return True
+        if action.iri is None:
+            return False
+        key = (action, self.kb.generation)
+        found = self._achieved.get(key)
+        if found is None:
+            found = self.rules.first("already_achieved", action.iri) is not None
+            if len(self._achieved) > 256:
+                self._achieved.clear()
+            self._achieved[key] = found
+        return found
 
     def enter(self, candidate: Candidate[PlanAction], depth: int, parent: PlanAction) -> None:
         with self.kb.transaction("plans") as batch:

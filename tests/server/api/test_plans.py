@@ -469,3 +469,17 @@ async def test_the_robots_reason_for_a_failure_is_kept_in_the_history(http: http
     history = (await http.get(f"/plans/{created['id']}")).json()["history"]
     assert history[0]["status"] == "failed"
     assert history[0]["outcome_reason"] == "apple_1 slipped out of the grasp"
+
+
+async def test_a_plan_skips_a_step_whose_goal_already_holds(http: httpx.AsyncClient) -> None:
+    """Regression: a plan created while the robot already held the apple (e.g. after a
+    server restart mid-task) failed at PickingUpAnObject ("gripper free" unmet)."""
+    world = scene(1)
+    await observe(http, world)  # the apple is seen on the table ...
+    world.holds = "apple_1"  # ... and then the robot has it in its gripper
+    reply = await http.post("/triples", json={"triples": world.facts()})
+    assert reply.status_code == 200, reply.text
+    created = (await http.post("/plans", json={"task": TASK})).json()
+    final = await run_plan(http, world, created["id"])
+    assert final["status"] == "succeeded", final
+    assert world.log == [f"{NAV}(plate_1)", PUT]
