@@ -158,6 +158,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("language", choices=["python", "typescript"])
     parser.add_argument("out", type=Path)
     args = parser.parse_args(argv)
+    # The tools run in other working directories: make the output path absolute.
+    args.out = args.out.resolve()
     if args.language == "python":
         print(generate_python(args.out) / PYTHON_PACKAGE)
     else:
