@@ -7,79 +7,27 @@ short so that the time-limit tests are quick.
 
 from __future__ import annotations
 
-import socket
-import threading
-import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
-import httpx
 import pytest
 from client_support import QUERY_TIME_LIMIT, TEST_RULES, TEST_SOURCE
+from live_server import LiveServer, running_server
 
 import artprof
+from artprof_server.config import Settings
 
 
-class LiveServer:
-    """uvicorn serving one app on a socket bound before start (no port race)."""
-
-    def __init__(self, **settings: Any) -> None:
-        try:
-            from artprof_server.api.app import create_app
-            from artprof_server.config import Settings
-        except ImportError as exc:  # the server is written in parallel
-            pytest.skip(f"artprof_server.api.app is not importable yet: {exc}")
-        import uvicorn
-
-        options: dict[str, Any] = {
-            "query_time_limit": QUERY_TIME_LIMIT,
-            "api_token": None,
-            **settings,
-        }
-        app = create_app(Settings(**options))
-        self.socket = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self.socket.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self.socket.bind(("127.0.0.1", 0))
-        self.port: int = self.socket.getsockname()[1]
-        config = uvicorn.Config(app, log_level="warning", lifespan="on")
-        self.server = uvicorn.Server(config)
-        self.thread = threading.Thread(
-            target=self.server.run, kwargs={"sockets": [self.socket]}, daemon=True
-        )
-
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
-
-    def start(self, wait: float = 30.0) -> LiveServer:
-        self.thread.start()
-        deadline = time.monotonic() + wait
-        while time.monotonic() < deadline:
-            if not self.thread.is_alive():
-                raise RuntimeError("the server thread died while starting")
-            try:
-                if httpx.get(self.url + "/health", timeout=1.0).status_code == 200:
-                    return self
-            except httpx.TransportError:
-                pass
-            time.sleep(0.05)
-        raise RuntimeError(f"no /health from {self.url} within {wait} s")
-
-    def stop(self) -> None:
-        self.server.should_exit = True
-        self.thread.join(timeout=15)
-        self.socket.close()
+def _settings(**settings: Any) -> Settings:
+    return Settings(**{"query_time_limit": QUERY_TIME_LIMIT, "api_token": None, **settings})
 
 
 @contextmanager
 def running(**settings: Any) -> Iterator[LiveServer]:
     """Start a server with these settings for the ``with`` block."""
-    server = LiveServer(**settings).start()
-    try:
+    with running_server(_settings(**settings)) as server:
         yield server
-    finally:
-        server.stop()
 
 
 @pytest.fixture(scope="session")
@@ -98,7 +46,7 @@ def start_server() -> Iterator[Callable[..., LiveServer]]:
     started: list[LiveServer] = []
 
     def start(**settings: Any) -> LiveServer:
-        server = LiveServer(**settings).start()
+        server = LiveServer(_settings(**settings)).start()
         started.append(server)
         return server
 
