@@ -18,24 +18,21 @@ p90 in milliseconds. Not a test.
 from __future__ import annotations
 
 import argparse
-import socket
 import statistics
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any
 
 import httpx
-import uvicorn
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests" / "server" / "planning"))
+sys.path.insert(0, str(ROOT / "tests"))
 
+from live_server import running_server  # noqa: E402
 from planning_world import World, scene  # noqa: E402
 
-from artprof_server.api.app import create_app  # noqa: E402
-from artprof_server.api.routes import plans  # noqa: E402
 from artprof_server.config import Settings  # noqa: E402
 from artprof_server.kb import nodes  # noqa: E402
 from artprof_server.perception import Perception  # noqa: E402
@@ -100,56 +97,29 @@ def in_process(runs: int) -> dict[str, list[float]]:
     return out
 
 
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
 def over_http(runs: int) -> dict[str, list[float]]:
-    settings = Settings()
-    services = build_services(settings)
-    perception = Perception(services.kb, settings)
-    services.extras["planner"] = Planner(services.kb, services.engine, perception=perception)
-    app = create_app(settings, services)
-    app.include_router(plans.router)
-    port = free_port()
-    server = uvicorn.Server(
-        uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="on")
-    )
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
     out: dict[str, list[float]] = {"result": [], "next": []}
-    try:
-        with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30) as http:
-            deadline = time.monotonic() + 20
-            while True:
-                try:
-                    if http.get("/health").status_code == 200:
-                        break
-                except httpx.TransportError:
-                    if time.monotonic() > deadline:
-                        raise
-                    time.sleep(0.05)
-            for _ in range(runs):
-                world = scene(4)
-                setup(services, perception, world)
-                plan_id = http.post("/plans", json={"task": TASK}).json()["id"]
+    with (
+        running_server(Settings()) as server,
+        httpx.Client(base_url=server.url, timeout=30) as http,
+    ):
+        services = server.services
+        for _ in range(runs):
+            world = scene(4)
+            setup(services, services.perception, world)
+            plan_id = http.post("/plans", json={"task": TASK}).json()["id"]
+            state = http.get(f"/plans/{plan_id}/next").json()
+            while not state["done"]:
+                body = world.result(world.execute(state))
+                start = time.perf_counter()
+                reply = http.post(f"/plans/{plan_id}/actions/{state['step']}/result", json=body)
+                out["result"].append((time.perf_counter() - start) * 1000)
+                reply.raise_for_status()
+                start = time.perf_counter()
                 state = http.get(f"/plans/{plan_id}/next").json()
-                while not state["done"]:
-                    body = world.result(world.execute(state))
-                    start = time.perf_counter()
-                    reply = http.post(f"/plans/{plan_id}/actions/{state['step']}/result", json=body)
-                    out["result"].append((time.perf_counter() - start) * 1000)
-                    reply.raise_for_status()
-                    start = time.perf_counter()
-                    state = http.get(f"/plans/{plan_id}/next").json()
-                    out["next"].append((time.perf_counter() - start) * 1000)
-                assert state["status"] == "succeeded", state
-                http.delete(f"/plans/{plan_id}")
-    finally:
-        server.should_exit = True
-        thread.join(timeout=20)
+                out["next"].append((time.perf_counter() - start) * 1000)
+            assert state["status"] == "succeeded", state
+            http.delete(f"/plans/{plan_id}")
     return out
 
 
