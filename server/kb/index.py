@@ -13,6 +13,7 @@ serialisation) sees an ordinary context-unaware store through the ``Store`` API.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Iterator
 from typing import Any
 
@@ -36,6 +37,9 @@ class TripleIndex(RdflibStore):
         self._pos: _Level = {}
         self._osp: _Level = {}
         self._size = 0
+        # The owner's lock, taken by the rdflib-facing reads below so that SPARQL can run
+        # beside writers; the direct methods leave locking to the caller.
+        self.lock: Any = contextlib.nullcontext()
         self._namespaces: dict[str, URIRef] = {}
         self._prefixes: dict[URIRef, str] = {}
 
@@ -121,8 +125,10 @@ class TripleIndex(RdflibStore):
     def triples(
         self, triple_pattern: tuple[Node | None, Node | None, Node | None], context: Any = None
     ) -> Iterator[tuple[Triple, Iterator[Any]]]:
-        for found in self.match(*triple_pattern):
-            yield found, iter(())
+        with self.lock:
+            found = self.match(*triple_pattern)
+        for triple in found:
+            yield triple, iter(())
 
     def __len__(self, context: Any = None) -> int:
         return self._size

@@ -23,15 +23,17 @@ Semantics worth knowing:
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from rdflib import OWL, RDF, RDFS, Graph, Literal, URIRef
 from rdflib.term import Node
 
-from artprof_server.errors import OntologyLoadError
+from artprof_server.errors import OntologyLoadError, QueryTimeout, ResourceLimitExceeded
 from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, Store
 from artprof_server.namespaces import PrefixMap
 
@@ -103,6 +105,8 @@ class KnowledgeBase:
         self.lock = threading.RLock()
         self._indexes = {name: self.store.index(name) for name in GRAPH_NAMES}
         self._index_list = list(self._indexes.values())
+        for index in self._index_list:
+            index.lock = self.lock  # rdflib's reads (SPARQL) take it per lookup
         self._union = self.store.union()
         self._generation = 0
         self._schema_generation = 0
@@ -417,22 +421,46 @@ class KnowledgeBase:
 
     # ---------------------------------------------------------------- SPARQL
 
-    def sparql(self, query: str):  # -> rdflib.query.Result
-        """Evaluate a SPARQL 1.1 query over the union graph; results are materialised
-        under the lock so the caller can serialise them at leisure."""
+    def sparql(
+        self, query: str, *, time_limit: float | None = None, max_rows: int | None = None
+    ):  # -> rdflib.query.Result
+        """Evaluate a SPARQL 1.1 query over the union graph and materialise its results.
+
+        The evaluation does not hold the knowledge base's lock (each triple lookup takes
+        it briefly, like any other read), so a long SPARQL query never stalls perception
+        or other queries. ``time_limit`` (seconds) is checked for every result row and
+        ``max_rows`` bounds the rows: past either, :class:`QueryTimeout` /
+        :class:`ResourceLimitExceeded`. A single row that takes longer than the limit to
+        find is not interrupted (rdflib's evaluator has no hook for that).
+        """
         from rdflib.plugins.sparql import prepareQuery
 
         parsed = prepareQuery(query, initNs=dict(self.prefixes.items()))
-        with self.lock:
-            result = self._union.query(parsed)
-            if result.type in ("SELECT",):
-                result.bindings = list(result.bindings)
-            elif result.type in ("CONSTRUCT", "DESCRIBE"):
-                graph = Graph()
-                for triple in result.graph or ():
-                    graph.add(triple)
-                result.graph = graph
-            return result
+        deadline = None if time_limit is None else time.monotonic() + time_limit
+        result = self._union.query(parsed)
+
+        def bounded(rows: Iterable[Any]) -> Iterator[Any]:
+            for n, row in enumerate(rows, 1):
+                if deadline is not None and time.monotonic() > deadline:
+                    raise QueryTimeout(
+                        f"SPARQL query stopped after the time limit of {time_limit} s",
+                        limit=time_limit,
+                    )
+                if max_rows is not None and n > max_rows:
+                    raise ResourceLimitExceeded(
+                        f"SPARQL query stopped after {max_rows} rows; add a LIMIT",
+                        limit=max_rows,
+                    )
+                yield row
+
+        if result.type == "SELECT":
+            result.bindings = list(bounded(result.bindings))
+        elif result.type in ("CONSTRUCT", "DESCRIBE"):
+            graph = Graph()
+            for triple in bounded(result.graph or ()):
+                graph.add(triple)
+            result.graph = graph
+        return result
 
     # ---------------------------------------------------------------- helpers
 

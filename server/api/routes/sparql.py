@@ -16,7 +16,7 @@ from starlette.concurrency import run_in_threadpool
 
 from artprof_server.api.deps import ServicesDep
 from artprof_server.api.schemas.common import error_responses
-from artprof_server.errors import InvalidInput, QuerySyntaxError
+from artprof_server.errors import ArtprofError, InvalidInput, QuerySyntaxError
 
 # Documented here, not in app.py: the app adds the token check to this whole router.
 router = APIRouter(tags=["sparql"], responses=error_responses(401))
@@ -103,7 +103,13 @@ def _tsv(result: Result) -> str:
 
 def _run(services: ServicesDep, query: str, accept: str) -> Response:
     try:
-        result = services.kb.sparql(query)
+        result = services.kb.sparql(
+            query,
+            time_limit=services.settings.query_time_limit,
+            max_rows=services.settings.max_solutions_per_request,
+        )
+    except ArtprofError:
+        raise
     except Exception as exc:  # rdflib's parser raises pyparsing errors
         line = getattr(exc, "lineno", None)
         column = getattr(exc, "col", None)

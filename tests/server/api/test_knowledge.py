@@ -164,3 +164,16 @@ async def test_clear_abox_keeps_the_tbox(client: httpx.AsyncClient) -> None:
     r = await client.post("/query", json={"query": "rdfs_subclass_of(artprof:'Apple', artprof:'Fruit')"})
     assert r.json()["solutions"] == [{}]
     assert (await client.delete("/graphs/plans")).status_code == 422
+
+
+async def test_sparql_rows_are_bounded() -> None:
+    from artprof_server.api.app import create_app
+    from artprof_server.config import Settings
+
+    app = create_app(Settings(max_solutions_per_request=5))
+    transport = httpx.ASGITransport(app=app)
+    async with httpx.AsyncClient(transport=transport, base_url="http://artprof.test") as client:
+        r = await client.get("/sparql", params={"query": "SELECT * WHERE { ?s ?p ?o }"})
+        assert r.status_code == 400 and r.json()["error"] == "resource_limit_exceeded"
+        r = await client.get("/sparql", params={"query": "SELECT * WHERE { ?s ?p ?o } LIMIT 5"})
+        assert len(r.json()["results"]["bindings"]) == 5
