@@ -7,8 +7,8 @@ Prints medians (and ratios) side by side in one run:
   hierarchy: through the engine (findall/3 and aggregate_all(count)), the knowledge
   base's index alone, and rdflib's SPARQL on the same data; SWI-Prolog semweb's
   published figures (0.33 ms at 10k, 4.6 ms at 100k on a 2-core machine) for reference;
-* over HTTP against a real uvicorn on 127.0.0.1: ``POST /query`` for a one-solution
-  query against ``GET /health`` (the HTTP floor), p50 and p99.
+* over HTTP against ``artprof-server`` in its own process on 127.0.0.1: ``POST /query``
+  for a one-solution query against ``GET /health`` (the HTTP floor), p50 and p99.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 
 import httpx
-from _common import median, percentile, print_table, running_server, time_calls
+from _common import median, percentile, print_table, server_process, time_calls
 from rdflib import RDF, URIRef
 
 from artprof_server.config import Settings
@@ -96,7 +96,7 @@ def enumeration(sizes: list[int], repeat: int) -> None:
 
 
 def http_round_trip(repeat: int) -> None:
-    with running_server(Settings()) as server, httpx.Client(base_url=server.url) as client:
+    with server_process() as url, httpx.Client(base_url=url) as client:
         body = {"query": "rdfs_subclass_of(artprof:'Apple', X), X == artprof:'Fruit'"}
         assert client.post("/query", json=body).json()["solutions"]
 

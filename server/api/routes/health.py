@@ -17,7 +17,7 @@ class Health(BaseModel):
 
 
 @router.get("/health", operation_id="health", response_model=Health)
-def health(services: ServicesDep) -> Health:
+async def health(services: ServicesDep) -> Health:
     """Liveness and a few counters; needs no token."""
     return Health(
         status="ok",

@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import APIRouter, Query, status
+from fastapi.responses import JSONResponse
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.api.deps import ServicesDep
@@ -33,10 +34,11 @@ router = APIRouter(tags=["queries"], responses=error_responses(401))
     responses=error_responses(400, 422),
     openapi_extra=body_example(model_example(RunQuery)),
 )
-async def run_query(body: RunQuery, services: ServicesDep) -> RunQueryResult:
+async def run_query(body: RunQuery, services: ServicesDep) -> JSONResponse:
     """All solutions of a goal (up to ``limit``): json_prolog's ``once`` / ``all_solutions``."""
     solutions, more = await run_in_threadpool(services.queries.run, body.query, body.limit)
-    return RunQueryResult(solutions=solutions, more=more)
+    # The engine's encoding is already JSON-ready: skip re-validating it on the hot path.
+    return JSONResponse({"solutions": solutions, "more": more})
 
 
 @router.post(
@@ -64,14 +66,14 @@ async def next_solution(
     query_id: str,
     services: ServicesDep,
     n: Annotated[int | None, Query(ge=1, description="Return up to n solutions as a list.")] = None,
-) -> NextSolutionResult:
+) -> JSONResponse:
     """The next solution (json_prolog ``next_solution``), or up to ``n`` of them."""
     found = await run_in_threadpool(services.queries.next, query_id, n or 1)
     if not found:
-        return NextSolutionResult(status="NO_SOLUTION", solutions=[] if n else None)
+        return JSONResponse({"status": "NO_SOLUTION", **({"solutions": []} if n else {})})
     if n is None:
-        return NextSolutionResult(status="OK", solution=found[0])
-    return NextSolutionResult(status="OK", solutions=found)
+        return JSONResponse({"status": "OK", "solution": found[0]})
+    return JSONResponse({"status": "OK", "solutions": found})
 
 
 @router.delete(
