@@ -20,6 +20,7 @@ from _common import median, percentile, print_table, server_process, time_calls
 from rdflib import RDF, URIRef
 
 from artprof_server.config import Settings
+from artprof_server.main import tune_runtime
 from artprof_server.namespaces import ARTPROF
 from artprof_server.services import build_services
 
@@ -39,6 +40,8 @@ def populate(services, n: int) -> None:
 def measure_enumeration(n: int, repeat: int) -> list[object]:
     services = build_services(Settings())
     populate(services, n)
+    # The process settings artprof-server runs with (GC thresholds, frozen start-up heap).
+    tune_runtime()
     engine, kb = services.engine, services.kb
 
     def findall() -> None:
