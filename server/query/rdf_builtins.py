@@ -11,7 +11,7 @@ nothing; asserting one raises InvalidTerm.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from rdflib import RDF, RDFS, XSD, BNode, Literal, URIRef
 from rdflib.term import Node
@@ -172,60 +172,52 @@ def register(b: Builtins) -> None:
                 if ctx.unify(real, prop_term):
                     yield
 
-    @nondet("rdfs_subclass_of", 2)
-    def _subclass_of(ctx: CallContext, sub: Term, sup: Term) -> Gen:
-        kb = ctx.kb
+    def _hierarchy(
+        ctx: CallContext,
+        sub: Term,
+        sup: Term,
+        above: Callable[[Node], frozenset[Node]],
+        below: Callable[[Node], frozenset[Node]],
+        edge: URIRef,
+    ) -> Gen:
+        """``sub`` is ``sup`` or below it (reflexive, transitive), in every mode; with
+        both unbound, every node with an ``edge`` triple and each of its ancestors."""
         machine = ctx._machine
         if type(sub) is Atom:
             node = URIRef(sub.name)
             if type(sup) is Atom:
-                if URIRef(sup.name) in kb.superclasses_of(node):
+                if URIRef(sup.name) in above(node):
                     yield
                 return
-            for cls in _sorted_nodes(kb.superclasses_of(node), node):
-                if machine.unify(sup, from_node(cls)):
+            for found in _sorted_nodes(above(node), node):
+                if machine.unify(sup, from_node(found)):
                     yield
                 machine.undo_to(ctx._mark)
             return
         if type(sup) is Atom:
             node = URIRef(sup.name)
-            for cls in _sorted_nodes(kb.subclasses_of(node), node):
-                if machine.unify(sub, from_node(cls)):
+            for found in _sorted_nodes(below(node), node):
+                if machine.unify(sub, from_node(found)):
                     yield
                 machine.undo_to(ctx._mark)
             return
-        classes = dict.fromkeys(t[0] for t in kb.triples(None, RDFS.subClassOf, None))
-        for cls in classes:
-            for sup_cls in _sorted_nodes(kb.superclasses_of(cls), cls):
-                if machine.unify(sub, from_node(cls)) and machine.unify(sup, from_node(sup_cls)):
+        for start in dict.fromkeys(t[0] for t in ctx.kb.triples(None, edge, None)):
+            for found in _sorted_nodes(above(start), start):
+                if machine.unify(sub, from_node(start)) and machine.unify(sup, from_node(found)):
                     yield
                 machine.undo_to(ctx._mark)
+
+    @nondet("rdfs_subclass_of", 2)
+    def _subclass_of(ctx: CallContext, sub: Term, sup: Term) -> Gen:
+        kb = ctx.kb
+        yield from _hierarchy(ctx, sub, sup, kb.superclasses_of, kb.subclasses_of, RDFS.subClassOf)
 
     @nondet("rdfs_subproperty_of", 2)
     def _subproperty_of(ctx: CallContext, sub: Term, sup: Term) -> Gen:
         kb = ctx.kb
-        if type(sub) is Atom:
-            node = URIRef(sub.name)
-            if type(sup) is Atom:
-                if URIRef(sup.name) in kb.superproperties_of(node):
-                    yield
-                return
-            for prop in _sorted_nodes(kb.superproperties_of(node), node):
-                if ctx.unify(sup, from_node(prop)):
-                    yield
-            return
-        if type(sup) is Atom:
-            node = URIRef(sup.name)
-            for prop in _sorted_nodes(kb.subproperties_of(node), node):
-                if ctx.unify(sub, from_node(prop)):
-                    yield
-            return
-        props = dict.fromkeys(t[0] for t in kb.triples(None, RDFS.subPropertyOf, None))
-        for prop in props:
-            for sup_prop in _sorted_nodes(kb.superproperties_of(prop), prop):
-                if ctx.unify(sub, from_node(prop)) and ctx.unify(sup, from_node(sup_prop)):
-                    yield
-                ctx.undo()
+        yield from _hierarchy(
+            ctx, sub, sup, kb.superproperties_of, kb.subproperties_of, RDFS.subPropertyOf
+        )
 
     @nondet("rdfs_individual_of", 2)
     def _individual_of(ctx: CallContext, ind: Term, cls: Term) -> Gen:
