@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import statistics
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -25,42 +24,13 @@ __all__ = [
 
 
 @contextlib.contextmanager
-def server_process(*args: str) -> Iterator[str]:
+def server_process() -> Iterator[str]:
     """``artprof-server`` in a child process (so the benchmark's client does not share
-    its interpreter), on a free port; yields its URL."""
-    import httpx
-    from live_server import free_port
+    its interpreter), on a free port, as ``artprof demo`` starts it; yields its URL."""
+    from artprof_bridge.demo import LocalServer
 
-    port = free_port()
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "artprof_server.main",
-            "--port",
-            str(port),
-            "--log-level",
-            "warning",
-            *args,
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-    )
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if httpx.get(f"{url}/health", timeout=1).status_code == 200:
-                    break
-            except httpx.TransportError:
-                if proc.poll() is not None or time.monotonic() > deadline:
-                    raise RuntimeError("artprof-server did not start") from None
-                time.sleep(0.05)
-        yield url
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
+    with LocalServer() as server:
+        yield server.url
 
 
 def time_calls(fn: Callable[[], object], *, repeat: int, warmup: int = 3) -> list[float]:
