@@ -1,0 +1,65 @@
+"""QueryManager: json_prolog's query / next_solution / finish without HTTP."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from artprof_server.config import Settings
+from artprof_server.errors import QueryIdInUse, ResourceLimitExceeded, WrongQueryId
+from artprof_server.services import build_services
+from artprof_server.sessions import QueryManager
+
+
+@pytest.fixture(scope="module")
+def engine():
+    return build_services(Settings(ontology=[])).engine
+
+
+def test_idle_queries_expire_and_busy_ones_do_not(engine) -> None:
+    manager = QueryManager(engine, idle_timeout=0.2)
+    manager.open("between(1, 10, X)", "idle")
+    manager.open("between(1, 10, X)", "used")
+    time.sleep(0.15)
+    assert manager.next("used") == [{"X": 1}]  # touching it resets its clock
+    time.sleep(0.1)
+    assert manager.expire_idle() == 1
+    with pytest.raises(WrongQueryId):
+        manager.next("idle")
+    assert manager.next("used") == [{"X": 2}]
+
+
+def test_expired_query_is_reaped_by_the_next_open(engine) -> None:
+    manager = QueryManager(engine, idle_timeout=0.05)
+    manager.open("true", "old")
+    time.sleep(0.1)
+    manager.open("true", "new")
+    assert len(manager) == 1
+
+
+def test_open_limit_and_id_in_use(engine) -> None:
+    manager = QueryManager(engine, max_open=2)
+    manager.open("true", "a")
+    with pytest.raises(QueryIdInUse):
+        manager.open("true", "a")
+    manager.open("true", "b")
+    with pytest.raises(ResourceLimitExceeded):
+        manager.open("true", "c")
+    assert manager.finish_all() == 2
+
+
+def test_an_error_while_solving_finishes_the_query(engine) -> None:
+    manager = QueryManager(engine)
+    manager.open("X is 1 / 0", "div")
+    with pytest.raises(Exception) as info:
+        manager.next("div")
+    assert info.value.code == "evaluation_error"
+    with pytest.raises(WrongQueryId):
+        manager.next("div")
+
+
+def test_run_reports_more(engine) -> None:
+    manager = QueryManager(engine, max_solutions=3)
+    assert manager.run("between(1, 5, X)") == ([{"X": 1}, {"X": 2}, {"X": 3}], True)
+    assert manager.run("between(1, 2, X)") == ([{"X": 1}, {"X": 2}], False)
