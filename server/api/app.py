@@ -75,6 +75,8 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
     app.include_router(health.router)
     # The WebSocket checks the token itself: HTTP dependencies cannot run on a socket.
     app.include_router(perception.stream_router)
+    # Without a token configured there is nothing to check: no dependency per request.
+    guard = [Depends(require_token)] if settings.api_token is not None else []
     for router in PROTECTED_ROUTERS:
-        app.include_router(router, dependencies=[Depends(require_token)])
+        app.include_router(router, dependencies=guard)
     return app

@@ -12,14 +12,18 @@ from typing import Any
 
 from artprof_server.config import Settings
 
+# The contract documents the bearer-token scheme: a server started without
+# ARTPROF_API_TOKEN simply does not ask for it (and its live /openapi.json omits it).
+CONTRACT_SETTINGS = {"api_token": "contract"}
+
 
 def openapi_document(settings: Settings | None = None) -> dict[str, Any]:
-    """The app's OpenAPI document. Built with default settings: the routes and schemas do
-    not depend on them, only the services behind them do."""
+    """The app's OpenAPI document, by default as the contract has it: with a token set,
+    so that the security scheme is documented; nothing else depends on settings."""
     # Imported here so that importing this module stays cheap (no FastAPI app at import).
     from artprof_server.api.app import create_app
 
-    app = create_app(settings if settings is not None else Settings())
+    app = create_app(settings if settings is not None else Settings(**CONTRACT_SETTINGS))
     try:
         return app.openapi()
     finally:
