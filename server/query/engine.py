@@ -69,6 +69,7 @@ __all__ = ["Engine", "Machine", "Query", "Solution"]
 Solution = dict[str, Term]
 
 _ATOMIC = (Atom, int, str, float)
+_ATOMIC_TYPES = frozenset(_ATOMIC)  # for set tests over many values at C speed
 _FAIL_ATOM = Atom("fail")
 _TRUE_ATOM = Atom("true")
 _CALL = "call"
@@ -783,7 +784,7 @@ class Machine:
             return acc
         if kind in (COL_FINDALL, COL_BAG):
             result = make_list(acc, cp[7])
-            if cp[7] is NIL and len(acc) > 64 and all(type(v) in _ATOMIC for v in acc):
+            if cp[7] is NIL and len(acc) > 64 and _ATOMIC_TYPES.issuperset(map(type, acc)):
                 self.ground[id(result)] = result
             return result
         if kind == COL_SET:
@@ -844,7 +845,7 @@ class Machine:
         if kind == COL_SET:
             values = sort_unique(values)
         result = make_list(values, tail)
-        if tail is NIL and all(type(v) in _ATOMIC for v in values):
+        if tail is NIL and _ATOMIC_TYPES.issuperset(map(type, values)):
             self.ground[id(result)] = result
         return result
 

@@ -154,8 +154,14 @@ def make_list(items: Iterable[Term], tail: Term = NIL) -> Term:
     """A Prolog list of ``items`` ending in ``tail``."""
     seq = items if isinstance(items, list | tuple) else list(items)
     result = tail
+    # Long lists (findall over thousands of individuals) are built here: skip the
+    # Python-level __init__ call per cell.
+    new = object.__new__
     for item in reversed(seq):
-        result = Struct(LIST_FUNCTOR, (item, result))
+        cell = new(Struct)
+        cell.name = LIST_FUNCTOR
+        cell.args = (item, result)
+        result = cell
     return result
 
 
