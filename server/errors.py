@@ -19,8 +19,9 @@ class to a status code in one place (``artprof_server.api.errors``)::
     │   └── PerceptionUnavailable    a perception service did not answer
     ├── NotFound                     an IRI, plan, query or other thing that is not there
     │   └── WrongQueryId             no open query has that id (json_prolog's WRONG_ID)
-    └── Conflict                     the request clashes with the current state
-        └── QueryIdInUse             an open query already has that id
+    ├── Conflict                     the request clashes with the current state
+    │   └── QueryIdInUse             an open query already has that id
+    └── StoreError                   the store could not record a change (nothing applied)
 """
 
 from __future__ import annotations
@@ -137,3 +138,9 @@ class Conflict(ArtprofError):
 
 class QueryIdInUse(Conflict):
     code = "query_id_in_use"
+
+
+class StoreError(ArtprofError):
+    """A persistent store failed to record a change; the change was rolled back."""
+
+    code = "store_unavailable"

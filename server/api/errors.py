@@ -21,6 +21,7 @@ from artprof_server.errors import (
     NotFound,
     PerceptionUnavailable,
     QueryError,
+    StoreError,
     WrongQueryId,
 )
 
@@ -32,6 +33,7 @@ STATUS_BY_ERROR: tuple[tuple[type[ArtprofError], int], ...] = (
     (NotFound, 404),
     (Conflict, 409),
     (PerceptionUnavailable, 502),
+    (StoreError, 503),
     (QueryError, 400),
     (InvalidInput, 400),
     (ArtprofError, 400),

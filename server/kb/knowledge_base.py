@@ -33,7 +33,12 @@ from typing import Any
 from rdflib import OWL, RDF, RDFS, Graph, Literal, URIRef
 from rdflib.term import Node
 
-from artprof_server.errors import OntologyLoadError, QueryTimeout, ResourceLimitExceeded
+from artprof_server.errors import (
+    OntologyLoadError,
+    QueryTimeout,
+    ResourceLimitExceeded,
+    StoreError,
+)
 from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, Store
 from artprof_server.namespaces import PrefixMap
 
@@ -301,23 +306,34 @@ class KnowledgeBase:
         self._listeners.append(listener)
 
     def apply(self, batch: Batch) -> ChangeSummary:
-        """Apply a validated batch atomically: removals first, then additions."""
+        """Apply a validated batch atomically: removals first, then additions.
+
+        On a persistent store the effective changes are committed to it before this
+        returns (so what the caller acknowledges survives a crash); when that commit
+        fails, the in-memory change is rolled back and :class:`StoreError` raised.
+        """
         hierarchy = _HIERARCHY_PREDICATES
+        journal = self.store.persistent
         with self.lock:
             target = self._indexes[batch.graph]
             sources = (
-                [self._indexes[batch.remove_from]]
+                [(batch.remove_from, self._indexes[batch.remove_from])]
                 if batch.remove_from is not None
-                else self._index_list
+                else list(self._indexes.items())
             )
             removed = 0
+            removed_from: list[tuple[GraphName, Triple]] = []
+            added_triples: list[Triple] = []
             touched_hierarchy = False
             schema = False
             is_schema_change = self._is_schema_change
             for s, p, o in batch.removals:
                 hit = False
-                for index in sources:
-                    hit |= index.remove_triple(s, p, o)
+                for name, index in sources:
+                    if index.remove_triple(s, p, o):
+                        hit = True
+                        if journal:
+                            removed_from.append((name, (s, p, o)))
                 if hit:
                     removed += 1
                     if not schema and is_schema_change(p, o):
@@ -336,6 +352,8 @@ class KnowledgeBase:
                 if not add_triple(s, p, o):
                     continue
                 added += 1
+                if journal:
+                    added_triples.append((s, p, o))
                 if not schema and (tbox or is_schema_change(p, o)):
                     schema = True
                 if p == RDF_TYPE:
@@ -345,6 +363,14 @@ class KnowledgeBase:
                     members[s] = None
                 elif p in hierarchy:
                     touched_hierarchy = True
+            if journal and (added_triples or removed_from):
+                try:
+                    self.store.commit(batch.graph, added_triples, removed_from)
+                except Exception as exc:
+                    self._roll_back(batch.graph, added_triples, removed_from)
+                    raise StoreError(
+                        f"the store could not record the change, nothing was applied: {exc}"
+                    ) from exc
             if touched_hierarchy:
                 self._drop_hierarchy_caches()
                 schema = True
@@ -356,6 +382,17 @@ class KnowledgeBase:
             for listener in self._listeners:
                 listener(summary)
             return summary
+
+    def _roll_back(
+        self, graph: GraphName, added: list[Triple], removed: list[tuple[GraphName, Triple]]
+    ) -> None:
+        target = self._indexes[graph]
+        for triple in added:
+            target.remove_triple(*triple)
+        for name, triple in removed:
+            self._indexes[name].add_triple(*triple)
+        self._rebuild_type_index()
+        self._drop_hierarchy_caches()
 
     @contextmanager
     def transaction(self, graph: GraphName = "abox") -> Iterator[Batch]:

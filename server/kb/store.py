@@ -15,6 +15,7 @@ from typing import ClassVar, Literal
 
 from rdflib import Graph, URIRef
 from rdflib.graph import ReadOnlyGraphAggregate
+from rdflib.term import Node
 
 from artprof_server.kb.index import TripleIndex
 
@@ -49,6 +50,17 @@ class Store(ABC):
     def union(self) -> Graph:
         """A read-only graph over all named graphs (what SPARQL queries see)."""
         return ReadOnlyGraphAggregate([self.graph(name) for name in GRAPH_NAMES])
+
+    def commit(  # noqa: B027 - a no-op unless persistent
+        self,
+        graph: GraphName,
+        added: list[tuple[Node, Node, Node]],
+        removed: list[tuple[GraphName, tuple[Node, Node, Node]]],
+    ) -> None:
+        """Make one applied batch durable (called under the knowledge base's write lock,
+        after the indexes changed and before the write is acknowledged; only when
+        ``persistent``). ``added`` went into ``graph``; each removal names its graph.
+        Raising makes the knowledge base roll the batch back."""
 
     def close(self) -> None:  # noqa: B027 - optional hook, a no-op for memory
         """Release what the backend holds (files, connections)."""
