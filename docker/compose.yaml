@@ -60,7 +60,8 @@ services:
     environment:
       ARTPROF_SERVER: http://server:8000
       # ARTPROF_TOKEN: change-me   # when the server has ARTPROF_API_TOKEN
-    command: ["--server", "http://server:8000", "--scene", "scene1"]
+    command: ["--server", "http://server:8000", "--scene", "scene1",
+              "--camera-listen", "0.0.0.0:8090", "--camera-url", "http://bridge:8090"]
 
 volumes:
   artprof-data:

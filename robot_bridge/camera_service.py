@@ -19,8 +19,16 @@ class CameraService:
     """Serves ``perceive()`` over HTTP until :meth:`close`."""
 
     def __init__(
-        self, perceive: Callable[[], dict[str, Any]], host: str = "127.0.0.1", port: int = 0
+        self,
+        perceive: Callable[[], dict[str, Any]],
+        host: str = "127.0.0.1",
+        port: int = 0,
+        advertise: str | None = None,
     ) -> None:
+        """Listen on ``host:port`` (0: any free port). ``advertise`` is the base URL the
+        server should call when that differs from the listening address (a container
+        listening on 0.0.0.0 is reached as ``http://bridge:8090``)."""
+        self._advertise = advertise.rstrip("/") if advertise else None
         handler = _handler(perceive)
         self._server = ThreadingHTTPServer((host, port), handler)
         self._server.daemon_threads = True
@@ -31,6 +39,8 @@ class CameraService:
 
     @property
     def url(self) -> str:
+        if self._advertise is not None:
+            return f"{self._advertise}/detections"
         host, port = self._server.server_address[:2]
         return f"http://{host}:{port}/detections"
 

@@ -125,6 +125,8 @@ class Bridge:
         log: receives one line per event (progress display); ``None`` for silence.
         on_step: called after each step is executed, before it is reported (tests use it
             to disturb the server mid-run).
+        camera_address: (host, port, advertised base URL or None) of the camera service
+            the server calls for ``comp_object_detect/2``.
     """
 
     def __init__(
@@ -136,6 +138,7 @@ class Bridge:
         out_dir: str | Path | None = None,
         retry: RetryPolicy | None = None,
         serve_camera: bool = True,
+        camera_address: tuple[str, int, str | None] = ("127.0.0.1", 0, None),
         max_steps: int = 40,
         log: Callable[[str], None] | None = None,
         on_step: Callable[[ExecutedStep], None] | None = None,
@@ -153,6 +156,7 @@ class Bridge:
         self._sim = threading.RLock()
         self._camera: CameraService | None = None
         self._serve_camera = serve_camera
+        self._camera_address = camera_address
         self.iri_of: dict[str, str] = {}  # body id → object IRI (from /detections replies)
         self.body_of: dict[str, str] = {}  # object IRI → body id
         self._reported_holds: str | None = None  # the holds value the server has
@@ -163,7 +167,8 @@ class Bridge:
     def start(self) -> None:
         """Serve the camera and tell the server about the world (map, frame, state)."""
         if self._serve_camera and self._camera is None:
-            self._camera = CameraService(self.perceive).start()
+            host, port, advertise = self._camera_address
+            self._camera = CameraService(self.perceive, host, port, advertise).start()
         self._call(self._report_world, "report the world")
         self._started = True
 

@@ -43,9 +43,31 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="how long to keep retrying an unreachable server (default 30 s)",
     )
+    parser.add_argument(
+        "--camera-listen",
+        default="127.0.0.1:0",
+        metavar="HOST:PORT",
+        help="where the camera service listens (default 127.0.0.1, any free port)",
+    )
+    parser.add_argument(
+        "--camera-url",
+        metavar="URL",
+        help="the camera service's URL as the server reaches it, when that differs "
+        "(e.g. http://bridge:8090 in docker compose)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="simulation seed")
     parser.add_argument("--quiet", action="store_true", help="print only the final sequence")
     return parser
+
+
+def _camera_address(listen: str, url: str | None) -> tuple[str, int, str | None]:
+    host, _, port = listen.rpartition(":")
+    try:
+        return (host or "127.0.0.1", int(port), url)
+    except ValueError:
+        raise SystemExit(
+            f"artprof-bridge: --camera-listen wants HOST:PORT, not {listen!r}"
+        ) from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
                 task=args.task,
                 out_dir=args.out,
                 retry=RetryPolicy(total=args.retry_time),
+                camera_address=_camera_address(args.camera_listen, args.camera_url),
                 log=log,
             ) as bridge,
         ):

@@ -198,6 +198,9 @@ def test_compose_bridge(compose: dict) -> None:
     command = bridge["command"]
     assert command[command.index("--server") + 1] == "http://server:8000"
     assert command[command.index("--scene") + 1] == "scene1"
+    # the server calls the bridge's camera back (comp_object_detect/2): not on loopback
+    assert command[command.index("--camera-url") + 1] == "http://bridge:8090"
+    assert command[command.index("--camera-listen") + 1] == "0.0.0.0:8090"
 
 
 BROKEN_COMPOSE = {
