@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, SecretStr, field_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from artprof_ontology import DIRECTORY as ONTOLOGY_DIRECTORY
@@ -32,8 +32,14 @@ class Settings(BaseSettings):
         default_factory=list, description="Extra rule files (*.pl) loaded at start."
     )
 
-    store: Literal["memory"] = Field(
+    store: Literal["memory", "disk"] = Field(
         default="memory", description="Knowledge store backend (see artprof_server.kb.store)."
+    )
+    store_path: Path | None = Field(
+        default=None, description="The disk store's folder (required when store is 'disk')."
+    )
+    store_fsync: bool = Field(
+        default=True, description="Whether the disk store fsyncs each write before acknowledging."
     )
 
     query_time_limit: float = Field(
@@ -79,6 +85,15 @@ class Settings(BaseSettings):
         if missing:
             raise ValueError(f"no such file or folder: {', '.join(missing)}")
         return paths
+
+    @model_validator(mode="after")
+    def _store_path_given(self) -> Settings:
+        if self.store == "disk" and self.store_path is None:
+            raise ValueError(
+                "the disk store needs a folder: set ARTPROF_STORE_PATH (store_path) "
+                "when ARTPROF_STORE is 'disk'"
+            )
+        return self
 
 
 def load_settings(**overrides: object) -> Settings:

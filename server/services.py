@@ -59,7 +59,7 @@ def ontology_files(path: Path) -> tuple[list[Path], list[Path]]:
 
 
 def build_services(settings: Settings) -> Services:
-    kb = KnowledgeBase(open_store(settings.store))
+    kb = KnowledgeBase(open_store(settings.store, settings))
     engine = Engine(kb, time_limit=settings.query_time_limit, max_trail=settings.max_trail)
     for module_name in BUILTIN_EXTENSIONS:
         importlib.import_module(module_name).register(engine.builtins)

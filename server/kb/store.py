@@ -11,13 +11,16 @@ Only this package touches rdflib's store layer; everything else goes through
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import ClassVar, Literal
+from typing import TYPE_CHECKING, ClassVar, Literal
 
 from rdflib import Graph, URIRef
 from rdflib.graph import ReadOnlyGraphAggregate
 from rdflib.term import Node
 
 from artprof_server.kb.index import TripleIndex
+
+if TYPE_CHECKING:
+    from artprof_server.config import Settings
 
 GraphName = Literal["tbox", "abox", "plans"]
 GRAPH_NAMES: tuple[GraphName, ...] = ("tbox", "abox", "plans")
@@ -46,6 +49,12 @@ class Store(ABC):
     def graph(self, name: GraphName) -> Graph:
         """The named graph as an rdflib ``Graph`` over the same index (for SPARQL and
         serialisation)."""
+
+    @classmethod
+    def from_settings(cls, settings: Settings) -> Store:
+        """A store configured by the server settings (``store_*``); by default the
+        backend takes no settings."""
+        return cls()
 
     def union(self) -> Graph:
         """A read-only graph over all named graphs (what SPARQL queries see)."""
@@ -98,11 +107,16 @@ def register_store(cls: type[Store]) -> type[Store]:
 register_store(MemoryStore)
 
 
-def open_store(name: str) -> Store:
-    """A new store of the named backend; raises KeyError listing the known names."""
+def open_store(name: str, settings: Settings | None = None) -> Store:
+    """A new store of the named backend, configured by ``settings`` when given; raises
+    KeyError listing the known names."""
     try:
         cls = STORES[name]
     except KeyError:
         known = ", ".join(sorted(STORES))
         raise KeyError(f"unknown store {name!r}; known stores: {known}") from None
-    return cls()
+    return cls.from_settings(settings) if settings is not None else cls()
+
+
+# The bundled backends register themselves on import.
+from artprof_server.kb import disk as _disk  # noqa: E402, F401

@@ -1,0 +1,340 @@
+"""DiskStore: journal, recovery, compaction, locking and failed commits, on real files."""
+
+from __future__ import annotations
+
+import json
+import logging
+import resource
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+from pydantic import ValidationError
+from rdflib import RDF, RDFS, BNode, Literal, URIRef
+from rdflib import namespace as rdfns
+
+from artprof_server.config import Settings
+from artprof_server.errors import StoreError
+from artprof_server.kb import GRAPH_NAMES, KnowledgeBase
+from artprof_server.kb.disk import DiskStore, term_from_nt, term_to_nt
+from artprof_server.services import build_services
+
+X = "http://example.org/x#"
+P = URIRef(X + "p")
+NASTY = [
+    Literal("plain"),
+    Literal(""),
+    Literal("two\nlines\r\nand a tab\t"),
+    Literal('quotes " and """ and \\ backslash \\n'),
+    Literal('a\n"""b'),
+    Literal("héllo ☃ \u2028 sep", lang="de-AT"),
+    Literal("5", datatype=rdfns.XSD.integer),
+    Literal(2.5),
+    Literal(True),
+    Literal("2020-01-01T10:00:00+00:00", datatype=rdfns.XSD.dateTime),
+    Literal("odd", datatype=URIRef(X + "myType")),
+    Literal("not a number", datatype=rdfns.XSD.integer),
+]
+
+
+def u(local: str) -> URIRef:
+    return URIRef(X + local)
+
+
+def open_kb(path: Path, **kwargs: object) -> KnowledgeBase:
+    return KnowledgeBase(DiskStore(path, **kwargs))  # type: ignore[arg-type]
+
+
+def state(kb: KnowledgeBase) -> dict[str, set]:
+    return {g: set(kb.graph_triples(g)) for g in GRAPH_NAMES}
+
+
+def journal_lines(path: Path) -> list[str]:
+    return (path / "journal.log").read_text(encoding="utf-8").splitlines()
+
+
+def fill(kb: KnowledgeBase) -> BNode:
+    shared = BNode()
+    kb.add([(u("Apple"), RDFS.subClassOf, u("Fruit")), (u("Apple"), RDFS.label, NASTY[5])], "tbox")
+    kb.add([(u("a1"), RDF.type, u("Apple"))] + [(u("a1"), P, lit) for lit in NASTY])
+    kb.add([(shared, P, u("a1")), (u("a1"), u("q"), shared)])
+    kb.add([(u("plan1"), u("step"), shared)], "plans")
+    kb.remove([(u("a1"), P, Literal("plain"))])
+    with kb.transaction() as batch:  # removal and re-addition in one batch
+        batch.remove(u("a1"), P, Literal(""))
+        batch.add(u("a1"), P, Literal(""))
+        batch.add(u("a2"), RDF.type, u("Apple"))
+    return shared
+
+
+def test_terms_round_trip_through_n_triples() -> None:
+    for term in [*NASTY, u("a"), BNode("abc"), BNode()]:
+        text = term_to_nt(term)
+        assert "\n" not in text
+        back = term_from_nt(text)
+        assert back == term and type(back) is type(term)
+        if isinstance(term, Literal):
+            assert (str(back), back.language, back.datatype) == (
+                str(term),
+                term.language,
+                term.datatype,
+            )
+
+
+@pytest.mark.parametrize("close_first", [True, False], ids=["closed", "journal-only"])
+def test_reopen_gives_back_every_graph(tmp_path: Path, close_first: bool) -> None:
+    kb = open_kb(tmp_path)
+    shared = fill(kb)
+    before = state(kb)
+    assert all(before.values())
+    if close_first:
+        kb.store.close()
+        assert journal_lines(tmp_path) == []  # close compacts
+    else:
+        kb.store._release_lock()  # a "crash": nothing flushed or compacted at exit
+    again = open_kb(tmp_path)
+    assert state(again) == before
+    assert again.individuals_of(u("Fruit")) == [u("a1"), u("a2")]  # type index rebuilt
+    assert (shared, P, u("a1")) in again.graph_triples("abox")
+    assert (u("plan1"), u("step"), shared) in again.graph_triples("plans")
+    assert (u("a1"), P, Literal("plain")) not in again.graph_triples("abox")
+    assert (u("a1"), P, Literal("")) in again.graph_triples("abox")
+    again.store.close()
+
+
+def test_journal_line_format(tmp_path: Path) -> None:
+    kb = open_kb(tmp_path)
+    kb.add([(u("s"), P, Literal("v", lang="en"))])
+    kb.remove([(u("s"), P, Literal("v", lang="en"))])
+    kb.add([(u("s"), P, u("o"))])  # already there: nothing journaled
+    kb.add([(u("s"), P, u("o"))])
+    first, second, third = (json.loads(line) for line in journal_lines(tmp_path))
+    assert first == {"g": "abox", "add": [[f"<{X}s>", f"<{X}p>", '"v"@en']], "del": []}
+    assert second == {"g": "abox", "add": [], "del": [["abox", f"<{X}s>", f"<{X}p>", '"v"@en']]}
+    assert third["add"] == [[f"<{X}s>", f"<{X}p>", f"<{X}o>"]]
+    assert len(journal_lines(tmp_path)) == 3
+    kb.store.close()
+
+
+def test_killed_writer_loses_no_committed_batch(tmp_path: Path) -> None:
+    script = textwrap.dedent(
+        f"""
+        import os, signal, sys
+        from rdflib import Literal, URIRef
+        from artprof_server.kb import KnowledgeBase
+        from artprof_server.kb.disk import DiskStore
+        kb = KnowledgeBase(DiskStore(sys.argv[1], fsync={True}))
+        for i in range(50):
+            kb.add([(URIRef("{X}s%d" % i), URIRef("{X}p"), Literal(i))])
+            print(i, flush=True)
+        os.kill(os.getpid(), signal.SIGKILL)
+        """
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script, str(tmp_path)], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == -signal.SIGKILL, done.stderr
+    acknowledged = [int(n) for n in done.stdout.split()]
+    assert acknowledged == list(range(50))
+    kb = open_kb(tmp_path)  # the dead process's lock went with it
+    for i in acknowledged:
+        assert kb.contains(u(f"s{i}"), P, Literal(i))
+    assert len(kb) == 50
+    kb.store.close()
+
+
+def test_torn_last_line_is_ignored_and_cut_off(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    kb = open_kb(tmp_path)
+    kb.add([(u("s"), P, u("o1"))])
+    kb.add([(u("s"), P, u("o2"))])
+    kb.store._release_lock()
+    journal = tmp_path / "journal.log"
+    intact = journal.read_bytes()
+    with journal.open("ab") as out:
+        out.write(b'{"g":"abox","add":[["<http://exa')  # crash mid-write
+    with caplog.at_level(logging.WARNING, logger="artprof.store.disk"):
+        again = open_kb(tmp_path)
+    assert "torn last line 3" in caplog.text
+    assert journal.read_bytes() == intact  # truncated away
+    assert set(again.objects(u("s"), P)) == {u("o1"), u("o2")}
+    again.add([(u("s"), P, u("o3"))])  # appends after the intact lines
+    again.store._release_lock()
+    assert len(journal_lines(tmp_path)) == 3
+    third = open_kb(tmp_path)
+    assert set(third.objects(u("s"), P)) == {u("o1"), u("o2"), u("o3")}
+    third.store.close()
+
+
+def test_torn_last_line_ending_in_newline_is_ignored(tmp_path: Path) -> None:
+    kb = open_kb(tmp_path)
+    kb.add([(u("s"), P, u("o1"))])
+    kb.store._release_lock()
+    with (tmp_path / "journal.log").open("ab") as out:
+        out.write(b'{"g":"abox","ad\n')
+    again = open_kb(tmp_path)
+    assert again.objects(u("s"), P) == [u("o1")]
+    assert len(journal_lines(tmp_path)) == 1
+    again.store.close()
+
+
+@pytest.mark.parametrize(
+    "garbage",
+    [
+        b"this is not json",
+        b'{"g":"nope","add":[],"del":[]}',
+        b'{"g":"abox","add":[["x"]],"del":[]}',
+    ],
+    ids=["not-json", "bad-graph", "bad-triple"],
+)
+def test_corrupt_middle_line_fails_loudly(tmp_path: Path, garbage: bytes) -> None:
+    kb = open_kb(tmp_path)
+    for i in range(4):
+        kb.add([(u("s"), P, Literal(i))])
+    kb.store._release_lock()
+    journal = tmp_path / "journal.log"
+    lines = journal.read_bytes().split(b"\n")
+    lines[1] = garbage
+    journal.write_bytes(b"\n".join(lines))
+    with pytest.raises(StoreError, match=r"journal\.log: line 2 is corrupt") as caught:
+        open_kb(tmp_path)
+    assert caught.value.details["line"] == 2
+    assert journal.read_bytes() == b"\n".join(lines)  # nothing was cut
+    with pytest.raises(StoreError, match="line 2"):
+        DiskStore(tmp_path)  # the failed open released the lock: same error, not "in use"
+
+
+def test_corrupt_snapshot_fails_loudly(tmp_path: Path) -> None:
+    kb = open_kb(tmp_path)
+    kb.add([(u("s"), P, u("o")), (u("s"), P, u("o2"))])
+    kb.store.close()
+    snapshot = tmp_path / "snapshot" / "abox.nt"
+    snapshot.write_text(snapshot.read_text().replace(f"<{X}o2>", "<oops"))
+    with pytest.raises(StoreError, match=r"abox\.nt: line 2 is corrupt"):
+        DiskStore(tmp_path)
+
+
+def test_compaction_keeps_the_data_and_empties_the_journal(tmp_path: Path) -> None:
+    kb = open_kb(tmp_path)
+    shared = fill(kb)
+    before = state(kb)
+    kb.store.compact()  # type: ignore[attr-defined]
+    assert (tmp_path / "journal.log").read_bytes() == b""
+    assert sorted(p.name for p in (tmp_path / "snapshot").iterdir()) == [
+        "abox.nt",
+        "plans.nt",
+        "tbox.nt",
+    ]
+    kb.add([(u("after"), P, shared)])  # journaled on top of the snapshot
+    kb.store._release_lock()
+    again = open_kb(tmp_path)
+    assert state(again) == {**before, "abox": before["abox"] | {(u("after"), P, shared)}}
+    again.store.close()
+
+
+def test_compaction_starts_by_itself_past_the_journal_limit(tmp_path: Path) -> None:
+    kb = open_kb(tmp_path, compact_bytes=2000)
+    for i in range(100):
+        kb.add([(u(f"s{i}"), P, Literal(f"value number {i}"))])
+        assert kb.store.journal_bytes <= 2000 + 200  # type: ignore[attr-defined]
+    assert (tmp_path / "snapshot" / "abox.nt").stat().st_size > 2000
+    before = state(kb)
+    kb.store._release_lock()
+    again = open_kb(tmp_path)
+    assert state(again) == before
+    again.store.close()
+
+
+def test_a_second_open_of_a_locked_folder_is_refused(tmp_path: Path) -> None:
+    first = DiskStore(tmp_path)
+    with pytest.raises(StoreError, match=r"already open by process \d+ .*two servers cannot share"):
+        DiskStore(tmp_path)
+    first.close()
+    DiskStore(tmp_path).close()  # free again after close
+
+
+def test_a_failed_write_rolls_the_batch_back(tmp_path: Path) -> None:
+    kb = open_kb(tmp_path)
+    kb.add([(u("s"), P, u("o"))])
+    kb.add([(u("t"), RDF.type, u("Apple"))])
+    before, count = state(kb), len(kb)
+    size = (tmp_path / "journal.log").stat().st_size
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    old_handler = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (size + 40, hard))  # a full disk
+    try:
+        with pytest.raises(StoreError, match="nothing was applied"):
+            kb.add([(u(f"n{i}"), RDF.type, u("Apple")) for i in range(100)])
+        with pytest.raises(StoreError):
+            kb.remove([(u("s"), P, u("o"))])
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+        signal.signal(signal.SIGXFSZ, old_handler)
+    assert len(kb) == count and state(kb) == before
+    assert kb.individuals_of(u("Apple")) == [u("t")]
+    assert (tmp_path / "journal.log").stat().st_size == size  # the half line was cut off
+    kb.add([(u("later"), P, u("o"))])  # the store works again
+    kb.store._release_lock()
+    again = open_kb(tmp_path)
+    assert state(again) == {**before, "abox": before["abox"] | {(u("later"), P, u("o"))}}
+    again.store.close()
+
+
+def test_a_closed_store_refuses_writes(tmp_path: Path) -> None:
+    kb = open_kb(tmp_path)
+    kb.store.close()
+    kb.store.close()  # idempotent
+    with pytest.raises(StoreError, match="closed"):
+        kb.add([(u("s"), P, u("o"))])
+    assert len(kb) == 0
+
+
+def test_settings_require_a_path_for_the_disk_store(tmp_path: Path) -> None:
+    with pytest.raises(ValidationError, match="ARTPROF_STORE_PATH"):
+        Settings(store="disk")
+    settings = Settings(store="disk", store_path=tmp_path, store_fsync=False)
+    assert settings.store_path == tmp_path and not settings.store_fsync
+    assert Settings().store == "memory"
+
+
+def test_services_on_a_disk_store_survive_a_restart(tmp_path: Path) -> None:
+    ontology = tmp_path / "onto.ttl"
+    ontology.write_text(
+        f"@prefix x: <{X}> . @prefix rdfs: <{RDFS}> .\n"
+        'x:Apple rdfs:subClassOf x:Fruit .\nx:Fruit rdfs:label "Fruit"@en .\n'
+    )
+    settings = Settings(store="disk", store_path=tmp_path / "kb", ontology=[ontology])
+    services = build_services(settings)
+    assert isinstance(services.kb.store, DiskStore)
+    services.kb.add([(u("a1"), RDF.type, u("Apple"))])
+    assert services.kb.individuals_of(u("Fruit")) == [u("a1")]
+    journal = tmp_path / "kb" / "journal.log"
+    assert len(journal_lines(tmp_path / "kb")) == 2  # the ontology load, then the write
+    services.close()
+    for _ in range(2):  # restarting twice: the ontology load journals nothing
+        services = build_services(settings)
+        assert services.kb.individuals_of(u("Fruit")) == [u("a1")]
+        assert services.kb.contains(u("Fruit"), RDFS.label, Literal("Fruit", lang="en"))
+        assert journal.read_bytes() == b""
+        services.close()
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known: the shipped ontology has blank nodes; each start parses them afresh "
+    "with new labels, so the load adds ~92 TBox triples per restart (fix belongs in "
+    "KnowledgeBase.load, e.g. rdflib.compare.to_canonical_graph)",
+)
+def test_restarts_with_the_shipped_ontology_do_not_grow_the_journal(tmp_path: Path) -> None:
+    settings = Settings(store="disk", store_path=tmp_path)
+    build_services(settings).close()
+    sizes = []
+    for _ in range(2):
+        services = build_services(settings)
+        sizes.append(len(services.kb.graph_triples("tbox")))
+        assert (tmp_path / "journal.log").read_bytes() == b""
+        services.close()
