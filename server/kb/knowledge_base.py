@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rdflib import OWL, RDF, RDFS, Graph, Literal, URIRef
+from rdflib import OWL, RDF, RDFS, BNode, Graph, Literal, URIRef
 from rdflib.term import Node
 
 from artprof_server.errors import (
@@ -434,8 +434,15 @@ class KnowledgeBase:
     def load(
         self, data: str | bytes, rdf_format: str, source: str = "<data>", graph: GraphName = "tbox"
     ) -> ChangeSummary:
-        """Parse and add a whole RDF document, or nothing of it."""
+        """Parse and add a whole RDF document, or nothing of it.
+
+        Blank nodes get labels derived from the document's content (canonical
+        labelling), so loading the same document again — at every start, or a second
+        POST — adds nothing instead of a fresh copy of every OWL restriction.
+        """
         parsed = self.parse(data, rdf_format, source)
+        if any(isinstance(term, BNode) for triple in parsed for term in triple):
+            parsed = _canonical(parsed)
         for prefix, namespace in parsed.namespaces():
             if prefix and self.prefixes.get(prefix) is None:
                 self.prefixes.register(prefix, str(namespace))
@@ -512,6 +519,17 @@ class KnowledgeBase:
             self._instances.clear()
             for s, _, o in self.triples(None, RDF_TYPE, None):
                 self._instances.setdefault(o, {})[s] = None
+
+
+def _canonical(graph: Graph) -> Graph:
+    from rdflib.compare import to_canonical_graph
+
+    canonical = Graph()
+    for prefix, namespace in graph.namespaces():
+        canonical.bind(prefix, namespace)
+    for triple in to_canonical_graph(graph):
+        canonical.add(triple)
+    return canonical
 
 
 def literal_value(node: Node) -> object:

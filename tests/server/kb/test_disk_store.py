@@ -323,12 +323,6 @@ def test_services_on_a_disk_store_survive_a_restart(tmp_path: Path) -> None:
         services.close()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known: the shipped ontology has blank nodes; each start parses them afresh "
-    "with new labels, so the load adds ~92 TBox triples per restart (fix belongs in "
-    "KnowledgeBase.load, e.g. rdflib.compare.to_canonical_graph)",
-)
 def test_restarts_with_the_shipped_ontology_do_not_grow_the_journal(tmp_path: Path) -> None:
     settings = Settings(store="disk", store_path=tmp_path)
     build_services(settings).close()

@@ -191,3 +191,17 @@ def test_sparql_runs_beside_writers_without_holding_the_lock(kb: KnowledgeBase) 
     thread.join()
     assert still_running, "the write waited for the SPARQL query to finish"
     assert rows and rows[0] >= 20000
+
+
+def test_loading_a_document_with_blank_nodes_twice_adds_nothing(kb: KnowledgeBase) -> None:
+    """Regression: blank nodes got fresh labels at every parse, so each start (and each
+    repeated POST /ontologies) added another copy of every OWL restriction."""
+    ttl = b"""@prefix a: <http://artprof.org/ontology#> .
+@prefix owl: <http://www.w3.org/2002/07/owl#> .
+@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
+a:TakeACup rdfs:subClassOf [ a owl:Restriction ; owl:onProperty a:objectActedOn ;
+                              owl:someValuesFrom a:Cup ] .
+"""
+    first = kb.load(ttl, "turtle")
+    assert first.added == 4
+    assert kb.load(ttl, "turtle").added == 0
