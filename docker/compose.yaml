@@ -19,6 +19,10 @@ services:
       ARTPROF_PORT: "8000"
       # JSON list of ontology files/folders loaded at start: the mounted folder below.
       ARTPROF_ONTOLOGY: '["/ontology"]'
+      # The durable store in the named volume: what the server acknowledged survives a
+      # restart of the container (set ARTPROF_STORE: memory for a throw-away run).
+      ARTPROF_STORE: disk
+      ARTPROF_STORE_PATH: /data
       # Uncomment to require "Authorization: Bearer <token>" on everything but /health
       # (then give the bridge the same value as ARTPROF_TOKEN).
       # ARTPROF_API_TOKEN: change-me
@@ -32,8 +36,7 @@ services:
         read_only: true
         bind:
           create_host_path: false
-      # Mounted now, unused for the moment: ready for the durable knowledge store that
-      # comes later (today ARTPROF_STORE=memory keeps nothing across restarts).
+      # The disk store's journal and snapshots (ARTPROF_STORE_PATH above).
       - type: volume
         source: artprof-data
         target: /data

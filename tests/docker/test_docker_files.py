@@ -180,6 +180,12 @@ def test_compose_server(compose: dict) -> None:
     assert data["type"] == "volume"
     assert data["source"] == "artprof-data"
     assert "artprof-data" in compose["volumes"]
+    # the durable store lives in that volume, and those settings are valid ones
+    env = server["environment"]
+    assert (env["ARTPROF_STORE"], env["ARTPROF_STORE_PATH"]) == ("disk", "/data")
+    from artprof_server.config import Settings
+
+    Settings(store=env["ARTPROF_STORE"], store_path=ROOT, ontology=[])
 
 
 def test_compose_ontology_folder_is_overridable(compose_cli: str, tmp_path: Path) -> None:
