@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 QUERY_TIME_LIMIT = 1.0
 TEST_SOURCE = "client_tests"
 NUMBERS = 120  # facts clienttest_num(1..NUMBERS): enough for several chunks
@@ -17,3 +20,14 @@ TEST_RULES = "\n".join(
         "clienttest_yes.",
     ]
 )
+
+
+def artprof_cli(server_url: str, *args: str) -> subprocess.CompletedProcess[str]:
+    """``artprof --server URL ARGS...`` as a subprocess, output captured as text."""
+    return subprocess.run(
+        [sys.executable, "-m", "artprof.cli", "--server", server_url, *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )

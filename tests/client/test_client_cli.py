@@ -8,17 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from client_support import NUMBERS
-
-
-def artprof_cli(server_url: str, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "artprof.cli", "--server", server_url, *args],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
+from client_support import NUMBERS, artprof_cli
 
 
 def test_query_table(server_url: str) -> None:
@@ -162,7 +152,10 @@ def test_openapi_writes_the_committed_spec(tmp_path, server_url: str) -> None:
     fetched = tmp_path / "fetched.json"
     result = artprof_cli(server_url, "openapi", "--from-server", "--out", str(fetched))
     assert result.returncode == 0, result.stderr
-    assert json.loads(fetched.read_text())["paths"].keys() == json.loads(committed.read_text())["paths"].keys()
+    assert (
+        json.loads(fetched.read_text())["paths"].keys()
+        == json.loads(committed.read_text())["paths"].keys()
+    )
 
 
 def test_serve_runs_the_server(tmp_path) -> None:
@@ -183,7 +176,9 @@ def test_serve_runs_the_server(tmp_path) -> None:
         deadline = time.monotonic() + 30
         while True:
             try:
-                assert httpx.get(f"http://127.0.0.1:{port}/health", timeout=1).json()["status"] == "ok"
+                assert (
+                    httpx.get(f"http://127.0.0.1:{port}/health", timeout=1).json()["status"] == "ok"
+                )
                 break
             except httpx.TransportError:
                 assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else ""

@@ -4,12 +4,11 @@ detections, plan — subprocesses against a real server of their own."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from client_support import artprof_cli
 from live_server import running_server
 
 from artprof_server.config import Settings
@@ -35,18 +34,8 @@ def url() -> Iterator[str]:
         yield live.url
 
 
-def cli(url: str, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "artprof.cli", "--server", url, *args],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
-
-
 def test_operators(url: str) -> None:
-    result = cli(url, "operators", "artprof:PickingUpAnObject", "artprof:Apple")
+    result = artprof_cli(url, "operators", "artprof:PickingUpAnObject", "artprof:Apple")
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert lines[0] == "artprof:PickingUpAnObject on artprof:Apple:"
@@ -54,7 +43,7 @@ def test_operators(url: str) -> None:
 
 
 def test_similarity_explains_each_feature(url: str) -> None:
-    result = cli(url, "similarity", "artprof:Apple", "artprof:Orange")
+    result = artprof_cli(url, "similarity", "artprof:Apple", "artprof:Orange")
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith("SIM(artprof:Apple, artprof:Orange) = 0.")
     assert "feature" in result.stdout and "sum =" in result.stdout
@@ -63,7 +52,7 @@ def test_similarity_explains_each_feature(url: str) -> None:
 def test_similarity_matrix_prints_and_plots(url: str, tmp_path: Path) -> None:
     pytest.importorskip("matplotlib")
     png = tmp_path / "m.png"
-    result = cli(
+    result = artprof_cli(
         url,
         "similarity-matrix",
         "artprof:Apple",
@@ -82,17 +71,17 @@ def test_similarity_matrix_prints_and_plots(url: str, tmp_path: Path) -> None:
 def test_detections_and_plan(url: str, tmp_path: Path) -> None:
     frame = tmp_path / "frame.json"
     frame.write_text(json.dumps(FRAME))
-    result = cli(url, "detections", str(frame))
+    result = artprof_cli(url, "detections", str(frame))
     assert result.returncode == 0, result.stderr
     assert "apple_1" in result.stdout and "artprof:Apple" in result.stdout
-    created = cli(url, "plan", "artprof:TakeAnAppleToPlate", "--json")
+    created = artprof_cli(url, "plan", "artprof:TakeAnAppleToPlate", "--json")
     assert created.returncode == 0, created.stderr
     plan_id = json.loads(created.stdout)["id"]
-    shown = cli(url, "plan", "show", plan_id)
+    shown = artprof_cli(url, "plan", "show", plan_id)
     assert shown.returncode == 0, shown.stderr
     assert shown.stdout.startswith(f"plan {plan_id} (artprof:TakeAnAppleToPlate)")
     assert "task steps: artprof:PickingUpAnObject" in shown.stdout
-    missing = cli(url, "plan", "show", "no_such_plan")
+    missing = artprof_cli(url, "plan", "show", "no_such_plan")
     assert missing.returncode == 1 and "not_found" in missing.stderr
-    usage = cli(url, "plan", "show")
+    usage = artprof_cli(url, "plan", "show")
     assert usage.returncode == 2
