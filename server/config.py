@@ -73,6 +73,12 @@ class Settings(BaseSettings):
     plan_retries: int = Field(
         default=3, ge=0, description="Retries of an action that failed while still executable."
     )
+    plans_kept: int = Field(
+        default=100,
+        ge=1,
+        description="Ended plans kept for their history; older ones are forgotten when a new "
+        "plan is made.",
+    )
 
     api_token: SecretStr | None = Field(
         default=None, description="When set, every request but /health needs 'Bearer <token>'."

@@ -89,6 +89,7 @@ def build_services(settings: Settings) -> Services:
         retries=settings.plan_retries,
         perception=perception,
         settings=settings,
+        keep_ended=settings.plans_kept,
     )
     return Services(
         settings=settings,

@@ -129,9 +129,14 @@ class Planner:
         perception: Any | None = None,
         settings: Any | None = None,
         rank_operators: RankOperators | None = None,
+        keep_ended: int = 100,
     ) -> None:
         self.kb = kb
         self.rules = Rules(engine, kb)
+        # Ended plans kept for their history; the oldest beyond this are forgotten (with
+        # their temporary knowledge) when a new plan is made, so a robot that runs for
+        # days does not fill the memory with finished plans.
+        self.keep_ended = keep_ended
         self.max_depth = max_depth
         self.retries = retries
         self._perception = perception
@@ -170,6 +175,7 @@ class Planner:
         retries = self.retries if retries is None else retries
         if maxlen < 0 or retries < 0:
             raise InvalidInput("maxlen and retries must be >= 0")
+        self._forget_old_plans()
         plan_id = uuid.uuid4().hex[:12]
         domain = KnowledgeDomain(self.kb, self.rules, plan_id)
         with self.kb.transaction("plans") as batch:
@@ -203,6 +209,14 @@ class Planner:
             "retries": retries,
             "actions": [self._action_json(a) for a in steps],
         }
+
+    def _forget_old_plans(self) -> None:
+        with self._lock:
+            ended = [p for p in self._plans.values() if p.status != "running"]
+        ended.sort(key=lambda p: p.created)
+        for old in ended[: max(0, len(ended) - self.keep_ended)]:
+            with contextlib.suppress(NotFound):  # deleted meanwhile by its owner
+                self.delete(old.id)
 
     def next(self, plan_id: str) -> dict[str, Any]:
         """The current step, or ``done`` (repeatable: no state changes)."""

@@ -483,3 +483,22 @@ async def test_a_plan_skips_a_step_whose_goal_already_holds(http: httpx.AsyncCli
     final = await run_plan(http, world, created["id"])
     assert final["status"] == "succeeded", final
     assert world.log == [f"{NAV}(plate_1)", PUT]
+
+
+async def test_only_the_newest_ended_plans_are_kept() -> None:
+    """A robot running for days makes many plans: the oldest ended ones (and their
+    temporary knowledge) are forgotten, running ones never."""
+    app, _ = build_planning_app(Settings(query_time_limit=2.0, plans_kept=2))
+    transport = httpx.ASGITransport(app=app)
+    async with httpx.AsyncClient(transport=transport, base_url="http://artprof.test") as http:
+        ids = []
+        for _ in range(4):  # nothing is known: each plan fails at once (ended)
+            reply = await http.post("/plans", json={"task": TASK})
+            assert reply.status_code == 201, reply.text
+            ids.append(reply.json()["id"])
+            assert (await http.get(f"/plans/{ids[-1]}/next")).json()["done"] is True
+        listed = [p["id"] for p in (await http.get("/plans")).json()["plans"]]
+        assert sorted(listed) == sorted(ids[-3:])  # two ended kept + the newest
+        assert (await http.get(f"/plans/{ids[0]}")).status_code == 404
+        query = {"query": "aggregate_all(count, rdf(_, rdf:type, artprof:'TakeAnAppleToPlate'), N)"}
+        assert (await http.post("/query", json=query)).json()["solutions"] == [{"N": 3}]
