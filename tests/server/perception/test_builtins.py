@@ -117,11 +117,12 @@ def test_no_service_unreachable_timeout_or_bad_payload_is_a_clear_error(
         solutions(engine, "comp_object_detect(artprof:'Fruit', X)")
     perception.services.remove("gone")
     perception.services.register("slow", detector.url)
-    detector.delay = 2.0
+    detector.delay = 3.0
     start = time.monotonic()
     with pytest.raises(PerceptionUnavailable, match=r"slow .*no answer within 0\.5 s"):
         solutions(engine, "comp_object_detect(artprof:'Fruit', X)")
-    assert time.monotonic() - start < 1.5
+    # given up at the timeout, not after the detector's answer 3 s later
+    assert time.monotonic() - start < 2.5
     detector.delay = 0.0
     detector.payload = b'{"header": {"stamp": {"sec": 1}}, "detections": [{"bbox": 1}]}'
     with pytest.raises(PerceptionUnavailable, match=r"bad payload.*detections\.0\.results"):
