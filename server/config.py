@@ -22,6 +22,10 @@ class Settings(BaseSettings):
 
     host: str = "127.0.0.1"
     port: int = Field(default=8000, ge=0, le=65535)
+    access_log: bool = Field(
+        default=False,
+        description="Log every HTTP request (off by default: a robot asks hundreds a second).",
+    )
 
     ontology: list[Path] = Field(
         default_factory=lambda: [ONTOLOGY_DIRECTORY],

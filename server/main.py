@@ -52,7 +52,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"artprof-server: cannot start: {exc}", file=sys.stderr)
         return 2
     tune_runtime()
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level)
+    uvicorn.run(
+        app,
+        host=settings.host,
+        port=settings.port,
+        log_level=args.log_level,
+        access_log=settings.access_log,
+    )
     return 0
 
 
