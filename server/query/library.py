@@ -662,27 +662,23 @@ def _register_text(b: Builtins) -> None:
             raise type_error("number", n)
         return ctx.unify(s, text_of(n))
 
-    @det("number_codes", 2)
-    def _number_codes(ctx: CallContext, n: Term, codes: Term) -> bool:
-        if type(n) is not Var:
-            if type(n) not in (int, float):
-                raise type_error("number", n)
-            return ctx.unify(codes, make_list([ord(c) for c in text_of(n)]))
-        value = _parse_number(text_of(codes))
-        if value is None:
-            raise QuerySyntaxError(f"syntax error: illegal number {text_of(codes)!r}")
-        return ctx.unify(n, value)
+    def _number_text(to_item: Callable[[str], Term]) -> Callable[..., bool]:
+        """number_codes/2 and number_chars/2: the same relation, items of two kinds."""
 
-    @det("number_chars", 2)
-    def _number_chars(ctx: CallContext, n: Term, chars: Term) -> bool:
-        if type(n) is not Var:
-            if type(n) not in (int, float):
-                raise type_error("number", n)
-            return ctx.unify(chars, make_list([Atom(c) for c in text_of(n)]))
-        value = _parse_number(text_of(chars))
-        if value is None:
-            raise QuerySyntaxError(f"syntax error: illegal number {text_of(chars)!r}")
-        return ctx.unify(n, value)
+        def fn(ctx: CallContext, n: Term, items: Term) -> bool:
+            if type(n) is not Var:
+                if type(n) not in (int, float):
+                    raise type_error("number", n)
+                return ctx.unify(items, make_list([to_item(c) for c in text_of(n)]))
+            value = _parse_number(text_of(items))
+            if value is None:
+                raise QuerySyntaxError(f"syntax error: illegal number {text_of(items)!r}")
+            return ctx.unify(n, value)
+
+        return fn
+
+    b.register("number_codes", 2, _number_text(ord))
+    b.register("number_chars", 2, _number_text(Atom))
 
     @det("atom_length", 2)
     def _atom_length(ctx: CallContext, a: Term, n: Term) -> bool:
