@@ -23,6 +23,7 @@ version CI runs: small sizes, few repetitions, figures printed and not asserted.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime as dt
 import os
 import platform
@@ -32,7 +33,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -310,13 +311,33 @@ class SwiServer:
             self.process.wait(timeout=10)
 
 
+@contextlib.contextmanager
+def routes_only_server() -> Iterator[str]:
+    """``artprof-server`` with ``ARTPROF_HOT_PATHS=false``: every request through FastAPI's
+    routes, the figure the fast path is measured against."""
+    previous = os.environ.get("ARTPROF_HOT_PATHS")
+    os.environ["ARTPROF_HOT_PATHS"] = "false"
+    try:
+        with server_process() as url:
+            if previous is None:
+                del os.environ["ARTPROF_HOT_PATHS"]
+            else:
+                os.environ["ARTPROF_HOT_PATHS"] = previous
+            yield url
+    finally:
+        if previous is not None:
+            os.environ["ARTPROF_HOT_PATHS"] = previous
+
+
 def http(report: Report, rounds: int, requests: int) -> dict[str, Target]:
     query = {"query": "X is 1+1"}
     pengine = {"ask": "X is 1+1", "template": "X", "format": "json", "destroy": True}
     with (
         server_process() as ours_url,
+        routes_only_server() as routes_url,
         SwiServer() as swi,
         httpx.Client(base_url=ours_url) as ours,
+        httpx.Client(base_url=routes_url) as routes,
         httpx.Client(base_url=swi.url) as theirs,
     ):
         opened = ours.post(
@@ -335,6 +356,12 @@ def http(report: Report, rounds: int, requests: int) -> dict[str, Target]:
                 "ARTProF POST /query",
                 lambda: check(
                     ours.post("/query", json=query), lambda j: j["solutions"][0]["X"] == 2
+                ),
+            ),
+            Target(
+                "ARTProF POST /query, routes only (ARTPROF_HOT_PATHS=false)",
+                lambda: check(
+                    routes.post("/query", json=query), lambda j: j["solutions"][0]["X"] == 2
                 ),
             ),
             Target(
@@ -498,6 +525,7 @@ def main() -> int:
         "--smoke", action="store_true", help="short run for CI (printed, not asserted)"
     )
     parser.add_argument("--out", type=Path, default=HERE / "results")
+    parser.add_argument("--http-only", action="store_true", help="skip the in-process cases")
     args = parser.parse_args()
     if args.smoke:
         args.sizes, args.repeat, args.http_rounds, args.http_requests = [1_000, 10_000], 3, 2, 100
@@ -510,7 +538,7 @@ def main() -> int:
         return 2
     report = Report(started=dt.datetime.now(dt.UTC))
     load_before = os.getloadavg()
-    series = in_process(report, args.sizes, args.repeat)
+    series = {} if args.http_only else in_process(report, args.sizes, args.repeat)
     targets = http(report, args.http_rounds, args.http_requests)
     args.out.mkdir(parents=True, exist_ok=True)
     stem = f"{report.started:%Y-%m-%d}" + ("-smoke" if args.smoke else "")

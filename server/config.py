@@ -26,6 +26,12 @@ class Settings(BaseSettings):
         default=False,
         description="Log every HTTP request (off by default: a robot asks hundreds a second).",
     )
+    hot_paths: bool = Field(
+        default=True,
+        description="Answer POST /query, POST /queries/{id}/next and GET /health on the fast "
+        "path (artprof_server.api.fastpath); off sends them through FastAPI's routes, which "
+        "answer the same.",
+    )
 
     ontology: list[Path] = Field(
         default_factory=lambda: [ONTOLOGY_DIRECTORY],

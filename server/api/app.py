@@ -11,6 +11,7 @@ from fastapi import Depends, FastAPI
 from artprof_server import __version__
 from artprof_server.api.deps import require_token
 from artprof_server.api.errors import install_error_handlers
+from artprof_server.api.fastpath import HotPaths, bearer_matches
 from artprof_server.api.routes import (
     health,
     knowledge,
@@ -79,4 +80,11 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
     guard = [Depends(require_token)] if settings.api_token is not None else []
     for router in PROTECTED_ROUTERS:
         app.include_router(router, dependencies=guard)
+    token = settings.api_token
+    if settings.hot_paths:
+        app.add_middleware(
+            HotPaths,
+            services=services,
+            authorized=(lambda _scope: True) if token is None else bearer_matches(token),
+        )
     return app

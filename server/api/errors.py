@@ -47,6 +47,18 @@ def status_for(exc: ArtprofError) -> int:
     return 500
 
 
+def error_body(
+    code: str,
+    message: str,
+    details: dict | None = None,
+    json_prolog_status: str | None = None,
+) -> dict[str, object]:
+    body: dict[str, object] = {"error": code, "message": message, "details": details or {}}
+    if json_prolog_status is not None:
+        body["status"] = json_prolog_status
+    return body
+
+
 def error_response(
     http_status: int,
     code: str,
@@ -54,9 +66,7 @@ def error_response(
     details: dict | None = None,
     json_prolog_status: str | None = None,
 ) -> JSONResponse:
-    body: dict[str, object] = {"error": code, "message": message, "details": details or {}}
-    if json_prolog_status is not None:
-        body["status"] = json_prolog_status
+    body = error_body(code, message, details, json_prolog_status)
     return JSONResponse(status_code=http_status, content=body)
 
 
@@ -68,9 +78,22 @@ def status_word(exc: ArtprofError) -> str | None:
     return None
 
 
+def error_payload(exc: ArtprofError) -> tuple[int, dict[str, object]]:
+    """The HTTP status and body of a core error (the app's handler and the fast path)."""
+    body = error_body(exc.code, exc.message, exc.details, status_word(exc))
+    return status_for(exc), body
+
+
+def unexpected_payload(exc: Exception) -> tuple[int, dict[str, object]]:
+    """The 500 for a bug: logged with its traceback, named in the body."""
+    log.exception("unhandled error", exc_info=exc)
+    return 500, error_body("internal_error", f"internal error: {type(exc).__name__}: {exc}")
+
+
 async def _artprof_error(_: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ArtprofError)
-    return error_response(status_for(exc), exc.code, exc.message, exc.details, status_word(exc))
+    http_status, body = error_payload(exc)
+    return JSONResponse(status_code=http_status, content=body)
 
 
 async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
@@ -92,8 +115,8 @@ async def _http_error(_: Request, exc: Exception) -> JSONResponse:
 
 
 async def _unexpected(_: Request, exc: Exception) -> JSONResponse:
-    log.exception("unhandled error", exc_info=exc)
-    return error_response(500, "internal_error", f"internal error: {type(exc).__name__}: {exc}")
+    http_status, body = unexpected_payload(exc)
+    return JSONResponse(status_code=http_status, content=body)
 
 
 def install_error_handlers(app: FastAPI) -> None:
