@@ -19,14 +19,15 @@ is replayed), so the OpenAPI contract and the error model stay the routes' own:
 
 from __future__ import annotations
 
+import asyncio
 import json
 import secrets
 from collections.abc import Awaitable, Callable, MutableMapping
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import orjson
 from pydantic import SecretStr, ValidationError
-from starlette.concurrency import run_in_threadpool
 
 from artprof_server import __version__
 from artprof_server.api.errors import error_payload, unexpected_payload
@@ -64,11 +65,23 @@ class HotPaths:
     """
 
     def __init__(
-        self, app: ASGIApp, services: Services, authorized: Callable[[Scope], bool]
+        self,
+        app: ASGIApp,
+        services: Services,
+        authorized: Callable[[Scope], bool],
+        workers: int = 16,
     ) -> None:
         self.app = app
         self.services = services
         self.authorized = authorized
+        # Queries solve in threads (a long one must not hold the event loop; the
+        # engine's time limit ends it). A plain executor: anyio's to_thread, which
+        # the routes use, spends more per call on its limiter and cancel scopes than
+        # a small query takes to solve.
+        self.executor = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="query")
+
+    async def _solve(self, fn: Callable[..., Any], *args: Any) -> Any:
+        return await asyncio.get_running_loop().run_in_executor(self.executor, fn, *args)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] == "http" and not scope.get("query_string"):
@@ -110,7 +123,7 @@ class HotPaths:
             await self.app(scope, _replay(body, receive), send)  # the route's own 422
             return
         try:
-            solutions, more = await run_in_threadpool(
+            solutions, more = await self._solve(
                 self.services.queries.run, request.query, request.limit
             )
         except ArtprofError as exc:
@@ -129,7 +142,7 @@ class HotPaths:
             await self.app(scope, _replay(body, receive), send)
             return
         try:
-            found = await run_in_threadpool(self.services.queries.next, query_id, 1)
+            found = await self._solve(self.services.queries.next, query_id, 1)
         except ArtprofError as exc:
             await _reply(send, *error_payload(exc))
             return
