@@ -38,9 +38,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import httpx
-from _common import median, percentile, print_table, server_process
+from _common import median, percentile, print_table
+from live_server import free_port
 from rdflib import RDF, Graph, URIRef
 
+from artprof_bridge.demo import LocalServer
 from artprof_ontology import DIRECTORY as ONTOLOGY
 from artprof_server.config import Settings
 from artprof_server.main import tune_runtime
@@ -275,17 +277,17 @@ def in_process(report: Report, sizes: list[int], repeat: int) -> dict[str, dict[
 class Target:
     name: str
     call: Callable[[], None]
+    pid: int
     latencies: list[float] = field(default_factory=list)
     elapsed: float = 0.0
+    cpu: float = 0.0
 
 
 class SwiServer:
     """SWI-Prolog's HTTP server with the json_prolog-like handler and pengines."""
 
     def __init__(self) -> None:
-        from artprof_bridge.demo import _free_port
-
-        self.port = _free_port()
+        self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.process: subprocess.Popen[bytes] | None = None
 
@@ -312,34 +314,49 @@ class SwiServer:
 
 
 @contextlib.contextmanager
-def routes_only_server() -> Iterator[str]:
-    """``artprof-server`` with ``ARTPROF_HOT_PATHS=false``: every request through FastAPI's
-    routes, the figure the fast path is measured against."""
-    previous = os.environ.get("ARTPROF_HOT_PATHS")
-    os.environ["ARTPROF_HOT_PATHS"] = "false"
+def artprof_server(**environment: str) -> Iterator[LocalServer]:
+    """``artprof-server`` in its own process (as ``artprof demo`` starts it), with extra
+    ``ARTPROF_*`` variables; ``ARTPROF_HOT_PATHS=false`` gives the routes-only figure the
+    fast path is measured against."""
+    saved = {name: os.environ.get(name) for name in environment}
+    os.environ.update(environment)
     try:
-        with server_process() as url:
-            if previous is None:
-                del os.environ["ARTPROF_HOT_PATHS"]
-            else:
-                os.environ["ARTPROF_HOT_PATHS"] = previous
-            yield url
+        server = LocalServer().start()
     finally:
-        if previous is not None:
-            os.environ["ARTPROF_HOT_PATHS"] = previous
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+    try:
+        yield server
+    finally:
+        server.close()
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time a process has used (Linux /proc): the server's own cost
+    per request, which the machine's load disturbs far less than wall time."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def http(report: Report, rounds: int, requests: int) -> dict[str, Target]:
     query = {"query": "X is 1+1"}
     pengine = {"ask": "X is 1+1", "template": "X", "format": "json", "destroy": True}
     with (
-        server_process() as ours_url,
-        routes_only_server() as routes_url,
+        artprof_server() as fast_server,
+        artprof_server(ARTPROF_HOT_PATHS="false") as routes_server,
         SwiServer() as swi,
-        httpx.Client(base_url=ours_url) as ours,
-        httpx.Client(base_url=routes_url) as routes,
+        httpx.Client(base_url=fast_server.url) as ours,
+        httpx.Client(base_url=routes_server.url) as routes,
         httpx.Client(base_url=swi.url) as theirs,
     ):
+        ours_pid, routes_pid, swi_pid = (
+            _pid(fast_server.process),
+            _pid(routes_server.process),
+            _pid(swi.process),
+        )
         opened = ours.post(
             "/queries", json={"query": "between(1, inf, X)", "mode": "incremental"}
         ).json()
@@ -351,28 +368,36 @@ def http(report: Report, rounds: int, requests: int) -> dict[str, Target]:
                 raise RuntimeError(f"unexpected answer: {response.text[:200]}")
 
         targets = [
-            Target("ARTProF GET /health (floor)", lambda: ours.get("/health").raise_for_status()),
+            Target(
+                "ARTProF GET /health (floor)",
+                lambda: ours.get("/health").raise_for_status(),
+                ours_pid,
+            ),
             Target(
                 "ARTProF POST /query",
                 lambda: check(
                     ours.post("/query", json=query), lambda j: j["solutions"][0]["X"] == 2
                 ),
+                ours_pid,
             ),
             Target(
                 "ARTProF POST /query, routes only (ARTPROF_HOT_PATHS=false)",
                 lambda: check(
                     routes.post("/query", json=query), lambda j: j["solutions"][0]["X"] == 2
                 ),
+                routes_pid,
             ),
             Target(
                 "ARTProF POST /queries/{id}/next",
                 lambda: check(ours.post(next_path), lambda j: j["status"] == "OK"),
+                ours_pid,
             ),
             Target(
                 "SWI-Prolog HTTP POST /query",
                 lambda: check(
                     theirs.post("/query", json=query), lambda j: j["solutions"][0]["X"] == 2
                 ),
+                swi_pid,
             ),
             Target(
                 "pengines create+ask+destroy",
@@ -380,6 +405,7 @@ def http(report: Report, rounds: int, requests: int) -> dict[str, Target]:
                     theirs.post("/pengine/create", json=pengine),
                     lambda j: j["answer"]["data"]["data"] == [2],
                 ),
+                swi_pid,
             ),
         ]
         for target in targets:  # warm-up: connections open, caches filled
@@ -387,15 +413,18 @@ def http(report: Report, rounds: int, requests: int) -> dict[str, Target]:
                 target.call()
         for _ in range(rounds):
             for target in targets:
+                cpu_start = cpu_seconds(target.pid)
                 round_start = time.perf_counter()
                 for _ in range(requests):
                     start = time.perf_counter()
                     target.call()
                     target.latencies.append(time.perf_counter() - start)
                 target.elapsed += time.perf_counter() - round_start
+                target.cpu += cpu_seconds(target.pid) - cpu_start
     by_name = {t.name: t for t in targets}
     floor = median(by_name["ARTProF GET /health (floor)"].latencies)
     swi_rate = _rate(by_name["SWI-Prolog HTTP POST /query"])
+    swi_cpu = _cpu_per_request(by_name["SWI-Prolog HTTP POST /query"])
     pengines_rate = _rate(by_name["pengines create+ask+destroy"])
     rows: list[list[object]] = []
     for target in targets:
@@ -410,6 +439,8 @@ def http(report: Report, rounds: int, requests: int) -> dict[str, Target]:
                 f"{rate / swi_rate:.2f}x",
                 f"{rate / pengines_rate:.2f}x",
                 f"{p50 / floor:.2f}x",
+                _cpu_per_request(target) * 1e6,
+                f"{_cpu_per_request(target) / swi_cpu:.2f}x",
             ]
         )
     report.table(
@@ -422,6 +453,8 @@ def http(report: Report, rounds: int, requests: int) -> dict[str, Target]:
             "rate / SWI HTTP",
             "rate / pengines",
             "p50 / own floor",
+            "server CPU µs/request",
+            "CPU / SWI HTTP",
         ],
         rows,
     )
@@ -435,6 +468,15 @@ def http(report: Report, rounds: int, requests: int) -> dict[str, Target]:
 
 def _rate(target: Target) -> float:
     return len(target.latencies) / target.elapsed
+
+
+def _cpu_per_request(target: Target) -> float:
+    return target.cpu / len(target.latencies)
+
+
+def _pid(process: subprocess.Popen[bytes] | None) -> int:
+    assert process is not None, "the server process is not running"
+    return process.pid
 
 
 # -- plots and the results file --------------------------------------------------------
