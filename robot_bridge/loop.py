@@ -262,7 +262,9 @@ class Bridge:
             if self.on_step is not None:
                 self.on_step(step)
             try:
-                state = self._report(plan_id, state["step"], step)
+                reported = state["step"]
+                state = self._report(plan_id, reported, step)
+                self._send_picture(plan_id, reported, step)
             except NotFoundError:
                 # The plan is gone: the server restarted (empty store) or someone deleted
                 # it. Tell the new server what the world is now, and plan from there.
@@ -325,6 +327,21 @@ class Bridge:
             return reply
 
         return self._call(send, f"report step {number}")
+
+    def _send_picture(self, plan_id: str, number: int, step: ExecutedStep) -> None:
+        """Give the server the step's picture, shown beside the step in the plan's trace.
+        A picture is a courtesy: a server that refuses it does not stop the robot."""
+        if step.snapshot is None or not step.snapshot.exists():
+            return
+        try:
+            self.client.request(
+                "PUT",
+                f"/plans/{plan_id}/steps/{number}/picture",
+                content=step.snapshot.read_bytes(),
+                headers={"Content-Type": "image/png"},
+            )
+        except (PrologException, TransportError) as exc:
+            self.log(f"  the server did not take the picture of step {number}: {exc}")
 
     # ------------------------------------------------------------- executing
 

@@ -90,6 +90,13 @@ class Settings(BaseSettings):
         "plan is made.",
     )
 
+    step_pictures_bytes: int = Field(
+        default=64 * 1024 * 1024,
+        ge=1024,
+        description="Bytes of plan-step pictures (PUT /plans/{id}/steps/{n}/picture) kept in "
+        "memory; the oldest are dropped first.",
+    )
+
     api_token: SecretStr | None = Field(
         default=None, description="When set, every request but /health needs 'Bearer <token>'."
     )

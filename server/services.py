@@ -19,6 +19,7 @@ from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX, RDF_TYPE
 from artprof_server.namespaces import ARTPROF
 from artprof_server.perception import Perception
 from artprof_server.planning import Planner
+from artprof_server.planning.pictures import StepPictures
 from artprof_server.query import Engine
 from artprof_server.sessions import QueryManager
 
@@ -39,6 +40,7 @@ class Services:
     queries: QueryManager
     perception: Perception
     planner: Planner
+    pictures: StepPictures
     extras: dict[str, Any] = field(default_factory=dict)
 
     def close(self) -> None:
@@ -98,4 +100,5 @@ def build_services(settings: Settings) -> Services:
         queries=queries,
         perception=perception,
         planner=planner,
+        pictures=StepPictures(planner, settings.step_pictures_bytes),
     )

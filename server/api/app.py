@@ -21,6 +21,7 @@ from artprof_server.api.routes import (
     queries,
     sparql,
 )
+from artprof_server.api.ui import install_ui
 from artprof_server.config import Settings, load_settings
 from artprof_server.services import Services, build_services
 
@@ -70,6 +71,9 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
         version=__version__,
         description=DESCRIPTION,
         lifespan=lifespan,
+        # /docs and /redoc are served with local assets by install_ui (no CDN).
+        docs_url=None,
+        redoc_url=None,
     )
     app.state.services = services
     install_error_handlers(app)
@@ -80,6 +84,8 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
     guard = [Depends(require_token)] if settings.api_token is not None else []
     for router in PROTECTED_ROUTERS:
         app.include_router(router, dependencies=guard)
+    # The console and the docs need no token: the page asks for one for its API calls.
+    install_ui(app)
     token = settings.api_token
     if settings.hot_paths:
         app.add_middleware(

@@ -6,7 +6,7 @@ Decisions run in the thread pool: they query the rules and write the knowledge b
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Path, status
+from fastapi import APIRouter, Path, Request, Response, status
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.api.deps import ServicesDep
@@ -19,8 +19,10 @@ from artprof_server.api.schemas.plans import (
     PlanDetail,
     PlanList,
     ReportResult,
+    StepPictureStored,
 )
 from artprof_server.planning import Planner
+from artprof_server.planning.pictures import MAX_PICTURE_BYTES
 from artprof_server.services import Services
 
 # Documented here, not in app.py: the app adds the token check to this whole router.
@@ -121,3 +123,39 @@ async def report_result(
 def delete_plan(services: ServicesDep, plan_id: str = PlanId) -> PlanDeleted:
     """Forget the plan and remove its temporary knowledge."""
     return PlanDeleted.model_validate(planner_of(services).delete(plan_id))
+
+
+_PNG = {"content": {"image/png": {"schema": {"type": "string", "format": "binary"}}}}
+
+
+@router.put(
+    "/plans/{plan_id}/steps/{step}/picture",
+    operation_id="putStepPicture",
+    response_model=StepPictureStored,
+    responses=error_responses(400, 404, 422),
+    openapi_extra={"requestBody": {"required": True, **_PNG}},
+)
+async def put_step_picture(
+    request: Request, services: ServicesDep, step: int, plan_id: str = PlanId
+) -> StepPictureStored:
+    """Keep a PNG of an executed step (what the robot's camera saw), shown beside the
+    step in the plan's trace. 404 for a step that has not been reported yet."""
+    # Read at most one byte past the limit: a huge body is refused, not buffered.
+    data = bytearray()
+    async for chunk in request.stream():
+        data += chunk
+        if len(data) > MAX_PICTURE_BYTES:
+            break
+    size = services.pictures.put(plan_id, step, bytes(data))
+    return StepPictureStored(plan=plan_id, step=step, bytes=size)
+
+
+@router.get(
+    "/plans/{plan_id}/steps/{step}/picture",
+    operation_id="getStepPicture",
+    response_class=Response,
+    responses={200: _PNG, **error_responses(404, 422)},
+)
+def get_step_picture(services: ServicesDep, step: int, plan_id: str = PlanId) -> Response:
+    """The PNG the robot sent for this step (404 when it sent none)."""
+    return Response(services.pictures.get(plan_id, step), media_type="image/png")

@@ -158,3 +158,9 @@ class PlanList(BaseModel):
 class PlanDeleted(BaseModel):
     id: str
     removed: int = Field(description="Triples removed from the plans graph.")
+
+
+class StepPictureStored(BaseModel):
+    plan: str
+    step: int
+    bytes: int = Field(description="Size of the stored PNG.")
