@@ -14,9 +14,9 @@ import pytest
 from generated_support import EXAMPLES, ROOT, check_common_steps, load_generate_clients, run_program
 from live_server import LiveServer
 
-# Operations the generator cannot express (text/plain bodies only); it says so and
-# leaves them out. Everything else must be generated.
-NOT_GENERATED = {"loadRules"}
+# Operations the generator cannot express (a text/plain or image/png body only); it says
+# so and leaves them out. Everything else must be generated.
+NOT_GENERATED = {"loadRules", "putStepPicture"}
 
 
 @pytest.fixture(scope="module")
