@@ -1,0 +1,151 @@
+"""The clause database: assert, retract, clause, dynamic, current_predicate."""
+
+from __future__ import annotations
+
+from artprof_server.query.builtins import Builtins, CallContext
+from artprof_server.query.compile import clause_parts
+from artprof_server.query.library.common import (
+    Gen,
+    _need_bound,
+    _need_int,
+    inst_error,
+    type_error,
+)
+from artprof_server.query.terms import (
+    Atom,
+    Struct,
+    Term,
+    Var,
+    deref,
+    list_to_python,
+    resolve,
+)
+
+
+def _pred_key(head: Term) -> tuple[str, int]:
+    head = deref(head)
+    if type(head) is Atom:
+        return (head.name, 0)
+    if type(head) is Struct:
+        return (head.name, len(head.args))
+    if type(head) is Var:
+        raise inst_error()
+    raise type_error("callable", head)
+
+
+def _indicator_keys(spec: Term) -> list[tuple[str, int]]:
+    spec = deref(spec)
+    items = list_to_python(spec)
+    if items is not None:
+        return [k for item in items for k in _indicator_keys(item)]
+    if type(spec) is Struct and spec.name == "," and len(spec.args) == 2:
+        return _indicator_keys(spec.args[0]) + _indicator_keys(spec.args[1])
+    if type(spec) is Struct and spec.name == "/" and len(spec.args) == 2:
+        name, arity = deref(spec.args[0]), deref(spec.args[1])
+        _need_bound(name, arity)
+        if type(name) is not Atom:
+            raise type_error("atom", name)
+        return [(name.name, _need_int(arity))]
+    _need_bound(spec)
+    raise type_error("predicate_indicator", spec)
+
+
+def _register_db(b: Builtins) -> None:
+    det = b.deterministic
+
+    @det("assertz", 1)
+    def _assertz(ctx: CallContext, clause: Term) -> bool:
+        ctx.engine.assert_clause(clause, ctx._machine.dbh)
+        return True
+
+    b.register("assert", 1, _assertz)
+
+    @det("asserta", 1)
+    def _asserta(ctx: CallContext, clause: Term) -> bool:
+        ctx.engine.assert_clause(clause, ctx._machine.dbh, front=True)
+        return True
+
+    @b.nondeterministic("retract", 1)
+    def _retract(ctx: CallContext, clause: Term) -> Gen:
+        head, body = clause_parts(clause)
+        key = _pred_key(head)
+        dbh = ctx._machine.dbh
+        pred = dbh.preds.get(key)
+        if pred is None:
+            return
+        pattern = Struct(":-", (head, body))
+        for stored in pred.clauses:
+            copy = resolve(stored.term)
+            shead, sbody = clause_parts(copy)
+            if ctx.unify(pattern, Struct(":-", (shead, sbody))) and ctx.engine.remove_clause(
+                key, stored, dbh
+            ):
+                yield
+            ctx.undo()
+
+    @det("retractall", 1)
+    def _retractall(ctx: CallContext, head: Term) -> bool:
+        key = _pred_key(head)
+        dbh = ctx._machine.dbh
+        pred = dbh.preds.get(key)
+        if pred is None:
+            ctx.engine.declare_dynamic(key, dbh)
+            return True
+        for stored in pred.clauses:
+            shead, _ = clause_parts(resolve(stored.term))
+            if ctx._machine.can_unify(head, shead):
+                ctx.engine.remove_clause(key, stored, dbh)
+        return True
+
+    @b.nondeterministic("clause", 2)
+    def _clause(ctx: CallContext, head: Term, body: Term) -> Gen:
+        key = _pred_key(head)
+        pred = ctx._machine.dbh.preds.get(key)
+        if pred is None:
+            return
+        for stored in pred.clauses:
+            shead, sbody = clause_parts(resolve(stored.term))
+            if ctx.unify(head, shead) and ctx.unify(body, sbody):
+                yield
+            ctx.undo()
+
+    @det("dynamic", 1)
+    def _dynamic(ctx: CallContext, spec: Term) -> bool:
+        source = ctx._machine.source or "<dynamic>"
+        for key in _indicator_keys(spec):
+            ctx.engine.declare_dynamic(key, ctx._machine.dbh, source=source)
+        return True
+
+    for name in (
+        "discontiguous",
+        "multifile",
+        "table",
+        "module",
+        "use_module",
+        "ensure_loaded",
+        "set_prolog_flag",
+        "style_check",
+    ):
+        arity = 2 if name in ("module", "set_prolog_flag", "use_module") else 1
+        b.register(name, arity, _accept)
+    b.register("use_module", 1, _accept)
+
+    @det("current_predicate", 1)
+    def _current_predicate(ctx: CallContext, spec: Term) -> bool:
+        if type(spec) is Struct and spec.name == "/" and len(spec.args) == 2:
+            name, arity = deref(spec.args[0]), deref(spec.args[1])
+            if type(name) is Atom and type(arity) is int:
+                pred = ctx._machine.dbh.preds.get((name.name, arity))
+                return pred is not None and not pred.library and bool(pred.clauses)
+            for key, pred in ctx._machine.dbh.preds.items():
+                if pred.library or not pred.clauses:
+                    continue
+                if ctx.unify(spec, Struct("/", (Atom(key[0]), key[1]))):
+                    return True
+            return False
+        raise type_error("predicate_indicator", spec)
+
+
+def _accept(ctx: CallContext, *args: Term) -> bool:
+    return True
+

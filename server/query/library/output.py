@@ -1,0 +1,190 @@
+"""Formatted output: format/1,2,3, write/1 and friends."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from artprof_server.errors import QueryError
+from artprof_server.query.arith import evaluate
+from artprof_server.query.builtins import Builtins, CallContext
+from artprof_server.query.library.common import (
+    _need_bound,
+    _need_int,
+    text_of,
+    type_error,
+)
+from artprof_server.query.terms import (
+    NIL,
+    Atom,
+    Struct,
+    Term,
+    deref,
+    list_to_python,
+    make_list,
+)
+from artprof_server.query.writer import term_to_text
+
+# ------------------------------------------------------------------ format
+
+
+def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
+    """SWI ``format/2`` directives ~w ~p ~q ~a ~d ~D ~s ~e ~f ~g ~n ~c ~r ~e ~i ~* ~~
+    (column directives ~t ~| ~+ are accepted and ignored)."""
+    text = text_of(fmt, "text")
+    items = list_to_python(args)
+    if items is None:
+        items = [args]
+    out: list[str] = []
+    i = 0
+    n = len(text)
+    pos = 0
+
+    def next_arg() -> Term:
+        nonlocal pos
+        if pos >= len(items):
+            raise QueryError(f"format/2: not enough arguments for {text!r}")
+        value = items[pos]
+        pos += 1
+        return deref(value)
+
+    while i < n:
+        ch = text[i]
+        if ch != "~":
+            out.append(ch)
+            i += 1
+            continue
+        i += 1
+        if i >= n:
+            raise QueryError(f"format/2: truncated directive in {text!r}")
+        numeric: int | None = None
+        if text[i] == "*":
+            numeric = _need_int(next_arg())
+            i += 1
+        elif text[i] == "`":
+            numeric = ord(text[i + 1])
+            i += 2
+        else:
+            start = i
+            while i < n and text[i].isdigit():
+                i += 1
+            if i > start:
+                numeric = int(text[start:i])
+        d = text[i]
+        i += 1
+        if d == "w" or d == "p":
+            out.append(term_to_text(next_arg()))
+        elif d == "q":
+            out.append(term_to_text(next_arg(), quoted=True))
+        elif d == "a":
+            value = next_arg()
+            _need_bound(value)
+            out.append(text_of(value))
+        elif d in ("d", "D"):
+            value = next_arg()
+            if type(value) is not int:
+                _need_bound(value)
+                raise type_error("integer", value)
+            digits = str(abs(value))
+            if numeric:
+                digits = digits.rjust(numeric + 1, "0")
+                digits = digits[:-numeric] + "." + digits[-numeric:]
+            if d == "D":
+                whole, dot, frac = digits.partition(".")
+                whole = f"{int(whole):,}"
+                digits = whole + dot + frac
+            out.append(("-" if value < 0 else "") + digits)
+        elif d == "s":
+            out.append(text_of(next_arg(), "text"))
+        elif d in ("e", "f", "g"):
+            value = evaluate(next_arg())
+            places = 6 if numeric is None else numeric
+            out.append(f"{float(value):.{places}{d}}")
+        elif d == "n":
+            out.append("\n" * (numeric or 1))
+        elif d == "c":
+            out.append(chr(_need_int(next_arg())) * (numeric or 1))
+        elif d == "r":
+            value = _need_int(next_arg())
+            out.append(_radix(value, numeric or 8))
+        elif d == "i":
+            next_arg()
+        elif d == "~":
+            out.append("~")
+        elif d in ("t", "|", "+"):
+            pass
+        else:
+            raise QueryError(f"format/2: unknown directive ~{d} in {text!r}")
+    return "".join(out)
+
+
+def _radix(value: int, base: int) -> str:
+    digits = "0123456789abcdefghijklmnopqrstuvwxyz"
+    if value == 0:
+        return "0"
+    sign = "-" if value < 0 else ""
+    value = abs(value)
+    out = []
+    while value:
+        value, r = divmod(value, base)
+        out.append(digits[r])
+    return sign + "".join(reversed(out))
+
+
+def _register_output(b: Builtins) -> None:
+    det = b.deterministic
+
+    @det("format", 1)
+    def _format1(ctx: CallContext, fmt: Term) -> bool:
+        ctx.output.append(format_text(ctx, fmt, NIL))
+        return True
+
+    @det("format", 2)
+    def _format2(ctx: CallContext, fmt: Term, args: Term) -> bool:
+        ctx.output.append(format_text(ctx, fmt, args))
+        return True
+
+    @det("format", 3)
+    def _format3(ctx: CallContext, sink: Term, fmt: Term, args: Term) -> bool:
+        text = format_text(ctx, fmt, args)
+        if type(sink) is Struct and len(sink.args) == 1:
+            target = sink.args[0]
+            kind = sink.name
+            if kind == "atom":
+                return ctx.unify(target, Atom(text))
+            if kind == "string":
+                return ctx.unify(target, text)
+            if kind == "codes":
+                return ctx.unify(target, make_list([ord(c) for c in text]))
+            if kind == "chars":
+                return ctx.unify(target, make_list([Atom(c) for c in text]))
+        _need_bound(sink)
+        ctx.output.append(text)
+        return True
+
+    def _writer(quoted: bool, newline: bool) -> Callable[[CallContext, Term], bool]:
+        def fn(ctx: CallContext, t: Term) -> bool:
+            ctx.output.append(term_to_text(t, quoted=quoted) + ("\n" if newline else ""))
+            return True
+
+        return fn
+
+    b.register("write", 1, _writer(False, False))
+    b.register("print", 1, _writer(False, False))
+    b.register("writeln", 1, _writer(False, True))
+    b.register("writeq", 1, _writer(True, False))
+    b.register("write_canonical", 1, _writer(True, False))
+
+    @det("nl", 0)
+    def _nl(ctx: CallContext) -> bool:
+        ctx.output.append("\n")
+        return True
+
+    @det("tab", 1)
+    def _tab(ctx: CallContext, n: Term) -> bool:
+        ctx.output.append(" " * int(evaluate(n)))
+        return True
+
+    @det("print_message", 2)
+    def _print_message(ctx: CallContext, kind: Term, message: Term) -> bool:
+        return True
+
