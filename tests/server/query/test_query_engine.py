@@ -183,7 +183,6 @@ def test_user_recursion(rules: Engine) -> None:
 
 
 def test_count_to_200000_without_python_recursion(rules: Engine) -> None:
-    assert ask(rules, "count(0, 200000)", limit=1) == [{}] or True
     q = rules.query("count(0, 200000)", time_limit=60)
     assert q.next_solution() == {}
     q.close()
