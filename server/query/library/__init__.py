@@ -13,27 +13,24 @@ One module per family; :func:`register_all` installs them all.
 from __future__ import annotations
 
 from artprof_server.query.builtins import Builtins
-from artprof_server.query.library.arithmetic import _register_arith
-from artprof_server.query.library.atoms import _register_text
-from artprof_server.query.library.database import _register_db
-from artprof_server.query.library.lists import _register_lists
-from artprof_server.query.library.output import _register_output
+
+# importing a family module registers its built-ins in the registry's table
+from artprof_server.query.library import (  # noqa: F401
+    arithmetic,
+    atoms,
+    database,
+    lists,
+    output,
+    rdf,
+    system,
+    terms,
+)
 from artprof_server.query.library.prelude import PRELUDE
-from artprof_server.query.library.system import _register_misc
-from artprof_server.query.library.terms import _register_terms
+from artprof_server.query.library.registry import install
 
 __all__ = ["PRELUDE", "register_all"]
 
 
 def register_all(b: Builtins) -> None:
     """Register every standard built-in into ``b``."""
-    _register_terms(b)
-    _register_arith(b)
-    _register_lists(b)
-    _register_text(b)
-    _register_output(b)
-    _register_db(b)
-    _register_misc(b)
-    from artprof_server.query.library import rdf as rdf_builtins
-
-    rdf_builtins.register(b)
+    install(b)

@@ -7,13 +7,18 @@ from collections.abc import Callable
 from typing import Any
 
 from artprof_server.query.arith import evaluate
-from artprof_server.query.builtins import Builtins, CallContext
+from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
     _need_bound,
     _need_int,
     inst_error,
     type_error,
+)
+from artprof_server.query.library.registry import (
+    define,
+    deterministic,
+    nondeterministic,
 )
 from artprof_server.query.terms import (
     Atom,
@@ -22,76 +27,77 @@ from artprof_server.query.terms import (
 )
 
 
-def _register_arith(b: Builtins) -> None:
-    det = b.deterministic
-
-    @det("is", 2)
-    def _is(ctx: CallContext, result: Term, expr: Term) -> bool:
-        value = evaluate(expr)
-        if type(result) is Var:
-            return ctx._machine.unify(result, value)
-        return type(result) is type(value) and result == value
-
-    for name, test in (
-        ("=:=", lambda x, y: x == y),
-        ("=\\=", lambda x, y: x != y),
-        ("<", lambda x, y: x < y),
-        (">", lambda x, y: x > y),
-        ("=<", lambda x, y: x <= y),
-        (">=", lambda x, y: x >= y),
-    ):
-        b.register(name, 2, _arith_compare(test))
-
-    @det("succ", 2)
-    def _succ(ctx: CallContext, x: Term, y: Term) -> bool:
-        if type(x) is int:
-            if x < 0:
-                raise type_error("not_less_than_zero", x)
-            return ctx.unify(y, x + 1)
-        if type(x) is not Var:
-            raise type_error("integer", x)
-        n = _need_int(y)
-        if n < 0:
-            raise type_error("not_less_than_zero", y)
-        return n > 0 and ctx.unify(x, n - 1)
-
-    @det("plus", 3)
-    def _plus(ctx: CallContext, x: Term, y: Term, z: Term) -> bool:
-        if type(x) is not Var and type(y) is not Var:
-            return ctx.unify(z, evaluate(x) + evaluate(y))
-        if type(x) is not Var and type(z) is not Var:
-            return ctx.unify(y, evaluate(z) - evaluate(x))
-        if type(y) is not Var and type(z) is not Var:
-            return ctx.unify(x, evaluate(z) - evaluate(y))
-        raise inst_error()
-
-    @b.nondeterministic("between", 3)
-    def _between(ctx: CallContext, low: Term, high: Term, x: Term) -> Gen:
-        lo = _need_int(low)
-        _need_bound(high)
-        if type(high) is Atom and high.name in ("inf", "infinite"):
-            hi: float | int = math.inf
-        else:
-            hi = _need_int(high)
-        if type(x) is int:
-            if lo <= x <= hi:
-                yield
-            return
-        if type(x) is not Var:
-            raise type_error("integer", x)
-        i = lo
-        machine = ctx._machine
-        while i <= hi:
-            if machine.unify(x, i):
-                yield
-            i += 1
-
-
 def _arith_compare(test: Callable[[Any, Any], bool]) -> Callable[[CallContext, Term, Term], bool]:
     def fn(ctx: CallContext, a: Term, c: Term) -> bool:
         return test(evaluate(a), evaluate(c))
 
     return fn
+
+
+@deterministic("is", 2)
+def _is(ctx: CallContext, result: Term, expr: Term) -> bool:
+    value = evaluate(expr)
+    if type(result) is Var:
+        return ctx._machine.unify(result, value)
+    return type(result) is type(value) and result == value
+
+
+for name, test in (
+    ("=:=", lambda x, y: x == y),
+    ("=\\=", lambda x, y: x != y),
+    ("<", lambda x, y: x < y),
+    (">", lambda x, y: x > y),
+    ("=<", lambda x, y: x <= y),
+    (">=", lambda x, y: x >= y),
+):
+    define(name, 2, _arith_compare(test))
+
+
+@deterministic("succ", 2)
+def _succ(ctx: CallContext, x: Term, y: Term) -> bool:
+    if type(x) is int:
+        if x < 0:
+            raise type_error("not_less_than_zero", x)
+        return ctx.unify(y, x + 1)
+    if type(x) is not Var:
+        raise type_error("integer", x)
+    n = _need_int(y)
+    if n < 0:
+        raise type_error("not_less_than_zero", y)
+    return n > 0 and ctx.unify(x, n - 1)
+
+
+@deterministic("plus", 3)
+def _plus(ctx: CallContext, x: Term, y: Term, z: Term) -> bool:
+    if type(x) is not Var and type(y) is not Var:
+        return ctx.unify(z, evaluate(x) + evaluate(y))
+    if type(x) is not Var and type(z) is not Var:
+        return ctx.unify(y, evaluate(z) - evaluate(x))
+    if type(y) is not Var and type(z) is not Var:
+        return ctx.unify(x, evaluate(z) - evaluate(y))
+    raise inst_error()
+
+
+@nondeterministic("between", 3)
+def _between(ctx: CallContext, low: Term, high: Term, x: Term) -> Gen:
+    lo = _need_int(low)
+    _need_bound(high)
+    if type(high) is Atom and high.name in ("inf", "infinite"):
+        hi: float | int = math.inf
+    else:
+        hi = _need_int(high)
+    if type(x) is int:
+        if lo <= x <= hi:
+            yield
+        return
+    if type(x) is not Var:
+        raise type_error("integer", x)
+    i = lo
+    machine = ctx._machine
+    while i <= hi:
+        if machine.unify(x, i):
+            yield
+        i += 1
 
 
 # ------------------------------------------------------------------- lists

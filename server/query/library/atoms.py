@@ -7,7 +7,7 @@ from typing import Any
 
 from artprof_server.errors import QuerySyntaxError, QueryTypeError
 from artprof_server.query import parser as _parser
-from artprof_server.query.builtins import Builtins, CallContext
+from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
     _need_bound,
@@ -19,6 +19,10 @@ from artprof_server.query.library.common import (
     type_error,
 )
 from artprof_server.query.library.output import format_text
+from artprof_server.query.library.registry import (
+    define,
+    deterministic,
+)
 from artprof_server.query.terms import (
     Atom,
     Struct,
@@ -30,241 +34,21 @@ from artprof_server.query.terms import (
 from artprof_server.query.writer import term_to_text
 
 
-def _register_text(b: Builtins) -> None:
-    det = b.deterministic
-
-    def _concat(make: Callable[[str], Term]) -> Callable[..., Gen]:
-        def fn(ctx: CallContext, a: Term, c: Term, whole: Term) -> Gen:
-            if type(a) is not Var and type(c) is not Var:
-                if ctx.unify(whole, make(text_of(a) + text_of(c))):
-                    yield
-                return
-            if type(whole) is Var:
-                raise inst_error()
-            text = text_of(whole)
-            for i in range(len(text) + 1):
-                if ctx.unify(a, make(text[:i])) and ctx.unify(c, make(text[i:])):
-                    yield
-                ctx.undo()
-
-        return fn
-
-    b.register("atom_concat", 3, _concat(Atom), nondeterministic=True)
-    b.register("string_concat", 3, _concat(str), nondeterministic=True)
-
-    @det("atom_string", 2)
-    def _atom_string(ctx: CallContext, a: Term, s: Term) -> bool:
-        if type(a) is not Var:
-            return ctx.unify(s, text_of(a))
-        return ctx.unify(a, Atom(text_of(s)))
-
-    @det("atom_number", 2)
-    def _atom_number(ctx: CallContext, a: Term, n: Term) -> bool:
-        if type(a) is Var:
-            if type(n) is Var:
-                raise inst_error()
-            if type(n) not in (int, float):
-                raise type_error("number", n)
-            return ctx.unify(a, Atom(text_of(n)))
-        if type(a) is not Atom:
-            raise type_error("atom", a)
-        value = _parse_number(a.name)
-        return value is not None and ctx.unify(n, value)
-
-    @det("number_string", 2)
-    def _number_string(ctx: CallContext, n: Term, s: Term) -> bool:
-        if type(s) is not Var:
-            value = _parse_number(text_of(s))
-            if value is None:
-                raise QuerySyntaxError(f"syntax error: illegal number {text_of(s)!r}")
-            return ctx.unify(n, value)
-        if type(n) not in (int, float):
-            _need_bound(n)
-            raise type_error("number", n)
-        return ctx.unify(s, text_of(n))
-
-    def _number_text(to_item: Callable[[str], Term]) -> Callable[..., bool]:
-        """number_codes/2 and number_chars/2: the same relation, items of two kinds."""
-
-        def fn(ctx: CallContext, n: Term, items: Term) -> bool:
-            if type(n) is not Var:
-                if type(n) not in (int, float):
-                    raise type_error("number", n)
-                return ctx.unify(items, make_list([to_item(c) for c in text_of(n)]))
-            value = _parse_number(text_of(items))
-            if value is None:
-                raise QuerySyntaxError(f"syntax error: illegal number {text_of(items)!r}")
-            return ctx.unify(n, value)
-
-        return fn
-
-    b.register("number_codes", 2, _number_text(ord))
-    b.register("number_chars", 2, _number_text(Atom))
-
-    @det("atom_length", 2)
-    def _atom_length(ctx: CallContext, a: Term, n: Term) -> bool:
-        if type(n) is not Var and type(n) is not int:
-            raise type_error("integer", n)
-        return ctx.unify(n, len(text_of(a)))
-
-    b.register("string_length", 2, _atom_length)
-
-    def _chars(make: Callable[[str], Term], to_item: Callable[[str], Term]) -> Callable[..., bool]:
-        def fn(ctx: CallContext, a: Term, items: Term) -> bool:
-            if type(a) is not Var:
-                return ctx.unify(items, make_list([to_item(c) for c in text_of(a)]))
-            return ctx.unify(a, make(text_of(items)))
-
-        return fn
-
-    b.register("atom_chars", 2, _chars(Atom, Atom))
-    b.register("atom_codes", 2, _chars(Atom, ord))
-    b.register("string_chars", 2, _chars(str, Atom))
-    b.register("string_codes", 2, _chars(str, ord))
-
-    @det("char_code", 2)
-    def _char_code(ctx: CallContext, c: Term, code: Term) -> bool:
-        if type(c) is Atom:
-            if len(c.name) != 1:
-                raise type_error("character", c)
-            return ctx.unify(code, ord(c.name))
-        return ctx.unify(c, Atom(chr(_need_int(code))))
-
-    @det("string_to_atom", 2)
-    def _string_to_atom(ctx: CallContext, s: Term, a: Term) -> bool:
-        if type(s) is not Var:
-            return ctx.unify(a, Atom(text_of(s)))
-        return ctx.unify(s, text_of(a))
-
-    @det("string", 1, replace=True)
-    def _is_string(ctx: CallContext, s: Term) -> bool:
-        return type(s) is str
-
-    @det("term_to_atom", 2)
-    def _term_to_atom(ctx: CallContext, t: Term, a: Term) -> bool:
-        if type(a) is not Var:
-            parsed = _parser.parse_term(text_of(a), ctx.kb.prefixes)
-            return ctx.unify(t, parsed)
-        return ctx.unify(a, Atom(term_to_text(t, quoted=True)))
-
-    @det("term_string", 2)
-    def _term_string(ctx: CallContext, t: Term, s: Term) -> bool:
-        if type(s) is not Var:
-            return ctx.unify(t, _parser.parse_term(text_of(s), ctx.kb.prefixes))
-        return ctx.unify(s, term_to_text(t, quoted=True))
-
-    @det("atom_to_term", 3)
-    def _atom_to_term(ctx: CallContext, a: Term, t: Term, bindings: Term) -> bool:
-        term, variables = _parser.parse_query(text_of(a), ctx.kb.prefixes)
-        pairs = [Struct("=", (Atom(n), v)) for n, v in variables.items()]
-        return ctx.unify(t, term) and ctx.unify(bindings, make_list(pairs))
-
-    @det("read_term_from_atom", 3)
-    def _read_term_from_atom(ctx: CallContext, a: Term, t: Term, options: Term) -> bool:
-        return ctx.unify(t, _parser.parse_term(text_of(a), ctx.kb.prefixes))
-
-    for name, fn in (("upcase_atom", str.upper), ("downcase_atom", str.lower)):
-        b.register(name, 2, _case(fn, Atom))
-    for name, fn in (("string_upper", str.upper), ("string_lower", str.lower)):
-        b.register(name, 2, _case(fn, str))
-
-    def _sub(make: Callable[[str], Term]) -> Callable[..., Gen]:
-        def fn(
-            ctx: CallContext, whole: Term, before: Term, length: Term, after: Term, sub: Term
-        ) -> Gen:
-            text = text_of(whole)
-            n = len(text)
-            if type(sub) is not Var:
-                part = text_of(sub)
-                m = len(part)
-                start = text.find(part)
-                while start != -1:
-                    if (
-                        ctx.unify(before, start)
-                        and ctx.unify(length, m)
-                        and ctx.unify(after, n - start - m)
-                    ):
-                        yield
-                    ctx.undo()
-                    start = text.find(part, start + 1)
-                return
-            b_fixed = before if type(before) is int else None
-            l_fixed = length if type(length) is int else None
-            a_fixed = after if type(after) is int else None
-            starts = [b_fixed] if b_fixed is not None else range(n + 1)
-            for start in starts:
-                if start < 0 or start > n:
-                    continue
-                if l_fixed is not None:
-                    lengths: Any = [l_fixed]
-                elif a_fixed is not None:
-                    lengths = [n - start - a_fixed]
-                else:
-                    lengths = range(n - start + 1)
-                for m in lengths:
-                    if m < 0 or start + m > n:
-                        continue
-                    if (
-                        ctx.unify(before, start)
-                        and ctx.unify(length, m)
-                        and ctx.unify(after, n - start - m)
-                        and ctx.unify(sub, make(text[start : start + m]))
-                    ):
-                        yield
-                    ctx.undo()
-
-        return fn
-
-    b.register("sub_atom", 5, _sub(Atom), nondeterministic=True)
-    b.register("sub_string", 5, _sub(str), nondeterministic=True)
-
-    @det("split_string", 4)
-    def _split_string(ctx: CallContext, s: Term, seps: Term, pad: Term, out: Term) -> bool:
-        text = text_of(s)
-        sep_chars = set(text_of(seps))
-        pad_chars = text_of(pad)
-        parts: list[str] = []
-        if sep_chars:
-            current: list[str] = []
-            for ch in text:
-                if ch in sep_chars:
-                    parts.append("".join(current))
-                    current = []
-                else:
-                    current.append(ch)
-            parts.append("".join(current))
-        else:
-            parts = [text]
-        return ctx.unify(out, make_list([p.strip(pad_chars) for p in parts]))
-
-    @det("atomic_list_concat", 2)
-    def _alc2(ctx: CallContext, lst: Term, out: Term) -> bool:
-        return ctx.unify(out, Atom("".join(text_of(x) for x in _need_list(lst))))
-
-    @det("atomic_list_concat", 3)
-    def _alc3(ctx: CallContext, lst: Term, sep: Term, out: Term) -> bool:
-        separator = text_of(sep)
-        items = list_to_python(lst)
-        if items is not None and all(type(x) is not Var for x in items):
-            return ctx.unify(out, Atom(separator.join(text_of(x) for x in items)))
-        if type(out) is Var:
+def _concat(make: Callable[[str], Term]) -> Callable[..., Gen]:
+    def fn(ctx: CallContext, a: Term, c: Term, whole: Term) -> Gen:
+        if type(a) is not Var and type(c) is not Var:
+            if ctx.unify(whole, make(text_of(a) + text_of(c))):
+                yield
+            return
+        if type(whole) is Var:
             raise inst_error()
-        if not separator:
-            raise QueryTypeError("Domain error: `non_empty_atom' expected, found `'''")
-        parts = [Atom(p) for p in text_of(out).split(separator)]
-        return ctx.unify(lst, make_list(parts))
+        text = text_of(whole)
+        for i in range(len(text) + 1):
+            if ctx.unify(a, make(text[:i])) and ctx.unify(c, make(text[i:])):
+                yield
+            ctx.undo()
 
-    b.register("concat_atom", 2, _alc2)
-    b.register("concat_atom", 3, _alc3)
-
-    @det("sformat", 3)
-    def _sformat(ctx: CallContext, s: Term, fmt: Term, args: Term) -> bool:
-        return ctx.unify(s, format_text(ctx, fmt, args))
-
-    @det("text_concat", 3)
-    def _text_concat(ctx: CallContext, a: Term, c: Term, whole: Term) -> bool:
-        joined = text_of(a) + text_of(c)
-        return ctx.unify(whole, joined if type(a) is str or type(c) is str else Atom(joined))
+    return fn
 
 
 def _case(fn: Callable[[str], str], make: Callable[[str], Term]) -> Callable[..., bool]:
@@ -272,3 +56,246 @@ def _case(fn: Callable[[str], str], make: Callable[[str], Term]) -> Callable[...
         return ctx.unify(out, make(fn(text_of(a))))
 
     return builtin
+
+
+define("atom_concat", 3, _concat(Atom), nondeterministic=True)
+define("string_concat", 3, _concat(str), nondeterministic=True)
+
+
+@deterministic("atom_string", 2)
+def _atom_string(ctx: CallContext, a: Term, s: Term) -> bool:
+    if type(a) is not Var:
+        return ctx.unify(s, text_of(a))
+    return ctx.unify(a, Atom(text_of(s)))
+
+
+@deterministic("atom_number", 2)
+def _atom_number(ctx: CallContext, a: Term, n: Term) -> bool:
+    if type(a) is Var:
+        if type(n) is Var:
+            raise inst_error()
+        if type(n) not in (int, float):
+            raise type_error("number", n)
+        return ctx.unify(a, Atom(text_of(n)))
+    if type(a) is not Atom:
+        raise type_error("atom", a)
+    value = _parse_number(a.name)
+    return value is not None and ctx.unify(n, value)
+
+
+@deterministic("number_string", 2)
+def _number_string(ctx: CallContext, n: Term, s: Term) -> bool:
+    if type(s) is not Var:
+        value = _parse_number(text_of(s))
+        if value is None:
+            raise QuerySyntaxError(f"syntax error: illegal number {text_of(s)!r}")
+        return ctx.unify(n, value)
+    if type(n) not in (int, float):
+        _need_bound(n)
+        raise type_error("number", n)
+    return ctx.unify(s, text_of(n))
+
+
+def _number_text(to_item: Callable[[str], Term]) -> Callable[..., bool]:
+    """number_codes/2 and number_chars/2: the same relation, items of two kinds."""
+
+    def fn(ctx: CallContext, n: Term, items: Term) -> bool:
+        if type(n) is not Var:
+            if type(n) not in (int, float):
+                raise type_error("number", n)
+            return ctx.unify(items, make_list([to_item(c) for c in text_of(n)]))
+        value = _parse_number(text_of(items))
+        if value is None:
+            raise QuerySyntaxError(f"syntax error: illegal number {text_of(items)!r}")
+        return ctx.unify(n, value)
+
+    return fn
+
+
+define("number_codes", 2, _number_text(ord))
+define("number_chars", 2, _number_text(Atom))
+
+
+@deterministic("atom_length", 2)
+def _atom_length(ctx: CallContext, a: Term, n: Term) -> bool:
+    if type(n) is not Var and type(n) is not int:
+        raise type_error("integer", n)
+    return ctx.unify(n, len(text_of(a)))
+
+
+define("string_length", 2, _atom_length)
+
+
+def _chars(make: Callable[[str], Term], to_item: Callable[[str], Term]) -> Callable[..., bool]:
+    def fn(ctx: CallContext, a: Term, items: Term) -> bool:
+        if type(a) is not Var:
+            return ctx.unify(items, make_list([to_item(c) for c in text_of(a)]))
+        return ctx.unify(a, make(text_of(items)))
+
+    return fn
+
+
+define("atom_chars", 2, _chars(Atom, Atom))
+define("atom_codes", 2, _chars(Atom, ord))
+define("string_chars", 2, _chars(str, Atom))
+define("string_codes", 2, _chars(str, ord))
+
+
+@deterministic("char_code", 2)
+def _char_code(ctx: CallContext, c: Term, code: Term) -> bool:
+    if type(c) is Atom:
+        if len(c.name) != 1:
+            raise type_error("character", c)
+        return ctx.unify(code, ord(c.name))
+    return ctx.unify(c, Atom(chr(_need_int(code))))
+
+
+@deterministic("string_to_atom", 2)
+def _string_to_atom(ctx: CallContext, s: Term, a: Term) -> bool:
+    if type(s) is not Var:
+        return ctx.unify(a, Atom(text_of(s)))
+    return ctx.unify(s, text_of(a))
+
+
+@deterministic("string", 1)
+def _is_string(ctx: CallContext, s: Term) -> bool:
+    return type(s) is str
+
+
+@deterministic("term_to_atom", 2)
+def _term_to_atom(ctx: CallContext, t: Term, a: Term) -> bool:
+    if type(a) is not Var:
+        parsed = _parser.parse_term(text_of(a), ctx.kb.prefixes)
+        return ctx.unify(t, parsed)
+    return ctx.unify(a, Atom(term_to_text(t, quoted=True)))
+
+
+@deterministic("term_string", 2)
+def _term_string(ctx: CallContext, t: Term, s: Term) -> bool:
+    if type(s) is not Var:
+        return ctx.unify(t, _parser.parse_term(text_of(s), ctx.kb.prefixes))
+    return ctx.unify(s, term_to_text(t, quoted=True))
+
+
+@deterministic("atom_to_term", 3)
+def _atom_to_term(ctx: CallContext, a: Term, t: Term, bindings: Term) -> bool:
+    term, variables = _parser.parse_query(text_of(a), ctx.kb.prefixes)
+    pairs = [Struct("=", (Atom(n), v)) for n, v in variables.items()]
+    return ctx.unify(t, term) and ctx.unify(bindings, make_list(pairs))
+
+
+@deterministic("read_term_from_atom", 3)
+def _read_term_from_atom(ctx: CallContext, a: Term, t: Term, options: Term) -> bool:
+    return ctx.unify(t, _parser.parse_term(text_of(a), ctx.kb.prefixes))
+
+
+for name, fn in (("upcase_atom", str.upper), ("downcase_atom", str.lower)):
+    define(name, 2, _case(fn, Atom))
+for name, fn in (("string_upper", str.upper), ("string_lower", str.lower)):
+    define(name, 2, _case(fn, str))
+
+
+def _sub(make: Callable[[str], Term]) -> Callable[..., Gen]:
+    def fn(
+        ctx: CallContext, whole: Term, before: Term, length: Term, after: Term, sub: Term
+    ) -> Gen:
+        text = text_of(whole)
+        n = len(text)
+        if type(sub) is not Var:
+            part = text_of(sub)
+            m = len(part)
+            start = text.find(part)
+            while start != -1:
+                if (
+                    ctx.unify(before, start)
+                    and ctx.unify(length, m)
+                    and ctx.unify(after, n - start - m)
+                ):
+                    yield
+                ctx.undo()
+                start = text.find(part, start + 1)
+            return
+        b_fixed = before if type(before) is int else None
+        l_fixed = length if type(length) is int else None
+        a_fixed = after if type(after) is int else None
+        starts = [b_fixed] if b_fixed is not None else range(n + 1)
+        for start in starts:
+            if start < 0 or start > n:
+                continue
+            if l_fixed is not None:
+                lengths: Any = [l_fixed]
+            elif a_fixed is not None:
+                lengths = [n - start - a_fixed]
+            else:
+                lengths = range(n - start + 1)
+            for m in lengths:
+                if m < 0 or start + m > n:
+                    continue
+                if (
+                    ctx.unify(before, start)
+                    and ctx.unify(length, m)
+                    and ctx.unify(after, n - start - m)
+                    and ctx.unify(sub, make(text[start : start + m]))
+                ):
+                    yield
+                ctx.undo()
+
+    return fn
+
+
+define("sub_atom", 5, _sub(Atom), nondeterministic=True)
+define("sub_string", 5, _sub(str), nondeterministic=True)
+
+
+@deterministic("split_string", 4)
+def _split_string(ctx: CallContext, s: Term, seps: Term, pad: Term, out: Term) -> bool:
+    text = text_of(s)
+    sep_chars = set(text_of(seps))
+    pad_chars = text_of(pad)
+    parts: list[str] = []
+    if sep_chars:
+        current: list[str] = []
+        for ch in text:
+            if ch in sep_chars:
+                parts.append("".join(current))
+                current = []
+            else:
+                current.append(ch)
+        parts.append("".join(current))
+    else:
+        parts = [text]
+    return ctx.unify(out, make_list([p.strip(pad_chars) for p in parts]))
+
+
+@deterministic("atomic_list_concat", 2)
+def _alc2(ctx: CallContext, lst: Term, out: Term) -> bool:
+    return ctx.unify(out, Atom("".join(text_of(x) for x in _need_list(lst))))
+
+
+@deterministic("atomic_list_concat", 3)
+def _alc3(ctx: CallContext, lst: Term, sep: Term, out: Term) -> bool:
+    separator = text_of(sep)
+    items = list_to_python(lst)
+    if items is not None and all(type(x) is not Var for x in items):
+        return ctx.unify(out, Atom(separator.join(text_of(x) for x in items)))
+    if type(out) is Var:
+        raise inst_error()
+    if not separator:
+        raise QueryTypeError("Domain error: `non_empty_atom' expected, found `'''")
+    parts = [Atom(p) for p in text_of(out).split(separator)]
+    return ctx.unify(lst, make_list(parts))
+
+
+define("concat_atom", 2, _alc2)
+define("concat_atom", 3, _alc3)
+
+
+@deterministic("sformat", 3)
+def _sformat(ctx: CallContext, s: Term, fmt: Term, args: Term) -> bool:
+    return ctx.unify(s, format_text(ctx, fmt, args))
+
+
+@deterministic("text_concat", 3)
+def _text_concat(ctx: CallContext, a: Term, c: Term, whole: Term) -> bool:
+    joined = text_of(a) + text_of(c)
+    return ctx.unify(whole, joined if type(a) is str or type(c) is str else Atom(joined))

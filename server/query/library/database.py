@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from artprof_server.query.builtins import Builtins, CallContext
+from artprof_server.query.builtins import CallContext
 from artprof_server.query.compile import clause_parts
 from artprof_server.query.library.common import (
     Gen,
@@ -10,6 +10,11 @@ from artprof_server.query.library.common import (
     _need_int,
     inst_error,
     type_error,
+)
+from artprof_server.query.library.registry import (
+    define,
+    deterministic,
+    nondeterministic,
 )
 from artprof_server.query.terms import (
     Atom,
@@ -50,102 +55,106 @@ def _indicator_keys(spec: Term) -> list[tuple[str, int]]:
     raise type_error("predicate_indicator", spec)
 
 
-def _register_db(b: Builtins) -> None:
-    det = b.deterministic
-
-    @det("assertz", 1)
-    def _assertz(ctx: CallContext, clause: Term) -> bool:
-        ctx.engine.assert_clause(clause, ctx._machine.dbh)
-        return True
-
-    b.register("assert", 1, _assertz)
-
-    @det("asserta", 1)
-    def _asserta(ctx: CallContext, clause: Term) -> bool:
-        ctx.engine.assert_clause(clause, ctx._machine.dbh, front=True)
-        return True
-
-    @b.nondeterministic("retract", 1)
-    def _retract(ctx: CallContext, clause: Term) -> Gen:
-        head, body = clause_parts(clause)
-        key = _pred_key(head)
-        dbh = ctx._machine.dbh
-        pred = dbh.preds.get(key)
-        if pred is None:
-            return
-        pattern = Struct(":-", (head, body))
-        for stored in pred.clauses:
-            copy = resolve(stored.term)
-            shead, sbody = clause_parts(copy)
-            if ctx.unify(pattern, Struct(":-", (shead, sbody))) and ctx.engine.remove_clause(
-                key, stored, dbh
-            ):
-                yield
-            ctx.undo()
-
-    @det("retractall", 1)
-    def _retractall(ctx: CallContext, head: Term) -> bool:
-        key = _pred_key(head)
-        dbh = ctx._machine.dbh
-        pred = dbh.preds.get(key)
-        if pred is None:
-            ctx.engine.declare_dynamic(key, dbh)
-            return True
-        for stored in pred.clauses:
-            shead, _ = clause_parts(resolve(stored.term))
-            if ctx._machine.can_unify(head, shead):
-                ctx.engine.remove_clause(key, stored, dbh)
-        return True
-
-    @b.nondeterministic("clause", 2)
-    def _clause(ctx: CallContext, head: Term, body: Term) -> Gen:
-        key = _pred_key(head)
-        pred = ctx._machine.dbh.preds.get(key)
-        if pred is None:
-            return
-        for stored in pred.clauses:
-            shead, sbody = clause_parts(resolve(stored.term))
-            if ctx.unify(head, shead) and ctx.unify(body, sbody):
-                yield
-            ctx.undo()
-
-    @det("dynamic", 1)
-    def _dynamic(ctx: CallContext, spec: Term) -> bool:
-        source = ctx._machine.source or "<dynamic>"
-        for key in _indicator_keys(spec):
-            ctx.engine.declare_dynamic(key, ctx._machine.dbh, source=source)
-        return True
-
-    for name in (
-        "discontiguous",
-        "multifile",
-        "table",
-        "module",
-        "use_module",
-        "ensure_loaded",
-        "set_prolog_flag",
-        "style_check",
-    ):
-        arity = 2 if name in ("module", "set_prolog_flag", "use_module") else 1
-        b.register(name, arity, _accept)
-    b.register("use_module", 1, _accept)
-
-    @det("current_predicate", 1)
-    def _current_predicate(ctx: CallContext, spec: Term) -> bool:
-        if type(spec) is Struct and spec.name == "/" and len(spec.args) == 2:
-            name, arity = deref(spec.args[0]), deref(spec.args[1])
-            if type(name) is Atom and type(arity) is int:
-                pred = ctx._machine.dbh.preds.get((name.name, arity))
-                return pred is not None and not pred.library and bool(pred.clauses)
-            for key, pred in ctx._machine.dbh.preds.items():
-                if pred.library or not pred.clauses:
-                    continue
-                if ctx.unify(spec, Struct("/", (Atom(key[0]), key[1]))):
-                    return True
-            return False
-        raise type_error("predicate_indicator", spec)
-
-
 def _accept(ctx: CallContext, *args: Term) -> bool:
     return True
 
+
+@deterministic("assertz", 1)
+def _assertz(ctx: CallContext, clause: Term) -> bool:
+    ctx.engine.assert_clause(clause, ctx._machine.dbh)
+    return True
+
+
+define("assert", 1, _assertz)
+
+
+@deterministic("asserta", 1)
+def _asserta(ctx: CallContext, clause: Term) -> bool:
+    ctx.engine.assert_clause(clause, ctx._machine.dbh, front=True)
+    return True
+
+
+@nondeterministic("retract", 1)
+def _retract(ctx: CallContext, clause: Term) -> Gen:
+    head, body = clause_parts(clause)
+    key = _pred_key(head)
+    dbh = ctx._machine.dbh
+    pred = dbh.preds.get(key)
+    if pred is None:
+        return
+    pattern = Struct(":-", (head, body))
+    for stored in pred.clauses:
+        copy = resolve(stored.term)
+        shead, sbody = clause_parts(copy)
+        if ctx.unify(pattern, Struct(":-", (shead, sbody))) and ctx.engine.remove_clause(
+            key, stored, dbh
+        ):
+            yield
+        ctx.undo()
+
+
+@deterministic("retractall", 1)
+def _retractall(ctx: CallContext, head: Term) -> bool:
+    key = _pred_key(head)
+    dbh = ctx._machine.dbh
+    pred = dbh.preds.get(key)
+    if pred is None:
+        ctx.engine.declare_dynamic(key, dbh)
+        return True
+    for stored in pred.clauses:
+        shead, _ = clause_parts(resolve(stored.term))
+        if ctx._machine.can_unify(head, shead):
+            ctx.engine.remove_clause(key, stored, dbh)
+    return True
+
+
+@nondeterministic("clause", 2)
+def _clause(ctx: CallContext, head: Term, body: Term) -> Gen:
+    key = _pred_key(head)
+    pred = ctx._machine.dbh.preds.get(key)
+    if pred is None:
+        return
+    for stored in pred.clauses:
+        shead, sbody = clause_parts(resolve(stored.term))
+        if ctx.unify(head, shead) and ctx.unify(body, sbody):
+            yield
+        ctx.undo()
+
+
+@deterministic("dynamic", 1)
+def _dynamic(ctx: CallContext, spec: Term) -> bool:
+    source = ctx._machine.source or "<dynamic>"
+    for key in _indicator_keys(spec):
+        ctx.engine.declare_dynamic(key, ctx._machine.dbh, source=source)
+    return True
+
+
+for name in (
+    "discontiguous",
+    "multifile",
+    "table",
+    "module",
+    "use_module",
+    "ensure_loaded",
+    "set_prolog_flag",
+    "style_check",
+):
+    arity = 2 if name in ("module", "set_prolog_flag", "use_module") else 1
+    define(name, arity, _accept)
+define("use_module", 1, _accept)
+
+
+@deterministic("current_predicate", 1)
+def _current_predicate(ctx: CallContext, spec: Term) -> bool:
+    if type(spec) is Struct and spec.name == "/" and len(spec.args) == 2:
+        name, arity = deref(spec.args[0]), deref(spec.args[1])
+        if type(name) is Atom and type(arity) is int:
+            pred = ctx._machine.dbh.preds.get((name.name, arity))
+            return pred is not None and not pred.library and bool(pred.clauses)
+        for key, pred in ctx._machine.dbh.preds.items():
+            if pred.library or not pred.clauses:
+                continue
+            if ctx.unify(spec, Struct("/", (Atom(key[0]), key[1]))):
+                return True
+        return False
+    raise type_error("predicate_indicator", spec)

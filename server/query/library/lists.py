@@ -7,13 +7,18 @@ from typing import Any
 
 from artprof_server.errors import QueryTypeError
 from artprof_server.query.arith import evaluate
-from artprof_server.query.builtins import Builtins, CallContext
+from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
     _need_bound,
     _need_int,
     _need_list,
     type_error,
+)
+from artprof_server.query.library.registry import (
+    define,
+    deterministic,
+    nondeterministic,
 )
 from artprof_server.query.machine import sort_unique
 from artprof_server.query.order import compare, sort_key
@@ -31,239 +36,252 @@ from artprof_server.query.terms import (
 from artprof_server.query.writer import term_to_text
 
 
-def _register_lists(b: Builtins) -> None:
-    det = b.deterministic
-    nondet = b.nondeterministic
+@nondeterministic("length", 2)
+def _length(ctx: CallContext, lst: Term, n: Term) -> Gen:
+    count = 0
+    t = lst
+    while True:
+        t = deref(t)
+        if type(t) is Struct and t.name == LIST_FUNCTOR and len(t.args) == 2:
+            count += 1
+            t = t.args[1]
+            continue
+        break
+    if t is NIL:
+        if ctx.unify(n, count):
+            yield
+        return
+    if type(t) is not Var:
+        return
+    if type(n) is int:
+        if n >= count:
+            ctx._machine.unify(t, make_list([Var() for _ in range(n - count)]))
+            yield
+        return
+    if type(n) is not Var:
+        raise type_error("integer", n)
+    k = count
+    while True:
+        if ctx.unify(t, make_list([Var() for _ in range(k - count)])) and ctx.unify(n, k):
+            yield
+        ctx.undo()
+        k += 1
 
-    @nondet("length", 2)
-    def _length(ctx: CallContext, lst: Term, n: Term) -> Gen:
-        count = 0
-        t = lst
-        while True:
-            t = deref(t)
-            if type(t) is Struct and t.name == LIST_FUNCTOR and len(t.args) == 2:
-                count += 1
-                t = t.args[1]
-                continue
-            break
-        if t is NIL:
-            if ctx.unify(n, count):
-                yield
-            return
-        if type(t) is not Var:
-            return
-        if type(n) is int:
-            if n >= count:
-                ctx._machine.unify(t, make_list([Var() for _ in range(n - count)]))
-                yield
-            return
-        if type(n) is not Var:
-            raise type_error("integer", n)
-        k = count
-        while True:
-            if ctx.unify(t, make_list([Var() for _ in range(k - count)])) and ctx.unify(n, k):
-                yield
-            ctx.undo()
-            k += 1
 
-    @det("memberchk", 2)
-    def _memberchk(ctx: CallContext, x: Term, lst: Term) -> bool:
-        t = lst
-        while True:
-            t = deref(t)
-            if type(t) is Struct and t.name == LIST_FUNCTOR and len(t.args) == 2:
-                if ctx.unify(x, t.args[0]):
-                    return True
-                t = t.args[1]
-                continue
-            if type(t) is Var:
-                return ctx.unify(t, Struct(LIST_FUNCTOR, (x, Var())))
-            return False
+@deterministic("memberchk", 2)
+def _memberchk(ctx: CallContext, x: Term, lst: Term) -> bool:
+    t = lst
+    while True:
+        t = deref(t)
+        if type(t) is Struct and t.name == LIST_FUNCTOR and len(t.args) == 2:
+            if ctx.unify(x, t.args[0]):
+                return True
+            t = t.args[1]
+            continue
+        if type(t) is Var:
+            return ctx.unify(t, Struct(LIST_FUNCTOR, (x, Var())))
+        return False
 
-    def _nth(base: int) -> Callable[[CallContext, Term, Term, Term], Gen]:
-        def fn(ctx: CallContext, index: Term, lst: Term, elem: Term) -> Gen:
-            if type(index) is int:
-                i = index - base
-                if i < 0:
-                    return
-                t = deref(lst)
-                while i > 0 and type(t) is Struct and t.name == LIST_FUNCTOR:
-                    t = deref(t.args[1])
-                    i -= 1
-                found = i == 0 and type(t) is Struct and t.name == LIST_FUNCTOR
-                if found and ctx.unify(elem, t.args[0]):
-                    yield
+
+def _nth(base: int) -> Callable[[CallContext, Term, Term, Term], Gen]:
+    def fn(ctx: CallContext, index: Term, lst: Term, elem: Term) -> Gen:
+        if type(index) is int:
+            i = index - base
+            if i < 0:
                 return
-            if type(index) is not Var:
-                raise type_error("integer", index)
             t = deref(lst)
-            i = base
-            while type(t) is Struct and t.name == LIST_FUNCTOR:
-                if ctx.unify(elem, t.args[0]) and ctx.unify(index, i):
-                    yield
+            while i > 0 and type(t) is Struct and t.name == LIST_FUNCTOR:
                 t = deref(t.args[1])
-                i += 1
+                i -= 1
+            found = i == 0 and type(t) is Struct and t.name == LIST_FUNCTOR
+            if found and ctx.unify(elem, t.args[0]):
+                yield
+            return
+        if type(index) is not Var:
+            raise type_error("integer", index)
+        t = deref(lst)
+        i = base
+        while type(t) is Struct and t.name == LIST_FUNCTOR:
+            if ctx.unify(elem, t.args[0]) and ctx.unify(index, i):
+                yield
+            t = deref(t.args[1])
+            i += 1
 
-        return fn
+    return fn
 
-    b.register("nth0", 3, _nth(0), nondeterministic=True)
-    b.register("nth1", 3, _nth(1), nondeterministic=True)
 
-    @det("reverse", 2)
-    def _reverse(ctx: CallContext, lst: Term, rev: Term) -> bool:
-        return ctx.unify(rev, make_list(list(reversed(_need_list(lst)))))
+define("nth0", 3, _nth(0), nondeterministic=True)
+define("nth1", 3, _nth(1), nondeterministic=True)
 
-    @det("msort", 2)
-    def _msort(ctx: CallContext, lst: Term, out: Term) -> bool:
-        return ctx.unify(out, make_list(sorted(_need_list(lst), key=sort_key)))
 
-    @det("sort", 2)
-    def _sort(ctx: CallContext, lst: Term, out: Term) -> bool:
-        return ctx.unify(out, make_list(sort_unique(_need_list(lst))))
+@deterministic("reverse", 2)
+def _reverse(ctx: CallContext, lst: Term, rev: Term) -> bool:
+    return ctx.unify(rev, make_list(list(reversed(_need_list(lst)))))
 
-    @det("sort", 4)
-    def _sort4(ctx: CallContext, key: Term, order: Term, lst: Term, out: Term) -> bool:
-        k = _need_int(key)
-        _need_bound(order)
-        if type(order) is not Atom or order.name not in ("@<", "@>", "@=<", "@>="):
-            raise QueryTypeError(
-                f"Domain error: `order' expected, found `{term_to_text(order, True)}'"
-            )
-        items = _need_list(lst)
 
-        def key_of(item: Term) -> Term:
-            if k == 0:
-                return item
-            item = deref(item)
-            if type(item) is not Struct or k > len(item.args):
-                raise type_error("compound", item)
-            return item.args[k - 1]
+@deterministic("msort", 2)
+def _msort(ctx: CallContext, lst: Term, out: Term) -> bool:
+    return ctx.unify(out, make_list(sorted(_need_list(lst), key=sort_key)))
 
-        keyed = [(key_of(item), item) for item in items]
-        descending = order.name in ("@>", "@>=")
-        keyed.sort(key=lambda p: sort_key(p[0]), reverse=descending)
-        if order.name in ("@<", "@>"):
-            deduped: list[tuple[Term, Term]] = []
-            for pair in keyed:
-                if not deduped or compare(deduped[-1][0], pair[0]) != 0:
-                    deduped.append(pair)
-            keyed = deduped
-        return ctx.unify(out, make_list([item for _, item in keyed]))
 
-    @det("keysort", 2)
-    def _keysort(ctx: CallContext, lst: Term, out: Term) -> bool:
-        items = _need_list(lst)
-        pairs = []
-        for item in items:
-            if type(item) is not Struct or item.name != "-" or len(item.args) != 2:
-                _need_bound(item)
-                raise type_error("pair", item)
-            pairs.append(item)
-        pairs.sort(key=lambda p: sort_key(p.args[0]))
-        return ctx.unify(out, make_list(pairs))
+@deterministic("sort", 2)
+def _sort(ctx: CallContext, lst: Term, out: Term) -> bool:
+    return ctx.unify(out, make_list(sort_unique(_need_list(lst))))
 
-    @det("list_to_set", 2)
-    def _list_to_set(ctx: CallContext, lst: Term, out: Term) -> bool:
-        result: list[Term] = []
-        seen: set[Any] = set()
-        for item in _need_list(lst):
-            t = type(item)
-            if t in (Atom, int, str, float):
-                key = (t, item if t is not Atom else id(item))
-                if key in seen:
-                    continue
-                seen.add(key)
-                result.append(item)
-            elif not any(compare(item, r) == 0 for r in result):
-                result.append(item)
-        return ctx.unify(out, make_list(result))
 
-    def _numbers(lst: Term) -> list[int | float]:
-        return [evaluate(x) for x in _need_list(lst)]
+@deterministic("sort", 4)
+def _sort4(ctx: CallContext, key: Term, order: Term, lst: Term, out: Term) -> bool:
+    k = _need_int(key)
+    _need_bound(order)
+    if type(order) is not Atom or order.name not in ("@<", "@>", "@=<", "@>="):
+        raise QueryTypeError(f"Domain error: `order' expected, found `{term_to_text(order, True)}'")
+    items = _need_list(lst)
 
-    @det("sum_list", 2)
-    def _sum_list(ctx: CallContext, lst: Term, s: Term) -> bool:
-        total: int | float = 0
-        for v in _numbers(lst):
-            total += v
-        return ctx.unify(s, total)
+    def key_of(item: Term) -> Term:
+        if k == 0:
+            return item
+        item = deref(item)
+        if type(item) is not Struct or k > len(item.args):
+            raise type_error("compound", item)
+        return item.args[k - 1]
 
-    b.register("sumlist", 2, _sum_list)
+    keyed = [(key_of(item), item) for item in items]
+    descending = order.name in ("@>", "@>=")
+    keyed.sort(key=lambda p: sort_key(p[0]), reverse=descending)
+    if order.name in ("@<", "@>"):
+        deduped: list[tuple[Term, Term]] = []
+        for pair in keyed:
+            if not deduped or compare(deduped[-1][0], pair[0]) != 0:
+                deduped.append(pair)
+        keyed = deduped
+    return ctx.unify(out, make_list([item for _, item in keyed]))
 
-    @det("max_list", 2)
-    def _max_list(ctx: CallContext, lst: Term, m: Term) -> bool:
-        values = _numbers(lst)
-        return bool(values) and ctx.unify(m, _extreme(values, True))
 
-    @det("min_list", 2)
-    def _min_list(ctx: CallContext, lst: Term, m: Term) -> bool:
-        values = _numbers(lst)
-        return bool(values) and ctx.unify(m, _extreme(values, False))
+@deterministic("keysort", 2)
+def _keysort(ctx: CallContext, lst: Term, out: Term) -> bool:
+    items = _need_list(lst)
+    pairs = []
+    for item in items:
+        if type(item) is not Struct or item.name != "-" or len(item.args) != 2:
+            _need_bound(item)
+            raise type_error("pair", item)
+        pairs.append(item)
+    pairs.sort(key=lambda p: sort_key(p.args[0]))
+    return ctx.unify(out, make_list(pairs))
 
-    @det("max_member", 2)
-    def _max_member(ctx: CallContext, m: Term, lst: Term) -> bool:
-        items = _need_list(lst)
-        if not items:
-            return False
-        best = items[0]
-        for item in items[1:]:
-            if compare(item, best) > 0:
-                best = item
-        return ctx.unify(m, best)
 
-    @det("min_member", 2)
-    def _min_member(ctx: CallContext, m: Term, lst: Term) -> bool:
-        items = _need_list(lst)
-        if not items:
-            return False
-        best = items[0]
-        for item in items[1:]:
-            if compare(item, best) < 0:
-                best = item
-        return ctx.unify(m, best)
-
-    @det("numlist", 3)
-    def _numlist(ctx: CallContext, low: Term, high: Term, out: Term) -> bool:
-        lo, hi = _need_int(low), _need_int(high)
-        return lo <= hi and ctx.unify(out, make_list(list(range(lo, hi + 1))))
-
-    @det("flatten", 2)
-    def _flatten(ctx: CallContext, lst: Term, out: Term) -> bool:
-        result: list[Term] = []
-        stack = [lst]
-        while stack:
-            t = deref(stack.pop())
-            if t is NIL:
+@deterministic("list_to_set", 2)
+def _list_to_set(ctx: CallContext, lst: Term, out: Term) -> bool:
+    result: list[Term] = []
+    seen: set[Any] = set()
+    for item in _need_list(lst):
+        t = type(item)
+        if t in (Atom, int, str, float):
+            key = (t, item if t is not Atom else id(item))
+            if key in seen:
                 continue
-            if type(t) is Struct and t.name == LIST_FUNCTOR and len(t.args) == 2:
-                stack.append(t.args[1])
-                stack.append(t.args[0])
-            else:
-                result.append(t)
-        return ctx.unify(out, make_list(result))
+            seen.add(key)
+            result.append(item)
+        elif not any(compare(item, r) == 0 for r in result):
+            result.append(item)
+    return ctx.unify(out, make_list(result))
 
-    @det("pairs_keys_values", 3)
-    def _pkv(ctx: CallContext, pairs: Term, keys: Term, values: Term) -> bool:
-        items = list_to_python(pairs)
-        if items is not None:
-            ks, vs = [], []
-            for p in items:
-                if type(p) is Struct and p.name == "-" and len(p.args) == 2:
-                    ks.append(p.args[0])
-                    vs.append(p.args[1])
-                else:
-                    k, v = Var(), Var()
-                    if not ctx.unify(p, Struct("-", (k, v))):
-                        return False
-                    ks.append(k)
-                    vs.append(v)
-            return ctx.unify(keys, make_list(ks)) and ctx.unify(values, make_list(vs))
-        ks2 = _need_list(keys)
-        vs2 = _need_list(values)
-        if len(ks2) != len(vs2):
-            return False
-        built = [Struct("-", (k, v)) for k, v in zip(ks2, vs2, strict=True)]
-        return ctx.unify(pairs, make_list(built))
+
+def _numbers(lst: Term) -> list[int | float]:
+    return [evaluate(x) for x in _need_list(lst)]
+
+
+@deterministic("sum_list", 2)
+def _sum_list(ctx: CallContext, lst: Term, s: Term) -> bool:
+    total: int | float = 0
+    for v in _numbers(lst):
+        total += v
+    return ctx.unify(s, total)
+
+
+define("sumlist", 2, _sum_list)
+
+
+@deterministic("max_list", 2)
+def _max_list(ctx: CallContext, lst: Term, m: Term) -> bool:
+    values = _numbers(lst)
+    return bool(values) and ctx.unify(m, _extreme(values, True))
+
+
+@deterministic("min_list", 2)
+def _min_list(ctx: CallContext, lst: Term, m: Term) -> bool:
+    values = _numbers(lst)
+    return bool(values) and ctx.unify(m, _extreme(values, False))
+
+
+@deterministic("max_member", 2)
+def _max_member(ctx: CallContext, m: Term, lst: Term) -> bool:
+    items = _need_list(lst)
+    if not items:
+        return False
+    best = items[0]
+    for item in items[1:]:
+        if compare(item, best) > 0:
+            best = item
+    return ctx.unify(m, best)
+
+
+@deterministic("min_member", 2)
+def _min_member(ctx: CallContext, m: Term, lst: Term) -> bool:
+    items = _need_list(lst)
+    if not items:
+        return False
+    best = items[0]
+    for item in items[1:]:
+        if compare(item, best) < 0:
+            best = item
+    return ctx.unify(m, best)
+
+
+@deterministic("numlist", 3)
+def _numlist(ctx: CallContext, low: Term, high: Term, out: Term) -> bool:
+    lo, hi = _need_int(low), _need_int(high)
+    return lo <= hi and ctx.unify(out, make_list(list(range(lo, hi + 1))))
+
+
+@deterministic("flatten", 2)
+def _flatten(ctx: CallContext, lst: Term, out: Term) -> bool:
+    result: list[Term] = []
+    stack = [lst]
+    while stack:
+        t = deref(stack.pop())
+        if t is NIL:
+            continue
+        if type(t) is Struct and t.name == LIST_FUNCTOR and len(t.args) == 2:
+            stack.append(t.args[1])
+            stack.append(t.args[0])
+        else:
+            result.append(t)
+    return ctx.unify(out, make_list(result))
+
+
+@deterministic("pairs_keys_values", 3)
+def _pkv(ctx: CallContext, pairs: Term, keys: Term, values: Term) -> bool:
+    items = list_to_python(pairs)
+    if items is not None:
+        ks, vs = [], []
+        for p in items:
+            if type(p) is Struct and p.name == "-" and len(p.args) == 2:
+                ks.append(p.args[0])
+                vs.append(p.args[1])
+            else:
+                k, v = Var(), Var()
+                if not ctx.unify(p, Struct("-", (k, v))):
+                    return False
+                ks.append(k)
+                vs.append(v)
+        return ctx.unify(keys, make_list(ks)) and ctx.unify(values, make_list(vs))
+    ks2 = _need_list(keys)
+    vs2 = _need_list(values)
+    if len(ks2) != len(vs2):
+        return False
+    built = [Struct("-", (k, v)) for k, v in zip(ks2, vs2, strict=True)]
+    return ctx.unify(pairs, make_list(built))
 
 
 def _extreme(values: list[int | float], largest: bool) -> int | float:
@@ -272,4 +290,3 @@ def _extreme(values: list[int | float], largest: bool) -> int | float:
         if (v > best) if largest else (v < best):
             best = v
     return best
-

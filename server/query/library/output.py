@@ -6,12 +6,16 @@ from collections.abc import Callable
 
 from artprof_server.errors import QueryError
 from artprof_server.query.arith import evaluate
-from artprof_server.query.builtins import Builtins, CallContext
+from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     _need_bound,
     _need_int,
     text_of,
     type_error,
+)
+from artprof_server.query.library.registry import (
+    define,
+    deterministic,
 )
 from artprof_server.query.terms import (
     NIL,
@@ -130,61 +134,64 @@ def _radix(value: int, base: int) -> str:
     return sign + "".join(reversed(out))
 
 
-def _register_output(b: Builtins) -> None:
-    det = b.deterministic
+@deterministic("format", 1)
+def _format1(ctx: CallContext, fmt: Term) -> bool:
+    ctx.output.append(format_text(ctx, fmt, NIL))
+    return True
 
-    @det("format", 1)
-    def _format1(ctx: CallContext, fmt: Term) -> bool:
-        ctx.output.append(format_text(ctx, fmt, NIL))
+
+@deterministic("format", 2)
+def _format2(ctx: CallContext, fmt: Term, args: Term) -> bool:
+    ctx.output.append(format_text(ctx, fmt, args))
+    return True
+
+
+@deterministic("format", 3)
+def _format3(ctx: CallContext, sink: Term, fmt: Term, args: Term) -> bool:
+    text = format_text(ctx, fmt, args)
+    if type(sink) is Struct and len(sink.args) == 1:
+        target = sink.args[0]
+        kind = sink.name
+        if kind == "atom":
+            return ctx.unify(target, Atom(text))
+        if kind == "string":
+            return ctx.unify(target, text)
+        if kind == "codes":
+            return ctx.unify(target, make_list([ord(c) for c in text]))
+        if kind == "chars":
+            return ctx.unify(target, make_list([Atom(c) for c in text]))
+    _need_bound(sink)
+    ctx.output.append(text)
+    return True
+
+
+def _writer(quoted: bool, newline: bool) -> Callable[[CallContext, Term], bool]:
+    def fn(ctx: CallContext, t: Term) -> bool:
+        ctx.output.append(term_to_text(t, quoted=quoted) + ("\n" if newline else ""))
         return True
 
-    @det("format", 2)
-    def _format2(ctx: CallContext, fmt: Term, args: Term) -> bool:
-        ctx.output.append(format_text(ctx, fmt, args))
-        return True
+    return fn
 
-    @det("format", 3)
-    def _format3(ctx: CallContext, sink: Term, fmt: Term, args: Term) -> bool:
-        text = format_text(ctx, fmt, args)
-        if type(sink) is Struct and len(sink.args) == 1:
-            target = sink.args[0]
-            kind = sink.name
-            if kind == "atom":
-                return ctx.unify(target, Atom(text))
-            if kind == "string":
-                return ctx.unify(target, text)
-            if kind == "codes":
-                return ctx.unify(target, make_list([ord(c) for c in text]))
-            if kind == "chars":
-                return ctx.unify(target, make_list([Atom(c) for c in text]))
-        _need_bound(sink)
-        ctx.output.append(text)
-        return True
 
-    def _writer(quoted: bool, newline: bool) -> Callable[[CallContext, Term], bool]:
-        def fn(ctx: CallContext, t: Term) -> bool:
-            ctx.output.append(term_to_text(t, quoted=quoted) + ("\n" if newline else ""))
-            return True
+define("write", 1, _writer(False, False))
+define("print", 1, _writer(False, False))
+define("writeln", 1, _writer(False, True))
+define("writeq", 1, _writer(True, False))
+define("write_canonical", 1, _writer(True, False))
 
-        return fn
 
-    b.register("write", 1, _writer(False, False))
-    b.register("print", 1, _writer(False, False))
-    b.register("writeln", 1, _writer(False, True))
-    b.register("writeq", 1, _writer(True, False))
-    b.register("write_canonical", 1, _writer(True, False))
+@deterministic("nl", 0)
+def _nl(ctx: CallContext) -> bool:
+    ctx.output.append("\n")
+    return True
 
-    @det("nl", 0)
-    def _nl(ctx: CallContext) -> bool:
-        ctx.output.append("\n")
-        return True
 
-    @det("tab", 1)
-    def _tab(ctx: CallContext, n: Term) -> bool:
-        ctx.output.append(" " * int(evaluate(n)))
-        return True
+@deterministic("tab", 1)
+def _tab(ctx: CallContext, n: Term) -> bool:
+    ctx.output.append(" " * int(evaluate(n)))
+    return True
 
-    @det("print_message", 2)
-    def _print_message(ctx: CallContext, kind: Term, message: Term) -> bool:
-        return True
 
+@deterministic("print_message", 2)
+def _print_message(ctx: CallContext, kind: Term, message: Term) -> bool:
+    return True

@@ -19,7 +19,13 @@ from rdflib.term import Node
 from artprof_server.errors import InstantiationError, InvalidTerm
 from artprof_server.kb.store import GRAPH_NAMES
 from artprof_server.namespaces import is_valid_iri
-from artprof_server.query.builtins import Builtins, CallContext
+from artprof_server.query.builtins import CallContext
+from artprof_server.query.library.registry import (
+    define,
+    deterministic,
+    enumerator,
+    nondeterministic,
+)
 from artprof_server.query.rdf_terms import (
     LITERAL,
     from_node,
@@ -30,7 +36,7 @@ from artprof_server.query.rdf_terms import (
 from artprof_server.query.terms import Atom, Struct, Term, Var, deref
 from artprof_server.query.writer import term_to_text
 
-__all__ = ["register"]
+__all__: list[str] = []
 
 Gen = Iterator[None]
 
@@ -151,206 +157,222 @@ def _sorted_nodes(nodes: frozenset[Node], first: Node | None = None) -> list[Nod
     return sorted(nodes, key=lambda n: (n != first, str(n)))
 
 
-def register(b: Builtins) -> None:
-    det = b.deterministic
-    nondet = b.nondeterministic
+define("rdf", 3, _rdf, nondeterministic=True)
+define("rdf_has", 3, _rdf_has, nondeterministic=True)
 
-    b.register("rdf", 3, _rdf, nondeterministic=True)
-    b.register("rdf_has", 3, _rdf_has, nondeterministic=True)
-    register_enumerators(b)
 
-    @nondet("rdf_has", 4)
-    def _rdf_has4(ctx: CallContext, s: Term, p: Term, o: Term, real: Term) -> Gen:
-        if type(p) is Var:
-            for _ in _rdf(ctx, s, p, o):
-                if ctx.unify(real, p):
-                    yield
-            return
-        for prop in _sorted_nodes(ctx.kb.subproperties_of(URIRef(p.name)), URIRef(p.name)):
-            prop_term = from_node(prop)
-            for _ in _rdf(ctx, s, prop_term, o):
-                if ctx.unify(real, prop_term):
-                    yield
+@nondeterministic("rdf_has", 4)
+def _rdf_has4(ctx: CallContext, s: Term, p: Term, o: Term, real: Term) -> Gen:
+    if type(p) is Var:
+        for _ in _rdf(ctx, s, p, o):
+            if ctx.unify(real, p):
+                yield
+        return
+    for prop in _sorted_nodes(ctx.kb.subproperties_of(URIRef(p.name)), URIRef(p.name)):
+        prop_term = from_node(prop)
+        for _ in _rdf(ctx, s, prop_term, o):
+            if ctx.unify(real, prop_term):
+                yield
 
-    def _hierarchy(
-        ctx: CallContext,
-        sub: Term,
-        sup: Term,
-        above: Callable[[Node], frozenset[Node]],
-        below: Callable[[Node], frozenset[Node]],
-        edge: URIRef,
-    ) -> Gen:
-        """``sub`` is ``sup`` or below it (reflexive, transitive), in every mode; with
-        both unbound, every node with an ``edge`` triple and each of its ancestors."""
-        machine = ctx._machine
-        if type(sub) is Atom:
-            node = URIRef(sub.name)
-            if type(sup) is Atom:
-                if URIRef(sup.name) in above(node):
-                    yield
-                return
-            for found in _sorted_nodes(above(node), node):
-                if machine.unify(sup, from_node(found)):
-                    yield
-                machine.undo_to(ctx._mark)
-            return
+
+def _hierarchy(
+    ctx: CallContext,
+    sub: Term,
+    sup: Term,
+    above: Callable[[Node], frozenset[Node]],
+    below: Callable[[Node], frozenset[Node]],
+    edge: URIRef,
+) -> Gen:
+    """``sub`` is ``sup`` or below it (reflexive, transitive), in every mode; with
+    both unbound, every node with an ``edge`` triple and each of its ancestors."""
+    machine = ctx._machine
+    if type(sub) is Atom:
+        node = URIRef(sub.name)
         if type(sup) is Atom:
-            node = URIRef(sup.name)
-            for found in _sorted_nodes(below(node), node):
-                if machine.unify(sub, from_node(found)):
-                    yield
-                machine.undo_to(ctx._mark)
-            return
-        for start in dict.fromkeys(t[0] for t in ctx.kb.triples(None, edge, None)):
-            for found in _sorted_nodes(above(start), start):
-                if machine.unify(sub, from_node(start)) and machine.unify(sup, from_node(found)):
-                    yield
-                machine.undo_to(ctx._mark)
-
-    @nondet("rdfs_subclass_of", 2)
-    def _subclass_of(ctx: CallContext, sub: Term, sup: Term) -> Gen:
-        kb = ctx.kb
-        yield from _hierarchy(ctx, sub, sup, kb.superclasses_of, kb.subclasses_of, RDFS.subClassOf)
-
-    @nondet("rdfs_subproperty_of", 2)
-    def _subproperty_of(ctx: CallContext, sub: Term, sup: Term) -> Gen:
-        kb = ctx.kb
-        yield from _hierarchy(
-            ctx, sub, sup, kb.superproperties_of, kb.subproperties_of, RDFS.subPropertyOf
-        )
-
-    @nondet("rdfs_individual_of", 2)
-    def _individual_of(ctx: CallContext, ind: Term, cls: Term) -> Gen:
-        kb = ctx.kb
-        if type(cls) is Atom:
-            cnode = URIRef(cls.name)
-            if type(ind) is Atom:
-                if kb.is_individual_of(_lookup_node(ind), cnode):
-                    yield
-                return
-            if type(ind) is not Var:
-                return
-            machine = ctx._machine
-            for node in kb.individuals_of(cnode):
-                # ind is an unbound variable: bind it directly, the engine undoes it
-                ind.ref = from_node(node)
-                machine.trail.append(ind)
+            if URIRef(sup.name) in above(node):
                 yield
             return
+        for found in _sorted_nodes(above(node), node):
+            if machine.unify(sup, from_node(found)):
+                yield
+            machine.undo_to(ctx._mark)
+        return
+    if type(sup) is Atom:
+        node = URIRef(sup.name)
+        for found in _sorted_nodes(below(node), node):
+            if machine.unify(sub, from_node(found)):
+                yield
+            machine.undo_to(ctx._mark)
+        return
+    for start in dict.fromkeys(t[0] for t in ctx.kb.triples(None, edge, None)):
+        for found in _sorted_nodes(above(start), start):
+            if machine.unify(sub, from_node(start)) and machine.unify(sup, from_node(found)):
+                yield
+            machine.undo_to(ctx._mark)
+
+
+@nondeterministic("rdfs_subclass_of", 2)
+def _subclass_of(ctx: CallContext, sub: Term, sup: Term) -> Gen:
+    kb = ctx.kb
+    yield from _hierarchy(ctx, sub, sup, kb.superclasses_of, kb.subclasses_of, RDFS.subClassOf)
+
+
+@nondeterministic("rdfs_subproperty_of", 2)
+def _subproperty_of(ctx: CallContext, sub: Term, sup: Term) -> Gen:
+    kb = ctx.kb
+    yield from _hierarchy(
+        ctx, sub, sup, kb.superproperties_of, kb.subproperties_of, RDFS.subPropertyOf
+    )
+
+
+@nondeterministic("rdfs_individual_of", 2)
+def _individual_of(ctx: CallContext, ind: Term, cls: Term) -> Gen:
+    kb = ctx.kb
+    if type(cls) is Atom:
+        cnode = URIRef(cls.name)
         if type(ind) is Atom:
-            node = _lookup_node(ind)
+            if kb.is_individual_of(_lookup_node(ind), cnode):
+                yield
+            return
+        if type(ind) is not Var:
+            return
+        machine = ctx._machine
+        for node in kb.individuals_of(cnode):
+            # ind is an unbound variable: bind it directly, the engine undoes it
+            ind.ref = from_node(node)
+            machine.trail.append(ind)
+            yield
+        return
+    if type(ind) is Atom:
+        node = _lookup_node(ind)
+        for cnode in _sorted_nodes(kb.types_of(node)):
+            if ctx.unify(cls, from_node(cnode)):
+                yield
+        return
+    if type(ind) is Var and type(cls) is Var:
+        individuals = dict.fromkeys(t[0] for t in kb.triples(None, RDF.type, None))
+        for node in individuals:
             for cnode in _sorted_nodes(kb.types_of(node)):
-                if ctx.unify(cls, from_node(cnode)):
+                if ctx.unify(ind, from_node(node)) and ctx.unify(cls, from_node(cnode)):
                     yield
-            return
-        if type(ind) is Var and type(cls) is Var:
-            individuals = dict.fromkeys(t[0] for t in kb.triples(None, RDF.type, None))
-            for node in individuals:
-                for cnode in _sorted_nodes(kb.types_of(node)):
-                    if ctx.unify(ind, from_node(node)) and ctx.unify(cls, from_node(cnode)):
-                        yield
-                    ctx.undo()
+                ctx.undo()
 
-    @b.enumerator("rdfs_individual_of", 2)
-    def _individual_of_all(ctx: CallContext, ind: Term, cls: Term):  # type: ignore[no-untyped-def]
-        if type(ind) is Var and type(cls) is Atom:
-            return 0, ctx.kb.individuals_of(URIRef(cls.name)), from_node
-        return None
 
-    @det("rdf_assert", 3)
-    def _rdf_assert(ctx: CallContext, s: Term, p: Term, o: Term) -> bool:
-        ctx.kb.add([_triple(s, p, o)], graph="abox")
-        return True
+@enumerator("rdfs_individual_of", 2)
+def _individual_of_all(ctx: CallContext, ind: Term, cls: Term):  # type: ignore[no-untyped-def]
+    if type(ind) is Var and type(cls) is Atom:
+        return 0, ctx.kb.individuals_of(URIRef(cls.name)), from_node
+    return None
 
-    @det("rdf_assert", 4)
-    def _rdf_assert4(ctx: CallContext, s: Term, p: Term, o: Term, g: Term) -> bool:
-        ctx.kb.add([_triple(s, p, o)], graph=_graph(g))
-        return True
 
-    @det("rdf_retract", 3)
-    def _rdf_retract(ctx: CallContext, s: Term, p: Term, o: Term) -> bool:
-        doomed = _matching(ctx, s, p, o)
-        if doomed:
-            ctx.kb.remove(doomed)
-        return True
+@deterministic("rdf_assert", 3)
+def _rdf_assert(ctx: CallContext, s: Term, p: Term, o: Term) -> bool:
+    ctx.kb.add([_triple(s, p, o)], graph="abox")
+    return True
 
-    @det("rdf_retract", 4)
-    def _rdf_retract4(ctx: CallContext, s: Term, p: Term, o: Term, g: Term) -> bool:
-        doomed = _matching(ctx, s, p, o)
-        if doomed:
-            ctx.kb.remove(doomed, graph=_graph(g))
-        return True
 
-    @det("rdf_equal", 2)
-    def _rdf_equal(ctx: CallContext, a: Term, c: Term) -> bool:
-        return ctx.unify(a, c)
+@deterministic("rdf_assert", 4)
+def _rdf_assert4(ctx: CallContext, s: Term, p: Term, o: Term, g: Term) -> bool:
+    ctx.kb.add([_triple(s, p, o)], graph=_graph(g))
+    return True
 
-    @det("rdf_register_prefix", 2)
-    def _register_prefix(ctx: CallContext, prefix: Term, iri: Term) -> bool:
-        ctx.kb.prefixes.register(_text(prefix), _text(iri))
-        return True
 
-    @det("rdf_register_prefix", 3)
-    def _register_prefix3(ctx: CallContext, prefix: Term, iri: Term, options: Term) -> bool:
-        ctx.kb.prefixes.register(_text(prefix), _text(iri))
-        return True
+@deterministic("rdf_retract", 3)
+def _rdf_retract(ctx: CallContext, s: Term, p: Term, o: Term) -> bool:
+    doomed = _matching(ctx, s, p, o)
+    if doomed:
+        ctx.kb.remove(doomed)
+    return True
 
-    @nondet("rdf_current_prefix", 2)
-    def _current_prefix(ctx: CallContext, prefix: Term, iri: Term) -> Gen:
+
+@deterministic("rdf_retract", 4)
+def _rdf_retract4(ctx: CallContext, s: Term, p: Term, o: Term, g: Term) -> bool:
+    doomed = _matching(ctx, s, p, o)
+    if doomed:
+        ctx.kb.remove(doomed, graph=_graph(g))
+    return True
+
+
+@deterministic("rdf_equal", 2)
+def _rdf_equal(ctx: CallContext, a: Term, c: Term) -> bool:
+    return ctx.unify(a, c)
+
+
+@deterministic("rdf_register_prefix", 2)
+def _register_prefix(ctx: CallContext, prefix: Term, iri: Term) -> bool:
+    ctx.kb.prefixes.register(_text(prefix), _text(iri))
+    return True
+
+
+@deterministic("rdf_register_prefix", 3)
+def _register_prefix3(ctx: CallContext, prefix: Term, iri: Term, options: Term) -> bool:
+    ctx.kb.prefixes.register(_text(prefix), _text(iri))
+    return True
+
+
+@nondeterministic("rdf_current_prefix", 2)
+def _current_prefix(ctx: CallContext, prefix: Term, iri: Term) -> Gen:
+    for name, base in ctx.kb.prefixes.items():
+        if ctx.unify(prefix, Atom(name)) and ctx.unify(iri, Atom(base)):
+            yield
+        ctx.undo()
+
+
+@deterministic("rdf_global_id", 2)
+def _global_id(ctx: CallContext, short: Term, full: Term) -> bool:
+    if type(short) is Struct and short.name == ":" and len(short.args) == 2:
+        prefix, local = deref(short.args[0]), deref(short.args[1])
+        if type(prefix) is Atom and type(local) is Atom:
+            return ctx.unify(full, Atom(ctx.kb.prefixes.expand(prefix.name, local.name)))
+    if type(short) is Atom:
+        return ctx.unify(full, short)
+    if type(full) is Atom:
+        best = None
         for name, base in ctx.kb.prefixes.items():
-            if ctx.unify(prefix, Atom(name)) and ctx.unify(iri, Atom(base)):
-                yield
-            ctx.undo()
+            if full.name.startswith(base) and (best is None or len(base) > len(best[1])):
+                best = (name, base)
+        if best is None:
+            return ctx.unify(short, full)
+        local = full.name[len(best[1]) :]
+        return ctx.unify(short, Struct(":", (Atom(best[0]), Atom(local))))
+    raise InstantiationError("Arguments are not sufficiently instantiated (rdf_global_id/2)")
 
-    @det("rdf_global_id", 2)
-    def _global_id(ctx: CallContext, short: Term, full: Term) -> bool:
-        if type(short) is Struct and short.name == ":" and len(short.args) == 2:
-            prefix, local = deref(short.args[0]), deref(short.args[1])
-            if type(prefix) is Atom and type(local) is Atom:
-                return ctx.unify(full, Atom(ctx.kb.prefixes.expand(prefix.name, local.name)))
-        if type(short) is Atom:
-            return ctx.unify(full, short)
-        if type(full) is Atom:
-            best = None
-            for name, base in ctx.kb.prefixes.items():
-                if full.name.startswith(base) and (best is None or len(base) > len(best[1])):
-                    best = (name, base)
-            if best is None:
-                return ctx.unify(short, full)
-            local = full.name[len(best[1]) :]
-            return ctx.unify(short, Struct(":", (Atom(best[0]), Atom(local))))
-        raise InstantiationError("Arguments are not sufficiently instantiated (rdf_global_id/2)")
 
-    @det("rdf_is_resource", 1)
-    def _is_resource(ctx: CallContext, t: Term) -> bool:
-        return type(t) is Atom
+@deterministic("rdf_is_resource", 1)
+def _is_resource(ctx: CallContext, t: Term) -> bool:
+    return type(t) is Atom
 
-    @det("rdf_is_bnode", 1)
-    def _is_bnode(ctx: CallContext, t: Term) -> bool:
-        return type(t) is Atom and t.name.startswith("_:")
 
-    @det("rdf_is_literal", 1)
-    def _is_literal(ctx: CallContext, t: Term) -> bool:
-        return is_literal_term(t)
+@deterministic("rdf_is_bnode", 1)
+def _is_bnode(ctx: CallContext, t: Term) -> bool:
+    return type(t) is Atom and t.name.startswith("_:")
 
-    @det("rdf_literal_value", 2)
-    def _literal_value(ctx: CallContext, lit: Term, value: Term) -> bool:
-        inner = literal_value_term(lit)
-        return inner is not None and ctx.unify(value, inner)
 
-    @nondet("rdf_subject", 1)
-    def _rdf_subject(ctx: CallContext, s: Term) -> Gen:
-        if type(s) is Atom:
-            if ctx.kb.triples(_lookup_node(s), None, None):
-                yield
-            return
-        for node in dict.fromkeys(t[0] for t in ctx.kb.triples(None, None, None)):
-            if ctx.unify(s, from_node(node)):
-                yield
+@deterministic("rdf_is_literal", 1)
+def _is_literal(ctx: CallContext, t: Term) -> bool:
+    return is_literal_term(t)
 
-    @nondet("rdf_resource", 1)
-    def _rdf_resource(ctx: CallContext, r: Term) -> Gen:
-        yield from _rdf_subject(ctx, r)
+
+@deterministic("rdf_literal_value", 2)
+def _literal_value(ctx: CallContext, lit: Term, value: Term) -> bool:
+    inner = literal_value_term(lit)
+    return inner is not None and ctx.unify(value, inner)
+
+
+@nondeterministic("rdf_subject", 1)
+def _rdf_subject(ctx: CallContext, s: Term) -> Gen:
+    if type(s) is Atom:
+        if ctx.kb.triples(_lookup_node(s), None, None):
+            yield
+        return
+    for node in dict.fromkeys(t[0] for t in ctx.kb.triples(None, None, None)):
+        if ctx.unify(s, from_node(node)):
+            yield
+
+
+@nondeterministic("rdf_resource", 1)
+def _rdf_resource(ctx: CallContext, r: Term) -> Gen:
+    yield from _rdf_subject(ctx, r)
 
 
 def _lookup_node(term: Atom) -> Node:
@@ -424,5 +446,4 @@ def _rdf_enumerator(ctx: CallContext, s: Term, p: Term, o: Term):  # type: ignor
     return position, [t[position] for t in triples], from_node
 
 
-def register_enumerators(b: Builtins) -> None:
-    b.enumerator("rdf", 3)(_rdf_enumerator)
+enumerator("rdf", 3)(_rdf_enumerator)

@@ -5,9 +5,12 @@ from __future__ import annotations
 import time
 
 from artprof_server.errors import QueryTypeError
-from artprof_server.query.builtins import Builtins, CallContext
+from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     _need_bound,
+)
+from artprof_server.query.library.registry import (
+    deterministic,
 )
 from artprof_server.query.terms import (
     Atom,
@@ -16,21 +19,18 @@ from artprof_server.query.terms import (
 )
 
 
-def _register_misc(b: Builtins) -> None:
-    det = b.deterministic
+@deterministic("get_time", 1)
+def _get_time(ctx: CallContext, t: Term) -> bool:
+    return ctx.unify(t, time.time())
 
-    @det("get_time", 1)
-    def _get_time(ctx: CallContext, t: Term) -> bool:
-        return ctx.unify(t, time.time())
 
-    @det("statistics", 2)
-    def _statistics(ctx: CallContext, key: Term, value: Term) -> bool:
-        _need_bound(key)
-        name = key.name if type(key) is Atom else ""
-        if name in ("cputime", "process_cputime"):
-            return ctx.unify(value, time.process_time())
-        if name in ("runtime", "walltime", "real_time"):
-            ms = int((time.process_time() if name == "runtime" else time.time()) * 1000)
-            return ctx.unify(value, make_list([ms, 0]))
-        raise QueryTypeError(f"Domain error: `statistics_key' expected, found `{name}'")
-
+@deterministic("statistics", 2)
+def _statistics(ctx: CallContext, key: Term, value: Term) -> bool:
+    _need_bound(key)
+    name = key.name if type(key) is Atom else ""
+    if name in ("cputime", "process_cputime"):
+        return ctx.unify(value, time.process_time())
+    if name in ("runtime", "walltime", "real_time"):
+        ms = int((time.process_time() if name == "runtime" else time.time()) * 1000)
+        return ctx.unify(value, make_list([ms, 0]))
+    raise QueryTypeError(f"Domain error: `statistics_key' expected, found `{name}'")

@@ -5,13 +5,18 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from artprof_server.errors import QueryError, QueryTypeError
-from artprof_server.query.builtins import Builtins, CallContext
+from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
     _need_bound,
     _need_int,
     _need_list,
     type_error,
+)
+from artprof_server.query.library.registry import (
+    define,
+    deterministic,
+    nondeterministic,
 )
 from artprof_server.query.order import compare
 from artprof_server.query.terms import (
@@ -26,119 +31,141 @@ from artprof_server.query.terms import (
 )
 
 
-def _register_terms(b: Builtins) -> None:
-    det = b.deterministic
-    nondet = b.nondeterministic
+def _type_check(check: Callable[[Term], bool]) -> Callable[[CallContext, Term], bool]:
+    def fn(ctx: CallContext, x: Term) -> bool:
+        return check(x)
 
-    checks: dict[str, Callable[[Term], bool]] = {
-        "var": lambda x: type(x) is Var,
-        "nonvar": lambda x: type(x) is not Var,
-        "atom": lambda x: type(x) is Atom,
-        "number": lambda x: type(x) is int or type(x) is float,
-        "integer": lambda x: type(x) is int,
-        "float": lambda x: type(x) is float,
-        "atomic": lambda x: type(x) in (Atom, int, float, str),
-        "compound": lambda x: type(x) is Struct,
-        "callable": lambda x: type(x) is Atom or type(x) is Struct,
-        "is_list": lambda x: list_to_python(x) is not None,
-        "string": lambda x: type(x) is str,
-        "ground": lambda x: _is_ground(x),
-        "is_dict": lambda x: False,
-        "is_assoc": lambda x: False,
-    }
-    for name, check in checks.items():
-        b.register(name, 1, _type_check(check))
+    return fn
 
-    @det("=", 2)
-    def _unify(ctx: CallContext, a: Term, c: Term) -> bool:
-        return ctx._machine.unify(a, c)
 
-    @det("unify_with_occurs_check", 2)
-    def _unify_oc(ctx: CallContext, a: Term, c: Term) -> bool:
-        return ctx._machine.unify(a, c)
+def _order_check(test: Callable[[int], bool]) -> Callable[[CallContext, Term, Term], bool]:
+    def fn(ctx: CallContext, a: Term, c: Term) -> bool:
+        return test(compare(a, c))
 
-    @det("\\=", 2)
-    def _not_unify(ctx: CallContext, a: Term, c: Term) -> bool:
-        return not ctx._machine.can_unify(a, c)
+    return fn
 
-    @det("==", 2)
-    def _eq(ctx: CallContext, a: Term, c: Term) -> bool:
-        return a is c or compare(a, c) == 0
 
-    @det("\\==", 2)
-    def _neq(ctx: CallContext, a: Term, c: Term) -> bool:
-        return a is not c and compare(a, c) != 0
+checks: dict[str, Callable[[Term], bool]] = {
+    "var": lambda x: type(x) is Var,
+    "nonvar": lambda x: type(x) is not Var,
+    "atom": lambda x: type(x) is Atom,
+    "number": lambda x: type(x) is int or type(x) is float,
+    "integer": lambda x: type(x) is int,
+    "float": lambda x: type(x) is float,
+    "atomic": lambda x: type(x) in (Atom, int, float, str),
+    "compound": lambda x: type(x) is Struct,
+    "callable": lambda x: type(x) is Atom or type(x) is Struct,
+    "is_list": lambda x: list_to_python(x) is not None,
+    "ground": lambda x: _is_ground(x),
+    "is_dict": lambda x: False,
+    "is_assoc": lambda x: False,
+}
+for name, check in checks.items():
+    define(name, 1, _type_check(check))
 
-    for name, test in (
-        ("@<", lambda r: r < 0),
-        ("@>", lambda r: r > 0),
-        ("@=<", lambda r: r <= 0),
-        ("@>=", lambda r: r >= 0),
-    ):
-        b.register(name, 2, _order_check(test))
 
-    @det("compare", 3)
-    def _compare(ctx: CallContext, order: Term, a: Term, c: Term) -> bool:
-        r = compare(a, c)
-        return ctx.unify(order, Atom("<" if r < 0 else ">" if r > 0 else "="))
+@deterministic("=", 2)
+def _unify(ctx: CallContext, a: Term, c: Term) -> bool:
+    return ctx._machine.unify(a, c)
 
-    @det("functor", 3)
-    def _functor(ctx: CallContext, t: Term, name: Term, arity: Term) -> bool:
-        if type(t) is Struct:
-            return ctx.unify(name, Atom(t.name)) and ctx.unify(arity, len(t.args))
-        if type(t) is not Var:
-            return ctx.unify(name, t) and ctx.unify(arity, 0)
-        n = _need_int(arity)
-        _need_bound(name)
-        if n == 0:
-            return ctx.unify(t, name)
-        if type(name) is not Atom:
-            raise type_error("atom", name)
-        return ctx.unify(t, Struct(name.name, tuple(Var() for _ in range(n))))
 
-    @nondet("arg", 3)
-    def _arg(ctx: CallContext, n: Term, t: Term, a: Term) -> Gen:
-        if type(t) is not Struct:
-            _need_bound(t)
-            raise type_error("compound", t)
-        if type(n) is int:
-            if 1 <= n <= len(t.args) and ctx.unify(a, t.args[n - 1]):
-                yield
-            return
-        if type(n) is not Var:
-            raise type_error("integer", n)
-        for i, value in enumerate(t.args, 1):
-            if ctx.unify(n, i) and ctx.unify(a, value):
-                yield
+@deterministic("unify_with_occurs_check", 2)
+def _unify_oc(ctx: CallContext, a: Term, c: Term) -> bool:
+    return ctx._machine.unify(a, c)
 
-    @det("=..", 2)
-    def _univ(ctx: CallContext, t: Term, lst: Term) -> bool:
-        if type(t) is Struct:
-            return ctx.unify(lst, make_list([Atom(t.name), *t.args]))
-        if type(t) is not Var:
-            return ctx.unify(lst, make_list([t]))
-        items = _need_list(lst)
-        if not items:
-            raise QueryTypeError("Domain error: `non_empty_list' expected, found `[]'")
-        head = items[0]
-        _need_bound(head)
-        if len(items) == 1:
-            return ctx.unify(t, head)
-        if type(head) is not Atom:
-            raise type_error("atom", head)
-        return ctx.unify(t, Struct(head.name, tuple(items[1:])))
 
-    @det("copy_term", 2)
-    def _copy_term(ctx: CallContext, t: Term, c: Term) -> bool:
-        return ctx.unify(c, resolve(t))
+@deterministic("\\=", 2)
+def _not_unify(ctx: CallContext, a: Term, c: Term) -> bool:
+    return not ctx._machine.can_unify(a, c)
 
-    @det("term_variables", 2)
-    def _term_variables(ctx: CallContext, t: Term, vs: Term) -> bool:
-        return ctx.unify(vs, make_list(term_variables(t)))
 
-    @det("setarg", 3)
-    def _setarg(ctx: CallContext, n: Term, t: Term, a: Term) -> bool:
-        raise QueryError("setarg/3 is not supported (terms are immutable here)")
+@deterministic("==", 2)
+def _eq(ctx: CallContext, a: Term, c: Term) -> bool:
+    return a is c or compare(a, c) == 0
+
+
+@deterministic("\\==", 2)
+def _neq(ctx: CallContext, a: Term, c: Term) -> bool:
+    return a is not c and compare(a, c) != 0
+
+
+for name, test in (
+    ("@<", lambda r: r < 0),
+    ("@>", lambda r: r > 0),
+    ("@=<", lambda r: r <= 0),
+    ("@>=", lambda r: r >= 0),
+):
+    define(name, 2, _order_check(test))
+
+
+@deterministic("compare", 3)
+def _compare(ctx: CallContext, order: Term, a: Term, c: Term) -> bool:
+    r = compare(a, c)
+    return ctx.unify(order, Atom("<" if r < 0 else ">" if r > 0 else "="))
+
+
+@deterministic("functor", 3)
+def _functor(ctx: CallContext, t: Term, name: Term, arity: Term) -> bool:
+    if type(t) is Struct:
+        return ctx.unify(name, Atom(t.name)) and ctx.unify(arity, len(t.args))
+    if type(t) is not Var:
+        return ctx.unify(name, t) and ctx.unify(arity, 0)
+    n = _need_int(arity)
+    _need_bound(name)
+    if n == 0:
+        return ctx.unify(t, name)
+    if type(name) is not Atom:
+        raise type_error("atom", name)
+    return ctx.unify(t, Struct(name.name, tuple(Var() for _ in range(n))))
+
+
+@nondeterministic("arg", 3)
+def _arg(ctx: CallContext, n: Term, t: Term, a: Term) -> Gen:
+    if type(t) is not Struct:
+        _need_bound(t)
+        raise type_error("compound", t)
+    if type(n) is int:
+        if 1 <= n <= len(t.args) and ctx.unify(a, t.args[n - 1]):
+            yield
+        return
+    if type(n) is not Var:
+        raise type_error("integer", n)
+    for i, value in enumerate(t.args, 1):
+        if ctx.unify(n, i) and ctx.unify(a, value):
+            yield
+
+
+@deterministic("=..", 2)
+def _univ(ctx: CallContext, t: Term, lst: Term) -> bool:
+    if type(t) is Struct:
+        return ctx.unify(lst, make_list([Atom(t.name), *t.args]))
+    if type(t) is not Var:
+        return ctx.unify(lst, make_list([t]))
+    items = _need_list(lst)
+    if not items:
+        raise QueryTypeError("Domain error: `non_empty_list' expected, found `[]'")
+    head = items[0]
+    _need_bound(head)
+    if len(items) == 1:
+        return ctx.unify(t, head)
+    if type(head) is not Atom:
+        raise type_error("atom", head)
+    return ctx.unify(t, Struct(head.name, tuple(items[1:])))
+
+
+@deterministic("copy_term", 2)
+def _copy_term(ctx: CallContext, t: Term, c: Term) -> bool:
+    return ctx.unify(c, resolve(t))
+
+
+@deterministic("term_variables", 2)
+def _term_variables(ctx: CallContext, t: Term, vs: Term) -> bool:
+    return ctx.unify(vs, make_list(term_variables(t)))
+
+
+@deterministic("setarg", 3)
+def _setarg(ctx: CallContext, n: Term, t: Term, a: Term) -> bool:
+    raise QueryError("setarg/3 is not supported (terms are immutable here)")
 
 
 def _is_ground(t: Term) -> bool:
@@ -163,17 +190,3 @@ def term_variables(t: Term) -> list[Var]:
         elif type(x) is Struct:
             stack.extend(reversed(x.args))
     return list(seen)
-
-
-def _type_check(check: Callable[[Term], bool]) -> Callable[[CallContext, Term], bool]:
-    def fn(ctx: CallContext, x: Term) -> bool:
-        return check(x)
-
-    return fn
-
-
-def _order_check(test: Callable[[int], bool]) -> Callable[[CallContext, Term, Term], bool]:
-    def fn(ctx: CallContext, a: Term, c: Term) -> bool:
-        return test(compare(a, c))
-
-    return fn
