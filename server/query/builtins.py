@@ -46,7 +46,7 @@ None when the call's modes do not fit and the generator runs as usual.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from rdflib.term import Node
 
@@ -66,9 +66,9 @@ from artprof_server.query.terms import (
 
 if TYPE_CHECKING:
     from artprof_server.kb.knowledge_base import KnowledgeBase
-    from artprof_server.query.engine import Engine, Machine
+    from artprof_server.query.database import Database
 
-__all__ = ["CONTROL", "DET", "NONDET", "Builtins", "CallContext"]
+__all__ = ["CONTROL", "DET", "NONDET", "Builtins", "CallContext", "Solver"]
 
 CONTROL = 0
 DET = 1
@@ -82,12 +82,13 @@ EnumeratorFn = Callable[..., "tuple[int, list[Any], Callable[[Any], Term] | None
 class Builtins:
     """Registry of built-in predicates, keyed by ``(name, arity)``.
 
-    ``_table`` maps a key to ``(kind, fn)`` and is read by the engine on every call, so
-    later registrations are visible at once (dict assignment is atomic).
+    ``table`` maps a key to ``(kind, fn)``; the machine reads it on every call, so later
+    registrations are visible at once (dict assignment is atomic). Change it only
+    through the methods below.
     """
 
     def __init__(self) -> None:
-        self._table: dict[tuple[str, int], tuple[int, Any]] = {}
+        self.table: dict[tuple[str, int], tuple[int, Any]] = {}
         self._enumerators: dict[tuple[str, int], EnumeratorFn] = {}
         self._docs: dict[tuple[str, int], str] = {}
 
@@ -104,13 +105,13 @@ class Builtins:
     ) -> None:
         """Register ``fn`` as ``name/arity`` (the decorators call this)."""
         key = (name, arity)
-        existing = self._table.get(key)
+        existing = self.table.get(key)
         if existing is not None:
             if existing[0] == CONTROL:
                 raise ValueError(f"{name}/{arity} is a control construct and cannot be replaced")
             if not replace:
                 raise ValueError(f"built-in {name}/{arity} is already registered")
-        self._table[key] = (NONDET if nondeterministic else DET, fn)
+        self.table[key] = (NONDET if nondeterministic else DET, fn)
         self._enumerators.pop(key, None)
         if fn.__doc__:
             self._docs[key] = fn.__doc__.strip().splitlines()[0]
@@ -141,47 +142,74 @@ class Builtins:
         """Decorator: attach the optional bulk fast path to ``name/arity`` (see module doc)."""
 
         def decorate(fn: EnumeratorFn) -> EnumeratorFn:
-            if (name, arity) not in self._table:
+            if (name, arity) not in self.table:
                 raise ValueError(f"register {name}/{arity} before its enumerator")
             self._enumerators[(name, arity)] = fn
             return fn
 
         return decorate
 
-    def _control(self, name: str, arity: int, opcode: int) -> None:
-        self._table[(name, arity)] = (CONTROL, opcode)
+    def add_control(self, name: str, arity: int, opcode: int) -> None:
+        """Register a control construct the machine runs itself (``opcode``)."""
+        self.table[(name, arity)] = (CONTROL, opcode)
+
+    def enumerator_for(self, key: tuple[str, int]) -> EnumeratorFn | None:
+        """The bulk fast path attached to ``key``, if any."""
+        return self._enumerators.get(key)
 
     # ---------------------------------------------------------------- lookup
 
     def __contains__(self, key: object) -> bool:
-        return key in self._table
+        return key in self.table
 
     def is_builtin(self, name: str, arity: int) -> bool:
-        return (name, arity) in self._table
+        return (name, arity) in self.table
 
     def indicators(self) -> list[str]:
         """Every registered ``name/arity``, sorted."""
-        return sorted(f"{n}/{a}" for n, a in self._table)
+        return sorted(f"{n}/{a}" for n, a in self.table)
 
     def unregister(self, name: str, arity: int) -> None:
         """Remove a (non-control) built-in; unknown keys are ignored."""
-        entry = self._table.get((name, arity))
+        entry = self.table.get((name, arity))
         if entry is not None and entry[0] != CONTROL:
-            del self._table[(name, arity)]
+            del self.table[(name, arity)]
             self._enumerators.pop((name, arity), None)
 
 
+class Solver(Protocol):
+    """What a :class:`CallContext` needs of the machine that runs the query (implemented
+    by :class:`artprof_server.query.machine.Machine`)."""
+
+    trail: list[Var]
+    output: list[str]
+    database: Database
+    source: str | None
+
+    def unify(self, a: Term, b: Term) -> bool: ...
+    def unify_atomic(self, a: Term, b: Term) -> bool: ...
+    def can_unify(self, a: Term, b: Term) -> bool: ...
+    def undo_to(self, mark: int) -> None: ...
+    def sub_solve(self, goal: Term) -> Iterator[None]: ...
+    def check_limits(self) -> None: ...
+
+
 class CallContext:
-    """What a built-in sees: the knowledge base, the engine, and term helpers bound to the
-    running query's trail. One context per running query (not thread-shared)."""
+    """What a built-in sees: the knowledge base, the clause database, and term helpers
+    bound to the running query's trail. One context per running query (not
+    thread-shared)."""
 
-    __slots__ = ("_machine", "_mark", "engine", "kb")
+    __slots__ = ("_solver", "can_unify", "kb", "mark", "unify_unguarded")
 
-    def __init__(self, machine: Machine) -> None:
-        self._machine = machine
-        self.engine: Engine = machine.engine
-        self.kb: KnowledgeBase = machine.engine.kb
-        self._mark = 0
+    def __init__(self, solver: Solver, kb: KnowledgeBase) -> None:
+        self._solver = solver
+        self.kb = kb
+        # trail height when the running nondeterministic built-in was called or last
+        # resumed; the machine sets it, undo() goes back to it
+        self.mark = 0
+        # bound methods stored once: these are on the hot path of =/2, \\=/2, rdf/3
+        self.unify_unguarded = solver.unify
+        self.can_unify = solver.can_unify
 
     # ----------------------------------------------------------------- terms
 
@@ -196,16 +224,22 @@ class CallContext:
             a = self.to_term(a)
         if not _is_term(b):
             b = self.to_term(b)
-        return self._machine.unify_atomic(a, b)
+        return self._solver.unify_atomic(a, b)
+
+    # unify_unguarded(a, b): unify without undoing partial bindings when it fails; for a
+    # built-in whose failure makes the engine backtrack anyway (it undoes them then).
+    # can_unify(a, b): whether two terms unify, leaving no bindings.
 
     def undo(self) -> None:
         """In a nondeterministic built-in: undo the bindings made since the call (or the
         last resumption). Deterministic built-ins should test with ``can_unify``."""
-        self._machine.undo_to(self._mark)
+        self._solver.undo_to(self.mark)
 
-    def can_unify(self, a: Term, b: Term) -> bool:
-        """Whether two terms unify, leaving no bindings."""
-        return self._machine.can_unify(a, b)
+    def bind(self, var: Var, value: Term) -> None:
+        """Bind the unbound variable ``var`` to ``value`` (trailed, so backtracking
+        undoes it): the cheapest way for a generator to hand out one candidate."""
+        var.ref = value
+        self._solver.trail.append(var)
 
     def to_node(self, term: Term, strict: bool = True) -> Node:
         """The rdflib node for a resource or literal term; InstantiationError if unbound,
@@ -235,16 +269,27 @@ class CallContext:
     def solve(self, goal: Term) -> Iterator[None]:
         """Run ``goal`` as a sub-query; yields once per solution with its bindings in place
         (they are undone by backtracking, like any binding). Cut inside is local."""
-        return self._machine.sub_solve(goal)
+        return self._solver.sub_solve(goal)
 
     def check_time(self) -> None:
         """Raise QueryTimeout if the running query is past its time limit."""
-        self._machine.check_limits()
+        self._solver.check_limits()
 
     @property
     def output(self) -> list[str]:
         """Text written by ``format/1,2`` and ``write/1`` in this query."""
-        return self._machine.output
+        return self._solver.output
+
+    @property
+    def database(self) -> Database:
+        """The clause database this query runs against (a consult's private copy while
+        its directives run)."""
+        return self._solver.database
+
+    @property
+    def consult_source(self) -> str | None:
+        """The source being consulted while a directive runs, else None."""
+        return self._solver.source
 
 
 def _is_term(value: Any) -> bool:

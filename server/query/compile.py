@@ -247,4 +247,3 @@ def compile_clause(term: Term, source: str, line: int | None = None) -> Clause:
         body_templates.append(compile_term(goal, slots))
     stored = resolve(term)
     return Clause(head_args, tuple(body_templates), len(slots), source, stored, line)
-

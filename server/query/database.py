@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Container
 from typing import Any
 
-from artprof_server.query.compile import Clause
+from artprof_server.errors import InvalidInput
+from artprof_server.query.compile import Clause, clause_parts, compile_clause
 from artprof_server.query.terms import Struct, Term, Var
+
+__all__ = ["Database", "Pred", "indicator"]
 
 
 def indicator(key: tuple[str, int]) -> str:
+    """``name/arity`` of a predicate key."""
     return f"{key[0]}/{key[1]}"
 
 
@@ -73,13 +79,94 @@ class Pred:
         return index
 
 
-class _DB:
-    """Holder of the current predicate table; swapping ``preds`` publishes a consult."""
+class Database:
+    """The predicate table a query runs against, and the writes to it.
 
-    __slots__ = ("preds",)
+    ``preds`` is replaced, never mutated in place by a consult: swapping it publishes a
+    consult at once. ``builtin_keys`` answers whether a name/arity is a built-in (they
+    cannot be redefined); ``lock`` serialises writers across an engine's databases.
+    """
 
-    def __init__(self, preds: dict[tuple[str, int], Pred]) -> None:
+    __slots__ = ("builtin_keys", "lock", "preds")
+
+    def __init__(
+        self,
+        preds: dict[tuple[str, int], Pred],
+        builtin_keys: Container[tuple[str, int]],
+        lock: threading.RLock | None = None,
+    ) -> None:
         self.preds = preds
+        self.builtin_keys = builtin_keys
+        self.lock = lock if lock is not None else threading.RLock()
 
+    def fork(self, preds: dict[tuple[str, int], Pred]) -> Database:
+        """A private database over ``preds`` sharing this one's built-ins and lock (a
+        consult runs its directives against one before publishing it)."""
+        return Database(preds, self.builtin_keys, self.lock)
 
-# ------------------------------------------------------------ machine goals
+    def without_source(self, source: str) -> dict[tuple[str, int], Pred]:
+        """The predicate table with everything ``source`` defined removed."""
+        new: dict[tuple[str, int], Pred] = {}
+        for key, pred in self.preds.items():
+            if source in pred.sources and not pred.library:
+                kept = tuple(c for c in pred.clauses if c.source != source)
+                if kept or (pred.dynamic and pred.sources - {source}):
+                    new[key] = Pred(key, kept, pred.dynamic, sources=pred.sources - {source})
+                continue
+            new[key] = pred
+        return new
+
+    def check_definable(
+        self, key: tuple[str, int], source: str | None = None, line: int | None = None
+    ) -> None:
+        """Raise InvalidInput when ``key`` is a built-in or a library predicate."""
+        existing = self.preds.get(key)
+        if key in self.builtin_keys or (existing is not None and existing.library):
+            where = f" in {source}" if source else ""
+            at = f" at line {line}" if line is not None else ""
+            raise InvalidInput(
+                f"No permission to modify static procedure `{indicator(key)}' "
+                f"(a built-in){where}{at}",
+                predicate=indicator(key),
+                source=source,
+                line=line,
+            )
+
+    def assert_clause(self, term: Term, front: bool = False) -> None:
+        """``assertz/1`` (``front=True``: ``asserta/1``)."""
+        clause = compile_clause(term, "<assert>")
+        head, _ = clause_parts(term)
+        key = (head.name, len(head.args) if type(head) is Struct else 0)
+        with self.lock:
+            preds = self.preds
+            self.check_definable(key)
+            pred = preds.get(key)
+            if pred is None:
+                preds[key] = Pred(key, (clause,), dynamic=True)
+            else:
+                clauses = (clause, *pred.clauses) if front else (*pred.clauses, clause)
+                preds[key] = pred.with_clauses(clauses, dynamic=True)
+
+    def declare_dynamic(self, key: tuple[str, int], source: str = "<dynamic>") -> None:
+        """``dynamic/1``: ``key`` exists (possibly without clauses) and may be changed."""
+        with self.lock:
+            preds = self.preds
+            self.check_definable(key)
+            pred = preds.get(key)
+            if pred is None:
+                preds[key] = Pred(key, (), dynamic=True, sources=frozenset({source}))
+            elif not pred.dynamic:
+                preds[key] = Pred(key, pred.clauses, True, sources=pred.sources | {source})
+
+    def remove_clause(self, key: tuple[str, int], clause: Clause) -> bool:
+        """Remove one stored clause; False when it is already gone."""
+        with self.lock:
+            preds = self.preds
+            pred = preds.get(key)
+            if pred is None or clause not in pred.clauses:
+                return False
+            if pred.library or key in self.builtin_keys:
+                raise InvalidInput(f"No permission to modify static procedure `{indicator(key)}'")
+            kept = tuple(c for c in pred.clauses if c is not clause)
+            preds[key] = Pred(key, kept, True, sources=pred.sources)
+            return True

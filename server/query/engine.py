@@ -4,7 +4,6 @@ over one knowledge base) and :class:`Query` (solutions on demand)."""
 from __future__ import annotations
 
 import contextlib
-import threading
 import time
 from collections.abc import Iterator
 from itertools import count as _count
@@ -19,31 +18,24 @@ from artprof_server.errors import (
     ResourceLimitExceeded,
     UnknownPredicate,
 )
+from artprof_server.query import library
 from artprof_server.query import parser as _parser
-from artprof_server.query.builtins import Builtins, CallContext
+from artprof_server.query.builtins import Builtins
 from artprof_server.query.compile import Clause, clause_parts, compile_clause
-from artprof_server.query.database import _DB, Pred, indicator
-from artprof_server.query.machine import (
-    _CONTROL_TABLE,
-    CP_GEN,
-    Machine,
-    _Thrown,
-    add_args,
-)
+from artprof_server.query.database import Database, Pred, indicator
+from artprof_server.query.machine import CONTROL_TABLE, CP_GEN, Machine, Thrown
 from artprof_server.query.terms import (
-    LIST_FUNCTOR,
     Atom,
     CyclicTermError,
     Struct,
     Term,
     Var,
     deref,
-    list_to_python,
     resolve,
 )
 from artprof_server.query.writer import term_to_text
 
-__all__ = ["Engine", "Machine", "Query", "Solution"]
+__all__ = ["Engine", "Query", "Solution"]
 
 Solution = dict[str, Term]
 
@@ -85,7 +77,12 @@ class Query:
         self.variables = {n: v for n, v in variables.items() if not n.startswith("_")}
         self.time_limit = time_limit
         self._machine: Machine | None = Machine(
-            engine, goal, time_limit=time_limit, max_trail=engine.max_trail
+            engine.kb,
+            engine.builtins,
+            engine.database,
+            goal,
+            time_limit=time_limit,
+            max_trail=engine.max_trail,
         )
         self._exhausted = False
         self.solutions_returned = 0
@@ -110,7 +107,7 @@ class Query:
         machine.deadline = time.monotonic() + limit if limit is not None else None
         try:
             found = machine.next()
-        except _Thrown as exc:
+        except Thrown as exc:
             self.close()
             raise QueryError(exc.message, ball=term_to_text(exc.details["ball"], True)) from None
         except BaseException:
@@ -187,12 +184,10 @@ class Engine:
         self.time_limit = time_limit
         self.max_trail = max_trail
         self.builtins = Builtins()
-        for name, arity, opcode in _CONTROL_TABLE:
-            self.builtins._control(name, arity, opcode)
-        self._dbh = _DB({})
-        self._db_lock = threading.RLock()
-        from artprof_server.query import library
-
+        for name, arity, opcode in CONTROL_TABLE:
+            self.builtins.add_control(name, arity, opcode)
+        # the current clause database (consults publish into it)
+        self.database = Database({}, self.builtins)
         library.register_all(self.builtins)
         self._load_library(library.PRELUDE)
 
@@ -240,13 +235,13 @@ class Engine:
 
     def is_defined(self, name: str, arity: int) -> bool:
         key = (name, arity)
-        return key in self.builtins._table or key in self._dbh.preds
+        return key in self.builtins or key in self.database.preds
 
     def check(self, goal: Term, preds: dict[tuple[str, int], Pred] | None = None) -> None:
         """Raise UnknownPredicate for a goal (looking through control constructs and
         meta-calls with a known goal argument) that is neither built-in nor defined."""
-        table = self.builtins._table
-        known: Any = preds if preds is not None else self._dbh.preds
+        table = self.builtins
+        known: Any = preds if preds is not None else self.database.preds
         asserted = _asserted_keys(goal)
         if asserted:
             # a query may assert clauses and then call them
@@ -285,7 +280,7 @@ class Engine:
     def predicates(self) -> list[dict[str, Any]]:
         """User predicates: indicator, sources, number of clauses, dynamic flag."""
         out = []
-        for key, pred in sorted(self._dbh.preds.items()):
+        for key, pred in sorted(self.database.preds.items()):
             if pred.library:
                 continue
             out.append(
@@ -307,10 +302,10 @@ class Engine:
             head, _ = clause_parts(parsed.term)
             key = (head.name, len(head.args) if type(head) is Struct else 0)
             preds.setdefault(key, []).append(clause)
-        new = dict(self._dbh.preds)
+        new = dict(self.database.preds)
         for key, clauses in preds.items():
             new[key] = Pred(key, tuple(clauses), library=True)
-        self._dbh.preds = new
+        self.database.preds = new
 
     def consult(self, text: str, source: str) -> list[str]:
         """Load a clause text as ``source``, atomically; returns the predicate indicators
@@ -325,15 +320,15 @@ class Engine:
         are not rolled back when a later part fails.
         """
         trees = _parser.parse_program_tree(text, source)
-        with self._db_lock:
-            new = self._without_source(source)
-            dbh = _DB(new)
+        with self.database.lock:
+            new = self.database.without_source(source)
+            private = self.database.fork(new)
             defined: list[str] = []
             for tree in trees:
                 parsed = _parser.build_clause(tree, self.kb.prefixes, source)
                 term = deref(parsed.term)
                 if type(term) is Struct and term.name == ":-" and len(term.args) == 1:
-                    self._run_directive(term.args[0], dbh, source, parsed.line)
+                    self._run_directive(term.args[0], private, source, parsed.line)
                     continue
                 try:
                     clause = compile_clause(term, source, parsed.line)
@@ -345,7 +340,7 @@ class Engine:
                     ) from None
                 head, _ = clause_parts(term)
                 key = (head.name, len(head.args) if type(head) is Struct else 0)
-                self._check_definable(key, new, source, parsed.line)
+                private.check_definable(key, source, parsed.line)
                 pred = new.get(key)
                 if pred is None:
                     new[key] = Pred(key, (clause,), sources=frozenset({source}))
@@ -354,7 +349,7 @@ class Engine:
                 ind = indicator(key)
                 if ind not in defined:
                     defined.append(ind)
-            self._dbh.preds = new
+            self.database.preds = new
         return defined
 
     def consult_file(self, path: str | Path) -> list[str]:
@@ -364,51 +359,26 @@ class Engine:
 
     def unload(self, source: str) -> None:
         """Remove everything ``source`` defined."""
-        with self._db_lock:
-            self._dbh.preds = self._without_source(source)
+        with self.database.lock:
+            self.database.preds = self.database.without_source(source)
 
-    def _without_source(self, source: str) -> dict[tuple[str, int], Pred]:
-        new: dict[tuple[str, int], Pred] = {}
-        for key, pred in self._dbh.preds.items():
-            if source in pred.sources and not pred.library:
-                kept = tuple(c for c in pred.clauses if c.source != source)
-                if kept or (pred.dynamic and pred.sources - {source}):
-                    new[key] = Pred(key, kept, pred.dynamic, sources=pred.sources - {source})
-                continue
-            new[key] = pred
-        return new
-
-    def _check_definable(
-        self,
-        key: tuple[str, int],
-        preds: dict[tuple[str, int], Pred],
-        source: str | None,
-        line: int | None,
-    ) -> None:
-        existing = preds.get(key)
-        if key in self.builtins._table or (existing is not None and existing.library):
-            where = f" in {source}" if source else ""
-            at = f" at line {line}" if line is not None else ""
-            raise InvalidInput(
-                f"No permission to modify static procedure `{indicator(key)}' "
-                f"(a built-in){where}{at}",
-                predicate=indicator(key),
-                source=source,
-                line=line,
-            )
-
-    def _run_directive(self, goal: Term, dbh: _DB, source: str, line: int) -> None:
+    def _run_directive(self, goal: Term, database: Database, source: str, line: int) -> None:
         try:
-            self.check(goal, dbh.preds)
+            self.check(goal, database.preds)
             machine = Machine(
-                self, goal, time_limit=self.time_limit, max_trail=self.max_trail, dbh=dbh
+                self.kb,
+                self.builtins,
+                database,
+                goal,
+                time_limit=self.time_limit,
+                max_trail=self.max_trail,
             )
             machine.source = source
             machine.deadline = time.monotonic() + self.time_limit
             ok = machine.next()
         except (QuerySyntaxError, UnknownPredicate):
             raise
-        except _Thrown as exc:
+        except Thrown as exc:
             raise QueryError(
                 f"directive at line {line} of {source}: {exc.message}", source=source, line=line
             ) from None
@@ -422,52 +392,6 @@ class Engine:
                 source=source,
                 line=line,
             )
-
-    # ------------------------------------------------------ dynamic database
-
-    def _db_for(self, ctx: CallContext) -> _DB:
-        return ctx._machine.dbh
-
-    def assert_clause(self, term: Term, dbh: _DB | None = None, front: bool = False) -> None:
-        """``assertz/1`` (``front=True``: ``asserta/1``)."""
-        dbh = dbh or self._dbh
-        clause = compile_clause(term, "<assert>")
-        head, _ = clause_parts(term)
-        key = (head.name, len(head.args) if type(head) is Struct else 0)
-        with self._db_lock:
-            preds = dbh.preds
-            self._check_definable(key, preds, None, None)
-            pred = preds.get(key)
-            if pred is None:
-                preds[key] = Pred(key, (clause,), dynamic=True)
-            else:
-                clauses = (clause, *pred.clauses) if front else (*pred.clauses, clause)
-                preds[key] = pred.with_clauses(clauses, dynamic=True)
-
-    def declare_dynamic(
-        self, key: tuple[str, int], dbh: _DB | None = None, source: str = "<dynamic>"
-    ) -> None:
-        dbh = dbh or self._dbh
-        with self._db_lock:
-            preds = dbh.preds
-            self._check_definable(key, preds, None, None)
-            pred = preds.get(key)
-            if pred is None:
-                preds[key] = Pred(key, (), dynamic=True, sources=frozenset({source}))
-            elif not pred.dynamic:
-                preds[key] = Pred(key, pred.clauses, True, sources=pred.sources | {source})
-
-    def remove_clause(self, key: tuple[str, int], clause: Clause, dbh: _DB) -> bool:
-        with self._db_lock:
-            preds = dbh.preds
-            pred = preds.get(key)
-            if pred is None or clause not in pred.clauses:
-                return False
-            if pred.library or key in self.builtins._table:
-                raise InvalidInput(f"No permission to modify static procedure `{indicator(key)}'")
-            kept = tuple(c for c in pred.clauses if c is not clause)
-            preds[key] = Pred(key, kept, True, sources=pred.sources)
-            return True
 
 
 # maplist/N etc.: key -> arguments added to the goal (argument 0) when it is called
@@ -506,6 +430,3 @@ def goal_key(goal: Term) -> tuple[str, int] | None:
     if type(goal) is Struct:
         return (goal.name, len(goal.args))
     return None
-
-
-__all__ += ["LIST_FUNCTOR", "add_args", "compile_clause", "goal_key", "list_to_python"]

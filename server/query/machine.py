@@ -25,7 +25,6 @@ Design (no Python recursion per Prolog call depth):
   never break it.
 """
 
-
 from __future__ import annotations
 
 import time
@@ -42,9 +41,10 @@ from artprof_server.errors import (
     UnknownPredicate,
 )
 from artprof_server.query.arith import evaluate
-from artprof_server.query.builtins import DET, NONDET, CallContext
+from artprof_server.query.builtins import DET, NONDET, Builtins, CallContext
 from artprof_server.query.compile import Clause, Slot, Tmpl, build
-from artprof_server.query.database import _DB
+from artprof_server.query.database import Database
+from artprof_server.query.order import sort_unique
 from artprof_server.query.terms import (
     NIL,
     Atom,
@@ -56,21 +56,20 @@ from artprof_server.query.terms import (
     list_to_python,
     make_list,
     resolve,
+    term_variables,
 )
 from artprof_server.query.writer import term_to_text
 
 if TYPE_CHECKING:
-    from artprof_server.query.engine import Engine
+    from artprof_server.kb.knowledge_base import KnowledgeBase
 
-__all__ = ["Machine"]
+__all__ = ["CONTROL_TABLE", "CP_GEN", "Machine", "Thrown", "add_args", "lambda_goal"]
 
 _ATOMIC = (Atom, int, str, float)
 _ATOMIC_TYPES = frozenset(_ATOMIC)  # for set tests over many values at C speed
 _FAIL_ATOM = Atom("fail")
 _TRUE_ATOM = Atom("true")
 _CALL = "call"
-
-
 
 
 class _CutTo:
@@ -125,7 +124,7 @@ COL_FINDALL, COL_COUNT, COL_SUM, COL_MAX, COL_MIN, COL_BAG, COL_SET, COL_MAXW, C
 _FAIL = object()  # "no continuation": the machine has no more solutions
 _REDO = object()  # "backtrack first": resume after a returned solution
 
-_CONTROL_TABLE: list[tuple[str, int, int]] = [
+CONTROL_TABLE: list[tuple[str, int, int]] = [
     (",", 2, OP_CONJ), ("true", 0, OP_TRUE), ("otherwise", 0, OP_TRUE),
     ("fail", 0, OP_FAIL), ("false", 0, OP_FAIL), ("!", 0, OP_CUT), (";", 2, OP_OR),
     ("|", 2, OP_OR), ("->", 2, OP_ITE), ("*->", 2, OP_SOFT), ("\\+", 1, OP_NOT),
@@ -138,14 +137,14 @@ _CONTROL_TABLE: list[tuple[str, int, int]] = [
 ]  # fmt: skip
 
 
-class _Thrown(QueryError):
+class Thrown(QueryError):
     """Carrier of a ``throw/1`` ball inside the machine (never escapes a query: an
     uncaught ball is reported as a plain QueryError)."""
 
 
 def error_term(exc: ArtprofError) -> Term:
     """The ball a Prolog ``catch/3`` sees for a core error: ``error(Code, Message)``."""
-    ball = exc.details.get("ball") if isinstance(exc, _Thrown) else None
+    ball = exc.details.get("ball") if isinstance(exc, Thrown) else None
     if ball is not None:
         return ball
     return Struct("error", (Atom(exc.code), Atom(exc.message)))
@@ -160,18 +159,19 @@ class Machine:
 
     def __init__(
         self,
-        engine: Engine,
+        kb: KnowledgeBase,
+        builtins: Builtins,
+        database: Database,
         goal: Term,
         *,
         time_limit: float | None,
         max_trail: int,
-        dbh: _DB | None = None,
         trail: list[Var] | None = None,
         parent: Machine | None = None,
     ) -> None:
-        self.engine = engine
-        self.builtins = engine.builtins
-        self.dbh = dbh if dbh is not None else engine._dbh
+        self.kb = kb
+        self.builtins = builtins
+        self.database = database
         self.trail: list[Var] = trail if trail is not None else []
         self.cps: list[list[Any]] = []
         self.sub = parent is not None
@@ -182,7 +182,7 @@ class Machine:
         self.time_limit = time_limit
         self.deadline: float | None = parent.deadline if parent is not None else None
         self.max_trail = max_trail
-        self.ctx = CallContext(self)
+        self.ctx = CallContext(self, kb)
         self.output: list[str] = parent.output if parent is not None else []
         self.parent = parent
         # id -> term for lists the engine built ground (atoms only): resolving a solution
@@ -408,7 +408,7 @@ class Machine:
                 continue
             if kind == CP_GEN:
                 # [kind, mark, generator, nxt]
-                self.ctx._mark = mark
+                self.ctx.mark = mark
                 try:
                     next(cp[2])
                 except StopIteration:
@@ -509,7 +509,7 @@ class Machine:
         goal = deref(goal)
         if type(goal) is not Struct:
             return None
-        enum = self.builtins._enumerators.get((goal.name, len(goal.args)))
+        enum = self.builtins.enumerator_for((goal.name, len(goal.args)))
         if enum is None:
             return None
         args = tuple(deref(a) for a in goal.args)
@@ -533,11 +533,12 @@ class Machine:
 
     def sub_solve(self, goal: Term) -> Iterator[None]:
         machine = Machine(
-            self.engine,
+            self.kb,
+            self.builtins,
+            self.database,
             goal,
             time_limit=None,
             max_trail=self.max_trail,
-            dbh=self.dbh,
             trail=self.trail,
             parent=self,
         )
@@ -550,8 +551,8 @@ class Machine:
     def _run(self, cont: Any) -> bool:
         cps = self.cps
         trail = self.trail
-        table = self.builtins._table
-        dbh = self.dbh
+        table = self.builtins.table
+        database = self.database
         ctx = self.ctx
         check_every = self.CHECK_EVERY
         steps = 0
@@ -634,7 +635,7 @@ class Machine:
                             mark = len(trail)
                             cp = [CP_GEN, mark, gen, nxt]
                             cps.append(cp)
-                            ctx._mark = mark
+                            ctx.mark = mark
                             try:
                                 next(gen)
                             except StopIteration:
@@ -653,7 +654,7 @@ class Machine:
                         else:
                             cont = self._control(op, goal, args, cb, nxt)
                         continue
-                    pred = dbh.preds.get(key)
+                    pred = database.preds.get(key)
                     if pred is None:
                         raise UnknownPredicate(key[0], key[1])
                     clauses = pred.select(args)
@@ -778,7 +779,7 @@ class Machine:
             if type(ball) is Var:
                 raise InstantiationError("Arguments are not sufficiently instantiated (throw/1)")
             ball = resolve(ball)
-            raise _Thrown(
+            raise Thrown(
                 f"Unhandled exception: {term_to_text(ball, quoted=True, max_depth=10)}",
                 ball=ball,
             )
@@ -828,8 +829,6 @@ def lambda_goal(args: tuple[Term, ...]) -> Term:
         free, params = params.args[0], deref(params.args[1])
     keep: dict[Var, Var] = {}
     if free is not None:
-        from artprof_server.query.library.terms import term_variables
-
         keep = {v: v for v in term_variables(free)}
     copied = resolve(Struct(">>", (params, body)), keep)
     params, body = deref(copied.args[0]), copied.args[1]
@@ -860,17 +859,3 @@ def add_args(goal: Term, extra: tuple[Term, ...]) -> Term:
         f"Type error: `callable' expected, found `{term_to_text(goal, True)}'",
         expected="callable",
     )
-
-
-def sort_unique(items: list[Term]) -> list[Term]:
-    """Standard order, duplicates (``==``) removed (``sort/2``)."""
-    from functools import cmp_to_key
-
-    from artprof_server.query.order import compare
-
-    ordered = sorted(items, key=cmp_to_key(compare))
-    out: list[Term] = []
-    for item in ordered:
-        if not out or compare(out[-1], item) != 0:
-            out.append(item)
-    return out

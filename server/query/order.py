@@ -12,7 +12,7 @@ from functools import cmp_to_key
 
 from artprof_server.query.terms import Atom, Struct, Term, Var, deref
 
-__all__ = ["compare", "sort_key", "term_equal"]
+__all__ = ["compare", "sort_key", "sort_unique", "term_equal"]
 
 
 def _rank(t: type) -> int:
@@ -77,3 +77,13 @@ sort_key = cmp_to_key(compare)
 
 def is_struct(t: Term) -> bool:
     return type(t) is Struct
+
+
+def sort_unique(items: list[Term]) -> list[Term]:
+    """Standard order, duplicates (``==``) removed (``sort/2``)."""
+    ordered = sorted(items, key=cmp_to_key(compare))
+    out: list[Term] = []
+    for item in ordered:
+        if not out or compare(out[-1], item) != 0:
+            out.append(item)
+    return out

@@ -34,6 +34,7 @@ __all__ = [
     "list_to_python",
     "make_list",
     "resolve",
+    "term_variables",
 ]
 
 
@@ -270,3 +271,16 @@ def resolve(
             head = prefix if prefix is not None else cell.args[:-1]
             result = Struct(cell.name, (*head, result))
     return result
+
+
+def term_variables(t: Term) -> list[Var]:
+    """The unbound variables of ``t``, depth-first left to right, each once."""
+    seen: dict[Var, None] = {}
+    stack = [t]
+    while stack:
+        x = deref(stack.pop())
+        if type(x) is Var:
+            seen.setdefault(x, None)
+        elif type(x) is Struct:
+            stack.extend(reversed(x.args))
+    return list(seen)

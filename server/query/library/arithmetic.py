@@ -10,9 +10,9 @@ from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
-    _need_bound,
-    _need_int,
     inst_error,
+    need_bound,
+    need_int,
     type_error,
 )
 from artprof_server.query.library.registry import (
@@ -38,7 +38,7 @@ def _arith_compare(test: Callable[[Any, Any], bool]) -> Callable[[CallContext, T
 def _is(ctx: CallContext, result: Term, expr: Term) -> bool:
     value = evaluate(expr)
     if type(result) is Var:
-        return ctx._machine.unify(result, value)
+        return ctx.unify_unguarded(result, value)
     return type(result) is type(value) and result == value
 
 
@@ -61,7 +61,7 @@ def _succ(ctx: CallContext, x: Term, y: Term) -> bool:
         return ctx.unify(y, x + 1)
     if type(x) is not Var:
         raise type_error("integer", x)
-    n = _need_int(y)
+    n = need_int(y)
     if n < 0:
         raise type_error("not_less_than_zero", y)
     return n > 0 and ctx.unify(x, n - 1)
@@ -80,12 +80,12 @@ def _plus(ctx: CallContext, x: Term, y: Term, z: Term) -> bool:
 
 @nondeterministic("between", 3)
 def _between(ctx: CallContext, low: Term, high: Term, x: Term) -> Gen:
-    lo = _need_int(low)
-    _need_bound(high)
+    lo = need_int(low)
+    need_bound(high)
     if type(high) is Atom and high.name in ("inf", "infinite"):
         hi: float | int = math.inf
     else:
-        hi = _need_int(high)
+        hi = need_int(high)
     if type(x) is int:
         if lo <= x <= hi:
             yield
@@ -93,9 +93,9 @@ def _between(ctx: CallContext, low: Term, high: Term, x: Term) -> Gen:
     if type(x) is not Var:
         raise type_error("integer", x)
     i = lo
-    machine = ctx._machine
+    unify = ctx.unify_unguarded
     while i <= hi:
-        if machine.unify(x, i):
+        if unify(x, i):
             yield
         i += 1
 

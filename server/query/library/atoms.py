@@ -10,11 +10,11 @@ from artprof_server.query import parser as _parser
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
-    _need_bound,
-    _need_int,
-    _need_list,
-    _parse_number,
     inst_error,
+    need_bound,
+    need_int,
+    need_list,
+    parse_number,
     text_of,
     type_error,
 )
@@ -79,19 +79,19 @@ def _atom_number(ctx: CallContext, a: Term, n: Term) -> bool:
         return ctx.unify(a, Atom(text_of(n)))
     if type(a) is not Atom:
         raise type_error("atom", a)
-    value = _parse_number(a.name)
+    value = parse_number(a.name)
     return value is not None and ctx.unify(n, value)
 
 
 @deterministic("number_string", 2)
 def _number_string(ctx: CallContext, n: Term, s: Term) -> bool:
     if type(s) is not Var:
-        value = _parse_number(text_of(s))
+        value = parse_number(text_of(s))
         if value is None:
             raise QuerySyntaxError(f"syntax error: illegal number {text_of(s)!r}")
         return ctx.unify(n, value)
     if type(n) not in (int, float):
-        _need_bound(n)
+        need_bound(n)
         raise type_error("number", n)
     return ctx.unify(s, text_of(n))
 
@@ -104,7 +104,7 @@ def _number_text(to_item: Callable[[str], Term]) -> Callable[..., bool]:
             if type(n) not in (int, float):
                 raise type_error("number", n)
             return ctx.unify(items, make_list([to_item(c) for c in text_of(n)]))
-        value = _parse_number(text_of(items))
+        value = parse_number(text_of(items))
         if value is None:
             raise QuerySyntaxError(f"syntax error: illegal number {text_of(items)!r}")
         return ctx.unify(n, value)
@@ -147,7 +147,7 @@ def _char_code(ctx: CallContext, c: Term, code: Term) -> bool:
         if len(c.name) != 1:
             raise type_error("character", c)
         return ctx.unify(code, ord(c.name))
-    return ctx.unify(c, Atom(chr(_need_int(code))))
+    return ctx.unify(c, Atom(chr(need_int(code))))
 
 
 @deterministic("string_to_atom", 2)
@@ -269,7 +269,7 @@ def _split_string(ctx: CallContext, s: Term, seps: Term, pad: Term, out: Term) -
 
 @deterministic("atomic_list_concat", 2)
 def _alc2(ctx: CallContext, lst: Term, out: Term) -> bool:
-    return ctx.unify(out, Atom("".join(text_of(x) for x in _need_list(lst))))
+    return ctx.unify(out, Atom("".join(text_of(x) for x in need_list(lst))))
 
 
 @deterministic("atomic_list_concat", 3)

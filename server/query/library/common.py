@@ -38,13 +38,13 @@ def inst_error() -> InstantiationError:
     return InstantiationError("Arguments are not sufficiently instantiated")
 
 
-def _need_bound(*terms: Term) -> None:
+def need_bound(*terms: Term) -> None:
     for term in terms:
         if type(term) is Var:
             raise inst_error()
 
 
-def _need_int(term: Term) -> int:
+def need_int(term: Term) -> int:
     if type(term) is Var:
         raise inst_error()
     if type(term) is not int:
@@ -52,7 +52,7 @@ def _need_int(term: Term) -> int:
     return term
 
 
-def _need_list(term: Term) -> list[Term]:
+def need_list(term: Term) -> list[Term]:
     items = list_to_python(term)
     if items is None:
         if type(deref(term)) is Var:
@@ -82,7 +82,7 @@ def text_of(term: Term, what: str = "atomic") -> str:
     raise type_error(what, term)
 
 
-def _parse_number(text: str) -> int | float | None:
+def parse_number(text: str) -> int | float | None:
     stripped = text.strip()
     if not stripped:
         return None

@@ -6,9 +6,9 @@ from artprof_server.query.builtins import CallContext
 from artprof_server.query.compile import clause_parts
 from artprof_server.query.library.common import (
     Gen,
-    _need_bound,
-    _need_int,
     inst_error,
+    need_bound,
+    need_int,
     type_error,
 )
 from artprof_server.query.library.registry import (
@@ -47,11 +47,11 @@ def _indicator_keys(spec: Term) -> list[tuple[str, int]]:
         return _indicator_keys(spec.args[0]) + _indicator_keys(spec.args[1])
     if type(spec) is Struct and spec.name == "/" and len(spec.args) == 2:
         name, arity = deref(spec.args[0]), deref(spec.args[1])
-        _need_bound(name, arity)
+        need_bound(name, arity)
         if type(name) is not Atom:
             raise type_error("atom", name)
-        return [(name.name, _need_int(arity))]
-    _need_bound(spec)
+        return [(name.name, need_int(arity))]
+    need_bound(spec)
     raise type_error("predicate_indicator", spec)
 
 
@@ -61,7 +61,7 @@ def _accept(ctx: CallContext, *args: Term) -> bool:
 
 @deterministic("assertz", 1)
 def _assertz(ctx: CallContext, clause: Term) -> bool:
-    ctx.engine.assert_clause(clause, ctx._machine.dbh)
+    ctx.database.assert_clause(clause)
     return True
 
 
@@ -70,7 +70,7 @@ define("assert", 1, _assertz)
 
 @deterministic("asserta", 1)
 def _asserta(ctx: CallContext, clause: Term) -> bool:
-    ctx.engine.assert_clause(clause, ctx._machine.dbh, front=True)
+    ctx.database.assert_clause(clause, front=True)
     return True
 
 
@@ -78,17 +78,15 @@ def _asserta(ctx: CallContext, clause: Term) -> bool:
 def _retract(ctx: CallContext, clause: Term) -> Gen:
     head, body = clause_parts(clause)
     key = _pred_key(head)
-    dbh = ctx._machine.dbh
-    pred = dbh.preds.get(key)
+    database = ctx.database
+    pred = database.preds.get(key)
     if pred is None:
         return
     pattern = Struct(":-", (head, body))
     for stored in pred.clauses:
         copy = resolve(stored.term)
         shead, sbody = clause_parts(copy)
-        if ctx.unify(pattern, Struct(":-", (shead, sbody))) and ctx.engine.remove_clause(
-            key, stored, dbh
-        ):
+        if ctx.unify(pattern, Struct(":-", (shead, sbody))) and database.remove_clause(key, stored):
             yield
         ctx.undo()
 
@@ -96,22 +94,22 @@ def _retract(ctx: CallContext, clause: Term) -> Gen:
 @deterministic("retractall", 1)
 def _retractall(ctx: CallContext, head: Term) -> bool:
     key = _pred_key(head)
-    dbh = ctx._machine.dbh
-    pred = dbh.preds.get(key)
+    database = ctx.database
+    pred = database.preds.get(key)
     if pred is None:
-        ctx.engine.declare_dynamic(key, dbh)
+        database.declare_dynamic(key)
         return True
     for stored in pred.clauses:
         shead, _ = clause_parts(resolve(stored.term))
-        if ctx._machine.can_unify(head, shead):
-            ctx.engine.remove_clause(key, stored, dbh)
+        if ctx.can_unify(head, shead):
+            database.remove_clause(key, stored)
     return True
 
 
 @nondeterministic("clause", 2)
 def _clause(ctx: CallContext, head: Term, body: Term) -> Gen:
     key = _pred_key(head)
-    pred = ctx._machine.dbh.preds.get(key)
+    pred = ctx.database.preds.get(key)
     if pred is None:
         return
     for stored in pred.clauses:
@@ -123,9 +121,9 @@ def _clause(ctx: CallContext, head: Term, body: Term) -> Gen:
 
 @deterministic("dynamic", 1)
 def _dynamic(ctx: CallContext, spec: Term) -> bool:
-    source = ctx._machine.source or "<dynamic>"
+    source = ctx.consult_source or "<dynamic>"
     for key in _indicator_keys(spec):
-        ctx.engine.declare_dynamic(key, ctx._machine.dbh, source=source)
+        ctx.database.declare_dynamic(key, source=source)
     return True
 
 
@@ -149,9 +147,9 @@ def _current_predicate(ctx: CallContext, spec: Term) -> bool:
     if type(spec) is Struct and spec.name == "/" and len(spec.args) == 2:
         name, arity = deref(spec.args[0]), deref(spec.args[1])
         if type(name) is Atom and type(arity) is int:
-            pred = ctx._machine.dbh.preds.get((name.name, arity))
+            pred = ctx.database.preds.get((name.name, arity))
             return pred is not None and not pred.library and bool(pred.clauses)
-        for key, pred in ctx._machine.dbh.preds.items():
+        for key, pred in ctx.database.preds.items():
             if pred.library or not pred.clauses:
                 continue
             if ctx.unify(spec, Struct("/", (Atom(key[0]), key[1]))):

@@ -10,9 +10,9 @@ from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
-    _need_bound,
-    _need_int,
-    _need_list,
+    need_bound,
+    need_int,
+    need_list,
     type_error,
 )
 from artprof_server.query.library.registry import (
@@ -20,8 +20,7 @@ from artprof_server.query.library.registry import (
     deterministic,
     nondeterministic,
 )
-from artprof_server.query.machine import sort_unique
-from artprof_server.query.order import compare, sort_key
+from artprof_server.query.order import compare, sort_key, sort_unique
 from artprof_server.query.terms import (
     LIST_FUNCTOR,
     NIL,
@@ -55,7 +54,7 @@ def _length(ctx: CallContext, lst: Term, n: Term) -> Gen:
         return
     if type(n) is int:
         if n >= count:
-            ctx._machine.unify(t, make_list([Var() for _ in range(n - count)]))
+            ctx.unify_unguarded(t, make_list([Var() for _ in range(n - count)]))
             yield
         return
     if type(n) is not Var:
@@ -116,26 +115,26 @@ define("nth1", 3, _nth(1), nondeterministic=True)
 
 @deterministic("reverse", 2)
 def _reverse(ctx: CallContext, lst: Term, rev: Term) -> bool:
-    return ctx.unify(rev, make_list(list(reversed(_need_list(lst)))))
+    return ctx.unify(rev, make_list(list(reversed(need_list(lst)))))
 
 
 @deterministic("msort", 2)
 def _msort(ctx: CallContext, lst: Term, out: Term) -> bool:
-    return ctx.unify(out, make_list(sorted(_need_list(lst), key=sort_key)))
+    return ctx.unify(out, make_list(sorted(need_list(lst), key=sort_key)))
 
 
 @deterministic("sort", 2)
 def _sort(ctx: CallContext, lst: Term, out: Term) -> bool:
-    return ctx.unify(out, make_list(sort_unique(_need_list(lst))))
+    return ctx.unify(out, make_list(sort_unique(need_list(lst))))
 
 
 @deterministic("sort", 4)
 def _sort4(ctx: CallContext, key: Term, order: Term, lst: Term, out: Term) -> bool:
-    k = _need_int(key)
-    _need_bound(order)
+    k = need_int(key)
+    need_bound(order)
     if type(order) is not Atom or order.name not in ("@<", "@>", "@=<", "@>="):
         raise QueryTypeError(f"Domain error: `order' expected, found `{term_to_text(order, True)}'")
-    items = _need_list(lst)
+    items = need_list(lst)
 
     def key_of(item: Term) -> Term:
         if k == 0:
@@ -159,11 +158,11 @@ def _sort4(ctx: CallContext, key: Term, order: Term, lst: Term, out: Term) -> bo
 
 @deterministic("keysort", 2)
 def _keysort(ctx: CallContext, lst: Term, out: Term) -> bool:
-    items = _need_list(lst)
+    items = need_list(lst)
     pairs = []
     for item in items:
         if type(item) is not Struct or item.name != "-" or len(item.args) != 2:
-            _need_bound(item)
+            need_bound(item)
             raise type_error("pair", item)
         pairs.append(item)
     pairs.sort(key=lambda p: sort_key(p.args[0]))
@@ -174,7 +173,7 @@ def _keysort(ctx: CallContext, lst: Term, out: Term) -> bool:
 def _list_to_set(ctx: CallContext, lst: Term, out: Term) -> bool:
     result: list[Term] = []
     seen: set[Any] = set()
-    for item in _need_list(lst):
+    for item in need_list(lst):
         t = type(item)
         if t in (Atom, int, str, float):
             key = (t, item if t is not Atom else id(item))
@@ -188,7 +187,7 @@ def _list_to_set(ctx: CallContext, lst: Term, out: Term) -> bool:
 
 
 def _numbers(lst: Term) -> list[int | float]:
-    return [evaluate(x) for x in _need_list(lst)]
+    return [evaluate(x) for x in need_list(lst)]
 
 
 @deterministic("sum_list", 2)
@@ -216,7 +215,7 @@ def _min_list(ctx: CallContext, lst: Term, m: Term) -> bool:
 
 @deterministic("max_member", 2)
 def _max_member(ctx: CallContext, m: Term, lst: Term) -> bool:
-    items = _need_list(lst)
+    items = need_list(lst)
     if not items:
         return False
     best = items[0]
@@ -228,7 +227,7 @@ def _max_member(ctx: CallContext, m: Term, lst: Term) -> bool:
 
 @deterministic("min_member", 2)
 def _min_member(ctx: CallContext, m: Term, lst: Term) -> bool:
-    items = _need_list(lst)
+    items = need_list(lst)
     if not items:
         return False
     best = items[0]
@@ -240,7 +239,7 @@ def _min_member(ctx: CallContext, m: Term, lst: Term) -> bool:
 
 @deterministic("numlist", 3)
 def _numlist(ctx: CallContext, low: Term, high: Term, out: Term) -> bool:
-    lo, hi = _need_int(low), _need_int(high)
+    lo, hi = need_int(low), need_int(high)
     return lo <= hi and ctx.unify(out, make_list(list(range(lo, hi + 1))))
 
 
@@ -276,8 +275,8 @@ def _pkv(ctx: CallContext, pairs: Term, keys: Term, values: Term) -> bool:
                 ks.append(k)
                 vs.append(v)
         return ctx.unify(keys, make_list(ks)) and ctx.unify(values, make_list(vs))
-    ks2 = _need_list(keys)
-    vs2 = _need_list(values)
+    ks2 = need_list(keys)
+    vs2 = need_list(values)
     if len(ks2) != len(vs2):
         return False
     built = [Struct("-", (k, v)) for k, v in zip(ks2, vs2, strict=True)]

@@ -8,8 +8,8 @@ from artprof_server.errors import QueryError
 from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
-    _need_bound,
-    _need_int,
+    need_bound,
+    need_int,
     text_of,
     type_error,
 )
@@ -62,7 +62,7 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
             raise QueryError(f"format/2: truncated directive in {text!r}")
         numeric: int | None = None
         if text[i] == "*":
-            numeric = _need_int(next_arg())
+            numeric = need_int(next_arg())
             i += 1
         elif text[i] == "`":
             numeric = ord(text[i + 1])
@@ -81,12 +81,12 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
             out.append(term_to_text(next_arg(), quoted=True))
         elif d == "a":
             value = next_arg()
-            _need_bound(value)
+            need_bound(value)
             out.append(text_of(value))
         elif d in ("d", "D"):
             value = next_arg()
             if type(value) is not int:
-                _need_bound(value)
+                need_bound(value)
                 raise type_error("integer", value)
             digits = str(abs(value))
             if numeric:
@@ -106,9 +106,9 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
         elif d == "n":
             out.append("\n" * (numeric or 1))
         elif d == "c":
-            out.append(chr(_need_int(next_arg())) * (numeric or 1))
+            out.append(chr(need_int(next_arg())) * (numeric or 1))
         elif d == "r":
-            value = _need_int(next_arg())
+            value = need_int(next_arg())
             out.append(_radix(value, numeric or 8))
         elif d == "i":
             next_arg()
@@ -160,7 +160,7 @@ def _format3(ctx: CallContext, sink: Term, fmt: Term, args: Term) -> bool:
             return ctx.unify(target, make_list([ord(c) for c in text]))
         if kind == "chars":
             return ctx.unify(target, make_list([Atom(c) for c in text]))
-    _need_bound(sink)
+    need_bound(sink)
     ctx.output.append(text)
     return True
 

@@ -91,16 +91,16 @@ def _rdf(ctx: CallContext, s: Term, p: Term, o: Term) -> Gen:
             triples.extend(kb.triples(None, None, candidate))
     else:
         triples = kb.triples(sn, pn, on)
-    machine = ctx._machine
+    unify = ctx.unify_unguarded
     for ts, tp, to in triples:
-        if s_open and not machine.unify(s, from_node(ts)):
-            machine.undo_to(ctx._mark)
+        if s_open and not unify(s, from_node(ts)):
+            ctx.undo()
             continue
-        if p_open and not machine.unify(p, from_node(tp)):
-            machine.undo_to(ctx._mark)
+        if p_open and not unify(p, from_node(tp)):
+            ctx.undo()
             continue
-        if o_open and not machine.unify(o, from_node(to)):
-            machine.undo_to(ctx._mark)
+        if o_open and not unify(o, from_node(to)):
+            ctx.undo()
             continue
         yield
 
@@ -185,7 +185,7 @@ def _hierarchy(
 ) -> Gen:
     """``sub`` is ``sup`` or below it (reflexive, transitive), in every mode; with
     both unbound, every node with an ``edge`` triple and each of its ancestors."""
-    machine = ctx._machine
+    unify = ctx.unify_unguarded
     if type(sub) is Atom:
         node = URIRef(sub.name)
         if type(sup) is Atom:
@@ -193,22 +193,22 @@ def _hierarchy(
                 yield
             return
         for found in _sorted_nodes(above(node), node):
-            if machine.unify(sup, from_node(found)):
+            if unify(sup, from_node(found)):
                 yield
-            machine.undo_to(ctx._mark)
+            ctx.undo()
         return
     if type(sup) is Atom:
         node = URIRef(sup.name)
         for found in _sorted_nodes(below(node), node):
-            if machine.unify(sub, from_node(found)):
+            if unify(sub, from_node(found)):
                 yield
-            machine.undo_to(ctx._mark)
+            ctx.undo()
         return
     for start in dict.fromkeys(t[0] for t in ctx.kb.triples(None, edge, None)):
         for found in _sorted_nodes(above(start), start):
-            if machine.unify(sub, from_node(start)) and machine.unify(sup, from_node(found)):
+            if unify(sub, from_node(start)) and unify(sup, from_node(found)):
                 yield
-            machine.undo_to(ctx._mark)
+            ctx.undo()
 
 
 @nondeterministic("rdfs_subclass_of", 2)
@@ -236,11 +236,10 @@ def _individual_of(ctx: CallContext, ind: Term, cls: Term) -> Gen:
             return
         if type(ind) is not Var:
             return
-        machine = ctx._machine
+        bind = ctx.bind
         for node in kb.individuals_of(cnode):
             # ind is an unbound variable: bind it directly, the engine undoes it
-            ind.ref = from_node(node)
-            machine.trail.append(ind)
+            bind(ind, from_node(node))
             yield
         return
     if type(ind) is Atom:
@@ -415,7 +414,6 @@ def _graph(g: Term) -> str:
 def _matching(ctx: CallContext, s: Term, p: Term, o: Term) -> list[tuple[Node, Node, Node]]:
     """Every triple matching the pattern (variables are wildcards; nothing is bound)."""
     found: list[tuple[Node, Node, Node]] = []
-    machine = ctx._machine
     o = normalize_literal(o)
     sn, _s_open = _pattern_node(s)
     pn, _p_open = _pattern_node(p)
@@ -423,7 +421,7 @@ def _matching(ctx: CallContext, s: Term, p: Term, o: Term) -> list[tuple[Node, N
     if _NO_MATCH in (sn, pn, on):
         return found
     for triple in ctx.kb.triples(sn, pn, on):
-        if o_open and type(o) is Struct and not machine.can_unify(o, from_node(triple[2])):
+        if o_open and type(o) is Struct and not ctx.can_unify(o, from_node(triple[2])):
             continue
         found.append(triple)
     return found

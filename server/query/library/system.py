@@ -7,7 +7,7 @@ import time
 from artprof_server.errors import QueryTypeError
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
-    _need_bound,
+    need_bound,
 )
 from artprof_server.query.library.registry import (
     deterministic,
@@ -26,7 +26,7 @@ def _get_time(ctx: CallContext, t: Term) -> bool:
 
 @deterministic("statistics", 2)
 def _statistics(ctx: CallContext, key: Term, value: Term) -> bool:
-    _need_bound(key)
+    need_bound(key)
     name = key.name if type(key) is Atom else ""
     if name in ("cputime", "process_cputime"):
         return ctx.unify(value, time.process_time())

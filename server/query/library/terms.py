@@ -8,9 +8,9 @@ from artprof_server.errors import QueryError, QueryTypeError
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
-    _need_bound,
-    _need_int,
-    _need_list,
+    need_bound,
+    need_int,
+    need_list,
     type_error,
 )
 from artprof_server.query.library.registry import (
@@ -28,6 +28,7 @@ from artprof_server.query.terms import (
     list_to_python,
     make_list,
     resolve,
+    term_variables,
 )
 
 
@@ -66,17 +67,17 @@ for name, check in checks.items():
 
 @deterministic("=", 2)
 def _unify(ctx: CallContext, a: Term, c: Term) -> bool:
-    return ctx._machine.unify(a, c)
+    return ctx.unify_unguarded(a, c)
 
 
 @deterministic("unify_with_occurs_check", 2)
 def _unify_oc(ctx: CallContext, a: Term, c: Term) -> bool:
-    return ctx._machine.unify(a, c)
+    return ctx.unify_unguarded(a, c)
 
 
 @deterministic("\\=", 2)
 def _not_unify(ctx: CallContext, a: Term, c: Term) -> bool:
-    return not ctx._machine.can_unify(a, c)
+    return not ctx.can_unify(a, c)
 
 
 @deterministic("==", 2)
@@ -110,8 +111,8 @@ def _functor(ctx: CallContext, t: Term, name: Term, arity: Term) -> bool:
         return ctx.unify(name, Atom(t.name)) and ctx.unify(arity, len(t.args))
     if type(t) is not Var:
         return ctx.unify(name, t) and ctx.unify(arity, 0)
-    n = _need_int(arity)
-    _need_bound(name)
+    n = need_int(arity)
+    need_bound(name)
     if n == 0:
         return ctx.unify(t, name)
     if type(name) is not Atom:
@@ -122,7 +123,7 @@ def _functor(ctx: CallContext, t: Term, name: Term, arity: Term) -> bool:
 @nondeterministic("arg", 3)
 def _arg(ctx: CallContext, n: Term, t: Term, a: Term) -> Gen:
     if type(t) is not Struct:
-        _need_bound(t)
+        need_bound(t)
         raise type_error("compound", t)
     if type(n) is int:
         if 1 <= n <= len(t.args) and ctx.unify(a, t.args[n - 1]):
@@ -141,11 +142,11 @@ def _univ(ctx: CallContext, t: Term, lst: Term) -> bool:
         return ctx.unify(lst, make_list([Atom(t.name), *t.args]))
     if type(t) is not Var:
         return ctx.unify(lst, make_list([t]))
-    items = _need_list(lst)
+    items = need_list(lst)
     if not items:
         raise QueryTypeError("Domain error: `non_empty_list' expected, found `[]'")
     head = items[0]
-    _need_bound(head)
+    need_bound(head)
     if len(items) == 1:
         return ctx.unify(t, head)
     if type(head) is not Atom:
@@ -177,16 +178,3 @@ def _is_ground(t: Term) -> bool:
         if type(x) is Struct:
             stack.extend(x.args)
     return True
-
-
-def term_variables(t: Term) -> list[Var]:
-    """The unbound variables of ``t``, depth-first left to right, each once."""
-    seen: dict[Var, None] = {}
-    stack = [t]
-    while stack:
-        x = deref(stack.pop())
-        if type(x) is Var:
-            seen.setdefault(x, None)
-        elif type(x) is Struct:
-            stack.extend(reversed(x.args))
-    return list(seen)
