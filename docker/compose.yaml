@@ -13,7 +13,8 @@ services:
       dockerfile: docker/server.Dockerfile
     image: artprof-server:latest
     ports:
-      - "8000:8000"
+      # Published on this machine's loopback only: the server below runs without tokens.
+      - "127.0.0.1:8000:8000"
     environment:
       ARTPROF_HOST: 0.0.0.0
       ARTPROF_PORT: "8000"
@@ -23,9 +24,13 @@ services:
       # restart of the container (set ARTPROF_STORE: memory for a throw-away run).
       ARTPROF_STORE: disk
       ARTPROF_STORE_PATH: /data
-      # Uncomment to require "Authorization: Bearer <token>" on everything but /health
-      # (then give the bridge the same value as ARTPROF_TOKEN).
-      # ARTPROF_API_TOKEN: change-me
+      # The server listens on every interface of its container (the bridge container
+      # reaches it by name) with no token: allowed on purpose, since the port above is
+      # published on loopback only. To serve other machines, publish "8000:8000", delete
+      # this line and set tokens (JSON token -> read|write|admin; README "Security"):
+      #   ARTPROF_TOKENS: '{"change-me-admin": "admin", "change-me-robot": "write"}'
+      # and give the bridge the robot's token as ARTPROF_TOKEN.
+      ARTPROF_ALLOW_OPEN_NETWORK: "true"
     volumes:
       # The ontology folder (*.owl, *.ttl, *.rdf, *.nt, rules/*.pl), read-only. Set
       # ONTOLOGY_DIR (a compose variable, relative to this file or absolute) to load your
@@ -62,7 +67,7 @@ services:
         condition: service_healthy
     environment:
       ARTPROF_SERVER: http://server:8000
-      # ARTPROF_TOKEN: change-me   # when the server has ARTPROF_API_TOKEN
+      # ARTPROF_TOKEN: change-me-robot   # a write token, when the server has tokens
     command: ["--server", "http://server:8000", "--scene", "scene1",
               "--camera-listen", "0.0.0.0:8090", "--camera-url", "http://bridge:8090"]
 

@@ -6,19 +6,40 @@ naming the variable.
 
 from __future__ import annotations
 
+import ipaddress
+import json
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from artprof_ontology import DIRECTORY as ONTOLOGY_DIRECTORY
+from artprof_server.access import Role
+
+ROLES = tuple(role.value for role in Role)
+
+# Hosts that only this machine can reach: a server on them may run without tokens.
+LOOPBACK_NAMES = frozenset({"localhost", "localhost.localdomain", "ip6-localhost"})
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (a listen address) is reachable from this machine only."""
+    if host.lower() in LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False  # a host name other than localhost: it may resolve to anything
 
 
 class Settings(BaseSettings):
     """Server settings. Each field ``name`` is read from ``ARTPROF_NAME``."""
 
-    model_config = SettingsConfigDict(env_prefix="ARTPROF_", extra="forbid")
+    # hide_input_in_errors: a bad ARTPROF_TOKENS must not print the tokens it holds.
+    model_config = SettingsConfigDict(
+        env_prefix="ARTPROF_", extra="forbid", hide_input_in_errors=True
+    )
 
     host: str = "127.0.0.1"
     port: int = Field(default=8000, ge=0, le=65535)
@@ -58,7 +79,12 @@ class Settings(BaseSettings):
     query_idle_timeout: float = Field(
         default=300.0, gt=0, description="Seconds an incremental query may sit unused."
     )
-    max_open_queries: int = Field(default=1000, ge=1)
+    max_open_queries: int = Field(
+        default=1000, ge=1, description="Incremental queries open at once, over all tokens."
+    )
+    max_open_queries_per_token: int = Field(
+        default=100, ge=1, description="Incremental queries one token may have open at once."
+    )
     max_solutions_per_request: int = Field(default=10000, ge=1)
     max_trail: int = Field(
         default=5_000_000, ge=1000, description="Bindings one query may hold (memory bound)."
@@ -98,8 +124,41 @@ class Settings(BaseSettings):
     )
 
     api_token: SecretStr | None = Field(
-        default=None, description="When set, every request but /health needs 'Bearer <token>'."
+        default=None,
+        description="One admin token (kept beside ARTPROF_TOKENS): when any token is set, "
+        "every request but /health, /docs and /openapi.json needs 'Bearer <token>'.",
     )
+    tokens: dict[str, Role] = Field(
+        default_factory=dict,
+        repr=False,
+        description='JSON object token -> role ("read", "write" or "admin"), e.g. '
+        '\'{"s3cret": "admin", "r0bot": "write"}\'.',
+    )
+    allow_open_network: bool = Field(
+        default=False,
+        description="Let the server listen on a non-loopback host with no token configured "
+        "(anyone who can reach it may then change everything).",
+    )
+
+    @field_validator("tokens", mode="before")
+    @classmethod
+    def _token_table(cls, value: Any) -> Any:
+        """Check the token table here, so that no error message names a token."""
+        if isinstance(value, str | bytes):
+            try:
+                value = json.loads(value)
+            except ValueError:
+                raise ValueError("not a JSON object of token -> role") from None
+        if not isinstance(value, dict):
+            raise ValueError("a JSON object of token -> role is needed")
+        for number, (token, role) in enumerate(value.items(), start=1):
+            if not isinstance(token, str) or not token.strip():
+                raise ValueError(f"token #{number} is empty")
+            if role not in ROLES:
+                raise ValueError(
+                    f"token #{number} has role {role!r}; a role is one of {', '.join(ROLES)}"
+                )
+        return value
 
     @field_validator("ontology", "rules")
     @classmethod
@@ -117,6 +176,27 @@ class Settings(BaseSettings):
                 "when ARTPROF_STORE is 'disk'"
             )
         return self
+
+    @model_validator(mode="after")
+    def _not_open_to_the_network(self) -> Settings:
+        if not is_loopback(self.host) and not self.has_tokens and not self.allow_open_network:
+            raise ValueError(
+                f"refusing to listen on {self.host!r} (not a loopback address) with no token: "
+                "set ARTPROF_TOKENS or ARTPROF_API_TOKEN, or ARTPROF_ALLOW_OPEN_NETWORK=true "
+                "to run unauthenticated on purpose"
+            )
+        return self
+
+    @property
+    def has_tokens(self) -> bool:
+        return bool(self.tokens) or self.api_token is not None
+
+    def token_roles(self) -> dict[str, Role]:
+        """Every configured token with its role; ``api_token`` is an admin token."""
+        table: dict[str, Role] = dict(self.tokens)
+        if self.api_token is not None:
+            table[self.api_token.get_secret_value()] = Role.ADMIN
+        return table
 
 
 def load_settings(**overrides: object) -> Settings:

@@ -17,6 +17,8 @@ class to a status code in one place (``artprof_server.api.errors``)::
     │   ├── QueryTimeout             the query ran past its time limit
     │   ├── ResourceLimitExceeded    the query grew past a size limit
     │   └── PerceptionUnavailable    a perception service did not answer
+    ├── Unauthenticated              no bearer token, or one the server does not know
+    ├── Forbidden                    the caller's role is too low (names the role needed)
     ├── NotFound                     an IRI, plan, query or other thing that is not there
     │   └── WrongQueryId             no open query has that id (json_prolog's WRONG_ID)
     ├── Conflict                     the request clashes with the current state
@@ -122,6 +124,18 @@ class ResourceLimitExceeded(QueryError):
 
 class PerceptionUnavailable(QueryError):
     code = "perception_unavailable"
+
+
+class Unauthenticated(ArtprofError):
+    """No bearer token, or an unknown one. The message never repeats what was sent."""
+
+    code = "unauthorized"
+
+
+class Forbidden(ArtprofError):
+    """The caller's token has too low a role; ``required_role`` names the one needed."""
+
+    code = "forbidden"
 
 
 class NotFound(ArtprofError):

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from pydantic import ValidationError
+from pydantic_settings import SettingsError
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,7 +38,8 @@ def main(argv: list[str] | None = None) -> int:
         settings = load_settings(
             host=args.host, port=args.port, ontology=args.ontology, rules=args.rules
         )
-    except ValidationError as exc:
+    except (ValidationError, SettingsError) as exc:
+        # Settings hide input values in their errors: a bad ARTPROF_TOKENS is not echoed.
         print(f"artprof-server: invalid settings:\n{exc}", file=sys.stderr)
         return 2
 

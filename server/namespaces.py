@@ -11,6 +11,8 @@ import threading
 
 from rdflib import OWL, RDF, RDFS, SKOS, XSD, Namespace
 
+from artprof_server.access import Role, demand
+
 ARTPROF = Namespace("http://artprof.org/ontology#")
 
 DEFAULT_PREFIXES: dict[str, str] = {
@@ -44,6 +46,7 @@ class PrefixMap:
     def register(self, prefix: str, iri: str) -> None:
         from artprof_server.errors import InvalidTerm
 
+        demand(Role.ADMIN, "registering a prefix")
         if not _PREFIX_NAME.match(prefix):
             raise InvalidTerm(f"invalid prefix name {prefix!r}", prefix=prefix)
         if not is_valid_iri(iri):

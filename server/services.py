@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from artprof_server.access import TokenTable
 from artprof_server.config import Settings
 from artprof_server.kb import KnowledgeBase, open_store
 from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX, RDF_TYPE
@@ -41,6 +42,7 @@ class Services:
     perception: Perception
     planner: Planner
     pictures: StepPictures
+    tokens: TokenTable = field(default_factory=lambda: TokenTable({}))
     extras: dict[str, Any] = field(default_factory=dict)
 
     def close(self) -> None:
@@ -81,6 +83,7 @@ def build_services(settings: Settings) -> Services:
         engine,
         idle_timeout=settings.query_idle_timeout,
         max_open=settings.max_open_queries,
+        max_open_per_caller=settings.max_open_queries_per_token,
         max_solutions=settings.max_solutions_per_request,
     )
     perception = Perception(kb, settings)
@@ -101,4 +104,5 @@ def build_services(settings: Settings) -> Services:
         perception=perception,
         planner=planner,
         pictures=StepPictures(planner, settings.step_pictures_bytes),
+        tokens=TokenTable(settings.token_roles()),
     )

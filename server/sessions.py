@@ -5,25 +5,41 @@ computed on demand, ``n`` at a time; in ``all`` mode (json_prolog's ALL_SOLUTION
 solution is computed when the query is opened and then handed out in order. A session
 is used by one caller at a time (its lock); a session unused for ``idle_timeout`` seconds
 is closed and forgotten, as is every session when the manager closes.
+
+Each session belongs to the caller (token) that opened it: ids are looked up among that
+caller's sessions only, so another token can neither step, finish nor probe it, and two
+tokens may use the same client-chosen id. Ids the server makes are random. Before a
+goal runs, the role it needs (:mod:`artprof_server.goal_effects`) is compared with the
+caller's; every step then runs with the caller's role (:func:`artprof_server.access.acting_as`).
 """
 
 from __future__ import annotations
 
-import itertools
+import secrets
 import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from artprof_server.access import ANONYMOUS, Principal, acting_as, require
 from artprof_server.errors import (
     QueryIdInUse,
     ResourceLimitExceeded,
     WrongQueryId,
 )
+from artprof_server.goal_effects import GoalAccess
 from artprof_server.query import Engine, Query, encode_solution
 
 QueryMode = Literal["incremental", "all"]
 EncodedSolution = dict[str, Any]
+
+
+SessionKey = tuple[str, str]  # (owner, query id)
+
+
+def new_query_id() -> str:
+    """An id nobody can guess (128 random bits), so ids never reveal other queries."""
+    return f"q{secrets.token_urlsafe(16)}"
 
 
 @dataclass
@@ -32,14 +48,24 @@ class QuerySession:
     text: str
     mode: QueryMode
     query: Query
+    caller: Principal = ANONYMOUS
     created: float = field(default_factory=time.monotonic)
     last_used: float = field(default_factory=time.monotonic)
     buffered: list[EncodedSolution] = field(default_factory=list)
     exhausted: bool = False
     lock: threading.Lock = field(default_factory=threading.Lock)
 
+    @property
+    def key(self) -> SessionKey:
+        return (self.caller.owner, self.id)
+
     def take(self, n: int) -> list[EncodedSolution]:
-        """Up to ``n`` next solutions (fewer only when the query has no more)."""
+        """Up to ``n`` next solutions (fewer only when the query has no more), computed
+        with the rights of the caller that opened the query."""
+        with acting_as(self.caller.role):
+            return self._take(n)
+
+    def _take(self, n: int) -> list[EncodedSolution]:
         out: list[EncodedSolution] = []
         while len(out) < n and self.buffered:
             out.append(self.buffered.pop(0))
@@ -62,36 +88,58 @@ class QueryManager:
         *,
         idle_timeout: float = 300.0,
         max_open: int = 1000,
+        max_open_per_caller: int | None = None,
         max_solutions: int = 10000,
     ) -> None:
         self.engine = engine
         self.idle_timeout = idle_timeout
         self.max_open = max_open
+        self.max_open_per_caller = max_open_per_caller or max_open
         self.max_solutions = max_solutions
-        self._sessions: dict[str, QuerySession] = {}
+        self.access = GoalAccess(engine.clause_terms)
+        self._sessions: dict[SessionKey, QuerySession] = {}
+        self._open_by_owner: dict[str, int] = {}
         self._lock = threading.Lock()
-        self._counter = itertools.count(1)
 
     def __len__(self) -> int:
         return len(self._sessions)
 
-    def open(
-        self, text: str, query_id: str | None = None, mode: QueryMode = "incremental"
-    ) -> QuerySession:
-        """Parse and open a query; raises QueryIdInUse for an id that is open, syntax and
-        unknown-predicate errors at once. In ``all`` mode every solution is computed now
-        (up to ``max_solutions``)."""
-        self.expire_idle()
-        with self._lock:
-            if query_id is not None and query_id in self._sessions:
-                raise QueryIdInUse(f"a query with id {query_id!r} is open", id=query_id)
-            if len(self._sessions) >= self.max_open:
-                raise ResourceLimitExceeded(
-                    f"{self.max_open} queries are open; finish some first", limit=self.max_open
-                )
+    def check(self, query: Query, caller: Principal) -> None:
+        """Raise Forbidden unless ``caller`` may run the goal of ``query`` (found before
+        the goal runs: a read token's goal may not call assertz/1, rdf_assert/3, ...)."""
+        if caller.role is ANONYMOUS.role:
+            return  # the strongest role: nothing to find out
+        effect = self.access.required_role(query.goal)
+        require(caller, effect.role, f"a goal calling {effect.predicate}")
+
+    def _prepare(self, text: str, caller: Principal) -> Query:
         query = self.engine.query(text)
-        sid = query_id if query_id is not None else f"q{next(self._counter)}"
-        session = QuerySession(id=sid, text=text, mode=mode, query=query)
+        try:
+            self.check(query, caller)
+        except BaseException:
+            query.close()
+            raise
+        return query
+
+    def open(
+        self,
+        text: str,
+        query_id: str | None = None,
+        mode: QueryMode = "incremental",
+        caller: Principal = ANONYMOUS,
+    ) -> QuerySession:
+        """Parse, check and open a query; raises QueryIdInUse for an id the caller has
+        open, syntax, unknown-predicate and Forbidden errors at once. In ``all`` mode every
+        solution is computed now (up to ``max_solutions``)."""
+        self.expire_idle()
+        owner = caller.owner
+        with self._lock:
+            if query_id is not None and (owner, query_id) in self._sessions:
+                raise QueryIdInUse(f"a query with id {query_id!r} is open", id=query_id)
+            self._check_room(owner)
+        query = self._prepare(text, caller)
+        sid = query_id if query_id is not None else new_query_id()
+        session = QuerySession(id=sid, text=text, mode=mode, query=query, caller=caller)
         if mode == "all":
             try:
                 session.buffered = session.take(self.max_solutions)
@@ -99,46 +147,82 @@ class QueryManager:
                 query.close()
             session.exhausted = True
         with self._lock:
-            if sid in self._sessions:  # another caller took the id meanwhile
+            if session.key in self._sessions:  # another request took the id meanwhile
                 query.close()
                 raise QueryIdInUse(f"a query with id {sid!r} is open", id=sid)
-            self._sessions[sid] = session
+            try:
+                self._check_room(owner)
+            except ResourceLimitExceeded:
+                query.close()
+                raise
+            self._sessions[session.key] = session
+            self._open_by_owner[owner] = self._open_by_owner.get(owner, 0) + 1
         return session
 
-    def get(self, query_id: str) -> QuerySession:
-        session = self._sessions.get(query_id)
+    def _check_room(self, owner: str) -> None:
+        """Raise ResourceLimitExceeded when the server or this caller has its maximum of
+        open queries (call with the lock held)."""
+        if len(self._sessions) >= self.max_open:
+            raise ResourceLimitExceeded(
+                f"{self.max_open} queries are open; finish some first", limit=self.max_open
+            )
+        if self._open_by_owner.get(owner, 0) >= self.max_open_per_caller:
+            raise ResourceLimitExceeded(
+                f"this token has {self.max_open_per_caller} queries open; finish some first",
+                limit=self.max_open_per_caller,
+            )
+
+    def _forget(self, key: SessionKey) -> QuerySession | None:
+        """Remove a session from the tables (call with the lock held)."""
+        session = self._sessions.pop(key, None)
+        if session is not None:
+            left = self._open_by_owner.get(key[0], 0) - 1
+            if left > 0:
+                self._open_by_owner[key[0]] = left
+            else:
+                self._open_by_owner.pop(key[0], None)
+        return session
+
+    def get(self, query_id: str, caller: Principal = ANONYMOUS) -> QuerySession:
+        """The caller's open query ``query_id``; another caller's query is not found."""
+        session = self._sessions.get((caller.owner, query_id))
         if session is None:
             raise WrongQueryId(f"no open query with id {query_id!r}", id=query_id)
         return session
 
-    def next(self, query_id: str, n: int = 1) -> list[EncodedSolution]:
+    def next(
+        self, query_id: str, n: int = 1, caller: Principal = ANONYMOUS
+    ) -> list[EncodedSolution]:
         """The next ``n`` solutions; an empty list means NO_SOLUTION. An error while
         solving finishes the query and propagates."""
-        session = self.get(query_id)
+        session = self.get(query_id, caller)
         with session.lock:
-            if self._sessions.get(query_id) is not session:
+            if self._sessions.get(session.key) is not session:
                 raise WrongQueryId(f"no open query with id {query_id!r}", id=query_id)
             session.last_used = time.monotonic()
             try:
                 return session.take(min(n, self.max_solutions))
             except Exception:
-                self.finish(query_id)
+                self.finish(query_id, caller)
                 raise
             finally:
                 session.last_used = time.monotonic()
 
-    def finish(self, query_id: str) -> None:
-        """Close and forget a query; an unknown id raises WrongQueryId."""
+    def finish(self, query_id: str, caller: Principal = ANONYMOUS) -> None:
+        """Close and forget one of the caller's queries; an unknown id (or another
+        caller's) raises WrongQueryId."""
         with self._lock:
-            session = self._sessions.pop(query_id, None)
+            session = self._forget((caller.owner, query_id))
         if session is None:
             raise WrongQueryId(f"no open query with id {query_id!r}", id=query_id)
         session.query.close()
 
     def finish_all(self) -> int:
+        """Close every open query of every caller (json_prolog's finish with id ``*``)."""
         with self._lock:
             sessions = list(self._sessions.values())
             self._sessions.clear()
+            self._open_by_owner.clear()
         for session in sessions:
             session.query.close()
         return len(sessions)
@@ -151,23 +235,30 @@ class QueryManager:
                 s for s in self._sessions.values() if s.last_used < cutoff and not s.lock.locked()
             ]
             for s in stale:
-                del self._sessions[s.id]
+                self._forget(s.key)
         for s in stale:
             s.query.close()
         return len(stale)
 
-    def run(self, text: str, limit: int | None = None) -> tuple[list[EncodedSolution], bool]:
+    def run(
+        self, text: str, limit: int | None = None, caller: Principal = ANONYMOUS
+    ) -> tuple[list[EncodedSolution], bool]:
         """Solutions of a one-shot query (json_prolog's once / all_solutions), up to
         ``limit``, and whether there are more."""
         cap = self.max_solutions if limit is None else min(limit, self.max_solutions)
-        query = self.engine.query(text)
+        query = self._prepare(text, caller)
         try:
-            solutions: list[EncodedSolution] = []
-            while len(solutions) < cap:
-                solution = query.next_solution()
-                if solution is None:
-                    return solutions, False
-                solutions.append(encode_solution(solution))
-            return solutions, query.next_solution() is not None
+            with acting_as(caller.role):
+                return self._collect(query, cap)
         finally:
             query.close()
+
+    @staticmethod
+    def _collect(query: Query, cap: int) -> tuple[list[EncodedSolution], bool]:
+        solutions: list[EncodedSolution] = []
+        while len(solutions) < cap:
+            solution = query.next_solution()
+            if solution is None:
+                return solutions, False
+            solutions.append(encode_solution(solution))
+        return solutions, query.next_solution() is not None

@@ -7,11 +7,13 @@ import contextlib
 from collections.abc import AsyncIterator
 
 from fastapi import Depends, FastAPI
+from fastapi.routing import APIRoute
 
 from artprof_server import __version__
-from artprof_server.api.deps import require_token
+from artprof_server.access import ANONYMOUS
+from artprof_server.api.deps import check_access, route_role
 from artprof_server.api.errors import install_error_handlers
-from artprof_server.api.fastpath import HotPaths, bearer_matches
+from artprof_server.api.fastpath import HotPaths, bearer_caller
 from artprof_server.api.routes import (
     health,
     knowledge,
@@ -33,7 +35,8 @@ SPARQL 1.1 (`/sparql`), with triples, rules and ontologies writable over HTTP.
 Every error has the body `{"error", "message", "details"}`.
 """
 
-# Routers that need the bearer token when one is configured; /health never does.
+# Routers whose routes need a token of their declared role when tokens are configured;
+# /health never does (and /docs, /openapi.json stay open: they hold no knowledge).
 PROTECTED_ROUTERS = (
     queries.router,
     knowledge.router,
@@ -81,16 +84,20 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
     # The WebSocket checks the token itself: HTTP dependencies cannot run on a socket.
     app.include_router(perception.stream_router)
     # Without a token configured there is nothing to check: no dependency per request.
-    guard = [Depends(require_token)] if settings.api_token is not None else []
+    guard = [Depends(check_access)] if services.tokens else []
     for router in PROTECTED_ROUTERS:
         app.include_router(router, dependencies=guard)
     # The console and the docs need no token: the page asks for one for its API calls.
     install_ui(app)
-    token = settings.api_token
+    for route in app.routes:
+        if isinstance(route, APIRoute) and route.include_in_schema:
+            route_role(route)  # every API route declares its role, or the server does not start
     if settings.hot_paths:
         app.add_middleware(
             HotPaths,
             services=services,
-            authorized=(lambda _scope: True) if token is None else bearer_matches(token),
+            caller_of=(lambda _scope: ANONYMOUS) if not services.tokens else bearer_caller(
+                services.tokens
+            ),
         )
     return app

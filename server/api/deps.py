@@ -1,16 +1,23 @@
-"""Dependencies as ``Annotated`` types, so routes say what they need in their signature."""
+"""Dependencies as ``Annotated`` types, so routes say what they need in their signature,
+and the role each route needs (see ``docs/contracts.md``, "Roles")."""
 
 from __future__ import annotations
 
-import secrets
-from typing import Annotated
+from typing import Annotated, Any
 
-from fastapi import Depends, HTTPException, Request
+from fastapi import Depends, Request
+from fastapi.routing import APIRoute
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
+from artprof_server.access import ANONYMOUS, Principal, Role, require
 from artprof_server.services import Services
 
 _bearer = HTTPBearer(auto_error=False)
+
+# The OpenAPI extension naming the role an operation needs ("read", "write", "admin"),
+# or PUBLIC for one that needs no token.
+ROLE_EXTENSION = "x-artprof-role"
+PUBLIC = "public"
 
 
 async def get_services(request: Request) -> Services:
@@ -20,14 +27,43 @@ async def get_services(request: Request) -> Services:
 ServicesDep = Annotated[Services, Depends(get_services)]
 
 
-async def require_token(
-    services: ServicesDep,
+def role(needed: Role | None) -> dict[str, Any]:
+    """``openapi_extra=`` of a route needing ``needed`` (None: no token at all); join it
+    to the route's other OpenAPI additions with ``|``: ``role(Role.WRITE) | body_example(...)``."""
+    return {ROLE_EXTENSION: needed.value if needed else PUBLIC}
+
+
+def route_role(route: APIRoute) -> Role | None:
+    """The role ``route`` declared with :func:`role`; RuntimeError when it declared none,
+    so that a new route without a role stops the server from starting."""
+    declared = (route.openapi_extra or {}).get(ROLE_EXTENSION)
+    if declared is None:
+        raise RuntimeError(
+            f"route {route.methods} {route.path} declares no role: add "
+            "openapi_extra=role(Role.READ | Role.WRITE | Role.ADMIN | None) (docs/contracts.md)"
+        )
+    return None if declared == PUBLIC else Role(declared)
+
+
+async def check_access(
+    request: Request,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> None:
-    """When ``ARTPROF_API_TOKEN`` is set, every request must carry it as a bearer token."""
-    token = services.settings.api_token
-    if token is None:
-        return
-    given = credentials.credentials if credentials is not None else ""
-    if not secrets.compare_digest(given.encode(), token.get_secret_value().encode()):
-        raise HTTPException(status_code=401, detail="missing or wrong bearer token")
+    """Every protected route's guard, when tokens are configured: 401 without a known
+    bearer token, 403 ``forbidden`` when its role is below the route's."""
+    services: Services = request.app.state.services
+    principal = services.tokens.authenticate(
+        credentials.credentials if credentials is not None else None
+    )
+    needed = route_role(request.scope["route"])
+    if needed is not None:
+        require(principal, needed, f"{request.method} {request.url.path}")
+    request.state.principal = principal
+
+
+def get_caller(request: Request) -> Principal:
+    """Who sent the request (ANONYMOUS, with every right, when no token is configured)."""
+    return getattr(request.state, "principal", ANONYMOUS)
+
+
+CallerDep = Annotated[Principal, Depends(get_caller)]

@@ -17,11 +17,13 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from artprof_server.errors import (
     ArtprofError,
     Conflict,
+    Forbidden,
     InvalidInput,
     NotFound,
     PerceptionUnavailable,
     QueryError,
     StoreError,
+    Unauthenticated,
     WrongQueryId,
 )
 
@@ -29,6 +31,8 @@ log = logging.getLogger("artprof.api")
 
 # Most specific first: the first class an error is an instance of decides.
 STATUS_BY_ERROR: tuple[tuple[type[ArtprofError], int], ...] = (
+    (Unauthenticated, 401),
+    (Forbidden, 403),
     (WrongQueryId, 404),
     (NotFound, 404),
     (Conflict, 409),
@@ -93,7 +97,10 @@ def unexpected_payload(exc: Exception) -> tuple[int, dict[str, object]]:
 async def _artprof_error(_: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ArtprofError)
     http_status, body = error_payload(exc)
-    return JSONResponse(status_code=http_status, content=body)
+    response = JSONResponse(status_code=http_status, content=body)
+    if isinstance(exc, Unauthenticated):
+        response.headers["WWW-Authenticate"] = "Bearer"
+    return response
 
 
 async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
@@ -108,7 +115,7 @@ async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
 
 async def _http_error(_: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
-    code = {401: "unauthorized", 404: "not_found", 405: "method_not_allowed"}.get(
+    code = {401: "unauthorized", 403: "forbidden", 404: "not_found", 405: "method_not_allowed"}.get(
         exc.status_code, "http_error"
     )
     return error_response(exc.status_code, code, str(exc.detail))

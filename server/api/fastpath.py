@@ -21,18 +21,18 @@ from __future__ import annotations
 
 import asyncio
 import json
-import secrets
 from collections.abc import Awaitable, Callable, MutableMapping
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import orjson
-from pydantic import SecretStr, ValidationError
+from pydantic import ValidationError
 
 from artprof_server import __version__
+from artprof_server.access import Principal, TokenTable
 from artprof_server.api.errors import error_payload, unexpected_payload
 from artprof_server.api.schemas.queries import RunQuery
-from artprof_server.errors import ArtprofError
+from artprof_server.errors import ArtprofError, Unauthenticated
 from artprof_server.services import Services
 
 Scope = MutableMapping[str, Any]
@@ -59,21 +59,22 @@ def encode(content: object) -> bytes:
 class HotPaths:
     """ASGI middleware: answers the hot requests, passes everything else to ``app``.
 
-    ``authorized(scope)`` says whether a request may take the fast path at all; when it
-    says no (a token is configured and must be checked), the request goes to the app and
-    its own guard answers it.
+    ``caller_of(scope)`` is the request's caller, or None when its bearer token is
+    missing or unknown: then the request goes to the app and its own guard answers it
+    (401). Every role may use these routes (they need ``read``); the caller decides
+    what its goal may do and which open queries are its own.
     """
 
     def __init__(
         self,
         app: ASGIApp,
         services: Services,
-        authorized: Callable[[Scope], bool],
+        caller_of: Callable[[Scope], Principal | None],
         workers: int = 16,
     ) -> None:
         self.app = app
         self.services = services
-        self.authorized = authorized
+        self.caller_of = caller_of
         # Queries solve in threads (a long one must not hold the event loop; the
         # engine's time limit ends it). A plain executor: anyio's to_thread, which
         # the routes use, spends more per call on its limiter and cancel scopes than
@@ -89,14 +90,15 @@ class HotPaths:
             if method == "GET" and path == "/health":
                 await self._health(send)
                 return
-            if method == "POST" and self.authorized(scope):
+            caller = self.caller_of(scope) if method == "POST" else None
+            if caller is not None:
                 if path == "/query":
-                    await self._run_query(scope, receive, send)
+                    await self._run_query(caller, scope, receive, send)
                     return
                 if path.startswith(_QUERIES_PREFIX) and path.endswith(_NEXT_SUFFIX):
                     query_id = path[len(_QUERIES_PREFIX) : -len(_NEXT_SUFFIX)]
                     if query_id and "/" not in query_id:
-                        await self._next_solution(query_id, scope, receive, send)
+                        await self._next_solution(caller, query_id, scope, receive, send)
                         return
         await self.app(scope, receive, send)
 
@@ -112,7 +114,9 @@ class HotPaths:
             },
         )
 
-    async def _run_query(self, scope: Scope, receive: Receive, send: Send) -> None:
+    async def _run_query(
+        self, caller: Principal, scope: Scope, receive: Receive, send: Send
+    ) -> None:
         body = await _read_body(receive)
         if not _is_json(scope):
             await self.app(scope, _replay(body, receive), send)
@@ -124,7 +128,7 @@ class HotPaths:
             return
         try:
             solutions, more = await self._solve(
-                self.services.queries.run, request.query, request.limit
+                self.services.queries.run, request.query, request.limit, caller
             )
         except ArtprofError as exc:
             await _reply(send, *error_payload(exc))
@@ -135,14 +139,14 @@ class HotPaths:
         await _reply(send, 200, {"solutions": solutions, "more": more})
 
     async def _next_solution(
-        self, query_id: str, scope: Scope, receive: Receive, send: Send
+        self, caller: Principal, query_id: str, scope: Scope, receive: Receive, send: Send
     ) -> None:
         body = await _read_body(receive)
         if body:  # the route takes no body; let it say so
             await self.app(scope, _replay(body, receive), send)
             return
         try:
-            found = await self._solve(self.services.queries.next, query_id, 1)
+            found = await self._solve(self.services.queries.next, query_id, 1, caller)
         except ArtprofError as exc:
             await _reply(send, *error_payload(exc))
             return
@@ -195,15 +199,19 @@ async def _reply(send: Send, status: int, content: object) -> None:
     await send({"type": "http.response.body", "body": payload})
 
 
-def bearer_matches(token: SecretStr) -> Callable[[Scope], bool]:
-    """Whether a request carries ``token`` as its bearer token (else the app's guard
-    answers it: 401 with the app's body)."""
-    expected = b"bearer " + token.get_secret_value().encode()
+def bearer_caller(tokens: TokenTable) -> Callable[[Scope], Principal | None]:
+    """The caller whose bearer token a request carries, or None (missing or unknown:
+    the app's guard answers it, 401 with the app's body)."""
 
-    def check(scope: Scope) -> bool:
+    def caller_of(scope: Scope) -> Principal | None:
         for name, value in scope["headers"]:
             if name == b"authorization":
-                return secrets.compare_digest(value.lower()[:7] + value[7:], expected)
-        return False
+                if value[:7].lower() != b"bearer ":
+                    return None
+                try:
+                    return tokens.authenticate(value[7:].decode("latin-1").strip() or None)
+                except Unauthenticated:
+                    return None
+        return None
 
-    return check
+    return caller_of

@@ -13,8 +13,8 @@ from typing import Any
 from artprof_server.config import Settings
 
 # The contract documents the bearer-token scheme: a server started without
-# ARTPROF_API_TOKEN simply does not ask for it (and its live /openapi.json omits it).
-CONTRACT_SETTINGS = {"api_token": "contract"}
+# tokens simply does not ask for it (and its live /openapi.json omits it).
+CONTRACT_SETTINGS = {"tokens": {"contract": "admin"}}
 
 
 def openapi_document(settings: Settings | None = None) -> dict[str, Any]:

@@ -33,6 +33,7 @@ from typing import Any
 from rdflib import OWL, RDF, RDFS, BNode, Graph, Literal, URIRef
 from rdflib.term import Node
 
+from artprof_server.access import Role, demand
 from artprof_server.errors import (
     OntologyLoadError,
     QueryTimeout,
@@ -312,6 +313,7 @@ class KnowledgeBase:
         returns (so what the caller acknowledges survives a crash); when that commit
         fails, the in-memory change is rolled back and :class:`StoreError` raised.
         """
+        demand(Role.WRITE, "changing the knowledge base")
         hierarchy = _HIERARCHY_PREDICATES
         journal = self.store.persistent
         with self.lock:

@@ -277,6 +277,12 @@ class Engine:
 
     # ----------------------------------------------------------- database
 
+    def clause_terms(self, key: tuple[str, int]) -> list[Term]:
+        """The clauses of user predicate ``key`` as terms (``Head :- Body`` or a fact);
+        empty for a built-in or an unknown predicate."""
+        pred = self._dbh.preds.get(key)
+        return [clause.term for clause in pred.clauses] if pred is not None else []
+
     def predicates(self) -> list[dict[str, Any]]:
         """User predicates: indicator, sources, number of clauses, dynamic flag."""
         out = []

@@ -186,6 +186,13 @@ def test_compose_server(compose: dict) -> None:
     from artprof_server.config import Settings
 
     Settings(store=env["ARTPROF_STORE"], store_path=ROOT, ontology=[])
+    # no tokens on 0.0.0.0 is allowed on purpose, and then published on loopback only
+    assert [p.get("host_ip") for p in server["ports"]] == ["127.0.0.1"]
+    Settings(
+        host=env["ARTPROF_HOST"],
+        allow_open_network=env["ARTPROF_ALLOW_OPEN_NETWORK"] == "true",
+        ontology=[],
+    )
 
 
 def test_compose_ontology_folder_is_overridable(compose_cli: str, tmp_path: Path) -> None:

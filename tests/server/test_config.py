@@ -56,3 +56,69 @@ def test_server_refuses_to_start_on_a_broken_rule_file(tmp_path) -> None:
     )
     assert result.returncode == 2
     assert "broken.pl" in result.stderr and "line 2" in result.stderr
+
+
+def test_tokens_are_a_json_object_of_roles(monkeypatch) -> None:
+    monkeypatch.setenv("ARTPROF_TOKENS", '{"reader-secret": "read", "robot-secret": "write"}')
+    monkeypatch.setenv("ARTPROF_API_TOKEN", "admin-secret")
+    settings = Settings()
+    assert {t: r.value for t, r in settings.token_roles().items()} == {
+        "reader-secret": "read",
+        "robot-secret": "write",
+        "admin-secret": "admin",  # ARTPROF_API_TOKEN stays, as one admin token
+    }
+    assert "secret" not in repr(settings) and "secret" not in str(settings)
+
+
+@pytest.mark.parametrize(
+    "value", ['{"hidden-secret": "root"}', '["hidden-secret"]', '{"hidden-secret": "read"']
+)
+def test_a_bad_token_table_is_refused_without_naming_a_token(monkeypatch, value: str) -> None:
+    monkeypatch.setenv("ARTPROF_TOKENS", value)
+    with pytest.raises(Exception) as info:  # ValidationError, or SettingsError for bad JSON
+        Settings()
+    assert "tokens" in str(info.value)
+    assert "hidden-secret" not in str(info.value) and "hidden-secret" not in repr(info.value)
+
+
+@pytest.mark.parametrize("host", ["127.0.0.1", "::1", "localhost", "127.0.0.2"])
+def test_loopback_hosts_need_no_token(host: str) -> None:
+    assert Settings(host=host).host == host
+
+
+@pytest.mark.parametrize("host", ["0.0.0.0", "::", "192.168.1.20", "robot.local"])
+def test_other_hosts_need_a_token_or_an_explicit_setting(host: str) -> None:
+    with pytest.raises(ValidationError) as info:
+        Settings(host=host)
+    assert "ARTPROF_ALLOW_OPEN_NETWORK" in str(info.value)
+    assert Settings(host=host, tokens={"t": "read"}).host == host
+    assert Settings(host=host, api_token="t").host == host
+    assert Settings(host=host, allow_open_network=True).host == host
+
+
+def test_server_refuses_to_listen_openly_without_a_token() -> None:
+    env = {
+        **os.environ,
+        "ARTPROF_HOST": "0.0.0.0",
+        "ARTPROF_TOKENS": '{"not-printed-secret": "nobody"}',
+    }
+    result = subprocess.run(
+        [sys.executable, "-m", "artprof_server.main"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode == 2 and "invalid settings" in result.stderr
+    assert "not-printed-secret" not in result.stderr + result.stdout
+    env["ARTPROF_TOKENS"] = "{}"
+    result = subprocess.run(
+        [sys.executable, "-m", "artprof_server.main"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode == 2 and "ARTPROF_ALLOW_OPEN_NETWORK" in result.stderr

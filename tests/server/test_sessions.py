@@ -63,3 +63,26 @@ def test_run_reports_more(engine) -> None:
     manager = QueryManager(engine, max_solutions=3)
     assert manager.run("between(1, 5, X)") == ([{"X": 1}, {"X": 2}, {"X": 3}], True)
     assert manager.run("between(1, 2, X)") == ([{"X": 1}, {"X": 2}], False)
+
+
+def test_each_token_has_its_own_limit_of_open_queries(engine) -> None:
+    from artprof_server.access import Role, TokenTable
+
+    table = TokenTable({"one": Role.READ, "two": Role.READ})
+    one, two = table.authenticate("one"), table.authenticate("two")
+    manager = QueryManager(engine, max_open=5, max_open_per_caller=2)
+    first = manager.open("true", caller=one)
+    manager.open("true", caller=one)
+    with pytest.raises(ResourceLimitExceeded) as info:
+        manager.open("true", caller=one)
+    assert "this token" in info.value.message and info.value.details["limit"] == 2
+    # the other token is not held back by the first one's queries
+    second = manager.open("true", caller=two)
+    manager.finish(second.id, caller=two)
+    # finishing one frees one place for its owner only
+    manager.finish(first.id, caller=one)
+    manager.open("true", caller=one)
+    assert len(manager) == 2
+    assert manager.finish_all() == 2
+    manager.open("true", caller=one)  # finish_all frees every token's places
+    manager.open("true", caller=one)

@@ -4,7 +4,7 @@ from fastapi import APIRouter
 from pydantic import BaseModel
 
 from artprof_server import __version__
-from artprof_server.api.deps import ServicesDep
+from artprof_server.api.deps import ServicesDep, role
 
 router = APIRouter(tags=["health"])
 
@@ -16,7 +16,12 @@ class Health(BaseModel):
     open_queries: int
 
 
-@router.get("/health", operation_id="health", response_model=Health)
+@router.get(
+    "/health",
+    operation_id="health",
+    response_model=Health,
+    openapi_extra=role(None),
+)
 async def health(services: ServicesDep) -> Health:
     """Liveness and a few counters; needs no token."""
     return Health(

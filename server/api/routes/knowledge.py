@@ -7,7 +7,8 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Body, Header, Query
 from starlette.concurrency import run_in_threadpool
 
-from artprof_server.api.deps import ServicesDep
+from artprof_server.access import Role
+from artprof_server.api.deps import ServicesDep, role
 from artprof_server.api.schemas.common import body_example, error_responses, model_example
 from artprof_server.api.schemas.knowledge import (
     ChangeResult,
@@ -20,7 +21,7 @@ from artprof_server.errors import InvalidInput
 from artprof_server.kb import nodes
 
 # Documented here, not in app.py: the app adds the token check to this whole router.
-router = APIRouter(tags=["knowledge"], responses=error_responses(401))
+router = APIRouter(tags=["knowledge"], responses=error_responses(401, 403))
 
 RDF_CONTENT_TYPES = {
     "text/turtle": "turtle",
@@ -64,7 +65,7 @@ def _triples(batch: TripleBatch, services: ServicesDep) -> list:
     operation_id="assertTriples",
     response_model=ChangeResult,
     responses=error_responses(400, 422),
-    openapi_extra=body_example(model_example(TripleBatch)),
+    openapi_extra=role(Role.WRITE) | body_example(model_example(TripleBatch)),
 )
 def assert_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
     """Add triples; the batch is validated whole and applied whole, or not at all."""
@@ -77,7 +78,7 @@ def assert_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
     operation_id="retractTriples",
     response_model=ChangeResult,
     responses=error_responses(400, 422),
-    openapi_extra=body_example(model_example(TripleBatch)),
+    openapi_extra=role(Role.WRITE) | body_example(model_example(TripleBatch)),
 )
 def retract_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
     """Remove exactly these triples from the named graph, all together."""
@@ -90,6 +91,7 @@ def retract_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
     operation_id="clearGraph",
     response_model=ChangeResult,
     responses=error_responses(422),
+    openapi_extra=role(Role.ADMIN),
 )
 def clear_graph(graph: Literal["abox", "tbox"], services: ServicesDep) -> ChangeResult:
     """Remove every triple of the ABox (what perception and the robot reported) or the
@@ -103,7 +105,7 @@ def clear_graph(graph: Literal["abox", "tbox"], services: ServicesDep) -> Change
     operation_id="loadOntology",
     response_model=ChangeResult,
     responses=error_responses(400, 422),
-    openapi_extra={
+    openapi_extra=role(Role.ADMIN) | {
         "requestBody": {
             "required": True,
             "content": {ct: {"schema": {"type": "string"}} for ct in RDF_CONTENT_TYPES}
@@ -139,7 +141,7 @@ async def load_ontology(
     operation_id="loadRules",
     response_model=RulesResult,
     responses=error_responses(400, 422),
-    openapi_extra={
+    openapi_extra=role(Role.ADMIN) | {
         "requestBody": {
             "required": True,
             "content": {
@@ -172,7 +174,12 @@ async def load_rules(
     return RulesResult(source=source, predicates=list(predicates))
 
 
-@router.get("/prefixes", operation_id="listPrefixes", response_model=PrefixTable)
+@router.get(
+    "/prefixes",
+    operation_id="listPrefixes",
+    response_model=PrefixTable,
+    openapi_extra=role(Role.READ),
+)
 def list_prefixes(services: ServicesDep) -> PrefixTable:
     return PrefixTable(prefixes=dict(services.kb.prefixes.items()))
 
@@ -182,7 +189,7 @@ def list_prefixes(services: ServicesDep) -> PrefixTable:
     operation_id="registerPrefix",
     response_model=PrefixTable,
     responses=error_responses(400, 422),
-    openapi_extra=body_example(model_example(Prefix)),
+    openapi_extra=role(Role.ADMIN) | body_example(model_example(Prefix)),
 )
 def register_prefix(body: Prefix, services: ServicesDep) -> PrefixTable:
     """Register ``prefix`` for ``iri`` (``rdf_register_prefix/2``) for later queries."""

@@ -7,7 +7,8 @@ from typing import Annotated
 from fastapi import APIRouter, Query
 from starlette.concurrency import run_in_threadpool
 
-from artprof_server.api.deps import ServicesDep
+from artprof_server.access import Role
+from artprof_server.api.deps import ServicesDep, role
 from artprof_server.api.schemas.common import error_responses
 from artprof_server.api.schemas.operators import (
     FeatureScoreOut,
@@ -19,7 +20,7 @@ from artprof_server.kb.nodes import resource
 from artprof_server.operators import rank_operators, similarity
 
 # Documented here, not in app.py: the app adds the token check to this whole router.
-router = APIRouter(tags=["operators"], responses=error_responses(401))
+router = APIRouter(tags=["operators"], responses=error_responses(401, 403))
 
 IriParam = Annotated[str, Query(min_length=1, description="IRI, full or prefix:local.")]
 
@@ -33,6 +34,7 @@ def _text(value: object) -> str | float | None:
     operation_id="getOperators",
     response_model=OperatorRanking,
     responses=error_responses(400, 404, 422),
+    openapi_extra=role(Role.READ),
 )
 async def get_operators(
     action: IriParam,
@@ -70,6 +72,7 @@ async def get_operators(
     operation_id="getSimilarity",
     response_model=SimilarityOut,
     responses=error_responses(400, 404, 422),
+    openapi_extra=role(Role.READ),
 )
 async def get_similarity(a: IriParam, b: IriParam, services: ServicesDep) -> SimilarityOut:
     """SIM(a, b) of Eq. 1 with each feature's values, deviation and score."""

@@ -8,13 +8,13 @@ loop must keep serving other requests meanwhile.
 from __future__ import annotations
 
 import json
-import secrets
 from typing import Any
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect, status
 from starlette.concurrency import run_in_threadpool
 
-from artprof_server.api.deps import ServicesDep
+from artprof_server.access import Role, require
+from artprof_server.api.deps import ServicesDep, role
 from artprof_server.api.schemas.common import body_example, error_responses, model_example
 from artprof_server.api.schemas.perception import (
     DetectedObject,
@@ -27,16 +27,18 @@ from artprof_server.api.schemas.perception import (
 from artprof_server.errors import ArtprofError
 from artprof_server.perception import Detection3DArray, IngestResult, Perception, parse_message
 
-router = APIRouter(tags=["perception"], responses=error_responses(401))
+router = APIRouter(tags=["perception"], responses=error_responses(401, 403))
 """The HTTP routes; include with the app's bearer-token dependency like the others."""
 
 stream_router = APIRouter(tags=["perception"])
 """The WebSocket route. It checks the bearer token itself (``Authorization`` header or
 ``?token=``): FastAPI cannot give a WebSocket route the HTTP ``Request`` that
-``require_token`` needs, so include this router without that dependency."""
+``check_access`` needs, so include this router without that dependency."""
 
 # WebSocket close code for a refused bearer token (the 4000-4999 range is ours).
 WS_UNAUTHORIZED = 4401
+# The role the detection stream needs, as POST /detections.
+STREAM_ROLE = Role.WRITE
 
 
 def _response(result: IngestResult) -> IngestResponse:
@@ -55,7 +57,7 @@ def _perception(services: Any) -> Perception:
     operation_id="postDetections",
     response_model=IngestResponse,
     responses=error_responses(400, 422),
-    openapi_extra=body_example(model_example(Detection3DArray)),
+    openapi_extra=role(Role.WRITE) | body_example(model_example(Detection3DArray)),
 )
 async def post_detections(message: Detection3DArray, services: ServicesDep) -> IngestResponse:
     """Ingest one ``vision_msgs/Detection3DArray`` (ROS 2, as JSON): each detection becomes
@@ -66,16 +68,19 @@ async def post_detections(message: Detection3DArray, services: ServicesDep) -> I
     return _response(result)
 
 
-def _token_ok(websocket: WebSocket) -> bool:
-    """The bearer-token check of the HTTP routes, for a WebSocket: ``Authorization:
-    Bearer <token>`` or, for clients that cannot set headers, ``?token=<token>``."""
-    token = websocket.app.state.services.settings.api_token
-    if token is None:
-        return True
+def websocket_refusal(websocket: WebSocket, needed: Role, what: str) -> str | None:
+    """The HTTP routes' token check, for a WebSocket (``Authorization: Bearer <token>``
+    or, for clients that cannot set headers, ``?token=<token>``): why the caller may not
+    do ``what`` (no known token, or a role below ``needed``), or None."""
     header = websocket.headers.get("authorization", "")
     given = header[7:] if header.lower().startswith("bearer ") else ""
     given = given or websocket.query_params.get("token", "")
-    return secrets.compare_digest(given.encode(), token.get_secret_value().encode())
+    try:
+        caller = websocket.app.state.services.tokens.authenticate(given or None)
+        require(caller, needed, what)
+    except ArtprofError as exc:
+        return exc.message
+    return None
 
 
 @stream_router.websocket("/detections/stream")
@@ -84,8 +89,9 @@ async def detections_stream(websocket: WebSocket) -> None:
     ``{"seq": n, "ok": true, "objects": [...], "perceptions": k}``, or for a bad message
     ``{"seq": n, "ok": false, "error": code, "message": text, "details": {...}}`` — the
     connection stays open. ``seq`` counts the frames received on the connection from 1."""
-    if not _token_ok(websocket):
-        await websocket.close(code=WS_UNAUTHORIZED, reason="missing or wrong bearer token")
+    refusal = websocket_refusal(websocket, STREAM_ROLE, "streaming detections")
+    if refusal is not None:
+        await websocket.close(code=WS_UNAUTHORIZED, reason=refusal)
         return
     await websocket.accept()
     perception = _perception(websocket.app.state.services)
@@ -125,7 +131,7 @@ async def detections_stream(websocket: WebSocket) -> None:
     status_code=status.HTTP_201_CREATED,
     response_model=ServiceOut,
     responses=error_responses(400, 422),
-    openapi_extra=body_example(model_example(ServiceIn)),
+    openapi_extra=role(Role.ADMIN) | body_example(model_example(ServiceIn)),
 )
 def register_perception_service(body: ServiceIn, services: ServicesDep) -> ServiceOut:
     """Register a synchronous perception service for ``comp_object_detect/2``: a URL
@@ -138,6 +144,7 @@ def register_perception_service(body: ServiceIn, services: ServicesDep) -> Servi
     "/perception/services",
     operation_id="listPerceptionServices",
     response_model=ServiceList,
+    openapi_extra=role(Role.READ),
 )
 def list_perception_services(services: ServicesDep) -> ServiceList:
     """The registered perception services, by name."""
@@ -154,6 +161,7 @@ def list_perception_services(services: ServicesDep) -> ServiceList:
     operation_id="removePerceptionService",
     response_model=ServiceRemoved,
     responses=error_responses(404, 422),
+    openapi_extra=role(Role.ADMIN),
 )
 def remove_perception_service(name: str, services: ServicesDep) -> ServiceRemoved:
     """Remove a perception service (404 when none has that name)."""

@@ -9,7 +9,8 @@ from __future__ import annotations
 from fastapi import APIRouter, Path, Request, Response, status
 from starlette.concurrency import run_in_threadpool
 
-from artprof_server.api.deps import ServicesDep
+from artprof_server.access import Role
+from artprof_server.api.deps import ServicesDep, role
 from artprof_server.api.schemas.common import body_example, error_responses, model_example
 from artprof_server.api.schemas.plans import (
     CreatePlan,
@@ -26,7 +27,7 @@ from artprof_server.planning.pictures import MAX_PICTURE_BYTES
 from artprof_server.services import Services
 
 # Documented here, not in app.py: the app adds the token check to this whole router.
-router = APIRouter(tags=["plans"], responses=error_responses(401))
+router = APIRouter(tags=["plans"], responses=error_responses(401, 403))
 
 PlanId = Path(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_-]+$")
 
@@ -41,7 +42,7 @@ def planner_of(services: Services) -> Planner:
     status_code=status.HTTP_201_CREATED,
     response_model=PlanCreated,
     responses=error_responses(400, 404, 422),
-    openapi_extra=body_example(model_example(CreatePlan)),
+    openapi_extra=role(Role.WRITE) | body_example(model_example(CreatePlan)),
 )
 async def create_plan(body: CreatePlan, services: ServicesDep) -> PlanCreated:
     """Instantiate a task class as temporary knowledge and decide its first step."""
@@ -58,7 +59,12 @@ async def create_plan(body: CreatePlan, services: ServicesDep) -> PlanCreated:
     return PlanCreated.model_validate(created)
 
 
-@router.get("/plans", operation_id="listPlans", response_model=PlanList)
+@router.get(
+    "/plans",
+    operation_id="listPlans",
+    response_model=PlanList,
+    openapi_extra=role(Role.READ),
+)
 def list_plans(services: ServicesDep) -> PlanList:
     return PlanList.model_validate({"plans": planner_of(services).list()})
 
@@ -68,6 +74,7 @@ def list_plans(services: ServicesDep) -> PlanList:
     operation_id="getPlan",
     response_model=PlanDetail,
     responses=error_responses(404, 422),
+    openapi_extra=role(Role.READ),
 )
 def get_plan(services: ServicesDep, plan_id: str = PlanId) -> PlanDetail:
     """The plan with every executed step, its outcome and reason."""
@@ -80,6 +87,7 @@ def get_plan(services: ServicesDep, plan_id: str = PlanId) -> PlanDetail:
     response_model=NextAction,
     response_model_exclude_none=True,
     responses=error_responses(404, 422),
+    openapi_extra=role(Role.READ),
 )
 def next_action(services: ServicesDep, plan_id: str = PlanId) -> NextAction:
     """The step to execute now (the same one until its result is reported), or done."""
@@ -92,7 +100,7 @@ def next_action(services: ServicesDep, plan_id: str = PlanId) -> NextAction:
     response_model=NextAction,
     response_model_exclude_none=True,
     responses=error_responses(400, 404, 409, 422),
-    openapi_extra=body_example(model_example(ReportResult)),
+    openapi_extra=role(Role.WRITE) | body_example(model_example(ReportResult)),
 )
 async def report_result(
     body: ReportResult, services: ServicesDep, step: int, plan_id: str = PlanId
@@ -119,6 +127,7 @@ async def report_result(
     operation_id="deletePlan",
     response_model=PlanDeleted,
     responses=error_responses(404, 422),
+    openapi_extra=role(Role.WRITE),
 )
 def delete_plan(services: ServicesDep, plan_id: str = PlanId) -> PlanDeleted:
     """Forget the plan and remove its temporary knowledge."""
@@ -133,7 +142,7 @@ _PNG = {"content": {"image/png": {"schema": {"type": "string", "format": "binary
     operation_id="putStepPicture",
     response_model=StepPictureStored,
     responses=error_responses(400, 404, 422),
-    openapi_extra={"requestBody": {"required": True, **_PNG}},
+    openapi_extra=role(Role.WRITE) | {"requestBody": {"required": True, **_PNG}},
 )
 async def put_step_picture(
     request: Request, services: ServicesDep, step: int, plan_id: str = PlanId
@@ -155,6 +164,7 @@ async def put_step_picture(
     operation_id="getStepPicture",
     response_class=Response,
     responses={200: _PNG, **error_responses(404, 422)},
+    openapi_extra=role(Role.READ),
 )
 def get_step_picture(services: ServicesDep, step: int, plan_id: str = PlanId) -> Response:
     """The PNG the robot sent for this step (404 when it sent none)."""

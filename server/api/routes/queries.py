@@ -12,7 +12,8 @@ from fastapi import APIRouter, Query, status
 from fastapi.responses import JSONResponse
 from starlette.concurrency import run_in_threadpool
 
-from artprof_server.api.deps import ServicesDep
+from artprof_server.access import Role
+from artprof_server.api.deps import CallerDep, ServicesDep, role
 from artprof_server.api.schemas.common import body_example, error_responses, model_example
 from artprof_server.api.schemas.queries import (
     CreateQuery,
@@ -24,7 +25,7 @@ from artprof_server.api.schemas.queries import (
 )
 
 # Documented here, not in app.py: the app adds the token check to this whole router.
-router = APIRouter(tags=["queries"], responses=error_responses(401))
+router = APIRouter(tags=["queries"], responses=error_responses(401, 403))
 
 
 @router.post(
@@ -32,11 +33,15 @@ router = APIRouter(tags=["queries"], responses=error_responses(401))
     operation_id="runQuery",
     response_model=RunQueryResult,
     responses=error_responses(400, 422),
-    openapi_extra=body_example(model_example(RunQuery)),
+    openapi_extra=role(Role.READ) | body_example(model_example(RunQuery)),
 )
-async def run_query(body: RunQuery, services: ServicesDep) -> JSONResponse:
-    """All solutions of a goal (up to ``limit``): json_prolog's ``once`` / ``all_solutions``."""
-    solutions, more = await run_in_threadpool(services.queries.run, body.query, body.limit)
+async def run_query(body: RunQuery, services: ServicesDep, caller: CallerDep) -> JSONResponse:
+    """All solutions of a goal (up to ``limit``): json_prolog's ``once`` / ``all_solutions``.
+    A goal with side effects (``rdf_assert/3``, ``assertz/1``, ...) needs the write role
+    (``rdf_register_prefix/2``: admin); a 403 says so before anything runs."""
+    solutions, more = await run_in_threadpool(
+        services.queries.run, body.query, body.limit, caller
+    )
     # The engine's encoding is already JSON-ready: skip re-validating it on the hot path.
     return JSONResponse({"solutions": solutions, "more": more})
 
@@ -47,11 +52,17 @@ async def run_query(body: RunQuery, services: ServicesDep) -> JSONResponse:
     status_code=status.HTTP_201_CREATED,
     response_model=CreateQueryResult,
     responses=error_responses(400, 409, 422),
-    openapi_extra=body_example(model_example(CreateQuery)),
+    openapi_extra=role(Role.READ) | body_example(model_example(CreateQuery)),
 )
-async def create_query(body: CreateQuery, services: ServicesDep) -> CreateQueryResult:
-    """Open a query (json_prolog ``query``); step it with ``nextSolution``."""
-    session = await run_in_threadpool(services.queries.open, body.query, body.id, body.mode)
+async def create_query(
+    body: CreateQuery, services: ServicesDep, caller: CallerDep
+) -> CreateQueryResult:
+    """Open a query (json_prolog ``query``); step it with ``nextSolution``. The query
+    belongs to the token that opened it: no other token can step or finish it. A goal
+    with side effects needs the write role, as for ``runQuery``."""
+    session = await run_in_threadpool(
+        services.queries.open, body.query, body.id, body.mode, caller
+    )
     return CreateQueryResult(id=session.id, ok=True, message="")
 
 
@@ -61,14 +72,16 @@ async def create_query(body: CreateQuery, services: ServicesDep) -> CreateQueryR
     response_model=NextSolutionResult,
     response_model_exclude_none=True,
     responses=error_responses(400, 404, 422),
+    openapi_extra=role(Role.READ),
 )
 async def next_solution(
     query_id: str,
     services: ServicesDep,
+    caller: CallerDep,
     n: Annotated[int | None, Query(ge=1, description="Return up to n solutions as a list.")] = None,
 ) -> JSONResponse:
     """The next solution (json_prolog ``next_solution``), or up to ``n`` of them."""
-    found = await run_in_threadpool(services.queries.next, query_id, n or 1)
+    found = await run_in_threadpool(services.queries.next, query_id, n or 1, caller)
     if not found:
         return JSONResponse({"status": "NO_SOLUTION", **({"solutions": []} if n else {})})
     if n is None:
@@ -81,14 +94,20 @@ async def next_solution(
     operation_id="finishQuery",
     response_model=FinishResult,
     responses=error_responses(404, 422),
+    openapi_extra=role(Role.READ),
 )
-def finish_query(query_id: str, services: ServicesDep) -> FinishResult:
+def finish_query(query_id: str, services: ServicesDep, caller: CallerDep) -> FinishResult:
     """Finish one query (json_prolog ``finish``)."""
-    services.queries.finish(query_id)
+    services.queries.finish(query_id, caller)
     return FinishResult(finished=1)
 
 
-@router.delete("/queries", operation_id="finishAllQueries", response_model=FinishResult)
+@router.delete(
+    "/queries",
+    operation_id="finishAllQueries",
+    response_model=FinishResult,
+    openapi_extra=role(Role.ADMIN),
+)
 def finish_all_queries(services: ServicesDep) -> FinishResult:
-    """Finish every open query (json_prolog ``finish`` with id ``*``)."""
+    """Finish every open query of every token (json_prolog ``finish`` with id ``*``)."""
     return FinishResult(finished=services.queries.finish_all())

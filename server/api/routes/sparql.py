@@ -14,12 +14,13 @@ from rdflib import BNode, Literal
 from rdflib.query import Result
 from starlette.concurrency import run_in_threadpool
 
-from artprof_server.api.deps import ServicesDep
+from artprof_server.access import Role
+from artprof_server.api.deps import ServicesDep, role
 from artprof_server.api.schemas.common import error_responses
 from artprof_server.errors import ArtprofError, InvalidInput, QuerySyntaxError
 
 # Documented here, not in app.py: the app adds the token check to this whole router.
-router = APIRouter(tags=["sparql"], responses=error_responses(401))
+router = APIRouter(tags=["sparql"], responses=error_responses(401, 403))
 
 RESULT_FORMATS = {  # media type -> rdflib result serializer
     "application/sparql-results+json": "json",
@@ -134,7 +135,13 @@ def _run(services: ServicesDep, query: str, accept: str) -> Response:
     return Response(content=body, media_type=media)
 
 
-@router.get("/sparql", operation_id="sparqlQuery", responses=_RESPONSES, response_class=Response)
+@router.get(
+    "/sparql",
+    operation_id="sparqlQuery",
+    responses=_RESPONSES,
+    response_class=Response,
+    openapi_extra=role(Role.READ),
+)
 async def sparql_get(
     services: ServicesDep,
     query: Annotated[str, Query(min_length=1, description="A SPARQL 1.1 query.")],
@@ -149,7 +156,7 @@ async def sparql_get(
     operation_id="sparqlQueryPost",
     responses=_RESPONSES,
     response_class=Response,
-    openapi_extra={
+    openapi_extra=role(Role.READ) | {
         "requestBody": {
             "required": True,
             "content": {

@@ -46,6 +46,7 @@ def error_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
     text = {
         400: "Bad input (syntax error, unknown predicate, invalid IRI, ...) or a failed query",
         401: "Missing or wrong bearer token",
+        403: "The token's role is too low for this operation (details.required_role)",
         404: "Not found (unknown IRI, plan or query id: WRONG_ID)",
         409: "Conflict with the current state (e.g. a query id in use)",
         422: "Request body or parameters of the wrong shape or type",

@@ -19,9 +19,10 @@ from typing import Any
 from fastapi import FastAPI, WebSocket, WebSocketDisconnect
 from starlette.concurrency import run_in_threadpool
 
+from artprof_server.access import Role
+
 # The ingest socket's token check (header or ``?token=``, which browsers need) and code.
-from artprof_server.api.routes.perception import WS_UNAUTHORIZED
-from artprof_server.api.routes.perception import _token_ok as token_ok
+from artprof_server.api.routes.perception import WS_UNAUTHORIZED, websocket_refusal
 from artprof_server.kb import KnowledgeBase
 from artprof_server.kb.knowledge_base import RDF_TYPE, ChangeSummary
 from artprof_server.perception import vocabulary as v
@@ -123,10 +124,11 @@ def install_detection_feed(app: FastAPI, path: str) -> None:
 
     @app.websocket(path)
     async def detection_feed(websocket: WebSocket) -> None:
-        if not token_ok(websocket):
+        refusal = websocket_refusal(websocket, Role.READ, "watching detections")
+        if refusal is not None:
             # Accepted first: a browser sees the close code (and asks for a token) only
             # on an open socket; a refused handshake is an anonymous error to it.
             await websocket.accept()
-            await websocket.close(code=WS_UNAUTHORIZED, reason="missing or wrong bearer token")
+            await websocket.close(code=WS_UNAUTHORIZED, reason=refusal)
             return
         await feed.serve(websocket)
