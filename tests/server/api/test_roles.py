@@ -55,9 +55,12 @@ PUBLIC = {"health"}
 PATH_VALUES = {"graph": "abox", "step": "1"}
 
 
-@pytest.fixture(scope="module")
-def server() -> Iterator[LiveServer]:
-    with running_server(Settings(query_time_limit=1.0, tokens=TOKENS)) as live:
+@pytest.fixture(scope="module", params=[True, False], ids=["fast-path", "routes-only"])
+def server(request: pytest.FixtureRequest) -> Iterator[LiveServer]:
+    """With and without the fast path (artprof_server.api.fastpath), which answers
+    POST /query and POST /queries/{id}/next itself: both must enforce the same roles."""
+    settings = Settings(query_time_limit=1.0, tokens=TOKENS, hot_paths=request.param)
+    with running_server(settings) as live:
         yield live
 
 
