@@ -73,6 +73,17 @@ class Settings(BaseSettings):
         default=True, description="Whether the disk store fsyncs each write before acknowledging."
     )
 
+    max_body_bytes: int = Field(
+        default=16 * 1024 * 1024,
+        ge=1024,
+        description="Largest request body in bytes; a larger one is answered 413 before it "
+        "is read.",
+    )
+    max_query_text: int = Field(
+        default=65536,
+        ge=64,
+        description="Longest query text (characters) POST /query and /queries take (413).",
+    )
     query_time_limit: float = Field(
         default=5.0, gt=0, description="Seconds one query (or one next-solution step) may run."
     )
@@ -98,6 +109,12 @@ class Settings(BaseSettings):
         gt=0,
         description="Metres within which an untracked sighting of the same "
         "class is taken for the same object.",
+    )
+    perception_hosts: list[str] = Field(
+        default_factory=lambda: ["127.0.0.0/8", "::1", "localhost", "bridge", "server"],
+        description="Where perception services may be: host names and networks (JSON list). "
+        "The default: loopback and the compose file's service names. Link-local addresses "
+        "(169.254.169.254, the cloud metadata service) are refused whatever this says.",
     )
     perception_timeout: float = Field(
         default=5.0, gt=0, description="Seconds a synchronous perception service may take."

@@ -9,7 +9,9 @@ class to a status code in one place (``artprof_server.api.errors``)::
     │   ├── UnknownPredicate         a goal names no built-in and no rule (name/arity)
     │   ├── UnknownPrefix            prefix:local with an unregistered prefix
     │   ├── InvalidTerm              an IRI, literal or datatype that is not valid
-    │   └── OntologyLoadError        an ontology file that does not parse
+    │   ├── OntologyLoadError        an ontology file that does not parse
+    │   ├── InvalidJson              a JSON body with a key twice, NaN or Infinity
+    │   └── PayloadTooLarge          a request body or text larger than its limit
     ├── QueryError                   a query failed while it ran
     │   ├── QueryTypeError           a built-in got an argument of the wrong type
     │   ├── InstantiationError       a built-in needed a bound argument
@@ -96,6 +98,18 @@ class InvalidTerm(InvalidInput):
 
 class OntologyLoadError(InvalidInput):
     code = "ontology_error"
+
+
+class InvalidJson(InvalidInput):
+    """A JSON body Python would accept but JSON does not mean: a repeated key, NaN."""
+
+    code = "invalid_json"
+
+
+class PayloadTooLarge(InvalidInput):
+    """A request body, query text or other input larger than its limit (``limit``)."""
+
+    code = "payload_too_large"
 
 
 class QueryError(ArtprofError):

@@ -84,6 +84,7 @@ def build_services(settings: Settings) -> Services:
         idle_timeout=settings.query_idle_timeout,
         max_open=settings.max_open_queries,
         max_open_per_caller=settings.max_open_queries_per_token,
+        max_text=settings.max_query_text,
         max_solutions=settings.max_solutions_per_request,
     )
     perception = Perception(kb, settings)

@@ -23,6 +23,7 @@ from typing import Any, Literal
 
 from artprof_server.access import ANONYMOUS, Principal, acting_as, require
 from artprof_server.errors import (
+    PayloadTooLarge,
     QueryIdInUse,
     ResourceLimitExceeded,
     WrongQueryId,
@@ -90,8 +91,10 @@ class QueryManager:
         max_open: int = 1000,
         max_open_per_caller: int | None = None,
         max_solutions: int = 10000,
+        max_text: int = 65536,
     ) -> None:
         self.engine = engine
+        self.max_text = max_text
         self.idle_timeout = idle_timeout
         self.max_open = max_open
         self.max_open_per_caller = max_open_per_caller or max_open
@@ -113,6 +116,13 @@ class QueryManager:
         require(caller, effect.role, f"a goal calling {effect.predicate}")
 
     def _prepare(self, text: str, caller: Principal) -> Query:
+        if len(text) > self.max_text:
+            # checked before parsing: the parser's time and memory grow with the text
+            raise PayloadTooLarge(
+                f"the query text has {len(text)} characters; the limit is {self.max_text} "
+                "(ARTPROF_MAX_QUERY_TEXT)",
+                limit=self.max_text,
+            )
         query = self.engine.query(text)
         try:
             self.check(query, caller)

@@ -14,6 +14,7 @@ from artprof_server.access import ANONYMOUS
 from artprof_server.api.deps import check_access, route_role
 from artprof_server.api.errors import install_error_handlers
 from artprof_server.api.fastpath import HotPaths, bearer_caller
+from artprof_server.api.limits import RequestLimits
 from artprof_server.api.routes import (
     health,
     knowledge,
@@ -100,4 +101,6 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
                 services.tokens
             ),
         )
+    # Outermost: a body past the limit, a repeated JSON key or NaN never reaches a route.
+    app.add_middleware(RequestLimits, max_body_bytes=settings.max_body_bytes)
     return app

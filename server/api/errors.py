@@ -20,6 +20,7 @@ from artprof_server.errors import (
     Forbidden,
     InvalidInput,
     NotFound,
+    PayloadTooLarge,
     PerceptionUnavailable,
     QueryError,
     StoreError,
@@ -33,6 +34,7 @@ log = logging.getLogger("artprof.api")
 STATUS_BY_ERROR: tuple[tuple[type[ArtprofError], int], ...] = (
     (Unauthenticated, 401),
     (Forbidden, 403),
+    (PayloadTooLarge, 413),
     (WrongQueryId, 404),
     (NotFound, 404),
     (Conflict, 409),

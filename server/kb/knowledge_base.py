@@ -35,15 +35,71 @@ from rdflib.term import Node
 
 from artprof_server.access import Role, demand
 from artprof_server.errors import (
+    InvalidTerm,
     OntologyLoadError,
     QueryTimeout,
     ResourceLimitExceeded,
     StoreError,
 )
+from artprof_server.kb.nodes import is_non_finite
 from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, Store
 from artprof_server.namespaces import PrefixMap
 
 Triple = tuple[Node, Node, Node]
+
+
+def _xml_check_handler() -> Any:
+    from xml.sax.handler import ContentHandler
+
+    return ContentHandler()
+
+
+def refuse_unsafe_document(data: str | bytes, rdf_format: str, source: str) -> None:
+    """Refuse, before rdflib parses it, a document that would make the parser expand
+    entities or fetch something: RDF/XML with entity declarations (a "billion laughs"
+    document grows without bound) or external references, JSON-LD with a remote
+    ``@context`` (rdflib would download it). Raises OntologyLoadError."""
+    if rdf_format == "xml":
+        import defusedxml.sax
+        from defusedxml import DefusedXmlException
+
+        raw = data.encode("utf-8") if isinstance(data, str) else data
+        try:
+            defusedxml.sax.parseString(
+                raw, _xml_check_handler(), forbid_dtd=False, forbid_entities=True
+            )
+        except DefusedXmlException as exc:
+            raise OntologyLoadError(
+                f"cannot load {source}: RDF/XML with entity declarations or external "
+                f"references is refused ({type(exc).__name__})",
+                source=source,
+                format=rdf_format,
+            ) from None
+        except Exception:  # not well-formed: rdflib's parser says where
+            pass
+    elif rdf_format == "json-ld":
+        import json
+
+        try:
+            document = json.loads(data)
+        except ValueError:
+            return  # rdflib reports the syntax error
+        stack = [document]
+        while stack:
+            node = stack.pop()
+            if isinstance(node, dict):
+                context = node.get("@context")
+                contexts = context if isinstance(context, list) else [context]
+                if any(isinstance(c, str) for c in contexts) or "@import" in node:
+                    raise OntologyLoadError(
+                        f"cannot load {source}: a JSON-LD @context by reference is not "
+                        "fetched; put the context inline",
+                        source=source,
+                        format=rdf_format,
+                    )
+                stack.extend(node.values())
+            elif isinstance(node, list):
+                stack.extend(node)
 Pattern = tuple[Node | None, Node | None, Node | None]
 
 # rdflib builds a new URIRef on every ``RDF.type`` attribute access: look it up once.
@@ -314,6 +370,13 @@ class KnowledgeBase:
         fails, the in-memory change is rolled back and :class:`StoreError` raised.
         """
         demand(Role.WRITE, "changing the knowledge base")
+        for number, (_, _, o) in enumerate(batch.additions):
+            if is_non_finite(o):
+                raise InvalidTerm(
+                    f"triple {number} of the change has the object {o.n3()}: NaN and "
+                    "infinities are not accepted",
+                    index=number,
+                )
         hierarchy = _HIERARCHY_PREDICATES
         journal = self.store.persistent
         with self.lock:
@@ -424,6 +487,7 @@ class KnowledgeBase:
     def parse(self, data: str | bytes, rdf_format: str, source: str = "<data>") -> Graph:
         """Parse RDF text into a fresh graph, raising OntologyLoadError with the parser's
         message; nothing is added to the knowledge base."""
+        refuse_unsafe_document(data, rdf_format, source)
         parsed = Graph()
         try:
             parsed.parse(data=data, format=rdf_format)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from rdflib import XSD, BNode, Literal, URIRef
 from rdflib.term import Node
 
@@ -47,6 +49,8 @@ def literal(
         if isinstance(value, int):
             return Literal(value, datatype=XSD.integer)
         if isinstance(value, float):
+            if not math.isfinite(value):
+                raise InvalidTerm(f"{prefix}NaN and infinities are not accepted", where=where)
             return Literal(value, datatype=XSD.double)
         return Literal(value)
     dt = prefixes.resolve(datatype) if ":" in datatype else datatype
@@ -68,7 +72,22 @@ def literal(
         raise InvalidTerm(
             f"{prefix}{lexical!r} is not a valid {datatype}", where=where, datatype=dt
         )
+    if is_non_finite(node):
+        raise InvalidTerm(f"{prefix}NaN and infinities are not accepted", where=where)
     return node
+
+
+FLOATING_TYPES = frozenset({XSD.double, XSD.float})
+
+
+def is_non_finite(node: Node) -> bool:
+    """Whether ``node`` is an xsd:double / xsd:float NaN or infinity. XSD allows them,
+    but no measurement is one, and NaN is not even equal to itself: the knowledge base
+    refuses them."""
+    if type(node) is not Literal or node.datatype not in FLOATING_TYPES:
+        return False
+    value = node.value
+    return isinstance(value, float) and not math.isfinite(value)
 
 
 def is_resource(node: Node) -> bool:

@@ -214,13 +214,17 @@ class Perception:
     _by_kb_lock: ClassVar[threading.Lock] = threading.Lock()
 
     def __init__(self, kb: KnowledgeBase, settings: Settings) -> None:
-        from artprof_server.perception.services import PerceptionServices
+        from artprof_server.perception.services import HostAllowList, PerceptionServices
 
         self.kb = kb
         self.settings = settings
         self.history_bound = settings.detection_history
         self.radius = settings.association_radius
-        self.services = PerceptionServices(self, timeout=settings.perception_timeout)
+        self.services = PerceptionServices(
+            self,
+            timeout=settings.perception_timeout,
+            allowed_hosts=HostAllowList(settings.perception_hosts),
+        )
         self._lock = threading.Lock()
         self._objects: dict[URIRef, _Tracked] = {}
         self._by_track: dict[str, URIRef] = {}

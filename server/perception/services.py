@@ -8,17 +8,27 @@ ingested (one atomic write per answer). If any service cannot be reached, times 
 answers with an HTTP error or with an invalid message, :class:`PerceptionUnavailable` is
 raised naming each failure — the answers that did arrive are still ingested, since they
 are true observations.
+
+Outbound calls go only where the ``perception_hosts`` setting allows: a URL's host must
+be one of its names or inside one of its networks, checked when a service is registered
+and again, on the addresses the name resolves to, before each call. Link-local
+addresses (169.254.0.0/16 with the cloud metadata service 169.254.169.254, fe80::/10)
+are refused whatever the list says. An answer that is not a valid Detection3DArray is
+reported by the fields that failed and why, never by what it held.
 """
 
 from __future__ import annotations
 
+import ipaddress
 import re
+import socket
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
+from urllib.parse import urlsplit
 
 import httpx
 
@@ -34,6 +44,67 @@ _NAME = re.compile(r"^[A-Za-z0-9_.:-]{1,100}$")
 MAX_RESPONSE_BYTES = 50_000_000
 
 
+IPNetwork = ipaddress.IPv4Network | ipaddress.IPv6Network
+IPAddress = ipaddress.IPv4Address | ipaddress.IPv6Address
+
+
+class HostAllowList:
+    """Where perception services may be: host names (exact, case-insensitive) and
+    networks (``127.0.0.0/8``, ``::1``). Link-local addresses never match."""
+
+    def __init__(self, entries: list[str]) -> None:
+        self.names: set[str] = set()
+        self.networks: list[IPNetwork] = []
+        for entry in entries:
+            try:
+                self.networks.append(ipaddress.ip_network(entry.strip("[]"), strict=False))
+            except ValueError:
+                self.names.add(entry.lower())
+
+    @staticmethod
+    def never(address: IPAddress) -> bool:
+        """Addresses no setting opens: link-local, where cloud metadata services live."""
+        mapped = getattr(address, "ipv4_mapped", None)
+        return address.is_link_local or (mapped is not None and mapped.is_link_local)
+
+    def allows_address(self, address: IPAddress) -> bool:
+        return not self.never(address) and any(address in net for net in self.networks)
+
+    def check_url(self, url: str) -> str:
+        """The URL's host when the list allows it; InvalidInput (400) otherwise."""
+        host = (urlsplit(url).hostname or "").lower()
+        try:
+            address: IPAddress | None = ipaddress.ip_address(host)
+        except ValueError:
+            address = None
+        allowed = self.allows_address(address) if address is not None else host in self.names
+        if not allowed:
+            raise InvalidInput(
+                f"perception service host {host!r} is not allowed: list it in "
+                "ARTPROF_PERCEPTION_HOSTS (link-local addresses are never allowed)",
+                field="url",
+                host=host,
+            )
+        return host
+
+    def check_resolved(self, host: str, port: int) -> None:
+        """Before a call: every address ``host`` resolves to must be allowed, or be a
+        listed name's address that is not link-local (names are trusted to resolve
+        where their owner says; a rebinding to link-local is still refused)."""
+        try:
+            infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+        except OSError:
+            return  # the call itself reports the host as unreachable
+        listed_name = host in self.names
+        for info in infos:
+            address = ipaddress.ip_address(info[4][0])
+            if self.never(address) or not (listed_name or self.allows_address(address)):
+                raise PerceptionUnavailable(
+                    f"perception service host {host!r} resolves to {address}, which is "
+                    "not an allowed address"
+                )
+
+
 @dataclass(frozen=True, slots=True)
 class PerceptionService:
     name: str
@@ -44,9 +115,12 @@ class PerceptionService:
 class PerceptionServices:
     """The registry of perception services of one :class:`Perception` (thread-safe)."""
 
-    def __init__(self, perception: Perception, timeout: float) -> None:
+    def __init__(
+        self, perception: Perception, timeout: float, allowed_hosts: HostAllowList
+    ) -> None:
         self._perception = perception
         self.timeout = timeout
+        self.allowed_hosts = allowed_hosts
         self._services: dict[str, PerceptionService] = {}
         self._lock = threading.Lock()
         # Calls run in these threads so one overall deadline bounds detect(); httpx's own
@@ -64,6 +138,7 @@ class PerceptionServices:
             raise InvalidInput(f"not an http(s) URL: {url!r}", field="url")
         if method not in ("GET", "POST"):
             raise InvalidInput(f"method must be GET or POST, not {method!r}", field="method")
+        self.allowed_hosts.check_url(url)
         service = PerceptionService(name, url, method)
         with self._lock:
             self._services[name] = service
@@ -113,7 +188,7 @@ class PerceptionServices:
             try:
                 results.append(self._perception.ingest(parse_message(payload)))
             except InvalidDetectionMessage as exc:
-                failures.append(f"{service.name} ({service.url}): bad payload: {exc.message}")
+                failures.append(f"{service.name} ({service.url}): {_what_failed(exc)}")
         if failures:
             raise PerceptionUnavailable(
                 "perception unavailable: " + "; ".join(failures),
@@ -124,6 +199,14 @@ class PerceptionServices:
 
     def _fetch(self, service: PerceptionService) -> bytes:
         where = f"{service.name} ({service.url})"
+        parts = urlsplit(service.url)
+        try:
+            self.allowed_hosts.check_url(service.url)
+            self.allowed_hosts.check_resolved(
+                parts.hostname or "", parts.port or (443 if parts.scheme == "https" else 80)
+            )
+        except (InvalidInput, PerceptionUnavailable) as exc:
+            raise PerceptionUnavailable(f"{where}: {exc.message}") from None
         try:
             with httpx.Client(timeout=self.timeout, follow_redirects=False) as client:
                 if service.method == "POST":
@@ -144,3 +227,19 @@ class PerceptionServices:
 
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _what_failed(exc: InvalidDetectionMessage) -> str:
+    """An invalid answer, described by where and how it failed: the field paths and
+    pydantic's error types, none of the answer's own text (it may be anything)."""
+    errors = exc.details.get("errors") or []
+
+    def where(error: dict) -> str:
+        loc = list(error.get("loc", ()))
+        if error.get("type") == "extra_forbidden" and loc:
+            loc[-1] = "<a field it should not have>"  # the key is the answer's own text
+        return ".".join(str(part) for part in loc) or "(answer)"
+
+    shown = "; ".join(f"{where(e)} ({e.get('type', 'invalid')})" for e in errors[:5])
+    more = f"; and {len(errors) - 5} more" if len(errors) > 5 else ""
+    return f"answer is not a valid Detection3DArray: {shown or 'unreadable'}{more}"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Body, Header, Query
+from fastapi import APIRouter, Body, Header, Query, Request
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.access import Role
@@ -117,14 +117,19 @@ def clear_graph(graph: Literal["abox", "tbox"], services: ServicesDep) -> Change
     },
 )
 async def load_ontology(
+    request: Request,
     services: ServicesDep,
-    content: Annotated[bytes, Body(media_type="text/turtle")],
     content_type: Annotated[str, Header()] = "text/turtle",
     graph: Annotated[Literal["tbox", "abox"], Query()] = "tbox",
     source: Annotated[str, Query(max_length=200)] = "<posted>",
 ) -> ChangeResult:
     """Load an RDF document (Turtle, RDF/XML, N-Triples, ... by Content-Type) into the
     TBox (default) or ABox: all of it, or nothing when it does not parse."""
+    # The raw body, whatever its type: a declared body parameter would have FastAPI
+    # decode a JSON-LD document as JSON and then refuse it as not bytes.
+    content = await request.body()
+    if not content.strip():
+        raise InvalidInput("the request body is empty: an RDF document is needed")
     media = content_type.split(";")[0].strip().lower()
     rdf_format = RDF_CONTENT_TYPES.get(media)
     if rdf_format is None:
