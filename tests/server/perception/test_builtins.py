@@ -125,7 +125,8 @@ def test_no_service_unreachable_timeout_or_bad_payload_is_a_clear_error(
     assert time.monotonic() - start < 2.5
     detector.delay = 0.0
     detector.payload = b'{"header": {"stamp": {"sec": 1}}, "detections": [{"bbox": 1}]}'
-    with pytest.raises(PerceptionUnavailable, match=r"bad payload.*detections\.0\.results"):
+    invalid = r"not a valid Detection3DArray.*detections\.0\.results"
+    with pytest.raises(PerceptionUnavailable, match=invalid):
         solutions(engine, "comp_object_detect(artprof:'Fruit', X)")
 
 
