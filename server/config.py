@@ -97,6 +97,15 @@ class Settings(BaseSettings):
         default=100, ge=1, description="Incremental queries one token may have open at once."
     )
     max_solutions_per_request: int = Field(default=10000, ge=1)
+    max_integer_size: int = Field(
+        default=2048,
+        ge=8,
+        le=1024 * 1024,
+        description="Largest integer arithmetic may make, in bytes (SWI-Prolog's "
+        "max_integer_size flag): a larger result is a resource error, refused before the "
+        "operation runs. Big-number operations hold the interpreter while they run, so a "
+        "larger bound lets one query stall the others for longer.",
+    )
     max_trail: int = Field(
         default=5_000_000, ge=1000, description="Bindings one query may hold (memory bound)."
     )

@@ -21,7 +21,7 @@ from artprof_server.namespaces import ARTPROF
 from artprof_server.perception import Perception
 from artprof_server.planning import Planner
 from artprof_server.planning.pictures import StepPictures
-from artprof_server.query import Engine
+from artprof_server.query import Engine, arith
 from artprof_server.sessions import QueryManager
 
 log = logging.getLogger("artprof.server")
@@ -63,6 +63,7 @@ def ontology_files(path: Path) -> tuple[list[Path], list[Path]]:
 
 
 def build_services(settings: Settings) -> Services:
+    arith.limits.set_max_bytes(settings.max_integer_size)
     kb = KnowledgeBase(open_store(settings.store, settings))
     engine = Engine(kb, time_limit=settings.query_time_limit, max_trail=settings.max_trail)
     for module_name in BUILTIN_EXTENSIONS:

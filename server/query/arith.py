@@ -1,7 +1,15 @@
 """Arithmetic evaluation (``is/2`` and the comparison built-ins), SWI-Prolog style.
 
-Integers are unbounded; ``/`` on two integers gives an integer when the division is
-exact and a float otherwise (SWI with ``prefer_rationals=false``: ``7/2 =:= 3.5``).
+Integers are bounded as SWI-Prolog's ``max_integer_size`` flag bounds them: a result
+larger than :data:`limits` ``.max_bits`` raises ``ResourceLimitExceeded``
+(``resource_error(max_integer_size)``). For the operations whose result can grow beyond
+the bound in one step — ``*``, ``**``, ``^``, ``<<`` — the size of the result is worked
+out from the operands' sizes *before* the operation runs, because CPython's big-number
+arithmetic cannot be interrupted and holds the interpreter lock while it runs
+(``X is 2**(2**40)`` would take minutes; it is refused in microseconds).
+
+``/`` on two integers gives an integer when the division is exact and a float otherwise
+(SWI with ``prefer_rationals=false``: ``7/2 =:= 3.5``).
 ``**`` on two integers is an integer power (a float for a negative exponent) and ``^``
 is the integer power that refuses a negative exponent, as in SWI. Errors use SWI's
 wording: instantiation errors, ``Type error: `evaluable' expected ...``, and
@@ -15,12 +23,70 @@ import random
 import time
 from collections.abc import Callable
 
-from artprof_server.errors import EvaluationError, InstantiationError, QueryTypeError
+from artprof_server.errors import (
+    EvaluationError,
+    InstantiationError,
+    QueryTypeError,
+    ResourceLimitExceeded,
+)
 from artprof_server.query.terms import Atom, Struct, Term, Var, deref
 
-__all__ = ["compare_numbers", "evaluate"]
+__all__ = ["IntegerLimits", "compare_numbers", "evaluate", "limits"]
 
 Number = int | float
+
+
+class IntegerLimits:
+    """The integer size bound (SWI-Prolog's ``max_integer_size``, in bytes), one per
+    process: the server sets it from ``ARTPROF_MAX_INTEGER_SIZE`` at start."""
+
+    def __init__(self, max_bytes: int = 2048) -> None:
+        self.max_bytes = max_bytes
+        self.max_bits = max_bytes * 8
+
+    def set_max_bytes(self, max_bytes: int) -> None:
+        """Change the bound; Python's own limit on int <-> text conversion (a defence
+        against their quadratic time) is raised to fit every integer within it."""
+        import sys
+
+        self.max_bytes = max_bytes
+        self.max_bits = max_bytes * 8
+        digits = int(self.max_bits * 0.30103) + 2  # decimal digits of the largest one
+        sys.set_int_max_str_digits(max(4300, digits))
+
+    def too_large(self, bits: int) -> ResourceLimitExceeded:
+        return ResourceLimitExceeded(
+            f"Resource error: an integer of {bits} bits is larger than max_integer_size "
+            f"({self.max_bytes} bytes, ARTPROF_MAX_INTEGER_SIZE)",
+            error="resource_error(max_integer_size)",
+            limit=self.max_bytes,
+        )
+
+    def check(self, value: int) -> int:
+        bits = value.bit_length()
+        if bits > self.max_bits:
+            raise self.too_large(bits)
+        return value
+
+
+limits = IntegerLimits()
+
+
+def _times(a: Number, b: Number) -> Number:
+    if type(a) is int and type(b) is int:
+        bits = a.bit_length() + b.bit_length() - 1  # the product has at least these
+        if bits > limits.max_bits:
+            raise limits.too_large(bits)
+    return a * b
+
+
+def _check_power(base: int, exponent: int) -> None:
+    """Before ``base ** exponent``: refuse when the result must exceed the bound
+    (``|base| >= 2`` gives at least ``exponent * (bits(base) - 1) + 1`` bits)."""
+    if exponent > 1 and abs(base) > 1:
+        bits = exponent * (abs(base).bit_length() - 1) + 1
+        if bits > limits.max_bits:
+            raise limits.too_large(bits)
 
 
 def describe_type(value: Term) -> str:
@@ -105,6 +171,7 @@ def _power_star(a: Number, b: Number) -> Number:
             if a == 0:
                 raise _zero()
             return a ** float(b)
+        _check_power(a, b)
         return a**b
     return _float_pow(a, b)
 
@@ -120,6 +187,7 @@ def _power_caret(a: Number, b: Number) -> Number:
                 "Arithmetic: must be a non-negative integer or the base must be 1 or -1",
                 expected="not_less_than_zero",
             )
+        _check_power(a, b)
         return a**b
     return _float_pow(a, b)
 
@@ -193,7 +261,10 @@ def _max(a: Number, b: Number) -> Number:
 
 
 def _shift_left(a: Number, b: Number) -> int:
-    return _need_int(a) << _need_int(b)
+    a, b = _need_int(a), _need_int(b)
+    if a and b > 0 and a.bit_length() + b > limits.max_bits:
+        raise limits.too_large(a.bit_length() + b)
+    return a << b
 
 
 def _shift_right(a: Number, b: Number) -> int:
@@ -222,7 +293,7 @@ def _cot(x: Number) -> float:
 _BINARY: dict[str, Callable[[Number, Number], Number]] = {
     "+": lambda a, b: a + b,
     "-": lambda a, b: a - b,
-    "*": lambda a, b: a * b,
+    "*": _times,
     "/": _div,
     "//": _intdiv,
     "mod": _mod,
@@ -325,13 +396,20 @@ def evaluate(term: Term) -> Number:
                 a = evaluate(args[0])
                 b = evaluate(args[1])
                 try:
-                    return fn2(a, b)
+                    result = fn2(a, b)
                 except OverflowError:
                     raise EvaluationError("Arithmetic: evaluation error: float_overflow") from None
+                # + and - grow a bit at a time: checked on the result, which is cheap
+                if type(result) is int and result.bit_length() > limits.max_bits:
+                    raise limits.too_large(result.bit_length())
+                return result
         elif len(args) == 1:
             fn1 = _UNARY.get(name)
             if fn1 is not None:
-                return fn1(evaluate(args[0]))
+                value = fn1(evaluate(args[0]))
+                if type(value) is int and value.bit_length() > limits.max_bits:
+                    raise limits.too_large(value.bit_length())  # integer(1.0e308), succ
+                return value
         if name == "." and len(args) == 2 and deref(args[1]) == Atom("[]"):
             return evaluate(args[0])  # "[X]" evaluates X, as in SWI
         raise QueryTypeError(

@@ -283,3 +283,16 @@ def test_a_json_ld_document_loads_over_http(server: LiveServer) -> None:
     )
     assert reply.status_code == 200, reply.text
     assert reply.json()["added"] == 1
+
+
+@pytest.mark.parametrize("goal", ["X is 2**(2**40)", "X is 3**30000000, Y is X mod 7"])
+def test_huge_arithmetic_is_refused_in_milliseconds(server: LiveServer, goal: str) -> None:
+    with health_probed(server.url):
+        started = time.perf_counter()
+        reply = httpx.post(server.url + "/query", json={"query": goal})
+        took = time.perf_counter() - started
+    assert reply.status_code == 400
+    body = reply.json()
+    assert body["error"] == "resource_limit_exceeded"
+    assert body["details"]["error"] == "resource_error(max_integer_size)"
+    assert took < 1.0, f"{goal} took {took:.2f} s"
