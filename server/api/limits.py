@@ -4,9 +4,11 @@
 ``max_body_bytes`` (a ``Content-Length`` above it is refused before a byte is read; a
 chunked body is counted as it arrives) and answers ``413 payload_too_large`` beyond it.
 A JSON body is then checked once for what Python's and pydantic's parsers let through
-silently: a key given twice in one object (the last one would win) and the non-JSON
-constants ``NaN``, ``Infinity`` and ``-Infinity``; either is a ``400 invalid_json``
-naming the key or constant. The body it read is handed on unchanged.
+silently: a key given twice in one object (the last one would win), a ``400
+invalid_json`` naming the key. The body it read is handed on unchanged. (``NaN`` and
+``Infinity``, which JSON does not have either, are refused where they would land, so
+that the error names the field: every model's float fields and every literal written
+to the knowledge base, ``artprof_server.kb.nodes``.)
 """
 
 from __future__ import annotations
@@ -25,12 +27,6 @@ Send = Callable[[Message], Awaitable[None]]
 ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
 
 
-def _reject_constant(name: str) -> float:
-    raise InvalidJson(
-        f"{name} is not a JSON number: the body may hold finite numbers only", constant=name
-    )
-
-
 def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     seen: dict[str, Any] = {}
     for key, value in pairs:
@@ -43,10 +39,12 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
 
 
 def check_json(body: bytes) -> None:
-    """Raise InvalidJson for a duplicate key or NaN/Infinity; other syntax errors are
-    left to the route (its own 422 names where the JSON broke)."""
+    """Raise InvalidJson for a duplicate key; other syntax errors are left to the route
+    (its own 422 names where the JSON broke)."""
+    if b'"' not in body:
+        return  # no keys at all
     try:
-        json.loads(body, object_pairs_hook=_unique_keys, parse_constant=_reject_constant)
+        json.loads(body, object_pairs_hook=_unique_keys)
     except (ValueError, RecursionError):
         return  # not JSON at all: the route answers it
 

@@ -91,7 +91,10 @@ def test_a_repeated_json_key_is_refused(server: LiveServer, path: str, raw: byte
 
 
 @pytest.mark.parametrize("constant", ["NaN", "Infinity", "-Infinity"])
-def test_nan_and_infinity_are_not_json(server: LiveServer, constant: str) -> None:
+def test_nan_and_infinity_in_json_are_refused_where_they_land(
+    server: LiveServer, constant: str
+) -> None:
+    before = len(server.services.kb)
     raw = (
         '{"triples": [{"subject": "artprof:nanCup", "predicate": "artprof:length",'
         f' "object": {{"value": {constant}}}}}]}}'
@@ -99,9 +102,10 @@ def test_nan_and_infinity_are_not_json(server: LiveServer, constant: str) -> Non
     reply = httpx.post(
         server.url + "/triples", content=raw, headers={"Content-Type": "application/json"}
     )
-    assert reply.status_code == 400
-    assert reply.json()["error"] == "invalid_json"
-    assert reply.json()["details"]["constant"] == constant
+    assert reply.status_code == 400, reply.text
+    assert "triples[0].object" in reply.json()["message"]
+    assert "NaN" in reply.json()["message"]
+    assert len(server.services.kb) == before
 
 
 @pytest.mark.parametrize("lexical", ["NaN", "INF", "-INF", "+INF"])
