@@ -280,7 +280,7 @@ class Engine:
     def clause_terms(self, key: tuple[str, int]) -> list[Term]:
         """The clauses of user predicate ``key`` as terms (``Head :- Body`` or a fact);
         empty for a built-in or an unknown predicate."""
-        pred = self._dbh.preds.get(key)
+        pred = self.database.preds.get(key)
         return [clause.term for clause in pred.clauses] if pred is not None else []
 
     def predicates(self) -> list[dict[str, Any]]:
