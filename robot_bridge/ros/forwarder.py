@@ -19,6 +19,7 @@ a sender thread talks to the server:
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import threading
@@ -102,6 +103,7 @@ class DetectionForwarder:
         self._busy = False
         self._thread: threading.Thread | None = None
         self._stream: ClientConnection | None = None
+        self._stream_exit = contextlib.ExitStack()
         self._warn_drop = _Throttled(logger.warning)
         self._warn_reject = _Throttled(logger.warning)
         self._warn_unknown = _Throttled(logger.warning)
@@ -232,19 +234,24 @@ class DetectionForwarder:
     def _open_stream(self) -> ClientConnection:
         if self._stream is None:
             headers = {"Authorization": f"Bearer {self._token}"} if self._token else None
-            self._stream = connect(
-                stream_url(self._prolog.base_url),
-                additional_headers=headers,
-                open_timeout=self._stream_timeout,
-                max_size=None,
+            # Kept open across batches; entered as a context manager (what websockets
+            # asks for) and left in _close_stream.
+            self._stream_exit = contextlib.ExitStack()
+            self._stream = self._stream_exit.enter_context(
+                connect(
+                    stream_url(self._prolog.base_url),
+                    additional_headers=headers,
+                    open_timeout=self._stream_timeout,
+                    max_size=None,
+                )
             )
         return self._stream
 
     def _close_stream(self) -> None:
         if self._stream is not None:
-            stream, self._stream = self._stream, None
+            self._stream = None
             try:
-                stream.close()
+                self._stream_exit.close()
             except (OSError, WebSocketException):
                 logger.debug("closing the detection stream failed", exc_info=True)
 
