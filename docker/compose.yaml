@@ -1,5 +1,7 @@
 # ARTProF: knowledge server + simulated robot bridge.
 #   docker compose -f docker/compose.yaml up --build
+# ROS 1 (profile "ros"): a master, the server and artprof-ros:
+#   docker compose -f docker/compose.yaml --profile ros up --build rosmaster server ros
 # Paths are relative to this file: the build context ".." is the repository root.
 # Not built in CI (no Docker daemon there); CI runs `docker compose config` on this file
 # and hadolint on both Dockerfiles (tests/docker/test_docker_files.py).
@@ -70,6 +72,50 @@ services:
       # ARTPROF_TOKEN: change-me-robot   # a write token, when the server has tokens
     command: ["--server", "http://server:8000", "--scene", "scene1",
               "--camera-listen", "0.0.0.0:8090", "--camera-url", "http://bridge:8090"]
+
+  # --- profile "ros": a ROS 1 master and artprof-ros (json_prolog's services etc.) ----
+  rosmaster:
+    profiles: [ros]
+    build:
+      context: ..
+      dockerfile: docker/ros.Dockerfile
+    image: artprof-ros:latest
+    entrypoint: ["rosmaster"]
+    command: ["--core", "-p", "11311"]
+    environment:
+      # The name other containers reach it by (the container's own hostname would not
+      # resolve elsewhere).
+      ROS_HOSTNAME: rosmaster
+    ports:
+      - "11311:11311"
+
+  ros:
+    profiles: [ros]
+    build:
+      context: ..
+      dockerfile: docker/ros.Dockerfile
+    image: artprof-ros:latest
+    depends_on:
+      server:
+        condition: service_healthy
+      rosmaster:
+        condition: service_started
+    environment:
+      ROS_MASTER_URI: http://rosmaster:11311
+      # ROS_IP/ROS_HOSTNAME unset: artprof-ros advertises its address on the route to
+      # the master (this container's IP on the compose network).
+      ARTPROF_SERVER: http://server:8000
+      # ARTPROF_TOKEN: change-me   # when the server has ARTPROF_API_TOKEN
+    command: ["--server", "http://server:8000", "--labels", "/labels.txt"]
+    volumes:
+      # The detector's class-id labels (line i is id i). Set ROS_LABELS (a compose
+      # variable) to your detector's file.
+      - type: bind
+        source: ${ROS_LABELS:-../robot_bridge/ros/examples/labels.txt}
+        target: /labels.txt
+        read_only: true
+        bind:
+          create_host_path: false
 
 volumes:
   artprof-data:
