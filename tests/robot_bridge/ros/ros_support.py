@@ -141,7 +141,6 @@ def ros_master(ros_home: Path) -> Iterator[str]:
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
-        start_new_session=True,
     )
     try:
         deadline = time.monotonic() + 30
@@ -215,7 +214,9 @@ def artprof_ros(
             env=dict(env),
             stdout=log,
             stderr=subprocess.STDOUT,
-            start_new_session=True,
+            # Not a session of its own: on a loaded machine Linux's autogroup scheduler
+            # gives a new session its own share, which made each service call 4-7x
+            # slower in bench_ros.py (9-14 ms instead of 2 ms).
         )
     node = RosNode(process, log_path)
     try:
