@@ -16,7 +16,6 @@ import os
 import re
 import shutil
 import signal
-import socket
 import subprocess
 import time
 import tomllib
@@ -26,18 +25,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from live_server import free_port
+
 REPO = Path(__file__).resolve().parents[3]
 CACHE = Path(os.environ.get("ARTPROF_CI_CACHE", REPO / ".ci-cache"))
 ROS_PYTHON = Path("/usr/bin/python3")
 CALLER = Path(__file__).with_name("ros_calls.py")
 CLIENT_DEPENDENCIES = ("httpx", "websockets")
 """The client's and the node's own dependencies (pinned as in pyproject.toml)."""
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
 
 
 def _client_requirements() -> list[str]:
