@@ -213,6 +213,13 @@ class RosNode:
             if request.with_detections:
                 converted = detection_array_to_json(request.detections, self.labels)
                 detections = converted.message
+                if converted.unknown_class_ids:
+                    logger.warning(
+                        "report_result for plan %s: class ids without a label in --labels "
+                        "left out of its detections: %s",
+                        request.plan_id,
+                        sorted(set(converted.unknown_class_ids)),
+                    )
             reply = self.plans.report(
                 request.plan_id,
                 request.step,
@@ -299,6 +306,12 @@ def main(argv: list[str] | None = None) -> int:
         logging.getLogger(name).setLevel(logging.INFO)
     node = RosNode(args, labels)
     rospy.on_shutdown(node.shutdown)
+    if args.detections_topic and not labels:
+        logger.warning(
+            "no --labels file: every class id on %s is unknown, so its detections are "
+            "left out (and counted)",
+            args.detections_topic,
+        )
     try:
         node.prolog.health()
     except PrologException as exc:
