@@ -265,6 +265,9 @@ class QueryManager:
 
     @staticmethod
     def _collect(query: Query, cap: int) -> tuple[list[EncodedSolution], bool]:
+        bulk = query.bulk_solutions(cap)
+        if bulk is not None:
+            return bulk
         solutions: list[EncodedSolution] = []
         while len(solutions) < cap:
             solution = query.next_solution()

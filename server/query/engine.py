@@ -10,6 +10,8 @@ from itertools import count as _count
 from pathlib import Path
 from typing import Any
 
+from rdflib import URIRef
+
 from artprof_server.errors import (
     ArtprofError,
     InvalidInput,
@@ -23,7 +25,9 @@ from artprof_server.query import parser as _parser
 from artprof_server.query.builtins import Builtins
 from artprof_server.query.compile import Clause, clause_parts, compile_clause
 from artprof_server.query.database import Database, Pred, indicator
+from artprof_server.query.encoding import encode_term
 from artprof_server.query.machine import CONTROL_TABLE, CP_GEN, Machine, Thrown
+from artprof_server.query.rdf_terms import from_node
 from artprof_server.query.terms import (
     Atom,
     CyclicTermError,
@@ -134,6 +138,46 @@ class Query:
             # nothing left to try: report exhaustion without another call
             self._exhausted = True
         return solution
+
+    def bulk_solutions(self, cap: int) -> tuple[list[dict[str, Any]], bool] | None:
+        """Every solution at once, already encoded (json_prolog's all-solutions mode),
+        when the goal is one call to a built-in with a bulk enumerator (``@enumerator``,
+        e.g. ``rdfs_individual_of(X, artprof:'Fruit')`` walks the class index into a
+        list) and the enumerated argument is the goal's only variable: no machine step
+        and no Python call per solution. Returns up to ``cap`` solutions and whether
+        there are more, or None when the goal is not of that shape (then step it with
+        :meth:`next_solution`). Only before the first solution is taken."""
+        if self._machine is None or self._machine.started or self._exhausted:
+            return None
+        goal = deref(self.goal)
+        if type(goal) is not Struct:
+            return None
+        enumerate_all = self.engine.builtins.enumerator_for((goal.name, len(goal.args)))
+        if enumerate_all is None:
+            return None
+        args = tuple(deref(a) for a in goal.args)
+        found = enumerate_all(self._machine.ctx, *args)
+        if found is None:
+            return None
+        position, items, convert = found
+        variable = args[position]
+        if sum(type(a) is Var for a in args) != 1 or type(variable) is not Var:
+            return None
+        names = [name for name, var in self.variables.items() if var is variable]
+        shown = items[:cap]
+        if not names:
+            solutions: list[dict[str, Any]] = [{} for _ in shown]
+        else:
+            name = names[0]
+            if convert is from_node and all(type(item) is URIRef for item in shown):
+                # an IRI's JSON is its text: no term in between (from_node, encode_term)
+                solutions = [{name: str.__str__(item)} for item in shown]
+            else:
+                values = shown if convert is None else map(convert, shown)
+                solutions = [{name: encode_term(value)} for value in values]
+        self.solutions_returned += len(solutions)
+        self.close()
+        return solutions, len(items) > cap
 
     def has_more(self) -> bool:
         """False when the query is known to have no further solutions."""
