@@ -5,8 +5,8 @@
 Prints medians (and ratios) side by side in one run:
 * ``rdfs_individual_of(X, artprof:'Fruit')`` over an ABox of N objects under the Fruit
   hierarchy: through the engine (findall/3 and aggregate_all(count)), the knowledge
-  base's index alone, and rdflib's SPARQL on the same data; SWI-Prolog semweb's
-  published figures (0.33 ms at 10k, 4.6 ms at 100k on a 2-core machine) for reference;
+  base's index alone, and rdflib's SPARQL on the same data (SWI-Prolog semweb, its HTTP
+  server and pengines are measured beside the engine by ``bench_anchors.py``);
 * over HTTP against ``artprof-server`` in its own process on 127.0.0.1: ``POST /query``
   for a one-solution query against ``GET /health`` (the HTTP floor), p50 and p99.
 """
@@ -24,7 +24,6 @@ from artprof_server.main import tune_runtime
 from artprof_server.namespaces import ARTPROF
 from artprof_server.services import build_services
 
-SWI_SEMWEB_MS = {10_000: 0.33, 100_000: 4.6}
 FRUITS = ["Apple", "Orange", "Banana", "Watermelon"]
 
 
@@ -67,17 +66,7 @@ def measure_enumeration(n: int, repeat: int) -> list[object]:
     t_index = median(time_calls(index_only, repeat=reps)) * 1e3
     t_sparql = median(time_calls(sparql, repeat=max(3, reps // 5), warmup=1)) * 1e3
     services.close()
-    swi = SWI_SEMWEB_MS.get(n)
-    return [
-        n,
-        t_findall,
-        t_count,
-        t_index,
-        t_sparql,
-        swi if swi is not None else "-",
-        f"{t_findall / swi:.1f}x" if swi else "-",
-        f"{t_sparql / t_findall:.1f}x",
-    ]
+    return [n, t_findall, t_count, t_index, t_sparql, f"{t_sparql / t_findall:.1f}x"]
 
 
 def enumeration(sizes: list[int], repeat: int) -> None:
@@ -90,8 +79,6 @@ def enumeration(sizes: list[int], repeat: int) -> None:
             "engine count",
             "kb index",
             "rdflib SPARQL",
-            "SWI semweb (published)",
-            "findall / SWI",
             "SPARQL / findall",
         ],
         rows,

@@ -92,9 +92,13 @@ def _ros_side(kind: str, count: int) -> dict[str, Any]:
     published = time.perf_counter() - start
     while True:
         now = stats()
-        if now.forwarded + now.rejected + now.dropped - (
-            before.forwarded + before.rejected + before.dropped
-        ) >= count:
+        if (
+            now.forwarded
+            + now.rejected
+            + now.dropped
+            - (before.forwarded + before.rejected + before.dropped)
+            >= count
+        ):
             break
         time.sleep(0.005)
     elapsed = time.perf_counter() - start
@@ -180,7 +184,11 @@ def main() -> None:
                 def ros_side(kind: str, count: int) -> dict[str, Any]:
                     done = subprocess.run(
                         [str(python), str(HERE), "--ros-side", kind, str(count)],
-                        env=env, capture_output=True, text=True, timeout=600, check=True,
+                        env=env,
+                        capture_output=True,
+                        text=True,
+                        timeout=600,
+                        check=True,
                     )
                     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -203,8 +211,13 @@ def main() -> None:
         f"detections, {args.messages} messages of one detection",
         ["path", "messages/s", "batches", "dropped", "rejected"],
         [
-            ["ROS topic → artprof-ros → server", rate, topic["batches"], topic["dropped"],
-             topic["rejected"]],
+            [
+                "ROS topic → artprof-ros → server",
+                rate,
+                topic["batches"],
+                topic["dropped"],
+                topic["rejected"],
+            ],
             ["HTTP POST /detections one by one", reference["post_per_s"], "-", "-", "-"],
         ],
     )
