@@ -58,7 +58,7 @@ def measure_enumeration(n: int, repeat: int) -> list[object]:
     sparql_text = "SELECT DISTINCT ?x WHERE { ?c rdfs:subClassOf* artprof:Fruit . ?x a ?c }"
 
     def sparql() -> None:
-        assert len(kb.sparql(sparql_text).bindings) == n
+        assert len(services.sparql.query(sparql_text).bindings) == n
 
     reps = repeat if n <= 10_000 else max(5, repeat // 3)
     t_findall = median(time_calls(findall, repeat=reps)) * 1e3

@@ -110,6 +110,15 @@ class Settings(BaseSettings):
         default=5_000_000, ge=1000, description="Bindings one query may hold (memory bound)."
     )
 
+    sparql_service_endpoints: list[str] = Field(
+        default_factory=list,
+        description="SPARQL endpoints a query's SERVICE may call (exact URLs; one ending in "
+        "'/' allows everything under it). Empty: SERVICE is refused.",
+    )
+    sparql_load_sources: list[str] = Field(
+        default_factory=list,
+        description="URLs SPARQL Update's LOAD may fetch (as for SERVICE). Empty: LOAD is refused.",
+    )
     detection_history: int = Field(
         default=50, ge=1, description="Perception instances kept per object (oldest dropped)."
     )

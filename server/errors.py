@@ -11,7 +11,9 @@ class to a status code in one place (``artprof_server.api.errors``)::
     │   ├── InvalidTerm              an IRI, literal or datatype that is not valid
     │   ├── OntologyLoadError        an ontology file that does not parse
     │   ├── InvalidJson              a JSON body with a key twice, NaN or Infinity
-    │   └── PayloadTooLarge          a request body or text larger than its limit
+    │   ├── PayloadTooLarge          a request body or text larger than its limit
+    │   ├── NotAcceptable            no accepted media type can carry the answer
+    │   └── UnsupportedMediaType     a request body of a type the route does not read
     ├── QueryError                   a query failed while it ran
     │   ├── QueryTypeError           a built-in got an argument of the wrong type
     │   ├── InstantiationError       a built-in needed a bound argument
@@ -110,6 +112,16 @@ class PayloadTooLarge(InvalidInput):
     """A request body, query text or other input larger than its limit (``limit``)."""
 
     code = "payload_too_large"
+class NotAcceptable(InvalidInput):
+    """No media type the client accepts can carry the answer (``details.available``)."""
+
+    code = "not_acceptable"
+
+
+class UnsupportedMediaType(InvalidInput):
+    """A request body in a media type the route does not read."""
+
+    code = "unsupported_media_type"
 
 
 class QueryError(ArtprofError):

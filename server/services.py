@@ -23,6 +23,7 @@ from artprof_server.planning import Planner
 from artprof_server.planning.pictures import StepPictures
 from artprof_server.query import Engine, arith
 from artprof_server.sessions import QueryManager
+from artprof_server.sparql import SparqlEngine
 
 log = logging.getLogger("artprof.server")
 
@@ -42,6 +43,7 @@ class Services:
     perception: Perception
     planner: Planner
     pictures: StepPictures
+    sparql: SparqlEngine
     tokens: TokenTable = field(default_factory=lambda: TokenTable({}))
     extras: dict[str, Any] = field(default_factory=dict)
 
@@ -107,4 +109,11 @@ def build_services(settings: Settings) -> Services:
         planner=planner,
         pictures=StepPictures(planner, settings.step_pictures_bytes),
         tokens=TokenTable(settings.token_roles()),
+        sparql=SparqlEngine(
+            kb,
+            time_limit=settings.query_time_limit,
+            max_rows=settings.max_solutions_per_request,
+            service_endpoints=settings.sparql_service_endpoints,
+            load_sources=settings.sparql_load_sources,
+        ),
     )

@@ -19,12 +19,14 @@ from artprof_server.errors import (
     Conflict,
     Forbidden,
     InvalidInput,
+    NotAcceptable,
     NotFound,
     PayloadTooLarge,
     PerceptionUnavailable,
     QueryError,
     StoreError,
     Unauthenticated,
+    UnsupportedMediaType,
     WrongQueryId,
 )
 
@@ -40,6 +42,8 @@ STATUS_BY_ERROR: tuple[tuple[type[ArtprofError], int], ...] = (
     (Conflict, 409),
     (PerceptionUnavailable, 502),
     (StoreError, 503),
+    (NotAcceptable, 406),
+    (UnsupportedMediaType, 415),
     (QueryError, 400),
     (InvalidInput, 400),
     (ArtprofError, 400),

@@ -6,12 +6,16 @@ objects as in the memory store. Durability comes from the folder ``path``::
     path/LOCK               flock'ed while a store has the folder open (holds its pid)
     path/journal.log        one JSON line per committed batch, appended and fsync'ed
                             before the knowledge base acknowledges the write
-    path/snapshot/<g>.nt    each graph as N-Triples, written by :meth:`DiskStore.compact`
+    path/snapshot/<g>.nt    each built-in graph as N-Triples, written by :meth:`DiskStore.compact`
+    path/snapshot/named/<hash>.nt   each client graph, its IRI in a first ``# <iri>`` line
 
 A journal line is ``{"g": graph, "add": [[s, p, o], ...], "del": [[graph, s, p, o], ...]}``
-with every term in N-Triples syntax (read back with ``rdflib.util.from_n3``; blank
+(an addition into another graph than ``g`` is ``[graph, s, p, o]``) with every term in
+N-Triples syntax (read back with ``rdflib.util.from_n3``; blank
 node labels are kept, so a blank node is the same node across graphs and restarts).
-Replay applies a line's removals before its additions, as the knowledge base does.
+Replay applies a line's removals before its additions, as the knowledge base does. A
+client graph exists on disk while it holds triples: one left empty is not recreated
+on open (SPARQL 1.1 Update allows a store that does not keep empty graphs).
 
 Opening loads the snapshots, then replays the journal. A torn last line (a crash in
 the middle of a write that was therefore never acknowledged) is dropped with a
@@ -25,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import hashlib
 import json
 import logging
 import os
@@ -37,6 +42,7 @@ from rdflib.term import Node
 from rdflib.util import from_n3
 
 from artprof_server.errors import StoreError
+from artprof_server.kb.index import TripleIndex
 from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, register_store
 
 if TYPE_CHECKING:
@@ -46,6 +52,7 @@ log = logging.getLogger("artprof.store.disk")
 
 JOURNAL = "journal.log"
 SNAPSHOTS = "snapshot"
+NAMED = "named"  # client graphs' snapshots, under SNAPSHOTS
 LOCK = "LOCK"
 DEFAULT_COMPACT_BYTES = 64 * 1024 * 1024
 
@@ -162,7 +169,16 @@ class DiskStore(MemoryStore):
         return self.path / JOURNAL
 
     def _snapshot_path(self, graph: GraphName) -> Path:
-        return self.path / SNAPSHOTS / f"{graph}.nt"
+        if graph in GRAPH_NAMES:
+            return self.path / SNAPSHOTS / f"{graph}.nt"
+        digest = hashlib.sha256(graph.encode()).hexdigest()[:32]
+        return self.path / SNAPSHOTS / NAMED / f"{digest}.nt"
+
+    def _graph_index(self, graph: GraphName) -> TripleIndex:
+        """The graph's index, creating a client graph on first mention."""
+        if graph not in self._indexes:
+            self.create_graph(graph)
+        return self._indexes[graph]
 
     @property
     def journal_bytes(self) -> int:
@@ -197,21 +213,39 @@ class DiskStore(MemoryStore):
     # --------------------------------------------------------------- recovery
 
     def _recover(self) -> None:
-        for stale in [*self.path.glob(f"{SNAPSHOTS}/*.tmp"), self.path / f"{JOURNAL}.tmp"]:
+        for stale in [
+            *self.path.glob(f"{SNAPSHOTS}/*.tmp"),
+            *self.path.glob(f"{SNAPSHOTS}/{NAMED}/*.tmp"),
+            self.path / f"{JOURNAL}.tmp",
+        ]:
             stale.unlink(missing_ok=True)
         for graph in GRAPH_NAMES:
             snapshot = self._snapshot_path(graph)
             if snapshot.exists():
                 self._load_snapshot(graph, snapshot)
+        for snapshot in sorted(self.path.glob(f"{SNAPSHOTS}/{NAMED}/*.nt")):
+            self._load_snapshot(None, snapshot)
         if self._journal_path.exists():
             self._replay(self._journal_path)
+        for graph in self.graph_names():
+            if graph not in GRAPH_NAMES and not len(self._indexes[graph]):
+                self.drop_graph(graph)
 
-    def _load_snapshot(self, graph: GraphName, snapshot: Path) -> None:
-        add = self._indexes[graph].add_triple
+    def _load_snapshot(self, graph: GraphName | None, snapshot: Path) -> None:
+        """Load one snapshot; ``graph`` None reads the name from its ``# <iri>`` line."""
         data = snapshot.read_bytes()
         if data and not data.endswith(b"\n"):
             raise StoreError(f"{snapshot}: truncated (no final newline)", path=str(snapshot))
-        for number, raw in enumerate(data.split(b"\n")[:-1] if data else [], 1):
+        lines = data.split(b"\n")[:-1] if data else []
+        first = 1
+        if graph is None:
+            header = lines[0].decode("utf-8", "replace") if lines else ""
+            if not (header.startswith("# <") and header.endswith(">")):
+                raise StoreError(f"{snapshot}: no '# <graph IRI>' first line", path=str(snapshot))
+            graph = _checked_graph(header[3:-1])
+            lines, first = lines[1:], 2
+        add = self._graph_index(graph).add_triple
+        for number, raw in enumerate(lines, first):
             try:
                 s, p, rest = raw.decode("utf-8").split(" ", 2)
                 if not rest.endswith(" ."):
@@ -231,7 +265,7 @@ class DiskStore(MemoryStore):
             torn_at = len(complete) + 1
         for number, raw in enumerate(complete, 1):
             try:
-                removals, graph, additions = self._decode(raw)
+                removals, additions = self._decode(raw)
             except ValueError as exc:
                 if number == len(complete) and not tail and not _is_json(raw):
                     # A torn write whose garbage happened to end in a newline.
@@ -244,10 +278,9 @@ class DiskStore(MemoryStore):
                     line=number,
                 ) from exc
             for name, triple in removals:
-                self._indexes[name].remove_triple(*triple)
-            add = self._indexes[graph].add_triple
-            for triple in additions:
-                add(*triple)
+                self._graph_index(name).remove_triple(*triple)
+            for name, triple in additions:
+                self._graph_index(name).add_triple(*triple)
         if torn_at is not None:
             keep = sum(len(line) + 1 for line in lines[: torn_at - 1])
             log.warning(
@@ -267,40 +300,44 @@ class DiskStore(MemoryStore):
     @staticmethod
     def _decode(
         raw: bytes,
-    ) -> tuple[list[tuple[GraphName, Triple]], GraphName, list[Triple]]:
+    ) -> tuple[list[tuple[GraphName, Triple]], list[tuple[GraphName, Triple]]]:
         try:
             record = json.loads(raw)
         except ValueError as exc:
             raise ValueError(f"not JSON ({exc})") from exc
         if not isinstance(record, dict) or set(record) != {"g", "add", "del"}:
             raise ValueError("not a batch record")
-        graph = record["g"]
-        if graph not in GRAPH_NAMES:
-            raise ValueError(f"unknown graph {graph!r}")
-        additions: list[Triple] = []
+        graph = _checked_graph(record["g"])
+        additions: list[tuple[GraphName, Triple]] = []
         for item in record["add"]:
-            if not isinstance(item, list) or len(item) != 3:
+            if isinstance(item, list) and len(item) == 3:
+                additions.append((graph, _triple(item)))
+            elif isinstance(item, list) and len(item) == 4:
+                additions.append((_checked_graph(item[0]), _triple(item[1:])))
+            else:
                 raise ValueError(f"bad addition {item!r}")
-            additions.append(_triple(item))
         removals: list[tuple[GraphName, Triple]] = []
         for item in record["del"]:
-            if not isinstance(item, list) or len(item) != 4 or item[0] not in GRAPH_NAMES:
+            if not isinstance(item, list) or len(item) != 4:
                 raise ValueError(f"bad removal {item!r}")
-            removals.append((item[0], _triple(item[1:])))
-        return removals, graph, additions
+            removals.append((_checked_graph(item[0]), _triple(item[1:])))
+        return removals, additions
 
     # ---------------------------------------------------------------- writing
 
     def commit(
         self,
-        graph: GraphName,
-        added: list[Triple],
+        added: list[tuple[GraphName, Triple]],
         removed: list[tuple[GraphName, Triple]],
     ) -> None:
         nt = term_to_nt
+        graph = added[0][0] if added else "abox"
         record = {
             "g": graph,
-            "add": [[nt(s), nt(p), nt(o)] for s, p, o in added],
+            "add": [
+                [nt(s), nt(p), nt(o)] if name == graph else [name, nt(s), nt(p), nt(o)]
+                for name, (s, p, o) in added
+            ],
             "del": [[name, nt(s), nt(p), nt(o)] for name, (s, p, o) in removed],
         }
         line = (json.dumps(record, ensure_ascii=False, separators=(",", ":")) + "\n").encode()
@@ -352,17 +389,26 @@ class DiskStore(MemoryStore):
             fd = self._writable_journal()
             snapshots = self.path / SNAPSHOTS
             snapshots.mkdir(exist_ok=True)
-            for graph in GRAPH_NAMES:
+            named = snapshots / NAMED
+            if any(graph not in GRAPH_NAMES for graph in self.graph_names()):
+                named.mkdir(exist_ok=True)
+            written: set[Path] = set()
+            for graph in self.graph_names():
                 final = self._snapshot_path(graph)
+                written.add(final)
                 tmp = final.with_name(final.name + ".tmp")
                 with open(tmp, "wb") as out:
                     nt = term_to_nt
+                    if graph not in GRAPH_NAMES:
+                        out.write(f"# <{graph}>\n".encode())
                     for s, p, o in self._indexes[graph].match(None, None, None):
                         out.write(f"{nt(s)} {nt(p)} {nt(o)} .\n".encode())
                     out.flush()
                     os.fsync(out.fileno())
                 os.replace(tmp, final)
             _fsync_dir(snapshots)
+            if named.exists():
+                _fsync_dir(named)
             tmp_journal = self.path / f"{JOURNAL}.tmp"
             new_fd = os.open(
                 tmp_journal, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_TRUNC, 0o644
@@ -376,6 +422,10 @@ class DiskStore(MemoryStore):
             self._journal_fd, self._journal_size = new_fd, 0
             os.close(fd)
             _fsync_dir(self.path)
+            # Snapshots of dropped graphs go only once the journal that dropped them is
+            # folded in (before, replaying it over them gives the same empty result).
+            for stale in set(named.glob("*.nt")) - written:
+                stale.unlink(missing_ok=True)
 
     def close(self) -> None:
         """Compact, close the journal and release the folder's lock (idempotent)."""
@@ -400,6 +450,13 @@ def _is_json(raw: bytes) -> bool:
     except ValueError:
         return False
     return True
+
+
+def _checked_graph(name: Any) -> GraphName:
+    """A graph name read back from disk: a built-in graph's word or an absolute IRI."""
+    if isinstance(name, str) and (name in GRAPH_NAMES or (":" in name and " " not in name)):
+        return name
+    raise ValueError(f"unknown graph {name!r}")
 
 
 def _triple(terms: list[Any]) -> Triple:

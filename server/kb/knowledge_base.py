@@ -2,8 +2,9 @@
 
 Semantics worth knowing:
 
-* Reads see the union of the three graphs. Every read method returns a snapshot
-  (a list or frozenset), so a caller may go on iterating while others write.
+* Reads see the union of all graphs (the three built-in ones and client graphs).
+  Every read method returns a snapshot (a list or frozenset), so a caller may go on
+  iterating while others write.
 * All writes go through :meth:`KnowledgeBase.apply` under one lock; a batch is applied
   whole, and no reader sees half of it (readers take the same lock for their snapshot).
 * The subclass / subproperty closures are caches, dropped only by a write that adds or
@@ -23,7 +24,6 @@ Semantics worth knowing:
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -35,12 +35,14 @@ from rdflib.term import Node
 
 from artprof_server.access import Role, demand
 from artprof_server.errors import (
+    Conflict,
+    InvalidInput,
     InvalidTerm,
+    NotFound,
     OntologyLoadError,
-    QueryTimeout,
-    ResourceLimitExceeded,
     StoreError,
 )
+from artprof_server.kb.index import TripleIndex
 from artprof_server.kb.nodes import is_non_finite
 from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, Store
 from artprof_server.namespaces import PrefixMap
@@ -135,15 +137,23 @@ RDF_FORMATS_BY_SUFFIX = {
 
 @dataclass
 class Batch:
-    """Triples to add and remove, applied together by :meth:`KnowledgeBase.apply`.
+    """Changes applied together by :meth:`KnowledgeBase.apply`: all of them or none.
 
-    Removals are exact triples; ``remove_from`` None means every graph holding them.
+    ``additions`` go into ``graph``; ``removals`` are exact triples taken from
+    ``remove_from``, or from every graph holding them when that is None. A change that
+    names its own graph (an update touching several graphs) goes in ``graph_additions``
+    / ``graph_removals``. ``create_graphs`` are made before anything else, and
+    ``drop_graphs`` (client graphs) are emptied and forgotten after everything else.
     """
 
     graph: GraphName = "abox"
     additions: list[Triple] = field(default_factory=list)
     removals: list[Triple] = field(default_factory=list)
     remove_from: GraphName | None = None
+    graph_additions: list[tuple[GraphName, Triple]] = field(default_factory=list)
+    graph_removals: list[tuple[GraphName, Triple]] = field(default_factory=list)
+    create_graphs: list[GraphName] = field(default_factory=list)
+    drop_graphs: list[GraphName] = field(default_factory=list)
 
     def add(self, s: Node, p: Node, o: Node) -> None:
         self.additions.append((s, p, o))
@@ -165,11 +175,10 @@ class KnowledgeBase:
         self.store = store if store is not None else MemoryStore()
         self.prefixes = prefixes if prefixes is not None else PrefixMap()
         self.lock = threading.RLock()
-        self._indexes = {name: self.store.index(name) for name in GRAPH_NAMES}
+        self._indexes = {name: self.store.index(name) for name in self.store.graph_names()}
         self._index_list = list(self._indexes.values())
         for index in self._index_list:
-            index.lock = self.lock  # rdflib's reads (SPARQL) take it per lookup
-        self._union = self.store.union()
+            index.lock = self.lock  # rdflib's reads (serialisation) take it per lookup
         self._generation = 0
         self._schema_generation = 0
         self._volatile: set[Node] = set()
@@ -259,7 +268,41 @@ class KnowledgeBase:
 
     def graph_triples(self, graph: GraphName) -> list[Triple]:
         with self.lock:
-            return self._indexes[graph].match(None, None, None)
+            return self._index(graph).match(None, None, None)
+
+    def graph_names(self) -> list[GraphName]:
+        """Every graph: the built-in ones, then client graphs in creation order."""
+        with self.lock:
+            return list(self._indexes)
+
+    def has_graph(self, graph: GraphName) -> bool:
+        return graph in self._indexes
+
+    def graph_size(self, graph: GraphName) -> int:
+        with self.lock:
+            return len(self._index(graph))
+
+    def triples_in(
+        self, graphs: Iterable[GraphName], s: Node | None, p: Node | None, o: Node | None
+    ) -> list[Triple]:
+        """Triples matching the pattern in the merge of some graphs (unknown names are
+        empty graphs); a triple held by several of them is listed once."""
+        with self.lock:
+            found: list[Triple] = []
+            parts = 0
+            for graph in graphs:
+                index = self._indexes.get(graph)
+                matched = index.match(s, p, o) if index is not None else None
+                if matched:
+                    found = matched if not found else found + matched
+                    parts += 1
+            return list(dict.fromkeys(found)) if parts > 1 else found
+
+    def _index(self, graph: GraphName) -> TripleIndex:
+        try:
+            return self._indexes[graph]
+        except KeyError:
+            raise NotFound(f"no graph named <{graph}>", graph=graph) from None
 
     def __len__(self) -> int:
         with self.lock:
@@ -363,14 +406,17 @@ class KnowledgeBase:
         self._listeners.append(listener)
 
     def apply(self, batch: Batch) -> ChangeSummary:
-        """Apply a validated batch atomically: removals first, then additions.
+        """Apply a batch atomically: graphs created, removals, additions, graphs dropped.
 
-        On a persistent store the effective changes are committed to it before this
-        returns (so what the caller acknowledges survives a crash); when that commit
-        fails, the in-memory change is rolled back and :class:`StoreError` raised.
+        Every graph a change names must exist (or be created by the same batch), else
+        :class:`NotFound` and nothing changes. On a persistent store the effective
+        changes are committed to it before this returns (so what the caller
+        acknowledges survives a crash); when that commit fails, the in-memory change is
+        rolled back and :class:`StoreError` raised.
         """
         demand(Role.WRITE, "changing the knowledge base")
-        for number, (_, _, o) in enumerate(batch.additions):
+        added = [*batch.additions, *(triple for _, triple in batch.graph_additions)]
+        for number, (_, _, o) in enumerate(added):
             if is_non_finite(o):
                 raise InvalidTerm(
                     f"triple {number} of the change has the object {o.n3()}: NaN and "
@@ -380,25 +426,37 @@ class KnowledgeBase:
         hierarchy = _HIERARCHY_PREDICATES
         journal = self.store.persistent
         with self.lock:
-            target = self._indexes[batch.graph]
+            self._check_graphs(batch)
+            for name in batch.create_graphs:
+                self._create_index(name)
             sources = (
                 [(batch.remove_from, self._indexes[batch.remove_from])]
                 if batch.remove_from is not None
                 else list(self._indexes.items())
             )
+            removals: list[tuple[list[tuple[GraphName, TripleIndex]], Triple]] = [
+                (sources, triple) for triple in batch.removals
+            ]
+            removals += [
+                ([(name, self._indexes[name])], triple) for name, triple in batch.graph_removals
+            ]
+            for name in batch.drop_graphs:
+                dropped = [(name, self._indexes[name])]
+                removals += [(dropped, t) for t in self._indexes[name].match(None, None, None)]
             removed = 0
             removed_from: list[tuple[GraphName, Triple]] = []
-            added_triples: list[Triple] = []
+            added_to: list[tuple[GraphName, Triple]] = []
             touched_hierarchy = False
             schema = False
             is_schema_change = self._is_schema_change
-            for s, p, o in batch.removals:
+            for graphs, (s, p, o) in removals:
                 hit = False
-                for name, index in sources:
+                for name, index in graphs:
                     if index.remove_triple(s, p, o):
                         hit = True
-                        if journal:
-                            removed_from.append((name, (s, p, o)))
+                        removed_from.append((name, (s, p, o)))
+                        if name == "tbox":
+                            schema = True
                 if hit:
                     removed += 1
                     if not schema and is_schema_change(p, o):
@@ -410,16 +468,15 @@ class KnowledgeBase:
                         if members is not None:
                             members.pop(s, None)
             added = 0
-            add_triple = target.add_triple
             instances = self._instances
-            tbox = batch.graph == "tbox"
-            for s, p, o in batch.additions:
-                if not add_triple(s, p, o):
+            additions = [(batch.graph, triple) for triple in batch.additions]
+            additions += batch.graph_additions
+            for name, (s, p, o) in additions:
+                if not self._indexes[name].add_triple(s, p, o):
                     continue
                 added += 1
-                if journal:
-                    added_triples.append((s, p, o))
-                if not schema and (tbox or is_schema_change(p, o)):
+                added_to.append((name, (s, p, o)))
+                if not schema and (name == "tbox" or is_schema_change(p, o)):
                     schema = True
                 if p == RDF_TYPE:
                     members = instances.get(o)
@@ -428,36 +485,90 @@ class KnowledgeBase:
                     members[s] = None
                 elif p in hierarchy:
                     touched_hierarchy = True
-            if journal and (added_triples or removed_from):
+            if journal and (added_to or removed_from):
                 try:
-                    self.store.commit(batch.graph, added_triples, removed_from)
+                    self.store.commit(added_to, removed_from)
                 except Exception as exc:
-                    self._roll_back(batch.graph, added_triples, removed_from)
+                    self._roll_back(batch, added_to, removed_from)
                     raise StoreError(
                         f"the store could not record the change, nothing was applied: {exc}"
                     ) from exc
+            for name in batch.drop_graphs:  # emptied above, and the emptying is durable
+                self._drop_index(name)
             if touched_hierarchy:
                 self._drop_hierarchy_caches()
                 schema = True
-            if added or removed:
+            changed_graphs = bool(batch.create_graphs or batch.drop_graphs)
+            if added or removed or changed_graphs:
                 self._generation += 1
-            if schema or (removed and batch.remove_from == "tbox"):
+            if schema:
                 self._schema_generation += 1
             summary = ChangeSummary(added=added, removed=removed)
             for listener in self._listeners:
                 listener(summary)
             return summary
 
+    def _check_graphs(self, batch: Batch) -> None:
+        """Refuse a batch naming a graph that does not exist (or that it creates twice,
+        or drops though built in) before anything changes."""
+        existing = self._indexes
+        for name in batch.create_graphs:
+            if name in existing:
+                raise Conflict(f"the graph <{name}> exists already", graph=name)
+            if not name or name in GRAPH_NAMES:
+                raise InvalidInput(f"cannot create a graph named {name!r}", graph=name)
+        created = set(batch.create_graphs)
+        for name in batch.drop_graphs:
+            if name in GRAPH_NAMES:
+                raise InvalidInput(
+                    f"the built-in graph {name!r} cannot be dropped (clear it instead)",
+                    graph=name,
+                )
+            if name not in existing:
+                raise NotFound(f"no graph named <{name}>", graph=name)
+        named = [batch.graph] if batch.additions else []
+        if batch.remove_from is not None:
+            named.append(batch.remove_from)
+        named += [name for name, _ in batch.graph_additions]
+        named += [name for name, _ in batch.graph_removals]
+        for name in named:
+            if name not in existing and name not in created:
+                raise NotFound(f"no graph named <{name}>", graph=name)
+
+    def _create_index(self, name: GraphName) -> None:
+        index = self.store.create_graph(name)
+        index.lock = self.lock
+        self._indexes[name] = index
+        self._index_list = list(self._indexes.values())
+
+    def _drop_index(self, name: GraphName) -> None:
+        self.store.drop_graph(name)
+        del self._indexes[name]
+        self._index_list = list(self._indexes.values())
+
     def _roll_back(
-        self, graph: GraphName, added: list[Triple], removed: list[tuple[GraphName, Triple]]
+        self,
+        batch: Batch,
+        added: list[tuple[GraphName, Triple]],
+        removed: list[tuple[GraphName, Triple]],
     ) -> None:
-        target = self._indexes[graph]
-        for triple in added:
-            target.remove_triple(*triple)
+        for name, triple in added:
+            self._indexes[name].remove_triple(*triple)
         for name, triple in removed:
             self._indexes[name].add_triple(*triple)
+        for name in batch.create_graphs:
+            if name in self._indexes:
+                self._drop_index(name)
         self._rebuild_type_index()
         self._drop_hierarchy_caches()
+
+    def create_graph(self, graph: GraphName) -> ChangeSummary:
+        """Add an empty client graph (Conflict when it exists)."""
+        return self.apply(Batch(create_graphs=[graph]))
+
+    def drop_graph(self, graph: GraphName) -> ChangeSummary:
+        """Remove a client graph with all its triples."""
+        return self.apply(Batch(drop_graphs=[graph]))
 
     @contextmanager
     def transaction(self, graph: GraphName = "abox") -> Iterator[Batch]:
@@ -512,7 +623,9 @@ class KnowledgeBase:
         for prefix, namespace in parsed.namespaces():
             if prefix and self.prefixes.get(prefix) is None:
                 self.prefixes.register(prefix, str(namespace))
-        return self.add(parsed, graph=graph)
+        with self.lock:  # a client graph named here is created by the same write
+            create = [] if self.has_graph(graph) else [graph]
+            return self.apply(Batch(graph=graph, additions=list(parsed), create_graphs=create))
 
     def load_file(self, path: Path, graph: GraphName = "tbox") -> ChangeSummary:
         """Load an RDF file, its format chosen by suffix; a ``.owl`` file may be RDF/XML or
@@ -528,49 +641,6 @@ class KnowledgeBase:
         ):
             rdf_format = "turtle"
         return self.load(data, rdf_format, source=str(path), graph=graph)
-
-    # ---------------------------------------------------------------- SPARQL
-
-    def sparql(
-        self, query: str, *, time_limit: float | None = None, max_rows: int | None = None
-    ):  # -> rdflib.query.Result
-        """Evaluate a SPARQL 1.1 query over the union graph and materialise its results.
-
-        The evaluation does not hold the knowledge base's lock (each triple lookup takes
-        it briefly, like any other read), so a long SPARQL query never stalls perception
-        or other queries. ``time_limit`` (seconds) is checked for every result row and
-        ``max_rows`` bounds the rows: past either, :class:`QueryTimeout` /
-        :class:`ResourceLimitExceeded`. A single row that takes longer than the limit to
-        find is not interrupted (rdflib's evaluator has no hook for that).
-        """
-        from rdflib.plugins.sparql import prepareQuery
-
-        parsed = prepareQuery(query, initNs=dict(self.prefixes.items()))
-        deadline = None if time_limit is None else time.monotonic() + time_limit
-        result = self._union.query(parsed)
-
-        def bounded(rows: Iterable[Any]) -> Iterator[Any]:
-            for n, row in enumerate(rows, 1):
-                if deadline is not None and time.monotonic() > deadline:
-                    raise QueryTimeout(
-                        f"SPARQL query stopped after the time limit of {time_limit} s",
-                        limit=time_limit,
-                    )
-                if max_rows is not None and n > max_rows:
-                    raise ResourceLimitExceeded(
-                        f"SPARQL query stopped after {max_rows} rows; add a LIMIT",
-                        limit=max_rows,
-                    )
-                yield row
-
-        if result.type == "SELECT":
-            result.bindings = list(bounded(result.bindings))
-        elif result.type in ("CONSTRUCT", "DESCRIBE"):
-            graph = Graph()
-            for triple in bounded(result.graph or ()):
-                graph.add(triple)
-            result.graph = graph
-        return result
 
     # ---------------------------------------------------------------- helpers
 

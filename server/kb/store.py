@@ -1,7 +1,9 @@
 """Stores: where the knowledge base's named graphs live.
 
-A :class:`Store` holds three named rdflib graphs (TBox, ABox and the temporary
-knowledge of running plans) and a read-only union of them for SPARQL. Backends
+A :class:`Store` holds the built-in named graphs (TBox, ABox and the temporary
+knowledge of running plans) and the graphs clients create, each a
+:class:`TripleIndex`. A built-in graph is named by a short word (``"abox"``) and has
+the IRI ``urn:artprof:graph:<word>``; a client graph is named by its IRI. Backends
 register themselves in :data:`STORES` by name, so the ``ARTPROF_STORE`` setting picks
 one without an if-chain.
 Only this package touches rdflib's store layer; everything else goes through
@@ -11,10 +13,9 @@ Only this package touches rdflib's store layer; everything else goes through
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import TYPE_CHECKING, ClassVar, Literal
+from typing import TYPE_CHECKING, ClassVar
 
 from rdflib import Graph, URIRef
-from rdflib.graph import ReadOnlyGraphAggregate
 from rdflib.term import Node
 
 from artprof_server.kb.index import TripleIndex
@@ -22,11 +23,23 @@ from artprof_server.kb.index import TripleIndex
 if TYPE_CHECKING:
     from artprof_server.config import Settings
 
-GraphName = Literal["tbox", "abox", "plans"]
+# A graph's name: one of GRAPH_NAMES for a built-in graph, else the graph's IRI.
+GraphName = str
 GRAPH_NAMES: tuple[GraphName, ...] = ("tbox", "abox", "plans")
 GRAPH_IRIS: dict[GraphName, URIRef] = {
     name: URIRef(f"urn:artprof:graph:{name}") for name in GRAPH_NAMES
 }
+_BUILTIN_BY_IRI = {iri: name for name, iri in GRAPH_IRIS.items()}
+
+
+def graph_iri(name: GraphName) -> URIRef:
+    """The IRI of a graph given its name."""
+    return GRAPH_IRIS.get(name) or URIRef(name)
+
+
+def graph_name(iri: str) -> GraphName:
+    """The name of the graph with this IRI (a built-in graph's short word, else the IRI)."""
+    return _BUILTIN_BY_IRI.get(URIRef(iri), str(iri))
 
 
 class Store(ABC):
@@ -43,12 +56,24 @@ class Store(ABC):
     @abstractmethod
     def index(self, name: GraphName) -> TripleIndex:
         """The triple index holding the named graph (what the knowledge base reads and
-        writes)."""
+        writes); KeyError when there is no such graph."""
 
     @abstractmethod
     def graph(self, name: GraphName) -> Graph:
-        """The named graph as an rdflib ``Graph`` over the same index (for SPARQL and
-        serialisation)."""
+        """The named graph as an rdflib ``Graph`` over the same index (for serialisation)."""
+
+    @abstractmethod
+    def graph_names(self) -> list[GraphName]:
+        """Every graph: the built-in ones first, then client graphs in creation order."""
+
+    @abstractmethod
+    def create_graph(self, name: GraphName) -> TripleIndex:
+        """Add an empty client graph (the caller checks that it is new) and return its
+        index."""
+
+    @abstractmethod
+    def drop_graph(self, name: GraphName) -> None:
+        """Forget an (emptied) client graph."""
 
     @classmethod
     def from_settings(cls, settings: Settings) -> Store:
@@ -57,19 +82,25 @@ class Store(ABC):
         return cls()
 
     def union(self) -> Graph:
-        """A read-only graph over all named graphs (what SPARQL queries see)."""
-        return ReadOnlyGraphAggregate([self.graph(name) for name in GRAPH_NAMES])
+        """Every graph's triples merged into one new in-memory graph (a copy, for tools
+        that want a single rdflib ``Graph``; SPARQL uses :mod:`artprof_server.sparql`'s
+        live view instead)."""
+        merged = Graph()
+        for name in self.graph_names():
+            for triple in self.index(name).match(None, None, None):
+                merged.add(triple)
+        return merged
 
     def commit(  # noqa: B027 - a no-op unless persistent
         self,
-        graph: GraphName,
-        added: list[tuple[Node, Node, Node]],
+        added: list[tuple[GraphName, tuple[Node, Node, Node]]],
         removed: list[tuple[GraphName, tuple[Node, Node, Node]]],
     ) -> None:
         """Make one applied batch durable (called under the knowledge base's write lock,
         after the indexes changed and before the write is acknowledged; only when
-        ``persistent``). ``added`` went into ``graph``; each removal names its graph.
-        Raising makes the knowledge base roll the batch back."""
+        ``persistent``). Each addition and removal names its graph; a client graph
+        exists while it holds triples. Raising makes the knowledge base roll the batch
+        back."""
 
     def close(self) -> None:  # noqa: B027 - optional hook, a no-op for memory
         """Release what the backend holds (files, connections)."""
@@ -82,17 +113,31 @@ class MemoryStore(Store):
 
     def __init__(self) -> None:
         # One context-unaware index per named graph: no per-triple context bookkeeping.
-        self._indexes = {name: TripleIndex(identifier=GRAPH_IRIS[name]) for name in GRAPH_NAMES}
-        self._graphs = {
-            name: Graph(store=self._indexes[name], identifier=GRAPH_IRIS[name])
-            for name in GRAPH_NAMES
-        }
+        self._indexes: dict[GraphName, TripleIndex] = {}
+        self._graphs: dict[GraphName, Graph] = {}
+        for name in GRAPH_NAMES:
+            self.create_graph(name)
 
     def index(self, name: GraphName) -> TripleIndex:
         return self._indexes[name]
 
     def graph(self, name: GraphName) -> Graph:
         return self._graphs[name]
+
+    def graph_names(self) -> list[GraphName]:
+        return list(self._indexes)
+
+    def create_graph(self, name: GraphName) -> TripleIndex:
+        iri = graph_iri(name)
+        index = self._indexes[name] = TripleIndex(identifier=iri)
+        self._graphs[name] = Graph(store=index, identifier=iri)
+        return index
+
+    def drop_graph(self, name: GraphName) -> None:
+        if name in GRAPH_NAMES:
+            raise ValueError(f"the built-in graph {name!r} cannot be dropped")
+        self._indexes.pop(name, None)
+        self._graphs.pop(name, None)
 
 
 STORES: dict[str, type[Store]] = {}

@@ -49,6 +49,8 @@ def error_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
         403: "The token's role is too low for this operation (details.required_role)",
         404: "Not found (unknown IRI, plan or query id: WRONG_ID)",
         409: "Conflict with the current state (e.g. a query id in use)",
+        406: "No accepted media type can carry the answer (details.available lists them)",
+        415: "A request body of a media type this route does not read",
         422: "Request body or parameters of the wrong shape or type",
         502: "A perception service did not answer",
     }

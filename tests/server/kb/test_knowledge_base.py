@@ -138,12 +138,6 @@ def test_generation_counts_effective_writes(kb: KnowledgeBase) -> None:
     assert kb.generation == g + 1
 
 
-def test_sparql_sees_every_graph(kb: KnowledgeBase) -> None:
-    kb.add([(URIRef("http://x/a1"), RDF.type, A.Apple)])
-    rows = list(kb.sparql("SELECT ?x WHERE { ?x a ?c . ?c rdfs:subClassOf* artprof:Fruit }"))
-    assert [r[0] for r in rows] == [URIRef("http://x/a1")]
-
-
 def test_schema_generation_ignores_volatile_writes(kb: KnowledgeBase) -> None:
     kb.mark_volatile([A.positionX])
     kb.watch_types([A.Algorithm])
@@ -159,38 +153,6 @@ def test_schema_generation_ignores_volatile_writes(kb: KnowledgeBase) -> None:
     assert kb.schema_generation == g + 3  # and any TBox write is
     kb.remove([(apple, A.positionX, Literal(0.5))])
     assert kb.schema_generation == g + 3
-
-
-def test_sparql_runs_beside_writers_without_holding_the_lock(kb: KnowledgeBase) -> None:
-    """Regression: SPARQL held the lock for its whole evaluation, so a long SPARQL query
-    stalled perception and every other query. Now it takes the lock per lookup: a write
-    completes while the query is still being evaluated."""
-    kb.add([(URIRef(f"http://x/a{i}"), RDF.type, A.Apple) for i in range(20000)])
-    evaluating = threading.Event()
-    abox = kb.store.index("abox")
-    real_triples = abox.triples
-
-    def triples(pattern, context=None):  # the first lookup rdflib's evaluator makes
-        evaluating.set()
-        return real_triples(pattern, context)
-
-    abox.triples = triples  # type: ignore[method-assign]
-    rows: list[int] = []
-    answered = threading.Event()
-
-    def long_query() -> None:
-        found = kb.sparql("SELECT ?x ?p WHERE { ?x a artprof:Apple . ?x ?p ?o }")
-        answered.set()
-        rows.append(len(found.bindings))
-
-    thread = threading.Thread(target=long_query)
-    thread.start()
-    assert evaluating.wait(timeout=30)
-    kb.add([(URIRef("http://x/late"), RDF.type, A.Orange)])
-    still_running = not answered.is_set()
-    thread.join()
-    assert still_running, "the write waited for the SPARQL query to finish"
-    assert rows and rows[0] >= 20000
 
 
 def test_loading_a_document_with_blank_nodes_twice_adds_nothing(kb: KnowledgeBase) -> None:
