@@ -23,6 +23,7 @@ from artprof_server.api.routes import (
     plans,
     queries,
     sparql,
+    store,
 )
 from artprof_server.api.ui import install_ui
 from artprof_server.config import Settings, load_settings
@@ -32,7 +33,8 @@ DESCRIPTION = """
 ARTProF knowledge server: an OWL knowledge base (TBox from ontology files, ABox from
 perception and the robot) answering Prolog-syntax queries in the manner of ROS
 json_prolog (`/queries`: query, next_solution, finish; `/query`: once / all solutions),
-SPARQL 1.1 (`/sparql`), with triples, rules and ontologies writable over HTTP.
+SPARQL 1.1 query and update (`/sparql`) and the Graph Store Protocol (`/store`), with
+triples, rules and ontologies writable over HTTP.
 Every error has the body `{"error", "message", "details"}`.
 """
 
@@ -42,6 +44,7 @@ PROTECTED_ROUTERS = (
     queries.router,
     knowledge.router,
     sparql.router,
+    store.router,
     operators.router,
     perception.router,
     plans.router,

@@ -595,13 +595,16 @@ class KnowledgeBase:
 
     # ------------------------------------------------------------ ontologies
 
-    def parse(self, data: str | bytes, rdf_format: str, source: str = "<data>") -> Graph:
-        """Parse RDF text into a fresh graph, raising OntologyLoadError with the parser's
-        message; nothing is added to the knowledge base."""
+    def parse(
+        self, data: str | bytes, rdf_format: str, source: str = "<data>", base: str | None = None
+    ) -> Graph:
+        """Parse RDF text into a fresh graph (relative IRIs resolved against ``base``),
+        raising OntologyLoadError with the parser's message; nothing is added to the
+        knowledge base."""
         refuse_unsafe_document(data, rdf_format, source)
         parsed = Graph()
         try:
-            parsed.parse(data=data, format=rdf_format)
+            parsed.parse(data=data, format=rdf_format, publicID=base)
         except Exception as exc:  # rdflib raises many unrelated types for bad input
             raise OntologyLoadError(
                 f"cannot parse {source} as {rdf_format}: {exc}", source=source, format=rdf_format
@@ -609,23 +612,44 @@ class KnowledgeBase:
         return parsed
 
     def load(
-        self, data: str | bytes, rdf_format: str, source: str = "<data>", graph: GraphName = "tbox"
+        self,
+        data: str | bytes,
+        rdf_format: str,
+        source: str = "<data>",
+        graph: GraphName = "tbox",
+        *,
+        replace: bool = False,
+        base: str | None = None,
     ) -> ChangeSummary:
-        """Parse and add a whole RDF document, or nothing of it.
+        """Parse and add a whole RDF document, or nothing of it; a client graph named
+        here is created by the same write, and ``replace`` makes the document the
+        graph's whole content (what it held before and the document lacks is removed).
 
         Blank nodes get labels derived from the document's content (canonical
         labelling), so loading the same document again — at every start, or a second
         POST — adds nothing instead of a fresh copy of every OWL restriction.
         """
-        parsed = self.parse(data, rdf_format, source)
+        parsed = self.parse(data, rdf_format, source, base)
         if any(isinstance(term, BNode) for triple in parsed for term in triple):
             parsed = _canonical(parsed)
         for prefix, namespace in parsed.namespaces():
             if prefix and self.prefixes.get(prefix) is None:
                 self.prefixes.register(prefix, str(namespace))
-        with self.lock:  # a client graph named here is created by the same write
+        additions = list(parsed)
+        with self.lock:
             create = [] if self.has_graph(graph) else [graph]
-            return self.apply(Batch(graph=graph, additions=list(parsed), create_graphs=create))
+            removals: list[tuple[GraphName, Triple]] = []
+            if replace and not create:
+                keep = set(additions)
+                removals = [(graph, t) for t in self.graph_triples(graph) if t not in keep]
+            return self.apply(
+                Batch(
+                    graph=graph,
+                    additions=additions,
+                    create_graphs=create,
+                    graph_removals=removals,
+                )
+            )
 
     def load_file(self, path: Path, graph: GraphName = "tbox") -> ChangeSummary:
         """Load an RDF file, its format chosen by suffix; a ``.owl`` file may be RDF/XML or

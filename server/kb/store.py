@@ -18,7 +18,9 @@ from typing import TYPE_CHECKING, ClassVar
 from rdflib import Graph, URIRef
 from rdflib.term import Node
 
+from artprof_server.errors import InvalidTerm
 from artprof_server.kb.index import TripleIndex
+from artprof_server.namespaces import is_valid_iri
 
 if TYPE_CHECKING:
     from artprof_server.config import Settings
@@ -40,6 +42,20 @@ def graph_iri(name: GraphName) -> URIRef:
 def graph_name(iri: str) -> GraphName:
     """The name of the graph with this IRI (a built-in graph's short word, else the IRI)."""
     return _BUILTIN_BY_IRI.get(URIRef(iri), str(iri))
+
+
+def graph_reference(text: str) -> GraphName:
+    """The graph a client names by a built-in graph's word or by an absolute IRI;
+    InvalidTerm for anything else."""
+    if text in GRAPH_NAMES:
+        return text
+    if not is_valid_iri(text):
+        raise InvalidTerm(
+            f"a graph is named by one of {', '.join(GRAPH_NAMES)} or by an absolute IRI, "
+            f"not {text!r}",
+            graph=text,
+        )
+    return graph_name(text)
 
 
 class Store(ABC):

@@ -336,7 +336,9 @@ class SparqlEngine:
         try:
             handler(self, ctx, u, pending, using_default, using_named)
         except ArtprofError as exc:
-            if u.silent and isinstance(exc, NotFound | Conflict):
+            # SILENT hides a missing or existing graph and a refused LOAD (nothing was
+            # fetched either way); a refused SERVICE stays an error.
+            if u.silent and (isinstance(exc, NotFound | Conflict) or u.name == "Load"):
                 return
             raise
         except Exception as exc:  # rdflib's evaluator raises plain exceptions

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Body, Header, Query, Request
+from fastapi import APIRouter, Body, Query, Request
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.access import Role
@@ -17,8 +17,9 @@ from artprof_server.api.schemas.knowledge import (
     RulesResult,
     TripleBatch,
 )
-from artprof_server.errors import InvalidInput
+from artprof_server.errors import InvalidInput, UnsupportedMediaType
 from artprof_server.kb import nodes
+from artprof_server.kb.store import graph_reference
 
 # Documented here, not in app.py: the app adds the token check to this whole router.
 router = APIRouter(tags=["knowledge"], responses=error_responses(401, 403))
@@ -104,8 +105,9 @@ def clear_graph(graph: Literal["abox", "tbox"], services: ServicesDep) -> Change
     "/ontologies",
     operation_id="loadOntology",
     response_model=ChangeResult,
-    responses=error_responses(400, 422),
-    openapi_extra=role(Role.ADMIN) | {
+    responses=error_responses(400, 415, 422),
+    openapi_extra=role(Role.ADMIN)
+    | {
         "requestBody": {
             "required": True,
             "content": {ct: {"schema": {"type": "string"}} for ct in RDF_CONTENT_TYPES}
@@ -119,25 +121,34 @@ def clear_graph(graph: Literal["abox", "tbox"], services: ServicesDep) -> Change
 async def load_ontology(
     request: Request,
     services: ServicesDep,
-    content_type: Annotated[str, Header()] = "text/turtle",
-    graph: Annotated[Literal["tbox", "abox"], Query()] = "tbox",
+    graph: Annotated[
+        str,
+        Query(description="tbox, abox, or the IRI of a graph (a new one is created by the load)."),
+    ] = "tbox",
     source: Annotated[str, Query(max_length=200)] = "<posted>",
 ) -> ChangeResult:
-    """Load an RDF document (Turtle, RDF/XML, N-Triples, ... by Content-Type) into the
-    TBox (default) or ABox: all of it, or nothing when it does not parse."""
+    """Load an RDF document (Turtle, RDF/XML, N-Triples, JSON-LD ... by Content-Type)
+    into the TBox (default), the ABox or a named graph: all of it, or nothing when it
+    does not parse."""
     # The raw body, whatever its type: a declared body parameter would have FastAPI
     # decode a JSON-LD document as JSON and then refuse it as not bytes.
     content = await request.body()
     if not content.strip():
         raise InvalidInput("the request body is empty: an RDF document is needed")
-    media = content_type.split(";")[0].strip().lower()
+    media = request.headers.get("content-type", "text/turtle").split(";")[0].strip().lower()
     rdf_format = RDF_CONTENT_TYPES.get(media)
     if rdf_format is None:
-        raise InvalidInput(
+        raise UnsupportedMediaType(
             f"unsupported Content-Type {media!r}; use one of {', '.join(RDF_CONTENT_TYPES)}",
             content_type=media,
+            accepted=list(RDF_CONTENT_TYPES),
         )
-    summary = await run_in_threadpool(services.kb.load, content, rdf_format, source, graph)
+    target = graph_reference(graph)
+    if target == "plans":
+        raise InvalidInput(
+            "the plans graph is the planner's; load into tbox, abox or a named graph"
+        )
+    summary = await run_in_threadpool(services.kb.load, content, rdf_format, source, target)
     return ChangeResult(added=summary.added)
 
 
@@ -146,7 +157,8 @@ async def load_ontology(
     operation_id="loadRules",
     response_model=RulesResult,
     responses=error_responses(400, 422),
-    openapi_extra=role(Role.ADMIN) | {
+    openapi_extra=role(Role.ADMIN)
+    | {
         "requestBody": {
             "required": True,
             "content": {

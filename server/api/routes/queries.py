@@ -39,9 +39,7 @@ async def run_query(body: RunQuery, services: ServicesDep, caller: CallerDep) ->
     """All solutions of a goal (up to ``limit``): json_prolog's ``once`` / ``all_solutions``.
     A goal with side effects (``rdf_assert/3``, ``assertz/1``, ...) needs the write role
     (``rdf_register_prefix/2``: admin); a 403 says so before anything runs."""
-    solutions, more = await run_in_threadpool(
-        services.queries.run, body.query, body.limit, caller
-    )
+    solutions, more = await run_in_threadpool(services.queries.run, body.query, body.limit, caller)
     # The engine's encoding is already JSON-ready: skip re-validating it on the hot path.
     return JSONResponse({"solutions": solutions, "more": more})
 
@@ -60,9 +58,7 @@ async def create_query(
     """Open a query (json_prolog ``query``); step it with ``nextSolution``. The query
     belongs to the token that opened it: no other token can step or finish it. A goal
     with side effects needs the write role, as for ``runQuery``."""
-    session = await run_in_threadpool(
-        services.queries.open, body.query, body.id, body.mode, caller
-    )
+    session = await run_in_threadpool(services.queries.open, body.query, body.id, body.mode, caller)
     return CreateQueryResult(id=session.id, ok=True, message="")
 
 

@@ -18,7 +18,7 @@ from rdflib import namespace as rdfns
 
 from artprof_server.config import Settings
 from artprof_server.errors import StoreError
-from artprof_server.kb import GRAPH_NAMES, KnowledgeBase
+from artprof_server.kb import GRAPH_NAMES, Batch, KnowledgeBase
 from artprof_server.kb.disk import DiskStore, term_from_nt, term_to_nt
 from artprof_server.services import build_services
 
@@ -332,3 +332,32 @@ def test_restarts_with_the_shipped_ontology_do_not_grow_the_journal(tmp_path: Pa
         sizes.append(len(services.kb.graph_triples("tbox")))
         assert (tmp_path / "journal.log").read_bytes() == b""
         services.close()
+
+
+def test_client_graphs_survive_restarts_and_compaction(tmp_path: Path) -> None:
+    graph = "http://example.org/robot-map"
+    kb = open_kb(tmp_path)
+    kb.apply(Batch(create_graphs=[graph], graph_additions=[(graph, (u("a"), u("p"), u("b")))]))
+    kb.apply(
+        Batch(
+            graph_additions=[(graph, (u("c"), u("p"), u("d"))), ("abox", (u("e"), u("p"), u("f")))]
+        )
+    )
+    kb.store.close()
+    reopened = open_kb(tmp_path)
+    assert set(reopened.graph_triples(graph)) == {
+        (u("a"), u("p"), u("b")),
+        (u("c"), u("p"), u("d")),
+    }
+    assert (u("e"), u("p"), u("f")) in reopened.graph_triples("abox")
+    reopened.store.compact()  # now from the snapshot under snapshot/named/
+    reopened.store.close()
+    again = open_kb(tmp_path)
+    assert len(again.graph_triples(graph)) == 2
+    again.drop_graph(graph)
+    again.store.close()
+    last = open_kb(tmp_path)
+    assert graph not in last.graph_names()
+    last.store.compact()
+    assert list((tmp_path / "snapshot" / "named").glob("*.nt")) == []
+    last.store.close()

@@ -156,8 +156,9 @@ def test_later_operations_see_earlier_ones(kb, engine) -> None:
 def test_load_is_refused_by_default(kb, engine) -> None:
     with pytest.raises(InvalidInput, match="LOAD <file:///etc/hostname> is not allowed"):
         engine.update("LOAD <file:///etc/hostname>")
-    with pytest.raises(InvalidInput, match="not allowed"):
-        engine.update("LOAD SILENT <http://127.0.0.1:9/x.ttl> INTO GRAPH <http://ex/g>")
+    # SILENT: the refusal is not an error, and nothing is fetched or changed
+    summary = engine.update("LOAD SILENT <http://127.0.0.1:9/x.ttl> INTO GRAPH <http://ex/g>")
+    assert (summary.added, summary.removed) == (0, 0) and "http://ex/g" not in kb.graph_names()
 
 
 def test_an_empty_update_changes_nothing(kb, engine) -> None:
