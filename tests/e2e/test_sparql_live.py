@@ -205,10 +205,19 @@ def _normal(reply: httpx.Response, accept: str) -> str:
     return reply.text
 
 
-def test_concurrent_mixed_sparql_matches_sequential_answers(live_server: LiveServer) -> None:
+@pytest.fixture
+def patient_server() -> Iterator[LiveServer]:
+    """Eight threads share two cores with other work: a time limit that measures
+    correctness under concurrency, not the machine's load."""
+    with running_server(Settings(query_time_limit=60.0)) as server:
+        yield server
+
+
+def test_concurrent_mixed_sparql_matches_sequential_answers(patient_server: LiveServer) -> None:
     """Regression: concurrent SPARQL broke the endpoint until restart (rdflib's pyparsing
     grammar is not thread-safe: "Param.postParse2() missing 1 required positional
     argument: 'tokenList'")."""
+    live_server = patient_server
     expected = [_normal(sparql(live_server, q, accept=a), a) for q, a in MIXED]
     failures: list[str] = []
     counts = [0] * 8

@@ -40,7 +40,16 @@ _TARGET_PARAMETERS = [
 ]
 _GRAPH_BODY = {
     "required": True,
-    "content": {media: {"schema": {"type": "string"}} for media in graph_store.READ_FORMATS},
+    "content": {media: {"schema": {"type": "string"}} for media in graph_store.READ_FORMATS}
+    | {
+        "application/ld+json": {
+            "schema": {"type": "string"},
+            "example": {
+                "@id": "http://example.org/cup1",
+                "@type": "http://artprof.org/ontology#Cup",
+            },
+        }
+    },
 }
 _READ_RESPONSES = {
     200: {

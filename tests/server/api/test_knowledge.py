@@ -99,7 +99,7 @@ async def test_malformed_ontology_is_refused_whole(client: httpx.AsyncClient) ->
     r = await client.post("/ontologies", content=ttl, headers={"content-type": "text/turtle"})
     assert r.status_code == 400 and r.json()["error"] == "ontology_error"
     r = await client.post("/ontologies", content=ttl, headers={"content-type": "image/png"})
-    assert r.status_code == 400 and "Content-Type" in r.json()["message"]
+    assert r.status_code == 415 and "Content-Type" in r.json()["message"]
     assert await _count(client) == before
 
 
