@@ -33,7 +33,9 @@ POLICY = {
     "createQuery": "read",
     "nextSolution": "read",
     "finishQuery": "read",
-    "sparqlQueryPost": "read",
+    "sparqlQueryPost": "read",  # an update in it needs write (admin to manage graphs)
+    "putGraph": "write",
+    "postGraph": "write",
     "assertTriples": "write",
     "retractTriples": "write",
     "postDetections": "write",
@@ -45,6 +47,7 @@ POLICY = {
     "loadOntology": "admin",
     "loadRules": "admin",
     "clearGraph": "admin",
+    "deleteGraph": "admin",
     "registerPerceptionService": "admin",
     "removePerceptionService": "admin",
     "registerPrefix": "admin",
@@ -272,3 +275,25 @@ def test_tokens_never_reach_the_logs(caplog: pytest.LogCaptureFixture) -> None:
     assert logged  # the access log did record the requests
     for token in (*TOKENS, "wrong-token-abc"):
         assert token not in logged
+
+
+def test_sparql_update_needs_write_and_graph_management_admin(server: LiveServer) -> None:
+    def update(role: str, text: str) -> httpx.Response:
+        return httpx.post(
+            server.url + "/sparql",
+            content=text,
+            headers={
+                "content-type": "application/sparql-update",
+                "authorization": f"Bearer {BY_ROLE[role]}",
+            },
+        )
+
+    insert = "INSERT DATA { GRAPH <http://ex/roles> { <http://ex/a> <http://ex/p> 1 } }"
+    refused = update("read", insert)
+    assert refused.status_code == 403 and refused.json()["details"]["required_role"] == "write"
+    assert update("write", insert).status_code == 200
+    drop = "DROP GRAPH <http://ex/roles>"
+    refused = update("write", drop)
+    assert refused.status_code == 403 and refused.json()["details"]["required_role"] == "admin"
+    assert "DROP" in refused.json()["message"]
+    assert update("admin", drop).status_code == 200
