@@ -5,8 +5,9 @@ epilog with an example, a function adding its arguments and a function running i
 To add one, write those two functions and append an entry; :func:`main` does the rest
 (global options, the client, error reporting and exit status).
 
-Exit status: 0 on success, 1 when the server reports an error or cannot be reached
-(``error: <code>: <message>`` on stderr), 2 on a usage error.
+Exit status: 0 on success, 1 when what was asked failed — the server reports an error
+or cannot be reached (``error: <code>: <message>`` on stderr), or the plan that ``plan``
+made or shows has failed — and 2 on a usage error.
 """
 
 from __future__ import annotations
@@ -88,6 +89,7 @@ def _run_query(args: argparse.Namespace, ctx: Context) -> int:
         return EXIT_ERROR
     solutions: list[dict[str, Any]] = result.get("solutions", []) if result else []
     more = bool(result.get("more")) if result else False
+    _print_warnings(result, ctx.err)
 
     if args.json:
         print(json.dumps(solutions, indent=2, ensure_ascii=False), file=ctx.out)
@@ -385,16 +387,22 @@ def _run_plan(args: argparse.Namespace, ctx: Context) -> int:
     )
     if args.json:
         print(json.dumps(created, indent=2), file=ctx.out)
-        return EXIT_OK
+        return _plan_exit(ctx.prolog.get_plan(created["id"]))
     print(f"plan {created['id']}: {created['task_instance']}", file=ctx.out)
     return _show_plan(ctx, created["id"], False)
+
+
+def _plan_exit(plan: dict[str, Any]) -> int:
+    """A plan that failed is a failed command (a script can test it); running or
+    succeeded is not."""
+    return EXIT_ERROR if plan.get("status") == "failed" else EXIT_OK
 
 
 def _show_plan(ctx: Context, plan_id: str, as_json: bool) -> int:
     plan = ctx.prolog.get_plan(plan_id)
     if as_json:
         print(json.dumps(plan, indent=2), file=ctx.out)
-        return EXIT_OK
+        return _plan_exit(plan)
     prefixes = _prefixes_quietly(ctx.prolog)
     print(
         f"plan {plan['id']} ({_short(plan['task'], prefixes)}): {plan['status']}, "
@@ -426,7 +434,9 @@ def _show_plan(ctx: Context, plan_id: str, as_json: bool) -> int:
             f"[{op}] — {current.get('reason', '')}",
             file=ctx.out,
         )
-    return EXIT_OK
+    if plan.get("status") == "failed":
+        print(f"plan {plan['id']} failed", file=ctx.err)
+    return _plan_exit(plan)
 
 
 def _action_text(action: dict[str, Any], prefixes: dict[str, str]) -> str:
@@ -759,6 +769,32 @@ def _print_error(exc: PrologException, err: TextIO) -> None:
         if where not in exc.message:
             text += f" ({where})"
     print(text, file=err)
+    hints = suggestions_of(exc.details)
+    if hints and not any(h in exc.message for h in hints):
+        print(f"did you mean: {', '.join(hints)}?", file=err)
+
+
+def suggestions_of(details: Any) -> list[str]:
+    """The server's "did you mean" candidates in an error's details or a warning."""
+    if not isinstance(details, dict):
+        return []
+    found = details.get("suggestions") or details.get("did_you_mean") or []
+    return [str(s) for s in (found if isinstance(found, list) else [found])]
+
+
+def _print_warnings(reply: Any, err: TextIO) -> None:
+    """A reply's ``warnings`` (e.g. an IRI the knowledge base never mentions, which
+    otherwise just answers ``false.``) on stderr, each with its suggestions."""
+    warnings = reply.get("warnings") if isinstance(reply, dict) else None
+    for warning in warnings or []:
+        if isinstance(warning, dict):
+            text = str(warning.get("message") or json.dumps(warning))
+            hints = [h for h in suggestions_of(warning) if h not in text]
+            if hints:
+                text += f" (did you mean: {', '.join(hints)}?)"
+        else:
+            text = str(warning)
+        print(f"warning: {text}", file=err)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import ipaddress
 import json
+import re
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field, SecretStr, field_validator, model_validator
+from pydantic import Field, SecretStr, ValidationError, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic_settings.exceptions import SettingsError
 
 from artprof_ontology import DIRECTORY as ONTOLOGY_DIRECTORY
 from artprof_server.access import Role
@@ -32,13 +34,15 @@ def is_loopback(host: str) -> bool:
     except ValueError:
         return False  # a host name other than localhost: it may resolve to anything
 
+ENV_PREFIX = "ARTPROF_"
+
 
 class Settings(BaseSettings):
     """Server settings. Each field ``name`` is read from ``ARTPROF_NAME``."""
 
     # hide_input_in_errors: a bad ARTPROF_TOKENS must not print the tokens it holds.
     model_config = SettingsConfigDict(
-        env_prefix="ARTPROF_", extra="forbid", hide_input_in_errors=True
+        env_prefix=ENV_PREFIX, extra="forbid", hide_input_in_errors=True
     )
 
     host: str = "127.0.0.1"
@@ -237,3 +241,29 @@ class Settings(BaseSettings):
 def load_settings(**overrides: object) -> Settings:
     """Settings from the environment, with explicit overrides (command-line flags) on top."""
     return Settings(**{k: v for k, v in overrides.items() if v is not None})
+
+
+def env_name(field: str) -> str:
+    """The environment variable of a settings field: ``port`` → ``ARTPROF_PORT``."""
+    return ENV_PREFIX + field.upper()
+
+
+_SETTINGS_ERROR_FIELD = re.compile(r'field "([a-z_]+)"')
+
+
+def describe_settings_error(exc: ValidationError | SettingsError) -> list[str]:
+    """One line per problem, each naming the environment variable a user sets (what a
+    person reads when the server refuses to start), not the Python field name."""
+    if isinstance(exc, SettingsError):
+        found = _SETTINGS_ERROR_FIELD.search(str(exc))
+        name = env_name(found.group(1)) if found else "an ARTPROF_* variable"
+        return [f"{name}: cannot be parsed (a list is JSON, e.g. '[\"a.ttl\"]')"]
+    lines: list[str] = []
+    for error in exc.errors():
+        loc = error.get("loc") or ()
+        field = str(loc[0]) if loc else ""
+        name = env_name(field) if field in Settings.model_fields else field or "settings"
+        message = str(error.get("msg", "invalid")).removeprefix("Value error, ")
+        # No input values: a bad ARTPROF_TOKENS must not print the tokens it holds.
+        lines.append(f"{name}: {message}")
+    return lines

@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     logging.basicConfig(level=args.log_level.upper(), format="%(levelname)s %(name)s: %(message)s")
-    from artprof_server.config import load_settings
+    from artprof_server.config import describe_settings_error, load_settings
 
     try:
         settings = load_settings(
@@ -40,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
         )
     except (ValidationError, SettingsError) as exc:
         # Settings hide input values in their errors: a bad ARTPROF_TOKENS is not echoed.
-        print(f"artprof-server: invalid settings:\n{exc}", file=sys.stderr)
+        problems = "\n".join(f"  {line}" for line in describe_settings_error(exc))
+        print(f"artprof-server: invalid settings:\n{problems}", file=sys.stderr)
         return 2
 
     import uvicorn

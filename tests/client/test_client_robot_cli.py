@@ -7,6 +7,7 @@ import json
 from collections.abc import Iterator
 from pathlib import Path
 
+import httpx
 import pytest
 from client_support import artprof_cli
 from live_server import running_server
@@ -74,14 +75,44 @@ def test_detections_and_plan(url: str, tmp_path: Path) -> None:
     result = artprof_cli(url, "detections", str(frame))
     assert result.returncode == 0, result.stderr
     assert "apple_1" in result.stdout and "artprof:Apple" in result.stdout
+    # No robot is known yet, so nothing is within reach: the plan fails, and so does the
+    # command (it exited 0 before issue 16).
     created = artprof_cli(url, "plan", "artprof:TakeAnAppleToPlate", "--json")
-    assert created.returncode == 0, created.stderr
+    assert created.returncode == 1, created.stderr
     plan_id = json.loads(created.stdout)["id"]
     shown = artprof_cli(url, "plan", "show", plan_id)
-    assert shown.returncode == 0, shown.stderr
-    assert shown.stdout.startswith(f"plan {plan_id} (artprof:TakeAnAppleToPlate)")
+    assert shown.returncode == 1
+    assert shown.stdout.startswith(f"plan {plan_id} (artprof:TakeAnAppleToPlate): failed")
     assert "task steps: artprof:PickingUpAnObject" in shown.stdout
+    assert f"plan {plan_id} failed" in shown.stderr
+    # With a robot beside the apple the plan runs: exit 0.
+    robot = "http://artprof.org/kb/robot/cli_bot"
+    facts = [(robot, "rdf:type", "artprof:YouBot")] + [
+        (robot, f"artprof:{name}", {"value": value, "datatype": "xsd:double"})
+        for name, value in [
+            ("positionX", 0.3),
+            ("positionY", 0.0),
+            ("positionZ", 0.0),
+            ("yaw", 0.0),
+            ("armReach", 0.6),
+        ]
+    ]
+    httpx.post(
+        url + "/triples",
+        json={"triples": [{"subject": s, "predicate": p, "object": o} for s, p, o in facts]},
+    ).raise_for_status()
+    running = artprof_cli(url, "plan", "artprof:TakeAnAppleToPlate")
+    assert running.returncode == 0, running.stdout + running.stderr
+    assert "): running" in running.stdout and "next: step 1" in running.stdout
     missing = artprof_cli(url, "plan", "show", "no_such_plan")
     assert missing.returncode == 1 and "not_found" in missing.stderr
     usage = artprof_cli(url, "plan", "show")
     assert usage.returncode == 2
+
+
+def test_the_sample_detection_file_ships_and_is_accepted(url: str) -> None:
+    sample = Path(__file__).resolve().parents[2] / "client" / "examples" / "detections.json"
+    result = artprof_cli(url, "detections", str(sample))
+    assert result.returncode == 0, result.stderr
+    for shown in ("artprof:Apple", "artprof:Cup", "artprof:Plate", "apple_1", "cup_1"):
+        assert shown in result.stdout

@@ -41,7 +41,33 @@ def test_server_refuses_to_start_on_bad_settings() -> None:
         check=False,
     )
     assert result.returncode == 2
-    assert "port" in result.stderr and "invalid settings" in result.stderr
+    assert "invalid settings" in result.stderr
+    # the variable a user sets, not the Python field name (issue 16)
+    assert "ARTPROF_PORT: Input should be a valid integer" in result.stderr
+    assert "not-a-port" not in result.stderr  # values are not echoed (they may be secrets)
+
+
+@pytest.mark.parametrize(
+    ("variable", "value", "expected"),
+    [
+        ("ARTPROF_QUERY_TIME_LIMIT", "0", "ARTPROF_QUERY_TIME_LIMIT: Input should be greater than 0"),
+        ("ARTPROF_ONTOLOGY", '["/no/such"]', "ARTPROF_ONTOLOGY: no such file or folder: /no/such"),
+        ("ARTPROF_ONTOLOGY", "not json", "ARTPROF_ONTOLOGY: cannot be parsed"),
+        ("ARTPROF_STORE", "disk", "set ARTPROF_STORE_PATH"),
+    ],
+)
+def test_settings_errors_name_the_variable(variable: str, value: str, expected: str) -> None:
+    env = {**os.environ, variable: value}
+    result = subprocess.run(
+        [sys.executable, "-m", "artprof_server.main"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert expected in result.stderr, result.stderr
 
 
 def test_server_refuses_to_start_on_a_broken_rule_file(tmp_path) -> None:
