@@ -24,6 +24,7 @@ the world as it is now.
 from __future__ import annotations
 
 import contextlib
+import json
 import re
 import threading
 import time
@@ -39,6 +40,9 @@ from .knowledge import ARTPROF, map_message, robot_iri, state_facts
 from .sim import Outcome, SimRobot
 
 T = TypeVar("T")
+
+REPORTED_BY = ARTPROF + "reportedBy"
+DETECTION_OF = ARTPROF + "detectionOf"
 
 DEFAULT_TASK = "artprof:TakeAnAppleToPlate"
 PERCEPTION_SERVICE = "robot_camera"
@@ -160,15 +164,18 @@ class Bridge:
         self.iri_of: dict[str, str] = {}  # body id → object IRI (from /detections replies)
         self.body_of: dict[str, str] = {}  # object IRI → body id
         self._reported_holds: str | None = None  # the holds value the server has
+        self._owned: set[str] = set()  # objects marked artprof:reportedBy this robot
         self._started = False
 
     # ------------------------------------------------------------ lifecycle
 
     def start(self) -> None:
-        """Serve the camera and tell the server about the world (map, frame, state)."""
+        """Serve the camera, forget what this robot reported in an earlier run, and tell
+        the server about the world (map, frame, state)."""
         if self._serve_camera and self._camera is None:
             host, port, advertise = self._camera_address
             self._camera = CameraService(self.perceive, host, port, advertise).start()
+        self._call(self._forget_earlier_runs, "forget the knowledge of an earlier run")
         self._call(self._report_world, "report the world")
         self._started = True
 
@@ -209,6 +216,36 @@ class Bridge:
                 if body:
                     self.iri_of[body] = obj["object"]
                     self.body_of[obj["object"]] = body
+        # Mark what this robot reported as its own (artprof:reportedBy), so that its next
+        # run can take it back without touching the knowledge others keep on the server.
+        new = sorted({o["object"] for o in reply.get("objects", [])} - self._owned)
+        if new:
+            self.client.assert_triples([(iri, REPORTED_BY, self.robot_iri) for iri in new])
+            self._owned.update(new)
+
+    def _forget_earlier_runs(self) -> None:
+        """Take back what this robot told the server before — the objects it reported (its
+        semantic map and its camera's sightings, with their perception history and the
+        links to them) and its own state — in one write: a scene then runs against the
+        server as often as wanted, in any order, after any other scene (issue 16)."""
+        owner = f"<{REPORTED_BY}> <{self.robot_iri}>"
+        found = self.client.sparql(
+            "SELECT ?s ?p ?o WHERE { "
+            f"{{ ?s {owner} . ?s ?p ?o }} "
+            f"UNION {{ ?o {owner} . ?s ?p ?o }} "
+            f"UNION {{ ?x {owner} . ?s <{DETECTION_OF}> ?x . ?s ?p ?o }} "
+            f"UNION {{ VALUES ?s {{ <{self.robot_iri}> }} ?s ?p ?o }} }}"
+        )
+        unique: dict[str, tuple[str, str, Any]] = {}
+        for binding in found.get("results", {}).get("bindings", []):
+            triple = _triple_from_binding(binding)
+            unique.setdefault(json.dumps(triple, sort_keys=True), triple)
+        if unique:
+            with contextlib.suppress(NotFoundError):
+                self.client.retract_triples(list(unique.values()))
+            self.log(f"  took back {len(unique)} triple(s) this robot reported in an earlier run")
+        self._owned.clear()
+        self._reported_holds = None
 
     def _report_world(self) -> None:
         """Map, a first camera frame, the robot's state, and the camera service."""

@@ -190,3 +190,35 @@ def test_an_unreachable_server_is_given_up_after_the_retry_time(make_robot) -> N
         with pytest.raises(BridgeError, match="unreachable"):
             bridge.run()
         assert time.monotonic() - t0 < 5
+
+
+def test_scenes_run_again_and_again_on_one_server(client: Prolog, make_robot) -> None:
+    """Issue 16: the bridge takes back what it reported in an earlier run (objects it
+    marked artprof:reportedBy, their perception history, its own state) — no
+    DELETE /graphs/abox between runs — and leaves what others told the server alone."""
+    note = ("http://example.org/note", A + "on", "http://example.org/shelf")
+    client.assert_triples([note])
+    client.post_detections(
+        {
+            "header": {"stamp": {"sec": 10, "nanosec": 0}, "frame_id": "map"},
+            "detections": [
+                {
+                    "id": "someone_elses_cup",
+                    "results": [{"hypothesis": {"class_id": "cup", "score": 0.9}}],
+                    "bbox": {
+                        "center": {"position": {"x": 9.0, "y": 9.0, "z": 0.8}},
+                        "size": {"x": 0.09, "y": 0.09, "z": 0.11},
+                    },
+                }
+            ],
+        }
+    )
+    for scene in ("scene1", "scene1", "scene4", "scene1"):
+        with Bridge(client, make_robot(scene)) as bridge:
+            result = bridge.run()
+        assert result.succeeded, (scene, result.reason)
+        assert result.sequence == expected_sequence(scene), scene
+        apples = client.all_solutions("rdf(O, artprof:trackingId, literal(apple_1))")
+        assert len(apples) == 1, (scene, apples)  # one apple, not one per run
+    assert client.once("rdf('http://example.org/note', artprof:on, X)")  # not ours: kept
+    assert client.once("rdf(O, artprof:trackingId, literal(someone_elses_cup))")
