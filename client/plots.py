@@ -17,6 +17,7 @@ the non-interactive Agg backend, so this module imports without it.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Protocol
@@ -56,17 +57,20 @@ def plot_similarity_matrix(
     matrix: Sequence[Sequence[float]],
     path: str | Path,
     *,
-    title: str = "Object similarity (Eq. 1)",
+    title: str = "SIM(row object, column object), Eq. 1",
+    note: str | None = None,
 ) -> Path:
     """Write a heat map of ``matrix`` to ``path`` (PNG) as in Fig. 13A: darker cells are
-    less similar; each cell is annotated with its value."""
+    less similar; each cell is annotated with its value. The axes and the colour bar say
+    what is compared (row i, column j is SIM(labels[i], labels[j])); ``note`` goes
+    under the plot, e.g. how this similarity differs from another one shown nearby."""
     import matplotlib
 
     matplotlib.use("Agg")  # no display: the demo and the CLI run headless
     import matplotlib.pyplot as plt
 
     n = len(labels)
-    fig, ax = plt.subplots(figsize=(1.1 * n + 2.4, 1.0 * n + 1.6), dpi=100)
+    fig, ax = plt.subplots(figsize=(1.1 * n + 2.8, 1.0 * n + 2.2), dpi=100)
     # "gray": low values are dark, high values light — the paper's reading of Fig. 13A.
     image = ax.imshow(matrix, cmap="gray", vmin=0.0, vmax=1.0)
     ax.set_xticks(range(n), labels=list(labels), rotation=35, ha="right")
@@ -83,9 +87,13 @@ def plot_similarity_matrix(
                 color="black" if value > 0.5 else "white",
                 fontsize=9,
             )
-    ax.set_title(title)
-    fig.colorbar(image, ax=ax, fraction=0.046, pad=0.04, label="SIM")
-    fig.tight_layout()
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("b (column)")
+    ax.set_ylabel("a (row)")
+    fig.colorbar(image, ax=ax, fraction=0.046, pad=0.04, label="SIM(a, b)")
+    if note:
+        fig.text(0.5, 0.01, textwrap.fill(note, 70), ha="center", va="bottom", fontsize=8)
+    fig.tight_layout(rect=(0, 0.08 if note else 0, 1, 1))
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)

@@ -4,7 +4,9 @@ Experiment 1 (Table 4: operator selection by similarity, each grasp executed) an
 Experiment 2's scenes 1–4 (dynamic task planning of TakeAnAppleToPlate), each executed
 sequence printed beside the paper's (``scenes/paper_results.json``) with ``match`` or
 ``MISMATCH``, a PNG per executed step and the similarity heat map written under the
-output folder, and wall times.
+output folder, and wall times. ``artprof-demo/index.html`` shows it all: Table 4 with the
+heat map and a picture per grasp, and each scene as a strip of its captioned step
+pictures beside the paper's sequence (a list of :class:`Section`, easy to extend).
 
 Each scene runs on a **cleared ABox** of the same server (its plans deleted, then
 ``DELETE /graphs/abox``) rather than on a fresh server: the TBox, rules and operators
@@ -18,6 +20,7 @@ store) as a subprocess on a free port and stops it at the end (:class:`LocalServ
 from __future__ import annotations
 
 import contextlib
+import html
 import socket
 import subprocess
 import sys
@@ -32,7 +35,7 @@ import httpx
 
 from artprof import NotFoundError, Prolog
 
-from .experiment1 import Experiment1Result, run_experiment1
+from .experiment1 import HEATMAP_NOTE, Experiment1Result, run_experiment1
 from .loop import Bridge, RetryPolicy, RunResult
 from .paper import expected_sequence, paper_scenes, paper_sequence
 from .sim import SimRobot
@@ -184,10 +187,17 @@ def run_demo(
     out.mkdir(parents=True, exist_ok=True)
     say("== Experiment 1: operator selection by similarity (Table 4) ==")
     reset_server(client)
-    exp1 = run_experiment1(client, heatmap=out / "similarity_matrix.png", log=say)
+    exp1 = run_experiment1(
+        client,
+        heatmap=out / "similarity_matrix.png",
+        pictures=out / EXPERIMENT1_PICTURES,
+        log=say,
+    )
     say()
     say(format_experiment1(exp1))
+    say(EXPERIMENT1_NOTE)
     say(f"similarity matrix: {exp1.heatmap}   ({exp1.seconds:.2f} s)")
+    say(f"  ({HEATMAP_NOTE})")
     runs: list[SceneRun] = []
     for scene in scenes or paper_scenes():
         say()
@@ -208,15 +218,160 @@ def run_demo(
     demo = DemoResult(exp1, runs, total, server_start_s)
     say()
     say(format_times(demo))
+    index = write_index(
+        out, [experiment1_section(exp1, out), *(scene_section(r, out) for r in runs)]
+    )
+    say(f"pictures of every step, beside the paper's sequences: {index}")
     say("ALL MATCH" if demo.ok else "SOME RESULTS DO NOT MATCH THE PAPER")
     return demo
+
+
+# ---------------------------------------------------------------- the index page
+
+
+@dataclass(frozen=True)
+class Section:
+    """One part of ``artprof-demo/index.html``: a heading, a verdict, and HTML.
+
+    The demo's index is a list of these; another part of the demo (a scene beyond the
+    paper, say) adds its own by building a ``Section`` and passing it to
+    :func:`write_index` with the others."""
+
+    title: str
+    ok: bool
+    body: str  # HTML, already escaped
+
+
+def write_index(out: Path, sections: Sequence[Section]) -> Path:
+    """``out/index.html``: every section, pictures linked relative to ``out`` (so the
+    folder can be copied or served as it is). Nothing is loaded from elsewhere."""
+    parts = []
+    for section in sections:
+        verdict = "match" if section.ok else "MISMATCH"
+        parts.append(
+            f"<section><h2>{html.escape(section.title)} "
+            f'<span class="{"ok" if section.ok else "bad"}">{verdict}</span></h2>'
+            f"{section.body}</section>"
+        )
+    page = INDEX_TEMPLATE.format(sections="\n".join(parts))
+    path = out / "index.html"
+    path.write_text(page, encoding="utf-8")
+    return path
+
+
+def _strip(pictures: Sequence[tuple[Path, str]], out: Path) -> str:
+    """A row of step pictures (thumbnails linking to the full size)."""
+    cells = []
+    for picture, caption in pictures:
+        href = html.escape(picture.relative_to(out).as_posix())
+        cells.append(
+            f'<figure><a href="{href}"><img src="{href}" alt="{html.escape(caption)}" '
+            f'loading="lazy"></a><figcaption>{html.escape(caption)}</figcaption></figure>'
+        )
+    return f'<div class="strip">{"".join(cells)}</div>'
+
+
+def scene_section(run: SceneRun, out: Path) -> Section:
+    """A scene: the executed sequence beside the paper's, then the strip of its steps."""
+    rows = []
+    for i in range(max(len(run.result.sequence), len(run.paper))):
+        done = run.result.sequence[i] if i < len(run.result.sequence) else "-"
+        paper = run.paper[i] if i < len(run.paper) else "-"
+        ok = i < len(run.expected) and done == run.expected[i]
+        rows.append(
+            f"<tr><td>{i + 1}</td><td>{html.escape(done)}</td><td>{html.escape(paper)}</td>"
+            f'<td class="{"ok" if ok else "bad"}">{"match" if ok else "MISMATCH"}</td></tr>'
+        )
+    table = (
+        "<table><thead><tr><th>step</th><th>executed here</th><th>the paper's sequence</th>"
+        f"<th>agrees</th></tr></thead><tbody>{''.join(rows)}</tbody></table>"
+    )
+    status = html.escape(f"plan {run.result.status}: {run.result.reason}")
+    pictures = [(s.snapshot, s.label) for s in run.result.steps if s.snapshot is not None]
+    return Section(
+        f"Experiment 2, {run.scene}",
+        run.match,
+        f"<p>{status} ({run.seconds:.1f} s)</p>{table}{_strip(pictures, out)}",
+    )
+
+
+def experiment1_section(result: Experiment1Result, out: Path) -> Section:
+    """Table 4 with every column named, the heat map and a picture per grasp."""
+    header, *rows = _experiment1_rows(result)
+    table = "<table><thead><tr>{}</tr></thead><tbody>{}</tbody></table>".format(
+        "".join(f"<th>{html.escape(h)}</th>" for h in header),
+        "".join(
+            "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>" for row in rows
+        ),
+    )
+    grasps = sorted((out / EXPERIMENT1_PICTURES).glob("*.png"))
+    names = {s.body: s for s in result.selections}
+    pictures = [
+        (p, f"{names[b].name}: {names[b].operator}" if (b := _body_of(p)) in names else p.stem)
+        for p in grasps
+    ]
+    heatmap = ""
+    if result.heatmap is not None:
+        href = html.escape(result.heatmap.relative_to(out).as_posix())
+        heatmap = (
+            f'<figure><img class="heatmap" src="{href}" alt="similarity heat map">'
+            f"<figcaption>{html.escape(HEATMAP_NOTE)}</figcaption></figure>"
+        )
+    return Section(
+        "Experiment 1: operators by similarity (Table 4)",
+        result.ok,
+        f"{table}<p>{html.escape(EXPERIMENT1_NOTE)}</p>{heatmap}{_strip(pictures, out)}",
+    )
+
+
+def _body_of(picture: Path) -> str:
+    """``03_apple_1_FAILED.png`` → ``apple_1``."""
+    stem = picture.stem.removesuffix("_FAILED")
+    return stem.split("_", 1)[1] if "_" in stem else stem
+
+
+INDEX_TEMPLATE = """<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>ARTProF demo</title>
+<style>
+body {{ font: 15px/1.45 system-ui, sans-serif; margin: 1rem 2rem; color: #1b1f24; }}
+table {{ border-collapse: collapse; margin: .5rem 0; }}
+th, td {{ border: 1px solid #d0d7de; padding: .2rem .5rem; text-align: left; }}
+th {{ background: #f6f8fa; }}
+.ok {{ color: #1a7f37; font-weight: 600; }} .bad {{ color: #b3261e; font-weight: 600; }}
+.strip {{ display: flex; gap: .6rem; overflow-x: auto; padding-bottom: .5rem; }}
+.strip figure {{ margin: 0; flex: 0 0 auto; }}
+.strip img {{ height: 220px; border: 1px solid #d0d7de; }}
+figcaption {{ font-size: 13px; color: #57606a; max-width: 28rem; }}
+img.heatmap {{ max-width: 36rem; }}
+</style></head><body>
+<h1>ARTProF demo: the paper's experiments, step by step</h1>
+{sections}
+</body></html>
+"""
 
 
 # ---------------------------------------------------------------- printing
 
 
-def format_experiment1(result: Experiment1Result) -> str:
-    rows = [("object", "operator chosen", "similarity", "paper's operator", "grasp held", "")]
+EXPERIMENT1_PICTURES = "experiment1"
+EXPERIMENT1_NOTE = (
+    "SIM(object, operator's class): Eq. 1 between the detected object (its measured size) "
+    "and the object class of the operator chosen for it; 1.000 (exact) when that class is "
+    "the object's own."
+)
+
+
+def _experiment1_rows(result: Experiment1Result) -> list[tuple[str, ...]]:
+    rows: list[tuple[str, ...]] = [
+        (
+            "object",
+            "operator chosen",
+            "SIM(object, operator's class)",
+            "paper's operator",
+            "grasp held",
+            "vs paper",
+        )
+    ]
     for s in result.selections:
         sim = (
             "-" if s.similarity is None else f"{s.similarity:.3f}" + (" (exact)" if s.exact else "")
@@ -231,7 +386,11 @@ def format_experiment1(result: Experiment1Result) -> str:
                 "match" if s.match else "MISMATCH",
             )
         )
-    return _table(rows)
+    return rows
+
+
+def format_experiment1(result: Experiment1Result) -> str:
+    return _table(_experiment1_rows(result))
 
 
 def format_scene(run: SceneRun) -> str:

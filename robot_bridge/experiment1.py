@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +26,7 @@ from artprof.plots import plot_similarity_matrix, similarity_matrix
 
 from .paper import paper_results
 from .sim import SimRobot
+from .sim.caption import Caption, capture, write_step_picture
 
 EPOCH = 1_700_000_000.0  # fixed detection stamps: reproducible runs
 HOLD_CHECK_STEPS = 120  # 0.5 s of simulated time the grasp must survive after the lift
@@ -68,13 +69,22 @@ class Experiment1Result:
         )
 
 
+HEATMAP_TITLE = "SIM(detected object, detected object), Eq. 1 on measured sizes (Fig. 13A)"
+HEATMAP_NOTE = (
+    "each cell compares two detected individuals; Table 4's similarity compares a detected "
+    "object with the class of the operator chosen for it"
+)
+
+
 def run_experiment1(
     client: Prolog,
     *,
     heatmap: str | Path | None = None,
+    pictures: str | Path | None = None,
     log: Callable[[str], None] | None = None,
 ) -> Experiment1Result:
-    """Detect, select, grasp; optionally write the similarity heat map to ``heatmap``."""
+    """Detect, select, grasp; optionally write the similarity heat map to ``heatmap`` and
+    a captioned picture of each grasp under ``pictures``."""
     say = log or (lambda line: None)
     spec = paper_results()["experiment1"]
     expected: dict[str, dict[str, Any]] = spec["operators"]
@@ -90,7 +100,8 @@ def run_experiment1(
     }
     t_detect = time.perf_counter()
     selections: list[Selection] = []
-    for body, paper in expected.items():
+    picture_dir = Path(pictures) if pictures is not None else None
+    for number, (body, paper) in enumerate(expected.items(), start=1):
         iri = iri_of.get(body)
         if iri is None:
             say(f"  {paper['name']}: not detected")
@@ -98,7 +109,22 @@ def run_experiment1(
         ranking = client.operators(spec["action"], iri)["operators"]
         best = ranking[0] if ranking else {}
         service = best.get("serviceName")
-        held, reason = _grasp(spec["scene"], body, service)
+        caption = Caption(
+            scene=str(spec["scene"]),
+            step=number,
+            steps=len(expected),
+            action=f"{_local(spec['action'])}({body})",
+            operator=(
+                f"{_local(best['operator'])} (SIM {best['similarity']:.3f} to "
+                f"{_local(str(best.get('objectActedOn')))})"
+                if best
+                else None
+            ),
+            service=service,
+            succeeded=False,
+            reason="",
+        )
+        held, reason = _grasp(spec["scene"], body, service, picture_dir, caption)
         selection = Selection(
             body=body,
             name=paper["name"],
@@ -124,7 +150,7 @@ def run_experiment1(
     written = None
     if heatmap is not None:
         written = plot_similarity_matrix(
-            labels, matrix, heatmap, title="Similarity of the detected objects (Fig. 13A)"
+            labels, matrix, heatmap, title=HEATMAP_TITLE, note=HEATMAP_NOTE
         )
     t_end = time.perf_counter()
     return Experiment1Result(
@@ -137,20 +163,37 @@ def run_experiment1(
     )
 
 
-def _grasp(scene: str, body: str, service: str | None) -> tuple[bool, str]:
-    """Execute ``service`` on ``body`` in a fresh scene: did the grasp hold?"""
+def _grasp(
+    scene: str,
+    body: str,
+    service: str | None,
+    pictures: Path | None = None,
+    caption: Caption | None = None,
+) -> tuple[bool, str]:
+    """Execute ``service`` on ``body`` in a fresh scene: did the grasp hold? With
+    ``pictures``, the grasp as it ended is written there, captioned."""
     if not service:
         return False, "no operator with a serviceName"
     with SimRobot(scene, epoch=EPOCH) as robot:
         z0 = float(robot.world.pose(body)[0][2])
         outcome = robot.execute(service, {"object": body})
         if not outcome.succeeded:
-            return False, outcome.reason
-        robot.world.step(HOLD_CHECK_STEPS)
-        lifted = float(robot.world.pose(body)[0][2]) - z0
-        if robot.state()["holds"] != body or lifted < 0.05:
-            return False, f"{body} not held after the lift ({lifted * 100:.1f} cm above start)"
-        return True, outcome.reason
+            held, reason = False, outcome.reason
+        else:
+            robot.world.step(HOLD_CHECK_STEPS)
+            lifted = float(robot.world.pose(body)[0][2]) - z0
+            if robot.state()["holds"] != body or lifted < 0.05:
+                held = False
+                reason = f"{body} not held after the lift ({lifted * 100:.1f} cm above start)"
+            else:
+                held = True
+                reason = f"{outcome.reason}; held {HOLD_CHECK_STEPS * robot.world.dt:.1f} s on"
+        if pictures is not None and caption is not None:
+            pictures.mkdir(parents=True, exist_ok=True)
+            name = f"{caption.step:02d}_{body}{'' if held else '_FAILED'}.png"
+            done = replace(caption, succeeded=held, reason=reason)
+            write_step_picture(pictures / name, capture(robot.world, [body]), done)
+        return held, reason
 
 
 def _local(iri: str) -> str:

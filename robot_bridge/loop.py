@@ -38,6 +38,7 @@ from artprof import ConflictError, NotFoundError, Prolog, PrologException, Trans
 from .camera_service import CameraService
 from .knowledge import ARTPROF, map_message, robot_iri, state_facts
 from .sim import Outcome, SimRobot
+from .sim.caption import Caption, StepFrames, capture, write_step_picture
 
 T = TypeVar("T")
 
@@ -85,12 +86,18 @@ class ExecutedStep:
     seconds: float
     snapshot: Path | None = None
     details: dict[str, Any] = field(default_factory=dict)
+    frames: StepFrames | None = field(default=None, repr=False)  # until captioned
+
+    @property
+    def call(self) -> str:
+        """``PickingUpAnObject(apple_1)``."""
+        args = ", ".join(x for x in (self.object, self.target) if x)
+        return f"{self.action}({args})"
 
     @property
     def label(self) -> str:
         """``PickingUpAnObject(apple_1)``; ``... failed`` when it failed."""
-        args = ", ".join(x for x in (self.object, self.target) if x)
-        return f"{self.action}({args})" + ("" if self.succeeded else " failed")
+        return self.call + ("" if self.succeeded else " failed")
 
 
 @dataclass
@@ -121,8 +128,9 @@ class Bridge:
         client: the :class:`artprof.Prolog` client of the server.
         robot: the simulated robot (the bridge does not close it).
         task: the task class to plan.
-        out_dir: where a PNG snapshot of each executed step goes (``NN_<Action>.png``);
-            ``None`` for none.
+        out_dir: where a captioned PNG of each executed step goes (``NN_<Action>.png``,
+            ``NN_<Action>_FAILED.png`` for a failed one), also sent to the server for the
+            plan's trace; ``None`` for none.
         retry: backoff for connection errors.
         serve_camera: serve the camera as the synchronous perception service.
         max_steps: a run stops (failed) after this many executed steps.
@@ -299,9 +307,7 @@ class Bridge:
             if self.on_step is not None:
                 self.on_step(step)
             try:
-                reported = state["step"]
-                state = self._report(plan_id, reported, step)
-                self._send_picture(plan_id, reported, step)
+                state = self._report(plan_id, state["step"], step)
             except NotFoundError:
                 # The plan is gone: the server restarted (empty store) or someone deleted
                 # it. Tell the new server what the world is now, and plan from there.
@@ -323,8 +329,35 @@ class Bridge:
         replans: int,
     ) -> RunResult:
         scene = str(self.robot.world.scene["name"])
+        self._write_pictures(scene, steps)
         seconds = time.perf_counter() - t0
         return RunResult(scene, status, reason, steps, plans, seconds, replans)
+
+    def _write_pictures(self, scene: str, steps: list[ExecutedStep]) -> None:
+        """Caption each step's captured frames (now that N is known), write them as
+        ``NN_<Action>.png`` (``NN_<Action>_FAILED.png`` for a failed step) and give each
+        to the server for the plan's trace."""
+        if self.out_dir is None:
+            return
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        for step in steps:
+            if step.frames is None:
+                continue
+            suffix = "" if step.succeeded else "_FAILED"
+            name = f"{step.number:02d}_{_UNSAFE.sub('_', step.action)}{suffix}.png"
+            caption = Caption(
+                scene=scene,
+                step=step.number,
+                steps=len(steps),
+                action=step.call,
+                operator=_local(step.operator) if step.operator else None,
+                service=step.service,
+                succeeded=step.succeeded,
+                reason=step.reason,
+            )
+            step.snapshot = write_step_picture(self.out_dir / name, step.frames, caption)
+            step.frames = None  # the pixels are in the file now
+            self._send_picture(step.plan_id, step.plan_step, step)
 
     def _create_plan(self) -> str:
         created = self.client.create_plan(self.task)
@@ -429,10 +462,10 @@ class Bridge:
             details=dict(outcome.details),
         )
         if self.out_dir is not None:
-            self.out_dir.mkdir(parents=True, exist_ok=True)
-            path = self.out_dir / f"{number:02d}_{_UNSAFE.sub('_', kind)}.png"
+            # The pixels now, the caption when the run is over (it says "step n of N").
+            focus = [body for body in (request.get("object"), request.get("target")) if body]
             with self._sim:
-                step.snapshot = self.robot.snapshot(path)
+                step.frames = capture(self.robot.world, focus)
         return step
 
     def _body(self, iri: str) -> str | None:

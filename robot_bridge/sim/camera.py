@@ -318,3 +318,39 @@ class RobotCamera:
             return 0.0
         size_factor = min(1.0, float(mask.sum()) / FULL_CONFIDENCE_PIXELS)
         return max(0.0, min(1.0, free / total * size_factor))
+
+
+def render_view(
+    world: World,
+    target: Any,
+    distance: float,
+    yaw_deg: float,
+    pitch_deg: float,
+    width: int,
+    height: int,
+    fov_deg: float = 50.0,
+) -> np.ndarray:
+    """An (h, w, 3) RGB picture from an orbiting viewer camera (the scene file's overview,
+    or a close-up around a point), rendered with pybullet's TinyRenderer."""
+    view = p.computeViewMatrixFromYawPitchRoll(
+        [float(v) for v in target],
+        distance,
+        yaw_deg,
+        pitch_deg,
+        0,
+        2,
+        physicsClientId=world.client,
+    )
+    proj = p.computeProjectionMatrixFOV(
+        fov_deg, width / height, 0.02, 20, physicsClientId=world.client
+    )
+    img = p.getCameraImage(
+        width,
+        height,
+        view,
+        proj,
+        renderer=p.ER_TINY_RENDERER,
+        flags=p.ER_NO_SEGMENTATION_MASK,
+        physicsClientId=world.client,
+    )
+    return np.asarray(img[2], dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()

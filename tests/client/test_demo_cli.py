@@ -42,6 +42,23 @@ def test_demo_matches_the_paper(tmp_path: Path) -> None:
         pngs = sorted((out / scene).glob("*.png"))
         assert len(pngs) == n, (scene, pngs)
         assert pngs[0].name.startswith("01_") and all(p.read_bytes()[:8] == PNG for p in pngs)
+    # scene2's failed pick has a name of its own (it was 01_PickingUpAnObject.png too)
+    assert (out / "scene2" / "01_PickingUpAnObject_FAILED.png").is_file()
+    # Experiment 1: every column named, which similarity the table shows, a picture per grasp
+    header = next(line for line in text.splitlines() if line.startswith("object "))
+    assert header.split("  ")[-1].strip() == "vs paper"
+    assert "SIM(object, operator's class)" in header
+    grasps = sorted((out / "experiment1").glob("*.png"))
+    assert len(grasps) == 6 and all(p.read_bytes()[:8] == PNG for p in grasps)
+    # the index shows every scene's strip beside the paper's sequence, with local links only
+    index = (out / "index.html").read_text()
+    for picture in [*grasps, *(out / scene for scene in STEPS)]:
+        if picture.is_dir():
+            for step in picture.glob("*.png"):
+                assert f'src="{step.relative_to(out).as_posix()}"' in index
+        else:
+            assert f'src="{picture.relative_to(out).as_posix()}"' in index
+    assert "the paper's sequence" in index and "http" not in index
 
 
 def test_demo_against_a_given_server_runs_selected_scenes(tmp_path: Path) -> None:

@@ -8,6 +8,7 @@ import threading
 import time
 from pathlib import Path
 
+import httpx
 import pytest
 from live_server import LiveServer, free_port
 
@@ -44,10 +45,17 @@ def test_scene_yields_the_papers_sequence(
         result = bridge.run()
     assert result.succeeded, result.reason
     assert result.sequence == expected_sequence(scene)
-    # one PNG snapshot per executed step, named NN_<Action>.png
+    # one captioned PNG per executed step: NN_<Action>.png, NN_<Action>_FAILED.png
     pngs = sorted(tmp_path.glob("*.png"))
-    assert [p.name for p in pngs] == [f"{s.number:02d}_{s.action}.png" for s in result.steps]
+    assert [p.name for p in pngs] == [
+        f"{s.number:02d}_{s.action}{'' if s.succeeded else '_FAILED'}.png" for s in result.steps
+    ]
     assert all(p.read_bytes()[:8] == PNG for p in pngs)
+    # and the server has each one beside the step in the plan's trace
+    for step in result.steps:
+        url = f"{client.base_url}/plans/{step.plan_id}/steps/{step.plan_step}/picture"
+        assert step.snapshot is not None
+        assert httpx.get(url).content == step.snapshot.read_bytes()
     # the server's history agrees with what the robot did
     history = client.get_plan(result.plans[-1])["history"]
     assert [h["status"] for h in history] == [
