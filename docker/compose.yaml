@@ -67,11 +67,17 @@ services:
     depends_on:
       server:
         condition: service_healthy
+    # Everything but the scene comes from the environment, so that
+    #   docker compose -f docker/compose.yaml run --rm bridge --scene scene2
+    # (which replaces the command) keeps the server and the camera call-back address.
     environment:
       ARTPROF_SERVER: http://server:8000
+      # The server calls the camera back (comp_object_detect/2): listen on every
+      # interface of the container, registered under the service's name.
+      ARTPROF_CAMERA_LISTEN: 0.0.0.0:8090
+      ARTPROF_CAMERA_URL: http://bridge:8090
       # ARTPROF_TOKEN: change-me-robot   # a write token, when the server has tokens
-    command: ["--server", "http://server:8000", "--scene", "scene1",
-              "--camera-listen", "0.0.0.0:8090", "--camera-url", "http://bridge:8090"]
+    command: ["--scene", "scene1"]
 
   # --- profile "ros": a ROS 1 master and artprof-ros (json_prolog's services etc.) ----
   rosmaster:

@@ -12,6 +12,7 @@ unreachable).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -20,13 +21,25 @@ from artprof import Prolog, PrologException
 from .loop import DEFAULT_TASK, Bridge, BridgeError, RetryPolicy
 from .sim import SceneError, SimRobot
 
+SERVER_ENV = "ARTPROF_SERVER"
+TOKEN_ENV = "ARTPROF_TOKEN"
+CAMERA_LISTEN_ENV = "ARTPROF_CAMERA_LISTEN"
+CAMERA_URL_ENV = "ARTPROF_CAMERA_URL"
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="artprof-bridge",
         description="Connect a simulated robot (pybullet) to an ARTProF server and run a task.",
     )
-    parser.add_argument("--server", required=True, metavar="URL", help="the server's URL")
+    server = os.environ.get(SERVER_ENV)
+    parser.add_argument(
+        "--server",
+        required=server is None,
+        default=server,
+        metavar="URL",
+        help=f"the server's URL (default: ${SERVER_ENV})",
+    )
     parser.add_argument(
         "--scene",
         required=True,
@@ -35,7 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--out", type=Path, metavar="DIR", help="write a PNG per executed step")
     parser.add_argument("--task", default=DEFAULT_TASK, metavar="IRI", help="the task class")
-    parser.add_argument("--token", help="bearer token of the server")
+    parser.add_argument(
+        "--token", default=os.environ.get(TOKEN_ENV), help=f"bearer token (default: ${TOKEN_ENV})"
+    )
     parser.add_argument(
         "--retry-time",
         type=float,
@@ -43,17 +58,21 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="how long to keep retrying an unreachable server (default 30 s)",
     )
+    # From the environment too, so that a container's settings survive a new command
+    # line (`docker compose run bridge --scene scene2` replaces the whole command).
     parser.add_argument(
         "--camera-listen",
-        default="127.0.0.1:0",
+        default=os.environ.get(CAMERA_LISTEN_ENV, "127.0.0.1:0"),
         metavar="HOST:PORT",
-        help="where the camera service listens (default 127.0.0.1, any free port)",
+        help="where the camera service listens (default: $ARTPROF_CAMERA_LISTEN, else "
+        "127.0.0.1 on any free port)",
     )
     parser.add_argument(
         "--camera-url",
+        default=os.environ.get(CAMERA_URL_ENV),
         metavar="URL",
         help="the camera service's URL as the server reaches it, when that differs "
-        "(e.g. http://bridge:8090 in docker compose)",
+        "(e.g. http://bridge:8090 in docker compose; default: $ARTPROF_CAMERA_URL)",
     )
     parser.add_argument("--seed", type=int, default=0, help="simulation seed")
     parser.add_argument("--quiet", action="store_true", help="print only the final sequence")

@@ -208,12 +208,35 @@ def test_compose_bridge(compose: dict) -> None:
     bridge = compose["services"]["bridge"]
     assert bridge["depends_on"]["server"]["condition"] == "service_healthy"
     assert bridge["environment"]["ARTPROF_SERVER"] == "http://server:8000"
-    command = bridge["command"]
-    assert command[command.index("--server") + 1] == "http://server:8000"
-    assert command[command.index("--scene") + 1] == "scene1"
+    # Only the scene on the command line: `docker compose run --rm bridge --scene scene2`
+    # (the README's command) replaces it and must keep everything else (issue 16).
+    assert bridge["command"] == ["--scene", "scene1"]
     # the server calls the bridge's camera back (comp_object_detect/2): not on loopback
-    assert command[command.index("--camera-url") + 1] == "http://bridge:8090"
-    assert command[command.index("--camera-listen") + 1] == "0.0.0.0:8090"
+    assert bridge["environment"]["ARTPROF_CAMERA_URL"] == "http://bridge:8090"
+    assert bridge["environment"]["ARTPROF_CAMERA_LISTEN"] == "0.0.0.0:8090"
+
+
+def test_the_bridge_takes_its_settings_from_the_environment(monkeypatch) -> None:
+    """What compose's environment gives the bridge when `run` replaces the command."""
+    from artprof_bridge.main import _camera_address, build_parser
+
+    for name, value in [
+        ("ARTPROF_SERVER", "http://server:8000"),
+        ("ARTPROF_CAMERA_LISTEN", "0.0.0.0:8090"),
+        ("ARTPROF_CAMERA_URL", "http://bridge:8090"),
+        ("ARTPROF_TOKEN", "change-me"),
+    ]:
+        monkeypatch.setenv(name, value)
+    args = build_parser().parse_args(["--scene", "scene2"])
+    assert args.server == "http://server:8000" and args.token == "change-me"
+    assert _camera_address(args.camera_listen, args.camera_url) == (
+        "0.0.0.0",
+        8090,
+        "http://bridge:8090",
+    )
+    # a flag still wins over the environment
+    args = build_parser().parse_args(["--scene", "scene2", "--server", "http://elsewhere:1"])
+    assert args.server == "http://elsewhere:1"
 
 
 BROKEN_COMPOSE = {
