@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
         shutil.copyfile(chosen.snapshot, args.out / "step.png")
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
-            page = browser.new_page(viewport={"width": 1280, "height": 820})
+            page = browser.new_page(viewport={"width": 1500, "height": 1000})
             page.goto(f"{server.url}/ui/#plans?id={result.plans[-1]}")
             page.wait_for_selector("#trace tbody tr")
             page.locator(f"#trace tr[data-step='{chosen.plan_step}'] button").click()

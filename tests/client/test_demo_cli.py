@@ -16,13 +16,16 @@ PNG = b"\x89PNG\r\n\x1a\n"
 STEPS = {"scene1": 3, "scene2": 4, "scene3": 5, "scene4": 7}
 
 
+# A deadline against a hang, not a speed check: on a loaded 2-core machine the demo
+# (with its captioned pictures) took 146 s; bench/ holds the speed figures.
+@pytest.mark.timeout(900)
 def test_demo_matches_the_paper(tmp_path: Path) -> None:
     out = tmp_path / "demo"
     result = subprocess.run(
         [sys.executable, "-m", "artprof.cli", "demo", "--out", str(out)],
         capture_output=True,
         text=True,
-        timeout=240,
+        timeout=840,
         check=False,
     )
     text = result.stdout

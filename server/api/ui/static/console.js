@@ -130,8 +130,17 @@ function shorten(iri) {
 
 function quoteAtom(iri) { return `'${iri.replace(PROLOG_QUOTE, (c) => "\\" + c)}'`; }
 
+// prefix:local when a prefix fits, else the IRI's last segment (apple_1): the full IRI is
+// the link's title, and the link opens it in the knowledge browser.
+function displayName(iri) {
+  const short = shorten(iri);
+  if (short !== iri) return short;
+  const tail = iri.replace(/[#/]+$/, "").split(/[#/]/).pop();
+  return tail || iri;
+}
+
 function iriLink(iri) {
-  return el("a", { class: "iri", href: `#browse?iri=${encodeURIComponent(iri)}`, title: iri }, shorten(iri));
+  return el("a", { class: "iri", href: `#browse?iri=${encodeURIComponent(iri)}`, title: iri }, displayName(iri));
 }
 
 // A json_prolog value as text or nodes: atoms/IRIs strings, numbers, lists as arrays,
@@ -526,10 +535,10 @@ async function showPlan(id) {
       el("td", {}, shorten(h.action.type), " ", el("small", {}, h.action.name)),
       el("td", {}, h.action.objectActedOn ? renderValue(h.action.objectActedOn) : "",
         h.action.toLocation ? [" → ", renderValue(h.action.toLocation)] : ""),
-      el("td", {}, h.reason),
+      el("td", { class: "why" }, h.reason),
       el("td", { class: "num" }, h.depth),
       el("td", {}, h.operator ? [renderValue(h.operator.operator), ` (${h.operator.similarity.toFixed(3)}${h.operator.exact ? ", exact" : ""})`] : "none"),
-      el("td", { class: statusClass(h.status) }, h.status === "succeeded" ? "ok" : "FAILED", h.outcome_reason ? `: ${h.outcome_reason}` : ""),
+      el("td", { class: `outcome ${statusClass(h.status)}` }, h.status === "succeeded" ? "ok" : "FAILED", h.outcome_reason ? `: ${h.outcome_reason}` : ""),
       el("td", { class: "picture" }, el("button", { type: "button", onclick: (e) => showPicture(plan.id, h.step, e.target) }, "show"))));
     clear(box,
       el("h3", {}, `Plan ${plan.id}: ${shorten(plan.task)} `, el("span", { class: statusClass(plan.status) }, plan.status)),
