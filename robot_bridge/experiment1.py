@@ -113,7 +113,7 @@ def run_experiment1(
             scene=str(spec["scene"]),
             step=number,
             steps=len(expected),
-            action=f"{_local(spec['action'])}({body})",
+            action=f"{_local(spec['action']).rsplit(':', 1)[-1]}({body})",
             operator=(
                 f"{_local(best['operator'])} (SIM {best['similarity']:.3f} to "
                 f"{_local(str(best.get('objectActedOn')))})"
