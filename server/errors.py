@@ -18,6 +18,7 @@ class to a status code in one place (``artprof_server.api.errors``)::
     │   ├── QueryTypeError           a built-in got an argument of the wrong type
     │   ├── InstantiationError       a built-in needed a bound argument
     │   ├── EvaluationError          arithmetic that cannot be evaluated
+    │   ├── PermissionDenied         permission_error: e.g. assert on a static procedure
     │   ├── QueryTimeout             the query ran past its time limit
     │   ├── ResourceLimitExceeded    the query grew past a size limit
     │   └── PerceptionUnavailable    a perception service did not answer
@@ -138,6 +139,13 @@ class InstantiationError(QueryError):
 
 class EvaluationError(QueryError):
     code = "evaluation_error"
+
+
+class PermissionDenied(QueryError):
+    """ISO ``permission_error(Action, Type, Culprit)``: ``details["error"]`` holds the
+    formal term, e.g. ``permission_error(modify,static_procedure,precondition/3)``."""
+
+    code = "permission_error"
 
 
 class QueryTimeout(QueryError):

@@ -1,4 +1,13 @@
-"""The clause database: predicates as copy-on-write tuples of compiled clauses."""
+"""The clause database: predicates as copy-on-write tuples of compiled clauses.
+
+As in SWI-Prolog, a predicate is *static* or *dynamic*. Clauses consulted from a rule
+file or ``POST /rules`` are static: ``assert``/``retract`` on them raise
+``permission_error(modify, static_procedure, Name/Arity)`` and the clauses stay. A
+predicate created by ``assertz``/``asserta``/``retractall`` or declared ``:- dynamic`` is
+dynamic. Built-ins and library predicates are static. Every write here also asks the
+query's role (:func:`artprof_server.access.demand`): a read token's goal cannot change
+the clause database even through a goal built at run time.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +15,8 @@ import threading
 from collections.abc import Container
 from typing import Any
 
-from artprof_server.errors import InvalidInput
+from artprof_server.access import Role, demand
+from artprof_server.errors import InvalidInput, PermissionDenied
 from artprof_server.query.compile import Clause, clause_parts, compile_clause
 from artprof_server.query.terms import Struct, Term, Var
 
@@ -132,14 +142,30 @@ class Database:
                 line=line,
             )
 
+    def check_modifiable(self, key: tuple[str, int]) -> None:
+        """Raise PermissionDenied unless ``key`` is dynamic or not defined at all (what
+        assert, retract and retractall may change)."""
+        pred = self.preds.get(key)
+        static = key in self.builtin_keys or (
+            pred is not None and (pred.library or not pred.dynamic)
+        )
+        if static:
+            name = indicator(key)
+            raise PermissionDenied(
+                f"No permission to modify static procedure `{name}'",
+                error=f"permission_error(modify,static_procedure,{name})",
+                predicate=name,
+            )
+
     def assert_clause(self, term: Term, front: bool = False) -> None:
         """``assertz/1`` (``front=True``: ``asserta/1``)."""
         clause = compile_clause(term, "<assert>")
         head, _ = clause_parts(term)
         key = (head.name, len(head.args) if type(head) is Struct else 0)
+        demand(Role.WRITE, "changing the clause database")
         with self.lock:
             preds = self.preds
-            self.check_definable(key)
+            self.check_modifiable(key)
             pred = preds.get(key)
             if pred is None:
                 preds[key] = Pred(key, (clause,), dynamic=True)
@@ -148,7 +174,10 @@ class Database:
                 preds[key] = pred.with_clauses(clauses, dynamic=True)
 
     def declare_dynamic(self, key: tuple[str, int], source: str = "<dynamic>") -> None:
-        """``dynamic/1``: ``key`` exists (possibly without clauses) and may be changed."""
+        """``dynamic/1``: ``key`` exists (possibly without clauses) and may be changed.
+        A static predicate with clauses may only be made dynamic by the file that
+        defines it (its own ``:- dynamic`` directive)."""
+        demand(Role.WRITE, "changing the clause database")
         with self.lock:
             preds = self.preds
             self.check_definable(key)
@@ -156,17 +185,19 @@ class Database:
             if pred is None:
                 preds[key] = Pred(key, (), dynamic=True, sources=frozenset({source}))
             elif not pred.dynamic:
+                if pred.clauses and source not in pred.sources:
+                    self.check_modifiable(key)  # raises: another source's static code
                 preds[key] = Pred(key, pred.clauses, True, sources=pred.sources | {source})
 
     def remove_clause(self, key: tuple[str, int], clause: Clause) -> bool:
         """Remove one stored clause; False when it is already gone."""
+        demand(Role.WRITE, "changing the clause database")
         with self.lock:
             preds = self.preds
+            self.check_modifiable(key)
             pred = preds.get(key)
             if pred is None or clause not in pred.clauses:
                 return False
-            if pred.library or key in self.builtin_keys:
-                raise InvalidInput(f"No permission to modify static procedure `{indicator(key)}'")
             kept = tuple(c for c in pred.clauses if c is not clause)
             preds[key] = Pred(key, kept, True, sources=pred.sources)
             return True

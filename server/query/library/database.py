@@ -79,6 +79,7 @@ def _retract(ctx: CallContext, clause: Term) -> Gen:
     head, body = clause_parts(clause)
     key = _pred_key(head)
     database = ctx.database
+    database.check_modifiable(key)  # a static procedure: an error, not a silent failure
     pred = database.preds.get(key)
     if pred is None:
         return
@@ -95,6 +96,7 @@ def _retract(ctx: CallContext, clause: Term) -> Gen:
 def _retractall(ctx: CallContext, head: Term) -> bool:
     key = _pred_key(head)
     database = ctx.database
+    database.check_modifiable(key)
     pred = database.preds.get(key)
     if pred is None:
         database.declare_dynamic(key)

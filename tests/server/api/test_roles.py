@@ -69,7 +69,8 @@ def server(request: pytest.FixtureRequest) -> Iterator[LiveServer]:
 
 @pytest.fixture(scope="module")
 def spec(server: LiveServer) -> dict[str, Any]:
-    reply = httpx.get(server.url + "/openapi.json")  # open without a token, as documented
+    # open without a token, as documented; built on first use (slow on a loaded machine)
+    reply = httpx.get(server.url + "/openapi.json", timeout=120)
     assert reply.status_code == 200
     return reply.json()
 
@@ -297,3 +298,21 @@ def test_sparql_update_needs_write_and_graph_management_admin(server: LiveServer
     assert refused.status_code == 403 and refused.json()["details"]["required_role"] == "admin"
     assert "DROP" in refused.json()["message"]
     assert update("admin", drop).status_code == 200
+
+
+def test_the_shipped_rules_survive_every_role(server: LiveServer) -> None:
+    """Issue 10: retract((precondition(A,B,C) :- D)) wiped the planning rules for everyone.
+    They are static now: even an admin's goal gets permission_error and they stay."""
+    before = [p for p in server.services.engine.predicates() if p["name"] == "precondition"]
+    for role in ("write", "admin"):
+        reply = httpx.post(
+            server.url + "/query",
+            json={"query": "retract((precondition(A, B, C) :- D))"},
+            headers=_auth(role),
+        )
+        assert reply.status_code == 400, reply.text
+        body = reply.json()
+        assert body["error"] == "permission_error"
+        assert body["details"]["error"] == "permission_error(modify,static_procedure,precondition/3)"
+    after = [p for p in server.services.engine.predicates() if p["name"] == "precondition"]
+    assert after == before and before[0]["clauses"] > 0

@@ -10,7 +10,7 @@ from query_support import ask, col, one
 from artprof_server.errors import (
     EvaluationError,
     InstantiationError,
-    InvalidInput,
+    PermissionDenied,
     QueryTypeError,
 )
 from artprof_server.query import Engine
@@ -277,8 +277,9 @@ def test_assert_and_retract(engine: Engine) -> None:
     assert ask(engine, "retractall(never_defined(_))") == [{}]
     assert ask(engine, "never_defined(_)") == []
     assert one(engine, "clause(double(A, B), Body)")["Body"]["term"][0] == "is"
-    with pytest.raises(InvalidInput, match="append/3"):
+    with pytest.raises(PermissionDenied, match="append/3") as info:  # as SWI: static
         engine.solutions("assertz(append(a, b, c))")
+    assert info.value.details["error"] == "permission_error(modify,static_procedure,append/3)"
 
 
 def test_asserted_clauses_visible_to_later_goals_of_the_same_query(engine: Engine) -> None:
