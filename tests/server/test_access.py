@@ -34,7 +34,7 @@ _READ_ONLY_TEXT = """!/0 *->/2 ,/2 ->/2 :/2 ;/2 </2 =../2 =/2 =:=/2 =</2 ==/2 =\
     min_list/2 min_member/2 module/2 msort/2 multifile/1 nl/0 nonvar/1 not/1 nth0/3
     nth1/3 number/1 number_chars/2 number_codes/2 number_string/2 numlist/3
     object_class/2 object_features/2 object_pose_at/3 object_similarity/3 once/1
-    otherwise/0 pairs_keys_values/3 plus/3 print/1 print_message/2 rdf/3
+    otherwise/0 pairs_keys_values/3 plus/3 print/1 print_message/2 rdf/3 rdf/4
     rdf_current_prefix/2 rdf_equal/2 rdf_global_id/2 rdf_has/3 rdf_has/4 rdf_is_bnode/1
     rdf_is_literal/1 rdf_is_resource/1 rdf_literal_value/2 rdf_resource/1 rdf_subject/1
     rdfs_individual_of/2 rdfs_subclass_of/2 rdfs_subproperty_of/2 read_term_from_atom/3

@@ -17,7 +17,8 @@ from rdflib import RDF, RDFS, XSD, BNode, Literal, URIRef
 from rdflib.term import Node
 
 from artprof_server.errors import InstantiationError, InvalidTerm
-from artprof_server.kb.store import GRAPH_NAMES
+from artprof_server.kb import Batch
+from artprof_server.kb.store import graph_iri, graph_reference
 from artprof_server.namespaces import is_valid_iri
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.registry import (
@@ -76,7 +77,8 @@ def normalize_literal(term: Term) -> Term:
     return term
 
 
-def _rdf(ctx: CallContext, s: Term, p: Term, o: Term) -> Gen:
+def _rdf(ctx: CallContext, s: Term, p: Term, o: Term, graphs: list[str] | None = None) -> Gen:
+    """rdf/3 over every graph, or over ``graphs`` only (rdf/4)."""
     o = normalize_literal(o)
     sn, s_open = _pattern_node(s)
     pn, p_open = _pattern_node(p)
@@ -88,9 +90,14 @@ def _rdf(ctx: CallContext, s: Term, p: Term, o: Term) -> Gen:
         # a literal object with subject and predicate open: exact candidates only
         triples = []
         for candidate in _literal_candidates(o):
-            triples.extend(kb.triples(None, None, candidate))
-    else:
+            if graphs is None:
+                triples.extend(kb.triples(None, None, candidate))
+            else:
+                triples.extend(kb.triples_in(graphs, None, None, candidate))
+    elif graphs is None:
         triples = kb.triples(sn, pn, on)
+    else:
+        triples = kb.triples_in(graphs, sn, pn, on)
     unify = ctx.unify_unguarded
     for ts, tp, to in triples:
         if s_open and not unify(s, from_node(ts)):
@@ -158,6 +165,23 @@ def _sorted_nodes(nodes: frozenset[Node], first: Node | None = None) -> list[Nod
 
 
 define("rdf", 3, _rdf, nondeterministic=True)
+
+
+@nondeterministic("rdf", 4)
+def _rdf4(ctx: CallContext, s: Term, p: Term, o: Term, g: Term) -> Gen:
+    """semweb's rdf(S, P, O, Graph): ``Graph`` is the graph's IRI (a built-in graph also
+    answers to tbox, abox, plans and user); unbound, it enumerates the graphs."""
+    g = deref(g)
+    if type(g) is Var:
+        names = ctx.kb.graph_names()
+    else:
+        name = _graph(g)
+        names = [name] if ctx.kb.has_graph(name) else []
+    for name in names:
+        iri = Atom(str(graph_iri(name)))
+        for _ in _rdf(ctx, s, p, o, [name]):
+            if type(g) is not Var or ctx.unify(g, iri):
+                yield
 define("rdf_has", 3, _rdf_has, nondeterministic=True)
 
 
@@ -272,7 +296,10 @@ def _rdf_assert(ctx: CallContext, s: Term, p: Term, o: Term) -> bool:
 
 @deterministic("rdf_assert", 4)
 def _rdf_assert4(ctx: CallContext, s: Term, p: Term, o: Term, g: Term) -> bool:
-    ctx.kb.add([_triple(s, p, o)], graph=_graph(g))
+    """Into a named graph, created by this write when new (as semweb does)."""
+    name = _graph(g)
+    create = [] if ctx.kb.has_graph(name) else [name]
+    ctx.kb.apply(Batch(graph=name, additions=[_triple(s, p, o)], create_graphs=create))
     return True
 
 
@@ -286,9 +313,10 @@ def _rdf_retract(ctx: CallContext, s: Term, p: Term, o: Term) -> bool:
 
 @deterministic("rdf_retract", 4)
 def _rdf_retract4(ctx: CallContext, s: Term, p: Term, o: Term, g: Term) -> bool:
+    name = _graph(g)
     doomed = _matching(ctx, s, p, o)
-    if doomed:
-        ctx.kb.remove(doomed, graph=_graph(g))
+    if doomed and ctx.kb.has_graph(name):
+        ctx.kb.remove(doomed, graph=name)
     return True
 
 
@@ -401,14 +429,11 @@ def _triple(s: Term, p: Term, o: Term) -> tuple[Node, Node, Node]:
 
 
 def _graph(g: Term) -> str:
+    """A graph named in a goal: tbox, abox (or semweb's user), plans, or a graph IRI."""
     name = _text(g)
     if name == "user":
         return "abox"
-    if name not in GRAPH_NAMES:
-        raise InvalidTerm(
-            f"unknown graph {name!r}; expected one of {', '.join(GRAPH_NAMES)}", graph=name
-        )
-    return name
+    return graph_reference(name)
 
 
 def _matching(ctx: CallContext, s: Term, p: Term, o: Term) -> list[tuple[Node, Node, Node]]:

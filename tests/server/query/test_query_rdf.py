@@ -270,3 +270,23 @@ def test_rdf_and_individual_queries_in_threads(engine: Engine) -> None:
     for t in threads:
         t.join()
     assert not errors
+
+
+def test_rdf4_names_the_graph_as_semweb_does(engine: Engine) -> None:
+    graph = "http://example.org/robot-map"
+    one(engine, f"rdf_assert(artprof:mug1, rdf:type, artprof:'Cup', '{graph}')")
+    assert engine.kb.has_graph(graph)  # created by the write, as semweb's rdf_assert/4
+    found = ask(engine, "rdf(artprof:mug1, rdf:type, C, G)")
+    assert [(s["C"], s["G"]) for s in found] == [(str(ARTPROF.Cup), graph)]
+    # a built-in graph answers to its IRI and to its word
+    engine.kb.add([(ARTPROF.Mug, RDFS.subClassOf, ARTPROF.Cup)], graph="tbox")
+    assert ask(engine, "rdf(artprof:'Mug', rdfs:subClassOf, artprof:'Cup', tbox)") == [{}]
+    tbox = "urn:artprof:graph:tbox"
+    assert ask(engine, f"rdf(artprof:'Mug', rdfs:subClassOf, X, '{tbox}')") == [
+        {"X": str(ARTPROF.Cup)}
+    ]
+    assert ask(engine, "rdf(artprof:'Mug', rdfs:subClassOf, _, abox)") == []
+    assert ask(engine, f"rdf(artprof:mug1, P, O, '{tbox}')") == []
+    assert ask(engine, "rdf(artprof:mug1, P, O, 'http://example.org/no-such-graph')") == []
+    one(engine, f"rdf_retract(artprof:mug1, rdf:type, _, '{graph}')")
+    assert ask(engine, "rdf(artprof:mug1, _, _)") == []
