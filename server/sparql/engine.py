@@ -517,10 +517,13 @@ class SparqlEngine:
 
 
 def _targets(target: Any, pending: PendingChanges) -> list[GraphName]:
-    """The graphs CLEAR / DROP act on: DEFAULT is abox, NAMED and ALL every graph."""
+    """The graphs CLEAR / DROP act on: DEFAULT is abox (the update's default graph),
+    NAMED every other graph, ALL every graph."""
     if target == "DEFAULT":
         return [WRITE_DEFAULT]
-    if target in ("NAMED", "ALL"):
+    if target == "NAMED":
+        return [name for name in pending.graph_names() if name != WRITE_DEFAULT]
+    if target == "ALL":
         return pending.graph_names()
     return [graph_name(str(target))]
 

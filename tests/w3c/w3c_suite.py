@@ -372,12 +372,17 @@ def server_runner(base_url: str, http: Any) -> Runner:
         reply = http.post(f"{base_url}/sparql", data={"update": "DROP ALL"})
         reply.raise_for_status()
 
+    def absolute(path: Path) -> bytes:
+        """The file as N-Triples, its relative IRIs resolved against the file's own IRI
+        (as the suite means them; a Graph Store upload has no base of its own)."""
+        return Graph().parse(path, format=rdf_format(path)).serialize(format="nt").encode()
+
     def put(params: dict[str, str], path: Path) -> None:
         reply = http.put(
             f"{base_url}/store",
             params=params,
-            content=path.read_bytes(),
-            headers={"content-type": _MEDIA_BY_FORMAT[rdf_format(path)]},
+            content=absolute(path),
+            headers={"content-type": "application/n-triples"},
         )
         if reply.status_code >= 300:
             raise RuntimeError(f"loading {path.name}: {reply.status_code} {reply.text[:200]}")
@@ -388,8 +393,8 @@ def server_runner(base_url: str, http: Any) -> Runner:
             http.post(
                 f"{base_url}/store",
                 params={"default": ""},
-                content=path.read_bytes(),
-                headers={"content-type": _MEDIA_BY_FORMAT[rdf_format(path)]},
+                content=absolute(path),
+                headers={"content-type": "application/n-triples"},
             ).raise_for_status()
         for iri, path in case.graph_data:
             put({"graph": iri}, path)

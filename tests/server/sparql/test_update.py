@@ -170,3 +170,14 @@ def test_a_syntax_error_names_the_place(engine) -> None:
     with pytest.raises(InvalidInput) as caught:
         engine.update("INSERT DATA { <http://ex/a> <http://ex/p> }")
     assert caught.value.code == "syntax_error"
+
+
+def test_clear_named_spares_the_default_graph_and_all_clears_everything(kb, engine) -> None:
+    kb.add([(EX.a, EX.p, Literal(1))])
+    kb.add([(EX.b, EX.p, Literal(2))], graph="tbox")
+    engine.update(f"INSERT DATA {{ GRAPH <{G1}> {{ <http://ex/c> <http://ex/p> 3 }} }}")
+    engine.update("CLEAR NAMED")
+    assert graph(kb, "abox") == {(EX.a, EX.p, Literal(1))}
+    assert graph(kb, "tbox") == set() and graph(kb, G1) == set()
+    engine.update("DROP ALL")
+    assert graph(kb, "abox") == set() and G1 not in kb.graph_names()
