@@ -19,6 +19,12 @@ Semantics worth knowing:
   what perception and the robot report all the time) — and an ``rdf:type`` triple is one
   only when its class is watched (:meth:`watch_types`, e.g. operators' ``Algorithm``)
   or a meta-class such as ``owl:Class``. TBox writes always are.
+* Change listeners (:meth:`add_listener`) see every applied batch as a
+  :class:`ChangeSummary` with the triples it really added and removed. Every change of
+  the knowledge — HTTP writes, perception, plans, rules' ``rdf_assert``, expiries, and
+  batches replayed from a shared log — goes through :meth:`apply`, the one hook.
+* Read recording (:meth:`recording_reads`): while a thread records, every read it makes
+  notes its triple pattern, so live subscriptions know which writes can affect a goal.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from threading import get_ident
 from typing import Any
 
 from rdflib import OWL, RDF, RDFS, BNode, Graph, Literal, URIRef
@@ -144,6 +151,8 @@ class Batch:
     names its own graph (an update touching several graphs) goes in ``graph_additions``
     / ``graph_removals``. ``create_graphs`` are made before anything else, and
     ``drop_graphs`` (client graphs) are emptied and forgotten after everything else.
+    ``lifespan`` (seconds) makes the additions expire; None leaves it to the defaults
+    the ontology declares (see :mod:`artprof_server.kb.lifespans`).
     """
 
     graph: GraphName = "abox"
@@ -154,6 +163,7 @@ class Batch:
     graph_removals: list[tuple[GraphName, Triple]] = field(default_factory=list)
     create_graphs: list[GraphName] = field(default_factory=list)
     drop_graphs: list[GraphName] = field(default_factory=list)
+    lifespan: float | None = None
 
     def add(self, s: Node, p: Node, o: Node) -> None:
         self.additions.append((s, p, o))
@@ -164,8 +174,20 @@ class Batch:
 
 @dataclass(frozen=True)
 class ChangeSummary:
+    """What one applied batch changed. ``additions`` / ``removals`` list the triples that
+    really were added / removed (filled only while a listener is registered, or the
+    store is persistent); ``schema`` says whether the write moved
+    :attr:`KnowledgeBase.schema_generation`."""
+
     added: int
     removed: int
+    graph: GraphName = "abox"
+    additions: tuple[Triple, ...] = ()
+    removals: tuple[Triple, ...] = ()
+    schema: bool = False
+
+
+ChangeListener = Callable[[ChangeSummary], None]
 
 
 class KnowledgeBase:
@@ -183,7 +205,10 @@ class KnowledgeBase:
         self._schema_generation = 0
         self._volatile: set[Node] = set()
         self._watched_types: set[Node] = set()
-        self._listeners: list[Callable[[ChangeSummary], None]] = []
+        self._listeners: list[ChangeListener] = []
+        self._batch_hooks: list[Callable[[Batch], None]] = []
+        # thread id -> the patterns its reads matched, while it records (recording_reads)
+        self._recorders: dict[int, set[Pattern]] = {}
         self._subclass_cache: dict[Node, frozenset[Node]] = {}
         self._superclass_cache: dict[Node, frozenset[Node]] = {}
         self._subproperty_cache: dict[Node, frozenset[Node]] = {}
@@ -225,9 +250,33 @@ class KnowledgeBase:
             return bool(watched) and not watched.isdisjoint(self.superclasses_of(o))
         return p not in self._volatile
 
+    @contextmanager
+    def recording_reads(self) -> Iterator[set[Pattern]]:
+        """Record the triple pattern of every read the calling thread makes inside the
+        block (``None`` a wildcard): what the reads' answers depend on. Caches built on
+        :attr:`generation` must not serve a recording thread (:meth:`is_recording`)."""
+        patterns: set[Pattern] = set()
+        thread = get_ident()
+        self._recorders[thread] = patterns
+        try:
+            yield patterns
+        finally:
+            del self._recorders[thread]
+
+    def is_recording(self) -> bool:
+        """True while the calling thread records its reads."""
+        return bool(self._recorders) and get_ident() in self._recorders
+
+    def _record(self, s: Node | None, p: Node | None, o: Node | None) -> None:
+        patterns = self._recorders.get(get_ident())
+        if patterns is not None:
+            patterns.add((s, p, o))
+
     def triples(self, s: Node | None, p: Node | None, o: Node | None) -> list[Triple]:
         """All triples matching the pattern (None is a wildcard), as a snapshot; a triple
         held by several graphs is listed once."""
+        if self._recorders:
+            self._record(s, p, o)
         with self.lock:
             found: list[Triple] = []
             parts = 0
@@ -239,21 +288,29 @@ class KnowledgeBase:
             return list(dict.fromkeys(found)) if parts > 1 else found
 
     def contains(self, s: Node, p: Node, o: Node) -> bool:
+        if self._recorders:
+            self._record(s, p, o)
         with self.lock:
             return any(index.has(s, p, o) for index in self._index_list)
 
     def objects(self, s: Node, p: Node) -> list[Node]:
+        if self._recorders:
+            self._record(s, p, None)
         with self.lock:
             found = [o for index in self._index_list for o in index.objects_of(s, p)]
         return list(dict.fromkeys(found)) if len(found) > 1 else found
 
     def subjects(self, p: Node, o: Node) -> list[Node]:
+        if self._recorders:
+            self._record(None, p, o)
         with self.lock:
             found = [s for index in self._index_list for s in index.subjects_of(p, o)]
         return list(dict.fromkeys(found)) if len(found) > 1 else found
 
     def value(self, s: Node, p: Node | None) -> Node | None:
         """One object of (s, p, ?), or None; ``p`` None matches any predicate."""
+        if self._recorders:
+            self._record(s, p, None)
         with self.lock:
             for index in self._index_list:
                 if p is None:
@@ -267,6 +324,8 @@ class KnowledgeBase:
         return None
 
     def graph_triples(self, graph: GraphName) -> list[Triple]:
+        if self._recorders:
+            self._record(None, None, None)
         with self.lock:
             return self._index(graph).match(None, None, None)
 
@@ -305,6 +364,8 @@ class KnowledgeBase:
             raise NotFound(f"no graph named <{graph}>", graph=graph) from None
 
     def __len__(self) -> int:
+        if self._recorders:
+            self._record(None, None, None)
         with self.lock:
             return sum(len(index) for index in self._index_list)
 
@@ -384,6 +445,9 @@ class KnowledgeBase:
     def individuals_of(self, cls: Node) -> list[Node]:
         """Individuals of ``cls`` or any subclass of it (``rdfs_individual_of/2``)."""
         subclasses = self.subclasses_of(cls)
+        if self._recorders:
+            for sub in subclasses:
+                self._record(None, RDF_TYPE, sub)
         with self.lock:
             if len(subclasses) == 1:
                 return list(self._instances.get(cls, ()))
@@ -396,14 +460,28 @@ class KnowledgeBase:
 
     def is_individual_of(self, individual: Node, cls: Node) -> bool:
         subclasses = self.subclasses_of(cls)
+        if self._recorders:
+            self._record(individual, RDF_TYPE, None)
         with self.lock:
             return any(individual in self._instances.get(c, ()) for c in subclasses)
 
     # ----------------------------------------------------------------- writes
 
-    def add_listener(self, listener: Callable[[ChangeSummary], None]) -> None:
-        """Call ``listener`` after every applied write (under the write lock)."""
+    def add_listener(self, listener: ChangeListener) -> None:
+        """Call ``listener`` after every applied write that changed something, under the
+        write lock (so listeners see batches in the order they were applied); it must be
+        quick and must not write."""
         self._listeners.append(listener)
+
+    def remove_listener(self, listener: ChangeListener) -> None:
+        with self.lock:
+            self._listeners.remove(listener)
+
+    def add_batch_hook(self, hook: Callable[[Batch], None]) -> None:
+        """Call ``hook`` with every batch applied, whether or not it changed anything
+        (under the write lock, after the change): lifespans refresh the expiry of a
+        triple asserted again."""
+        self._batch_hooks.append(hook)
 
     def apply(self, batch: Batch) -> ChangeSummary:
         """Apply a batch atomically: graphs created, removals, additions, graphs dropped.
@@ -426,6 +504,7 @@ class KnowledgeBase:
         hierarchy = _HIERARCHY_PREDICATES
         journal = self.store.persistent
         with self.lock:
+            listeners = self._listeners
             self._check_graphs(batch)
             for name in batch.create_graphs:
                 self._create_index(name)
@@ -503,9 +582,22 @@ class KnowledgeBase:
                 self._generation += 1
             if schema:
                 self._schema_generation += 1
-            summary = ChangeSummary(added=added, removed=removed)
-            for listener in self._listeners:
-                listener(summary)
+                schema = True
+            if listeners and (added or removed):
+                summary = ChangeSummary(
+                    added=added,
+                    removed=removed,
+                    graph=batch.graph,
+                    additions=tuple(t for _, t in added_to),
+                    removals=tuple(dict.fromkeys(t for _, t in removed_from)),
+                    schema=schema,
+                )
+                for listener in listeners:
+                    listener(summary)
+            else:
+                summary = ChangeSummary(added=added, removed=removed, graph=batch.graph)
+            for hook in self._batch_hooks:
+                hook(batch)
             return summary
 
     def _check_graphs(self, batch: Batch) -> None:

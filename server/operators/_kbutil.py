@@ -46,7 +46,13 @@ def _cache(kb: KnowledgeBase, slot: int, generation: int) -> dict[Any, Any]:
 
 def kb_cache(kb: KnowledgeBase) -> dict[Any, Any]:
     """Derived data about individuals, valid for the KB's current generation (a fresh dict
-    after any write). Values stored in it must never be mutated."""
+    after any write). Values stored in it must never be mutated.
+
+    A thread recording its reads (a live subscription finding what its goal depends on)
+    gets a throw-away dict: a value cached by someone else would hide the reads behind it.
+    """
+    if kb.is_recording():
+        return {}
     return _cache(kb, 0, kb.generation)
 
 
