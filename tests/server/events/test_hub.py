@@ -1,0 +1,219 @@
+"""EventHub: events on change and on truth, incremental re-evaluation, bounds."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+from rdflib import RDF, Literal, URIRef
+
+from artprof_server.errors import QuerySyntaxError, ResourceLimitExceeded, UnknownPredicate
+from artprof_server.events import Event, EventHub, Subscription
+from artprof_server.kb import KnowledgeBase
+from artprof_server.namespaces import ARTPROF as A
+
+APPLES = "rdfs_individual_of(X, artprof:'Apple')"
+
+
+def ind(name: str) -> URIRef:
+    return URIRef(f"http://x/{name}")
+
+
+def events(hub: EventHub, sub: Subscription) -> list[Event]:
+    assert hub.wait_idle(), "the dispatcher did not settle"
+    return sub.drain()
+
+
+def test_initial_solutions_and_an_added_then_removed_solution(
+    hub: EventHub, kb: KnowledgeBase
+) -> None:
+    kb.add([(ind("a1"), RDF.type, A.Apple)])
+    sub = hub.subscribe(APPLES)
+    assert list(sub.solutions.values()) == [{"X": "http://x/a1"}]
+    assert events(hub, sub) == []
+    kb.add([(ind("a2"), RDF.type, A.Apple)])
+    assert events(hub, sub) == [
+        {"subscription": sub.id, "added": [{"X": "http://x/a2"}], "removed": []}
+    ]
+    kb.remove([(ind("a1"), RDF.type, A.Apple)])
+    assert events(hub, sub) == [
+        {"subscription": sub.id, "added": [], "removed": [{"X": "http://x/a1"}]}
+    ]
+
+
+def test_a_cup_does_not_re_evaluate_an_apple_subscription(
+    hub: EventHub, kb: KnowledgeBase
+) -> None:
+    kb.add([(ind("a1"), RDF.type, A.Apple)])
+    sub = hub.subscribe(f"{APPLES}, rdf(X, artprof:positionX, literal(type(_, P)))")
+    hub.wait_idle()
+    before = hub.evaluations
+    for n in range(20):
+        kb.add([(ind(f"c{n}"), RDF.type, A.Cup), (ind(f"c{n}"), A.positionX, Literal(n))])
+    assert events(hub, sub) == []
+    assert hub.evaluations == before
+    # the apple's own pose is read by the goal: that write re-evaluates it
+    kb.add([(ind("a1"), A.positionX, Literal(1.5))])
+    assert events(hub, sub) == [
+        {
+            "subscription": sub.id,
+            "added": [{"X": "http://x/a1", "P": 1.5}],
+            "removed": [],
+        }
+    ]
+    assert hub.evaluations == before + 1
+
+
+def test_a_write_that_leaves_the_solutions_alone_sends_nothing(
+    hub: EventHub, kb: KnowledgeBase
+) -> None:
+    kb.add([(ind("a1"), RDF.type, A.Apple)])
+    sub = hub.subscribe(APPLES)
+    kb.add([(ind("a1"), A.positionX, Literal(1.0))])  # read by nothing: not even evaluated
+    kb.add([(ind("a1"), RDF.type, A.Apple)])  # already there: no change at all
+    assert events(hub, sub) == []
+
+
+def test_true_false_and_toggle_send_holds_on_transitions(
+    hub: EventHub, kb: KnowledgeBase
+) -> None:
+    subs = {on: hub.subscribe(APPLES, on=on) for on in ("true", "false", "toggle")}
+    assert all(not s.holds for s in subs.values())
+    kb.add([(ind("a1"), RDF.type, A.Apple)])
+    kb.add([(ind("a2"), RDF.type, A.Apple)])  # still true: no transition
+    hub.wait_idle()
+    got = {on: s.drain() for on, s in subs.items()}
+    assert got == {
+        "true": [{"subscription": subs["true"].id, "holds": True}],
+        "false": [],
+        "toggle": [{"subscription": subs["toggle"].id, "holds": True}],
+    }
+    kb.remove([(ind("a1"), RDF.type, A.Apple), (ind("a2"), RDF.type, A.Apple)])
+    hub.wait_idle()
+    got = {on: s.drain() for on, s in subs.items()}
+    assert got == {
+        "true": [],
+        "false": [{"subscription": subs["false"].id, "holds": False}],
+        "toggle": [{"subscription": subs["toggle"].id, "holds": False}],
+    }
+
+
+def test_once_fires_exactly_once_and_ends(hub: EventHub, kb: KnowledgeBase) -> None:
+    sub = hub.subscribe(APPLES, on="true", once=True)
+    kb.add([(ind("a1"), RDF.type, A.Apple)])
+    assert events(hub, sub) == [{"subscription": sub.id, "holds": True, "ended": True}]
+    assert sub.ended == "once"
+    assert len(hub) == 0
+    kb.remove([(ind("a1"), RDF.type, A.Apple)])
+    kb.add([(ind("a1"), RDF.type, A.Apple)])
+    assert events(hub, sub) == []
+
+
+def test_a_slow_consumer_is_told_it_lost_events_and_gets_the_current_state(
+    hub: EventHub, kb: KnowledgeBase
+) -> None:
+    sub = hub.subscribe(APPLES)  # the hub's queue holds 4 events
+    for n in range(10):
+        kb.add([(ind(f"a{n}"), RDF.type, A.Apple)])
+        hub.wait_idle()
+    got = sub.drain()
+    assert len(got) == 1
+    assert got[0]["lost"] is True and got[0]["holds"] is True
+    assert sorted(s["X"] for s in got[0]["solutions"]) == sorted(
+        f"http://x/a{n}" for n in range(10)
+    )
+    kb.add([(ind("b"), RDF.type, A.Apple)])  # after the loss, events flow again
+    assert events(hub, sub) == [
+        {"subscription": sub.id, "added": [{"X": "http://x/b"}], "removed": []}
+    ]
+
+
+def test_bounds_per_owner_and_in_total(hub: EventHub) -> None:
+    for _ in range(5):
+        hub.subscribe(APPLES, owner="c1")
+    with pytest.raises(ResourceLimitExceeded, match="this connection has 5"):
+        hub.subscribe(APPLES, owner="c1")
+    for n in range(45):
+        hub.subscribe(APPLES, owner=f"o{n}")
+    with pytest.raises(ResourceLimitExceeded, match="the server has 50"):
+        hub.subscribe(APPLES)
+    assert hub.close_owner("c1") == 5
+    assert len(hub) == 45
+
+
+def test_bad_goals_are_refused_at_once(hub: EventHub) -> None:
+    with pytest.raises(QuerySyntaxError):
+        hub.subscribe("rdf(X,")
+    with pytest.raises(UnknownPredicate):
+        hub.subscribe("no_such_thing(X)")
+    assert len(hub) == 0
+
+
+def test_an_error_while_re_evaluating_ends_the_subscription_with_an_error_event(
+    hub: EventHub, kb: KnowledgeBase
+) -> None:
+    sub = hub.subscribe("rdf(artprof:k, artprof:positionX, literal(V)) -> X is V + 1 ; X = none")
+    kb.add([(A.k, A.positionX, Literal("text"))])
+    got = events(hub, sub)
+    assert len(got) == 1 and got[0]["ended"] is True and got[0]["error"] == "type_error"
+    assert sub.ended == "error" and len(hub) == 0
+
+
+def test_unsubscribe_and_unknown_ids(hub: EventHub, kb: KnowledgeBase) -> None:
+    sub = hub.subscribe(APPLES)
+    hub.unsubscribe(sub.id)
+    kb.add([(ind("a1"), RDF.type, A.Apple)])
+    assert events(hub, sub) == []
+    with pytest.raises(Exception, match="no subscription"):
+        hub.unsubscribe(sub.id)
+
+
+def test_a_schema_write_and_a_rule_change_re_evaluate(hub: EventHub, kb: KnowledgeBase) -> None:
+    kb.add([(ind("p1"), RDF.type, A.Pear)])
+    sub = hub.subscribe(APPLES)
+    from rdflib import RDFS
+
+    kb.add([(A.Pear, RDFS.subClassOf, A.Apple)], graph="tbox")  # pears are apples now
+    assert events(hub, sub) == [
+        {"subscription": sub.id, "added": [{"X": "http://x/p1"}], "removed": []}
+    ]
+    before = hub.evaluations
+    hub.invalidate_all()
+    assert events(hub, sub) == [] and hub.evaluations == before + 1
+
+
+def test_the_last_state_matches_the_knowledge_after_concurrent_writes(
+    hub: EventHub, kb: KnowledgeBase
+) -> None:
+    """Writers racing the dispatcher: once writes stop, the solutions the subscriber
+    has been told (initial + added - removed) are exactly the current ones."""
+    hub.queue_size = 10_000
+    sub = hub.subscribe(f"{APPLES}, rdf(X, artprof:positionX, literal(type(_, P))), P > 5")
+
+    def writer(w: int) -> None:
+        for n in range(200):
+            node = ind(f"w{w}-{n % 7}")
+            kb.add([(node, RDF.type, A.Apple)])
+            kb.remove(kb.triples(node, A.positionX, None))
+            kb.add([(node, A.positionX, Literal(n % 11))])
+
+    threads = [threading.Thread(target=writer, args=(w,)) for w in range(3)]
+    for t in threads:
+        t.start()
+    seen = {tuple(sorted(s.items())) for s in sub.solutions.values()}
+    while any(t.is_alive() for t in threads):
+        for event in sub.drain():
+            seen |= {tuple(sorted(s.items())) for s in event["added"]}
+            seen -= {tuple(sorted(s.items())) for s in event["removed"]}
+    for t in threads:
+        t.join()
+    for event in events(hub, sub):
+        seen |= {tuple(sorted(s.items())) for s in event["added"]}
+        seen -= {tuple(sorted(s.items())) for s in event["removed"]}
+    truth = {
+        (("P", int(p)), ("X", str(x)))
+        for x in kb.individuals_of(A.Apple)
+        for p in kb.objects(x, A.positionX)
+        if int(p) > 5
+    }
+    assert seen == truth
