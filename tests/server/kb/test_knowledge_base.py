@@ -167,3 +167,43 @@ a:TakeACup rdfs:subClassOf [ a owl:Restriction ; owl:onProperty a:objectActedOn 
     first = kb.load(ttl, "turtle")
     assert first.added == 4
     assert kb.load(ttl, "turtle").added == 0
+
+
+def test_listeners_see_the_triples_a_batch_really_changed(kb: KnowledgeBase) -> None:
+    seen = []
+    kb.add_listener(seen.append)
+    a1 = URIRef("http://x/a1")
+    kb.add([(a1, RDF.type, A.Apple)])
+    kb.add([(a1, RDF.type, A.Apple)])  # nothing new: no call
+    kb.apply(Batch(additions=[(a1, A.length, Literal(0.1))], removals=[(a1, RDF.type, A.Apple)]))
+    kb.add([(A.Pear, RDFS.subClassOf, A.Fruit)], graph="tbox")
+    assert [(s.additions, s.removals, s.schema) for s in seen] == [
+        (((a1, RDF.type, A.Apple),), (), False),
+        (((a1, A.length, Literal(0.1)),), ((a1, RDF.type, A.Apple),), True),
+        (((A.Pear, RDFS.subClassOf, A.Fruit),), (), True),
+    ]
+
+
+def test_a_recording_thread_notes_the_patterns_of_its_reads_only(kb: KnowledgeBase) -> None:
+    a1 = URIRef("http://x/a1")
+    kb.add([(a1, RDF.type, A.Apple)])
+    other: list[object] = []
+    kb.subclasses_of(A.Fruit)  # a warm closure cache: no hierarchy reads below
+    with kb.recording_reads() as patterns:
+        assert kb.is_recording()
+        kb.individuals_of(A.Fruit)
+        kb.objects(a1, A.length)
+        kb.value(a1, None)
+        worker = threading.Thread(target=lambda: other.append(kb.triples(None, None, None)))
+        worker.start()
+        worker.join()
+    assert not kb.is_recording()
+    assert patterns == {
+        (None, RDF.type, A.Fruit),
+        (None, RDF.type, A.Apple),
+        (None, RDF.type, A.Orange),
+        (a1, A.length, None),
+        (a1, None, None),
+    }
+    kb.triples(None, None, None)  # after the block: not recorded
+    assert len(patterns) == 5
