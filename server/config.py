@@ -162,6 +162,19 @@ class Settings(BaseSettings):
         "memory; the oldest are dropped first.",
     )
 
+    max_subscriptions: int = Field(
+        default=10_000, ge=1, description="Live subscriptions open on the server at once."
+    )
+    max_subscriptions_per_connection: int = Field(
+        default=1000, ge=1, description="Live subscriptions one /events WebSocket may hold."
+    )
+    event_queue_size: int = Field(
+        default=100,
+        ge=1,
+        description="Events queued for one subscription; past it a slow consumer gets one "
+        "'lost' event with the current solutions instead.",
+    )
+
     api_token: SecretStr | None = Field(
         default=None,
         description="One admin token (kept beside ARTPROF_TOKENS): when any token is set, "

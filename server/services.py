@@ -15,6 +15,7 @@ from typing import Any
 
 from artprof_server.access import TokenTable
 from artprof_server.config import Settings
+from artprof_server.events import EventHub
 from artprof_server.kb import KnowledgeBase, open_store
 from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX, RDF_TYPE
 from artprof_server.namespaces import ARTPROF
@@ -44,10 +45,19 @@ class Services:
     planner: Planner
     pictures: StepPictures
     sparql: SparqlEngine
+    events: EventHub
     tokens: TokenTable = field(default_factory=lambda: TokenTable({}))
     extras: dict[str, Any] = field(default_factory=dict)
 
+    def consult(self, text: str, source: str) -> list[str]:
+        """Load rule text (``Engine.consult``) and re-evaluate the live subscriptions: a
+        rule is knowledge too, but not a triple the subscriptions' index sees."""
+        predicates = self.engine.consult(text, source)
+        self.events.invalidate_all()
+        return predicates
+
     def close(self) -> None:
+        self.events.close()
         self.queries.finish_all()
         self.perception.services.close()
         self.planner.close()
@@ -100,6 +110,14 @@ def build_services(settings: Settings) -> Services:
         settings=settings,
         keep_ended=settings.plans_kept,
     )
+    events = EventHub(
+        kb,
+        engine,
+        max_subscriptions=settings.max_subscriptions,
+        max_per_owner=settings.max_subscriptions_per_connection,
+        queue_size=settings.event_queue_size,
+        max_solutions=settings.max_solutions_per_request,
+    )
     return Services(
         settings=settings,
         kb=kb,
@@ -116,4 +134,5 @@ def build_services(settings: Settings) -> Services:
             service_endpoints=settings.sparql_service_endpoints,
             load_sources=settings.sparql_load_sources,
         ),
+        events=events,
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 from collections.abc import AsyncIterator
+from typing import Any
 
 from fastapi import Depends, FastAPI
 from fastapi.routing import APIRoute
@@ -16,6 +17,7 @@ from artprof_server.api.errors import install_error_handlers
 from artprof_server.api.fastpath import HotPaths, bearer_caller
 from artprof_server.api.limits import RequestLimits
 from artprof_server.api.routes import (
+    events,
     health,
     knowledge,
     operators,
@@ -48,6 +50,7 @@ PROTECTED_ROUTERS = (
     operators.router,
     perception.router,
     plans.router,
+    events.router,
 )
 
 
@@ -56,6 +59,7 @@ async def _expire_idle_queries(services: Services) -> None:
     while True:
         await asyncio.sleep(period)
         services.queries.expire_idle()
+        services.events.expire_detached(services.settings.query_idle_timeout)
 
 
 def create_app(settings: Settings | None = None, services: Services | None = None) -> FastAPI:
@@ -87,6 +91,7 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
     app.include_router(health.router)
     # The WebSocket checks the token itself: HTTP dependencies cannot run on a socket.
     app.include_router(perception.stream_router)
+    app.include_router(events.socket_router)
     # Without a token configured there is nothing to check: no dependency per request.
     guard = [Depends(check_access)] if services.tokens else []
     for router in PROTECTED_ROUTERS:
@@ -106,4 +111,13 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
         )
     # Outermost: a body past the limit, a repeated JSON key or NaN never reaches a route.
     app.add_middleware(RequestLimits, max_body_bytes=settings.max_body_bytes)
+
+    def openapi_with_socket_messages() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            document = FastAPI.openapi(app)
+            events.document_events(document)
+            app.openapi_schema = document
+        return app.openapi_schema
+
+    app.openapi = openapi_with_socket_messages  # type: ignore[method-assign]
     return app

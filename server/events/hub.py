@@ -35,6 +35,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from artprof_server.access import Role, acting_as
 from artprof_server.errors import ArtprofError, NotFound, ResourceLimitExceeded
 from artprof_server.events.dependencies import ANY, Key, change_keys, read_keys
 from artprof_server.kb import ChangeSummary, KnowledgeBase
@@ -119,6 +120,7 @@ class Subscription:
     once: bool
     owner: str | None
     queue_size: int = 100
+    principal: str | None = None  # who made it (a token's owner name), for stream access
     wake: Wake = _nothing
     solutions: dict[str, EncodedSolution] = field(default_factory=dict)
     keys: frozenset[Key] = frozenset()
@@ -449,7 +451,10 @@ class EventHub:
         """Every solution of the goal (distinct, by their JSON encoding) and the keys of
         the reads that found them."""
         found: dict[str, EncodedSolution] = {}
+        # Read-only by construction: a goal that writes would trigger itself forever
+        # (every write path demands the write role; Forbidden ends the subscription).
         with (
+            acting_as(Role.READ),
             self.kb.recording_reads() as patterns,
             self.engine.query(query, time_limit=self.time_limit) as q,
         ):

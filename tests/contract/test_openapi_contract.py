@@ -39,6 +39,9 @@ STABLE_IDS = {
     ("get", "/similarity"): "getSimilarity",
     ("get", "/sparql"): "sparqlQuery",
     ("post", "/sparql"): "sparqlQueryPost",
+    ("post", "/subscriptions"): "createSubscription",
+    ("get", "/subscriptions/{subscription_id}/events"): "subscriptionEvents",
+    ("delete", "/subscriptions/{subscription_id}"): "deleteSubscription",
 }
 
 

@@ -187,7 +187,7 @@ async def load_rules(
         decoded = text.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InvalidInput(f"rule text is not UTF-8: {exc}") from None
-    predicates = await run_in_threadpool(services.engine.consult, decoded, source)
+    predicates = await run_in_threadpool(services.consult, decoded, source)
     return RulesResult(source=source, predicates=list(predicates))
 
 

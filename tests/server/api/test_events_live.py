@@ -1,0 +1,338 @@
+"""Live subscriptions over real sockets: uvicorn on 127.0.0.1, the shipped ontology and
+rules, the ``websockets`` client for ``/events`` and httpx for the Server-Sent Events."""
+
+from __future__ import annotations
+
+import json
+import socket as pysocket
+import statistics
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+from live_server import LiveServer
+from websockets.exceptions import InvalidStatus
+from websockets.sync.client import ClientConnection, connect
+
+from artprof_server.config import Settings
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "perception"))
+from perception_support import detection, message
+
+APPLES = "rdfs_individual_of(X, artprof:'Apple')"
+A = "http://artprof.org/ontology#"
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[LiveServer]:
+    running = LiveServer(Settings(query_time_limit=2.0, event_queue_size=3)).start()
+    yield running
+    running.stop()
+
+
+@pytest.fixture(autouse=True)
+def empty_abox(server: LiveServer) -> None:
+    httpx.delete(f"{server.url}/graphs/abox", timeout=10).raise_for_status()
+
+
+@pytest.fixture
+def http(server: LiveServer) -> Iterator[httpx.Client]:
+    with httpx.Client(base_url=server.url, timeout=10) as client:
+        yield client
+
+
+def ws_url(server: LiveServer, path: str = "/events") -> str:
+    return server.url.replace("http://", "ws://") + path
+
+
+@pytest.fixture
+def socket(server: LiveServer) -> Iterator[ClientConnection]:
+    with connect(ws_url(server)) as ws:
+        yield ws
+
+
+def ask(ws: ClientConnection, message_: dict[str, Any]) -> dict[str, Any]:
+    ws.send(json.dumps(message_))
+    return receive(ws)
+
+
+def receive(ws: ClientConnection, timeout: float = 5.0) -> dict[str, Any]:
+    return json.loads(ws.recv(timeout=timeout))
+
+
+def nothing_arrives(ws: ClientConnection, wait: float = 0.4) -> bool:
+    try:
+        got = ws.recv(timeout=wait)
+    except TimeoutError:
+        return True
+    pytest.fail(f"unexpected message {got}")
+
+
+def subscribe(ws: ClientConnection, query: str = APPLES, **options: Any) -> dict[str, Any]:
+    reply = ask(ws, {"subscribe": {"query": query, **options}})
+    assert "subscribed" in reply, reply
+    return reply
+
+
+def see_apple(http: httpx.Client, x: float = 1.0, stamp: float = 1000.0) -> str:
+    r = http.post("/detections", json=message([detection("apple", x)], stamp))
+    assert r.status_code == 200, r.text
+    return r.json()["objects"][0]["object"]
+
+
+def test_an_apple_detection_reaches_a_subscriber_within_100_ms(
+    socket: ClientConnection, http: httpx.Client
+) -> None:
+    reply = subscribe(socket)
+    assert reply["holds"] is False and reply["solutions"] == []
+    delays = []
+    seen: list[str] = []
+    for n in range(5):
+        start = time.perf_counter()
+        apple = see_apple(http, x=float(n * 2), stamp=1000.0 + n)  # far apart: new apples
+        event = receive(socket)
+        delays.append(time.perf_counter() - start)
+        assert event == {"subscription": reply["subscribed"], "added": [{"X": apple}], "removed": []}
+        seen.append(apple)
+    assert len(set(seen)) == 5
+    # the median write -> event delay, POST round trip included
+    assert statistics.median(delays) < 0.100, delays
+
+
+def test_removal_and_the_solutions_of_a_richer_goal(
+    socket: ClientConnection, http: httpx.Client
+) -> None:
+    apple = see_apple(http, x=3.0)
+    reply = subscribe(socket, f"{APPLES}, object_pose(X, pose(PX, _, _, _, _, _, _))")
+    assert reply["solutions"] == [{"X": apple, "PX": 3.0}]
+    sid = reply["subscribed"]
+    see_apple(http, x=3.02, stamp=1001.0)  # the same apple, moved a little
+    assert receive(socket) == {
+        "subscription": sid,
+        "added": [{"X": apple, "PX": 3.02}],
+        "removed": [{"X": apple, "PX": 3.0}],
+    }
+    r = http.request(
+        "DELETE",
+        "/triples",
+        json={"triples": [{"subject": apple, "predicate": "rdf:type", "object": f"{A}Apple"}]},
+    )
+    assert r.json()["removed"] == 1
+    assert receive(socket) == {"subscription": sid, "added": [], "removed": [{"X": apple, "PX": 3.02}]}
+
+
+def test_once_fires_exactly_once(socket: ClientConnection, http: httpx.Client) -> None:
+    sid = subscribe(socket, on="true", once=True)["subscribed"]
+    see_apple(http)
+    assert receive(socket) == {"subscription": sid, "holds": True, "ended": True}
+    http.delete("/graphs/abox")
+    see_apple(http, stamp=1002.0)
+    assert nothing_arrives(socket)
+    assert ask(socket, {"unsubscribe": sid})["error"] == "not_found"
+
+
+def test_true_false_toggle_over_the_socket(socket: ClientConnection, http: httpx.Client) -> None:
+    ids = {on: subscribe(socket, on=on)["subscribed"] for on in ("true", "false", "toggle")}
+    see_apple(http)
+    got = {receive(socket)["subscription"] for _ in range(2)}
+    assert got == {ids["true"], ids["toggle"]}
+    assert nothing_arrives(socket, 0.2)
+    http.delete("/graphs/abox")
+    got_events = [receive(socket) for _ in range(2)]
+    assert {e["subscription"] for e in got_events} == {ids["false"], ids["toggle"]}
+    assert all(e["holds"] is False for e in got_events)
+
+
+def test_a_cup_does_not_wake_an_apple_subscription(
+    server: LiveServer, socket: ClientConnection, http: httpx.Client
+) -> None:
+    subscribe(socket)
+    hub = server.services.events
+    assert hub.wait_idle()
+    before = hub.evaluations
+    for n in range(10):
+        r = http.post("/detections", json=message([detection("cup", n * 2.0)], 1000.0 + n))
+        assert r.status_code == 200
+    assert hub.wait_idle()
+    assert hub.evaluations == before
+    assert nothing_arrives(socket, 0.2)
+
+
+def test_bad_messages_get_an_error_and_the_socket_stays_open(socket: ClientConnection) -> None:
+    bad = ask(socket, {"subscribe": {"query": APPLES, "on": "sometimes"}})
+    assert bad["error"] == "validation_error" and "subscribe.on" in bad["message"]
+    assert ask(socket, {"hello": 1})["error"] == "validation_error"
+    syntax = ask(socket, {"subscribe": {"query": "rdf(X,"}})
+    assert syntax["error"] == "syntax_error" and syntax["details"]["line"] == 1
+    assert ask(socket, {"unsubscribe": "nope"})["error"] == "not_found"
+    sid = subscribe(socket)["subscribed"]
+    assert ask(socket, {"unsubscribe": sid}) == {"unsubscribed": sid}
+
+
+def test_closing_the_socket_ends_its_subscriptions(server: LiveServer) -> None:
+    hub = server.services.events
+    with connect(ws_url(server)) as ws:
+        for _ in range(3):
+            subscribe(ws)
+        assert len(hub.subscriptions()) >= 3
+    deadline = time.monotonic() + 5
+    while hub.subscriptions() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert hub.subscriptions() == []
+
+
+def test_server_sent_events(server: LiveServer, http: httpx.Client) -> None:
+    r = http.post("/subscriptions", json={"query": APPLES, "on": "change"})
+    assert r.status_code == 201, r.text
+    sid = r.json()["subscribed"]
+    apple = see_apple(http)  # before the stream is opened: the event waits in the queue
+    with http.stream("GET", f"/subscriptions/{sid}/events") as stream:
+        assert stream.headers["content-type"].startswith("text/event-stream")
+        assert http.get(f"/subscriptions/{sid}/events").status_code == 409
+        lines = stream.iter_lines()
+        assert next(lines) == "event: change"
+        data = next(lines)
+        assert json.loads(data.removeprefix("data: ")) == {
+            "subscription": sid,
+            "added": [{"X": apple}],
+            "removed": [],
+        }
+        assert http.delete(f"/subscriptions/{sid}").json() == {"unsubscribed": sid}
+        rest = list(lines)  # the stream ends with the subscription
+        assert not any(line.startswith("data:") for line in rest)
+    assert http.delete(f"/subscriptions/{sid}").status_code == 404
+    assert http.get(f"/subscriptions/{sid}/events").status_code == 404
+    bad = http.post("/subscriptions", json={"query": "nope(X)"})
+    assert bad.status_code == 400 and bad.json()["error"] == "unknown_predicate"
+
+
+def test_a_slow_consumer_is_told_it_lost_events_and_gets_the_current_state(
+    http: httpx.Client,
+) -> None:
+    """The server's queue holds 3 events; 8 changes while nobody reads overflow it."""
+    sid = http.post("/subscriptions", json={"query": APPLES}).json()["subscribed"]
+    apples = [see_apple(http, x=n * 2.0, stamp=1000.0 + n) for n in range(8)]
+    with http.stream("GET", f"/subscriptions/{sid}/events") as stream:
+        lines = stream.iter_lines()
+        assert next(lines) == "event: lost"
+        lost = json.loads(next(lines).removeprefix("data: "))
+        assert lost["lost"] is True and lost["holds"] is True
+        assert sorted(s["X"] for s in lost["solutions"]) == sorted(apples)
+        newest = see_apple(http, x=50.0, stamp=1100.0)  # events flow again after it
+        assert next(lines) == ""
+        assert next(lines) == "event: change"
+        assert json.loads(next(lines).removeprefix("data: "))["added"] == [{"X": newest}]
+    http.delete(f"/subscriptions/{sid}")
+
+
+def test_a_slow_websocket_reader_is_told_it_lost_events(server: LiveServer) -> None:
+    """A socket client that stops reading: TCP fills up, the server's send waits, the
+    subscription's queue overflows, and the client finds a lost event once it reads.
+    (A small receive buffer and no compression: Linux would otherwise let loopback
+    buffer 32 MB, and repeated text compresses to nothing.)"""
+    raw = pysocket.socket()
+    raw.setsockopt(pysocket.SOL_SOCKET, pysocket.SO_RCVBUF, 32_768)
+    raw.connect(("127.0.0.1", server.port))
+    with connect(ws_url(server), sock=raw, max_queue=1, compression=None) as ws:
+        sid = subscribe(ws, "rdf(artprof:counter, artprof:positionX, V)")["subscribed"]
+        big = "x" * 200_000  # each event carries it twice: buffers fill fast
+        with httpx.Client(base_url=server.url, timeout=10) as http:
+            for n in range(60):
+                value = {"value": f"{big}{n}"}
+                http.delete("/graphs/abox")
+                http.post(
+                    "/triples",
+                    json={
+                        "triples": [
+                            {
+                                "subject": "artprof:counter",
+                                "predicate": "artprof:positionX",
+                                "object": value,
+                            }
+                        ]
+                    },
+                )
+        assert server.services.events.wait_idle()
+        got = []
+        while True:
+            try:
+                got.append(receive(ws, timeout=2.0))
+            except TimeoutError:
+                break
+        assert any(event.get("lost") for event in got), [list(e) for e in got]
+        final = got[-1]
+        last = final["solutions"] if final.get("lost") else final["added"]
+        assert last[0]["V"] == {"term": ["literal", f"{big}59"]}
+        assert all(e["subscription"] == sid for e in got)
+
+
+def test_one_thousand_subscriptions_under_load(server: LiveServer) -> None:
+    """1,000 subscriptions on one socket (10 goals about 10 classes, 100 each) while
+    detections stream from another thread: every subscription about a class that was
+    seen reports it, the others stay silent, and the final states are exact."""
+    classes = ["Apple", "Orange", "Banana", "Cup", "Plate"]  # streamed
+    classes += ["Bowl", "Watermelon", "Football", "Bottle", "Ball"]  # never seen
+    goals = {f"rdfs_individual_of(X, artprof:'{c}'), latest_detection(X, _)": c for c in classes}
+    with connect(ws_url(server), max_queue=None) as ws:
+        ids: dict[str, list[str]] = {}
+        for n in range(1000):
+            ws.send(json.dumps({"subscribe": {"query": list(goals)[n % 10]}}))
+        for _ in range(1000):
+            reply = receive(ws, timeout=30)
+            assert "subscribed" in reply, reply
+            ids.setdefault(goals[reply["query"]], []).append(reply["subscribed"])
+        streamed = [c.lower() for c in classes[:5]]
+        posted: list[str] = []
+
+        def stream_detections() -> None:
+            with connect(ws_url(server, "/detections/stream")) as feed:
+                for n in range(100):
+                    label = streamed[n % 5]
+                    feed.send(json.dumps(message([detection(label, n * 1.0)], 2000.0 + n)))
+                    posted.append(json.loads(feed.recv(timeout=30))["objects"][0]["object"])
+
+        feeder = threading.Thread(target=stream_detections)
+        feeder.start()
+        state: dict[str, set[str]] = {}
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                event = receive(ws, timeout=3.0)
+            except TimeoutError:
+                if not feeder.is_alive():
+                    break
+                continue
+            objects = state.setdefault(event["subscription"], set())
+            objects |= {s["X"] for s in event.get("added", [])}
+            objects -= {s["X"] for s in event.get("removed", [])}
+        feeder.join()
+    assert {c: len(ids[c]) for c in classes} == dict.fromkeys(classes, 100)
+    for cls in classes:
+        for sid in ids[cls]:
+            expected = 20 if cls.lower() in streamed else 0
+            assert len(state.get(sid, ())) == expected, (cls, sid)
+    assert len(set(posted)) == 100
+
+
+def test_the_token_guards_sockets_and_streams(live_server_factory: Any) -> None:
+    guarded = live_server_factory(Settings(query_time_limit=1.0, api_token="s3cret"))
+    # closed before the handshake completes: uvicorn answers the upgrade with a 403
+    with pytest.raises(InvalidStatus) as refused, connect(ws_url(guarded)):
+        pass
+    assert refused.value.response.status_code == 403
+    with pytest.raises(InvalidStatus), connect(ws_url(guarded) + "?token=wrong"):
+        pass
+    with connect(ws_url(guarded) + "?token=s3cret") as ws:
+        assert "subscribed" in ask(ws, {"subscribe": {"query": APPLES}})
+    assert httpx.post(f"{guarded.url}/subscriptions", json={"query": APPLES}).status_code == 401
+    ok = httpx.post(
+        f"{guarded.url}/subscriptions",
+        json={"query": APPLES},
+        headers={"Authorization": "Bearer s3cret"},
+    )
+    assert ok.status_code == 201
