@@ -16,9 +16,9 @@
 :mod:`artprof.cli`.
 """
 
-from ._async_client import AsyncProlog, AsyncPrologQuery
-from ._base import GraphName, PlanStatus
-from ._client import Prolog, PrologQuery
+from ._async_client import AsyncProlog, AsyncPrologQuery, AsyncPrologSubscription
+from ._base import Event, GraphName, PlanStatus, Trigger
+from ._client import Prolog, PrologQuery, PrologSubscription
 from ._exceptions import (
     ConflictError,
     ConnectionFailed,
@@ -52,9 +52,11 @@ from ._version import __version__
 __all__ = [
     "AsyncProlog",
     "AsyncPrologQuery",
+    "AsyncPrologSubscription",
     "ConflictError",
     "ConnectionFailed",
     "EvaluationError",
+    "Event",
     "GraphName",
     "InstantiationError",
     "InvalidInputError",
@@ -66,6 +68,7 @@ __all__ = [
     "Prolog",
     "PrologException",
     "PrologQuery",
+    "PrologSubscription",
     "PrologSyntaxError",
     "PrologTypeError",
     "QueryError",
@@ -76,6 +79,7 @@ __all__ = [
     "ResourceLimitError",
     "ServerError",
     "TransportError",
+    "Trigger",
     "UnauthorizedError",
     "UnexpectedResponseError",
     "UnknownPredicateError",
@@ -88,6 +92,6 @@ __all__ = [
 # Show the public names as artprof.X in tracebacks and reprs (as httpx does).
 for _name in __all__:
     # (type aliases have no __module__ to set)
-    if _name not in ("__version__", "GraphName", "PlanStatus"):
+    if _name not in ("__version__", "Event", "GraphName", "PlanStatus", "Trigger"):
         globals()[_name].__module__ = "artprof"
 del _name

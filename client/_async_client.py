@@ -6,12 +6,16 @@ reply logic is shared through :mod:`artprof._base`, only the sending differs.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
+import time
 from collections.abc import AsyncIterator, Coroutine, Generator, Iterable, Mapping
 from types import TracebackType
 from typing import Any, TypeVar
 
 import httpx
+from websockets.asyncio.client import ClientConnection, connect
+from websockets.exceptions import ConnectionClosed, InvalidHandshake, InvalidStatus
 
 from . import _base
 from ._base import (
@@ -20,13 +24,16 @@ from ._base import (
     DEFAULT_TIMEOUT,
     Call,
     ClientConfig,
+    Event,
     GraphName,
     PlanStatus,
     QueryCursor,
     Solution,
+    SubscriptionState,
+    Trigger,
     TripleLike,
 )
-from ._exceptions import PrologException
+from ._exceptions import ConnectionFailed, PrologException, RequestTimeout, TransportError
 
 T = TypeVar("T")
 
@@ -58,6 +65,7 @@ class AsyncProlog:
         chunk_size: int = DEFAULT_CHUNK_SIZE,
     ) -> None:
         self._config = ClientConfig(base_url, token, chunk_size)
+        self._timeout = timeout
         self._owns_client = client is None
         self._client = (
             client
@@ -99,6 +107,27 @@ class AsyncProlog:
         return f"AsyncProlog({self._config.base_url!r})"
 
     # --- queries -----------------------------------------------------------------
+
+    async def subscribe(
+        self,
+        goal: str,
+        *,
+        on: Trigger = "change",
+        once: bool = False,
+        reconnect: bool = True,
+        reconnect_timeout: float = 30.0,
+    ) -> AsyncPrologSubscription:
+        """:meth:`Prolog.subscribe <artprof.Prolog.subscribe>` for asyncio::
+
+            async with await prolog.subscribe(goal) as apples:
+                async for event in apples:
+                    ...
+        """
+        subscription = AsyncPrologSubscription(
+            self, SubscriptionState(goal, on, once), reconnect, reconnect_timeout
+        )
+        await subscription._open()
+        return subscription
 
     def query(
         self,
@@ -387,3 +416,146 @@ class _QueryOpener:
     ) -> None:
         if self._query is not None:
             await self._query.__aexit__(exc_type, exc, tb)
+
+
+class AsyncPrologSubscription:
+    """The asyncio twin of :class:`~artprof.PrologSubscription` (same events, same
+    reconnection); iterate it with ``async for``, end it with ``await close()`` or
+    ``async with``."""
+
+    def __init__(
+        self,
+        prolog: AsyncProlog,
+        state: SubscriptionState,
+        reconnect: bool,
+        reconnect_timeout: float,
+    ) -> None:
+        self._prolog = prolog
+        self._state = state
+        self._reconnect = reconnect
+        self._reconnect_timeout = reconnect_timeout
+        self._socket: ClientConnection | None = None
+        self._pending: list[Event] = []
+
+    @property
+    def id(self) -> str | None:
+        return self._state.subscription_id
+
+    @property
+    def goal(self) -> str:
+        return self._state.goal
+
+    @property
+    def solutions(self) -> list[Solution]:
+        return self._state.solutions
+
+    @property
+    def holds(self) -> bool:
+        return self._state.holds
+
+    @property
+    def ended(self) -> bool:
+        return self._state.ended
+
+    @property
+    def reconnects(self) -> int:
+        return self._state.reconnects
+
+    async def _open(self) -> None:
+        config = self._prolog._config
+        url = SubscriptionState.socket_url(config)
+        try:
+            socket = await connect(
+                url,
+                additional_headers=config.headers,
+                open_timeout=self._prolog._timeout,
+                user_agent_header=None,
+            )
+        except InvalidStatus as exc:
+            raise _base.error_from_response(exc.response.status_code, None) from exc
+        except TimeoutError as exc:
+            raise RequestTimeout(f"no answer from {url} in time: {exc}") from exc
+        except (OSError, InvalidHandshake) as exc:
+            raise ConnectionFailed(f"cannot connect to {url}: {exc}") from exc
+        self._socket = socket
+        try:
+            await socket.send(self._state.subscribe_message())
+            while not self._state.subscribed:
+                text = await asyncio.wait_for(socket.recv(), self._prolog._timeout)
+                self._pending += self._state.feed(text)
+        except BaseException:
+            await socket.close()
+            self._socket = None
+            raise
+
+    async def _reopen(self) -> None:
+        deadline = time.monotonic() + self._reconnect_timeout
+        attempt = 0
+        while True:
+            try:
+                await self._open()
+            except TransportError:
+                if time.monotonic() > deadline:
+                    raise
+                await asyncio.sleep(self._state.reconnect_delay(attempt))
+                attempt += 1
+                continue
+            self._state.reconnects += 1
+            return
+
+    async def next_event(self, timeout: float | None = None) -> Event | None:
+        """The next event, waiting at most ``timeout`` seconds; None on timeout or once
+        the subscription has ended."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not self._pending:
+            if self._state.ended or self._socket is None:
+                return None
+            left = None if deadline is None else max(0.0, deadline - time.monotonic())
+            try:
+                text = await asyncio.wait_for(self._socket.recv(), left)
+            except TimeoutError:
+                return None
+            except ConnectionClosed as exc:
+                self._socket = None
+                if not self._reconnect:
+                    raise TransportError(f"the /events socket closed: {exc}") from exc
+                await self._reopen()
+                continue
+            self._pending += self._state.feed(text)
+        return self._pending.pop(0)
+
+    def __aiter__(self) -> AsyncIterator[Event]:
+        return self._iterate()
+
+    async def _iterate(self) -> AsyncIterator[Event]:
+        while True:
+            event = await self.next_event()
+            if event is None:
+                return
+            yield event
+
+    async def close(self) -> None:
+        """Unsubscribe and close the socket; later calls do nothing."""
+        socket, self._socket = self._socket, None
+        if socket is None:
+            return
+        message = self._state.unsubscribe_message()
+        with contextlib.suppress(ConnectionClosed, OSError):
+            if message is not None:
+                await socket.send(message)
+        await socket.close()
+
+    async def __aenter__(self) -> AsyncPrologSubscription:
+        return self
+
+    async def __aexit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        await self.close()
+
+    def __repr__(self) -> str:
+        state = "ended" if self.ended else "live"
+        return f"<AsyncPrologSubscription {self.id!r} {state}: {self._state.goal!r}>"

@@ -588,3 +588,132 @@ def _ignore_not_found(error: PrologException) -> None:
 def mode_for(incremental: bool) -> QueryMode:
     """json_prolog's ``incremental`` flag as the API's ``mode``."""
     return "incremental" if incremental else "all"
+
+
+# --- live subscriptions (the /events WebSocket) -----------------------------------
+
+Trigger: TypeAlias = Literal["change", "true", "false", "toggle"]
+"""When a subscription reports: every change of the solution set, or when the goal
+starts (``true``) / stops (``false``) / starts or stops (``toggle``) having solutions."""
+
+Event: TypeAlias = dict[str, Any]
+"""One event as the server sends it: ``{"subscription", "added", "removed"}``,
+``{"subscription", "holds"}``, ``{"subscription", "lost": True, "holds", "solutions"}``
+(``"ended": True`` on the last one)."""
+
+RECONNECT_DELAYS = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
+"""Seconds between reconnection attempts (the last one repeats)."""
+
+
+def _solution_key(solution: Solution) -> str:
+    return jsonlib.dumps(solution, sort_keys=True, separators=(",", ":"))
+
+
+class SubscriptionState:
+    """Client-side state of one live subscription (shared by both subscription classes).
+
+    The owner connects to :meth:`socket_url` with :attr:`ClientConfig.headers`, sends
+    :meth:`subscribe_message`, and :meth:`feed`\\ s every message it receives, yielding
+    the events ``feed`` returns; it stops after an event with ``"ended"``
+    (:attr:`ended`). When the connection drops it connects again and resubscribes: the
+    server's fresh reply is then reported as a ``lost`` event with the current
+    solutions (changes while disconnected are not replayed one by one).
+    :attr:`solutions` is always the state the events so far add up to.
+    """
+
+    def __init__(self, goal: str, on: Trigger, once: bool) -> None:
+        if on not in ("change", "true", "false", "toggle"):
+            raise ValueError(f"on must be change, true, false or toggle, not {on!r}")
+        self.goal = goal
+        self.on: Trigger = on
+        self.once = once
+        self.subscription_id: str | None = None
+        self.subscribed = False
+        self.ended = False
+        self.reconnects = 0
+        self._solutions: dict[str, Solution] = {}
+        self._holds = False
+
+    @property
+    def solutions(self) -> list[Solution]:
+        """The goal's solutions as the events so far report them (for ``on: change``)."""
+        return list(self._solutions.values())
+
+    @property
+    def holds(self) -> bool:
+        """Whether the goal has solutions, as the events so far report it."""
+        return self._holds
+
+    @staticmethod
+    def socket_url(config: ClientConfig) -> str:
+        base = config.base_url
+        scheme, _, rest = base.partition("://")
+        return {"http": "ws", "https": "wss"}.get(scheme, scheme) + "://" + rest + "/events"
+
+    def subscribe_message(self) -> str:
+        self.subscribed = False
+        return jsonlib.dumps({"subscribe": {"query": self.goal, "on": self.on, "once": self.once}})
+
+    def unsubscribe_message(self) -> str | None:
+        """The message ending the subscription (None when there is nothing to end)."""
+        if self.subscription_id is None or self.ended:
+            return None
+        self.ended = True
+        return jsonlib.dumps({"unsubscribe": self.subscription_id})
+
+    def feed(self, text: str | bytes) -> list[Event]:
+        """The events one message from the server carries (raises the server's error
+        for a refused subscription)."""
+        try:
+            message = jsonlib.loads(text)
+        except ValueError as exc:
+            raise UnexpectedResponseError(
+                f"the /events socket sent no JSON: {text!r:.200}"
+            ) from exc
+        if not isinstance(message, dict):
+            raise UnexpectedResponseError(f"the /events socket sent {message!r:.200}")
+        if "subscribed" in message:
+            return self._on_subscribed(message)
+        if "error" in message and "subscription" not in message:
+            raise error_from_response(400, message)
+        if message.get("subscription") != self.subscription_id or "unsubscribed" in message:
+            return []
+        self._apply(message)
+        if message.get("ended"):
+            self.ended = True
+        return [message]
+
+    def _on_subscribed(self, message: dict[str, Any]) -> list[Event]:
+        again = self.subscription_id is not None
+        self.subscription_id = str(message["subscribed"])
+        self.subscribed = True
+        solutions = message.get("solutions", [])
+        holds = bool(message.get("holds"))
+        if not again:
+            self._solutions = {_solution_key(s): s for s in solutions}
+            self._holds = holds
+            return []
+        # after a reconnection: the state now, in the shape of a lost event
+        event: Event = {
+            "subscription": self.subscription_id,
+            "lost": True,
+            "holds": holds,
+            "solutions": solutions,
+        }
+        self._apply(event)
+        return [event]
+
+    def _apply(self, event: Event) -> None:
+        if "solutions" in event:
+            self._solutions = {_solution_key(s): s for s in event["solutions"]}
+        for solution in event.get("removed", ()):
+            self._solutions.pop(_solution_key(solution), None)
+        for solution in event.get("added", ()):
+            self._solutions[_solution_key(solution)] = solution
+        if "holds" in event:
+            self._holds = bool(event["holds"])
+        elif "added" in event or "removed" in event:
+            self._holds = bool(self._solutions)
+
+    def reconnect_delay(self, attempt: int) -> float:
+        return RECONNECT_DELAYS[min(attempt, len(RECONNECT_DELAYS) - 1)]

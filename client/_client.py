@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import contextlib
+import time
 from collections.abc import Iterable, Iterator, Mapping
 from types import TracebackType
 from typing import Any, TypeVar
 
 import httpx
+from websockets.exceptions import ConnectionClosed, InvalidHandshake, InvalidStatus
+from websockets.sync.client import ClientConnection, connect
 
 from . import _base
 from ._base import (
@@ -16,13 +19,16 @@ from ._base import (
     DEFAULT_TIMEOUT,
     Call,
     ClientConfig,
+    Event,
     GraphName,
     PlanStatus,
     QueryCursor,
     Solution,
+    SubscriptionState,
+    Trigger,
     TripleLike,
 )
-from ._exceptions import PrologException
+from ._exceptions import ConnectionFailed, PrologException, RequestTimeout, TransportError
 
 T = TypeVar("T")
 
@@ -64,6 +70,7 @@ class Prolog:
         chunk_size: int = DEFAULT_CHUNK_SIZE,
     ) -> None:
         self._config = ClientConfig(base_url, token, chunk_size)
+        self._timeout = timeout
         self._owns_client = client is None
         self._client = (
             client if client is not None else httpx.Client(timeout=timeout, transport=transport)
@@ -101,6 +108,40 @@ class Prolog:
 
     def __repr__(self) -> str:
         return f"Prolog({self._config.base_url!r})"
+
+    # --- live subscriptions ------------------------------------------------------
+
+    def subscribe(
+        self,
+        goal: str,
+        *,
+        on: Trigger = "change",
+        once: bool = False,
+        reconnect: bool = True,
+        reconnect_timeout: float = 30.0,
+    ) -> PrologSubscription:
+        """Subscribe to a goal over the ``/events`` WebSocket; iterate the result for its
+        events (see :class:`PrologSubscription`). The goal is checked at once: a syntax
+        error or an unknown predicate is raised here.
+
+        Args:
+            goal: Prolog goal text, e.g. ``"rdfs_individual_of(X, artprof:'Apple')"``.
+            on: ``"change"`` (solutions added / removed), ``"true"``, ``"false"`` or
+                ``"toggle"`` (``{"holds": bool}`` when the goal starts / stops holding).
+            once: end after the first event.
+            reconnect: when the connection drops (a server restart), connect again and
+                resubscribe, reporting the fresh state as a ``lost`` event.
+            reconnect_timeout: give up reconnecting after this many seconds
+                (:class:`ConnectionFailed`).
+
+        The WebSocket does not go through the httpx client (``transport`` / ``client``
+        arguments); it uses the base URL, the token and the timeout.
+        """
+        subscription = PrologSubscription(
+            self, SubscriptionState(goal, on, once), reconnect, reconnect_timeout
+        )
+        subscription._open()
+        return subscription
 
     # --- queries -----------------------------------------------------------------
 
@@ -386,3 +427,156 @@ class PrologQuery:
     def __repr__(self) -> str:
         state = "finished" if self.finished else "open"
         return f"<PrologQuery {self.id!r} {state}: {self.goal!r}>"
+
+
+class PrologSubscription:
+    """A live subscription (from :meth:`Prolog.subscribe`): iterate it for events::
+
+        with prolog.subscribe("rdfs_individual_of(X, artprof:'Apple')") as apples:
+            print(apples.solutions)          # the state when it was made
+            for event in apples:             # blocks until the next event
+                print(event["added"], event["removed"])
+
+    The iteration ends after the last event of a ``once`` subscription (or one ending
+    it with an error); :meth:`close` (or leaving the ``with`` block) unsubscribes.
+    :attr:`solutions` and :attr:`holds` follow the events. After a dropped connection
+    the subscription reconnects and resubscribes by itself, and reports the state then
+    as ``{"subscription", "lost": True, "holds", "solutions"}``: changes made while it
+    was disconnected are summed up, not replayed.
+    """
+
+    def __init__(
+        self,
+        prolog: Prolog,
+        state: SubscriptionState,
+        reconnect: bool,
+        reconnect_timeout: float,
+    ) -> None:
+        self._prolog = prolog
+        self._state = state
+        self._reconnect = reconnect
+        self._reconnect_timeout = reconnect_timeout
+        self._socket: ClientConnection | None = None
+        self._pending: list[Event] = []
+
+    @property
+    def id(self) -> str | None:
+        """The server's id of the subscription (a new one after a reconnection)."""
+        return self._state.subscription_id
+
+    @property
+    def goal(self) -> str:
+        return self._state.goal
+
+    @property
+    def solutions(self) -> list[Solution]:
+        return self._state.solutions
+
+    @property
+    def holds(self) -> bool:
+        return self._state.holds
+
+    @property
+    def ended(self) -> bool:
+        return self._state.ended
+
+    @property
+    def reconnects(self) -> int:
+        """How many times the connection was made again."""
+        return self._state.reconnects
+
+    def _open(self) -> None:
+        config = self._prolog._config
+        url = SubscriptionState.socket_url(config)
+        try:
+            # entered as a context manager (websockets wants that); closed by close()
+            socket = connect(
+                url,
+                additional_headers=config.headers,
+                open_timeout=self._prolog._timeout,
+                user_agent_header=None,
+            ).__enter__()
+        except InvalidStatus as exc:
+            raise _base.error_from_response(exc.response.status_code, None) from exc
+        except TimeoutError as exc:
+            raise RequestTimeout(f"no answer from {url} in time: {exc}") from exc
+        except (OSError, InvalidHandshake) as exc:
+            raise ConnectionFailed(f"cannot connect to {url}: {exc}") from exc
+        self._socket = socket
+        try:
+            socket.send(self._state.subscribe_message())
+            while not self._state.subscribed:
+                self._pending += self._state.feed(socket.recv(timeout=self._prolog._timeout))
+        except BaseException:
+            socket.close()
+            self._socket = None
+            raise
+
+    def _reopen(self) -> None:
+        deadline = time.monotonic() + self._reconnect_timeout
+        attempt = 0
+        while True:
+            try:
+                self._open()
+            except TransportError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(self._state.reconnect_delay(attempt))
+                attempt += 1
+                continue
+            self._state.reconnects += 1
+            return
+
+    def next_event(self, timeout: float | None = None) -> Event | None:
+        """The next event, waiting at most ``timeout`` seconds (None: as long as it
+        takes); None on timeout or once the subscription has ended."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not self._pending:
+            if self._state.ended or self._socket is None:
+                return None
+            left = None if deadline is None else max(0.0, deadline - time.monotonic())
+            try:
+                text = self._socket.recv(timeout=left)
+            except TimeoutError:
+                return None
+            except ConnectionClosed as exc:
+                self._socket = None
+                if not self._reconnect:
+                    raise TransportError(f"the /events socket closed: {exc}") from exc
+                self._reopen()
+                continue
+            self._pending += self._state.feed(text)
+        return self._pending.pop(0)
+
+    def __iter__(self) -> Iterator[Event]:
+        while True:
+            event = self.next_event()
+            if event is None:
+                return
+            yield event
+
+    def close(self) -> None:
+        """Unsubscribe and close the socket; later calls do nothing."""
+        socket, self._socket = self._socket, None
+        if socket is None:
+            return
+        message = self._state.unsubscribe_message()
+        with contextlib.suppress(ConnectionClosed, OSError):
+            if message is not None:
+                socket.send(message)
+        socket.close()
+
+    def __enter__(self) -> PrologSubscription:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        state = "ended" if self.ended else "live"
+        return f"<PrologSubscription {self.id!r} {state}: {self._state.goal!r}>"

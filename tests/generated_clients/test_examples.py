@@ -45,3 +45,17 @@ def test_fetch_example(server: LiveServer) -> None:
     check_shared(lines)
     assert "http=400" in lines["error"]
     assert lines["detections"] == "apple_1:Apple:new perceptions=1"
+
+
+def test_events_example(server: LiveServer) -> None:
+    """events.mjs: the /events WebSocket (Node 20 needs --experimental-websocket) and
+    the Server-Sent Events stream read with fetch."""
+    node = shutil.which("node")
+    if node is None:
+        pytest.skip("node is not installed")
+    lines = run([node, "--experimental-websocket", str(EXAMPLES / "events.mjs"), server.url])
+    assert lines["ws-subscribed"] == "holds=false"
+    apple = lines["ws-added"]
+    assert apple.startswith("http://artprof.org/kb/object/Apple_")
+    assert lines["ws-removed"] == apple
+    assert lines["sse"] == "holds=true ended=true"
