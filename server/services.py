@@ -18,6 +18,7 @@ from artprof_server.config import Settings
 from artprof_server.events import EventHub
 from artprof_server.kb import KnowledgeBase, open_store
 from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX, RDF_TYPE
+from artprof_server.kb.lifespans import Lifespans
 from artprof_server.namespaces import ARTPROF
 from artprof_server.perception import Perception
 from artprof_server.planning import Planner
@@ -46,6 +47,7 @@ class Services:
     pictures: StepPictures
     sparql: SparqlEngine
     events: EventHub
+    lifespans: Lifespans
     tokens: TokenTable = field(default_factory=lambda: TokenTable({}))
     extras: dict[str, Any] = field(default_factory=dict)
 
@@ -57,6 +59,7 @@ class Services:
         return predicates
 
     def close(self) -> None:
+        self.lifespans.close()
         self.events.close()
         self.queries.finish_all()
         self.perception.services.close()
@@ -110,6 +113,7 @@ def build_services(settings: Settings) -> Services:
         settings=settings,
         keep_ended=settings.plans_kept,
     )
+    lifespans = Lifespans(kb)
     events = EventHub(
         kb,
         engine,
@@ -135,4 +139,5 @@ def build_services(settings: Settings) -> Services:
             load_sources=settings.sparql_load_sources,
         ),
         events=events,
+        lifespans=lifespans,
     )

@@ -670,8 +670,11 @@ class KnowledgeBase:
         yield batch
         self.apply(batch)
 
-    def add(self, triples: Iterable[Triple], graph: GraphName = "abox") -> ChangeSummary:
-        return self.apply(Batch(graph=graph, additions=list(triples)))
+    def add(
+        self, triples: Iterable[Triple], graph: GraphName = "abox", lifespan: float | None = None
+    ) -> ChangeSummary:
+        """Add triples; ``lifespan`` (seconds) makes them expire (:mod:`.lifespans`)."""
+        return self.apply(Batch(graph=graph, additions=list(triples), lifespan=lifespan))
 
     def remove(self, triples: Iterable[Triple], graph: GraphName | None = None) -> ChangeSummary:
         return self.apply(Batch(removals=list(triples), remove_from=graph))

@@ -353,7 +353,7 @@ class Perception:
             )
         self._associate(items)
 
-        batch = Batch(graph="abox")
+        batch = Batch(graph="abox", lifespan=message.ttl)
         planned: set[URIRef] = set()
         dropped: set[URIRef] = set()
         outcomes: list[DetectionOutcome] = []

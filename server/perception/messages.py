@@ -196,6 +196,13 @@ class Detection3DArray(_RosModel):
 
     header: Header
     detections: list[Detection3D] = Field(max_length=10_000)
+    ttl: float | None = Field(
+        default=None,
+        gt=0,
+        description="Not in ROS: seconds until what this message says expires (the "
+        "sightings, and the objects' types and sizes unless seen again meanwhile); "
+        "without it the ontology's artprof:lifespan defaults apply.",
+    )
 
     model_config = ConfigDict(
         strict=True,

@@ -69,8 +69,11 @@ def _triples(batch: TripleBatch, services: ServicesDep) -> list:
     openapi_extra=role(Role.WRITE) | body_example(model_example(TripleBatch)),
 )
 def assert_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
-    """Add triples; the batch is validated whole and applied whole, or not at all."""
-    summary = services.kb.add(_triples(batch, services), graph=batch.graph)
+    """Add triples; the batch is validated whole and applied whole, or not at all. With
+    ``ttl`` they expire after that many seconds (removed in one write)."""
+    if batch.ttl is not None and batch.graph != "abox":
+        raise InvalidInput("ttl applies to the ABox only; the TBox does not expire", field="ttl")
+    summary = services.kb.add(_triples(batch, services), graph=batch.graph, lifespan=batch.ttl)
     return ChangeResult(added=summary.added)
 
 
@@ -83,6 +86,8 @@ def assert_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
 )
 def retract_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
     """Remove exactly these triples from the named graph, all together."""
+    if batch.ttl is not None:
+        raise InvalidInput("ttl applies to asserted triples, not to a removal", field="ttl")
     summary = services.kb.remove(_triples(batch, services), graph=batch.graph)
     return ChangeResult(removed=summary.removed)
 

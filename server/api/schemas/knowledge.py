@@ -38,6 +38,13 @@ class TripleBatch(StrictModel):
     graph: Literal["abox", "tbox"] = Field(
         default="abox", description="Which graph to write (assert) or to remove from."
     )
+    ttl: float | None = Field(
+        default=None,
+        gt=0,
+        description="Asserting into the ABox only: seconds until these triples expire "
+        "(asserting one again renews it). Without it the ontology's artprof:lifespan "
+        "defaults apply.",
+    )
 
     model_config = ConfigDict(
         strict=True, extra="forbid", json_schema_extra={"examples": [_EXAMPLE]}

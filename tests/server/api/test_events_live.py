@@ -336,3 +336,38 @@ def test_the_token_guards_sockets_and_streams(live_server_factory: Any) -> None:
         headers={"Authorization": "Bearer s3cret"},
     )
     assert ok.status_code == 201
+
+
+def test_facts_with_a_ttl_expire_in_one_batch_that_subscribers_see(
+    socket: ClientConnection, http: httpx.Client
+) -> None:
+    sid = subscribe(socket, "rdf(X, artprof:isOpen, literal(type(_, true)))")["subscribed"]
+    doors = [
+        {"subject": f"artprof:door{n}", "predicate": "artprof:isOpen", "object": {"value": True}}
+        for n in range(3)
+    ]
+    r = http.post("/triples", json={"triples": doors, "ttl": 0.3})
+    assert r.status_code == 200 and r.json()["added"] == 3
+    added = receive(socket)
+    assert len(added["added"]) == 3
+    expired = receive(socket, timeout=10)  # one event: the three went in one batch
+    assert expired["subscription"] == sid and len(expired["removed"]) == 3
+    assert expired["added"] == []
+    bad = http.post("/triples", json={"triples": doors, "ttl": 1.0, "graph": "tbox"})
+    assert bad.status_code == 400 and "ttl" in bad.json()["message"]
+    bad = http.request("DELETE", "/triples", json={"triples": doors, "ttl": 1.0})
+    assert bad.status_code == 400
+    assert http.post("/triples", json={"triples": doors, "ttl": -1}).status_code == 422
+
+
+def test_a_detection_with_a_ttl_is_forgotten_unless_seen_again(
+    socket: ClientConnection, http: httpx.Client
+) -> None:
+    sid = subscribe(socket, on="toggle")["subscribed"]
+    body = message([detection("apple", 7.0)], 1000.0)
+    r = http.post("/detections", json={**body, "ttl": 0.4})
+    assert r.status_code == 200, r.text
+    assert receive(socket) == {"subscription": sid, "holds": True}
+    assert receive(socket, timeout=10) == {"subscription": sid, "holds": False}
+    remaining = http.post("/query", json={"query": "rdfs_individual_of(X, artprof:'Perception')"})
+    assert remaining.json()["solutions"] == []

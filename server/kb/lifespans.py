@@ -1,0 +1,206 @@
+"""Facts with a lifespan: triples (and individuals) that expire.
+
+A lifespan comes from the write (``Batch.lifespan``: ``"ttl"`` on ``POST /triples`` and
+on a detection message, ``rdf_assert/4``'s ``lifespan(S)`` option) or, when the write
+gives none, from the ontology:
+
+* ``P artprof:lifespan S`` on a property: every triple with predicate ``P`` expires
+  ``S`` seconds after it was (last) asserted;
+* ``C artprof:lifespan S`` on a class: an individual typed ``C`` (or a subclass)
+  expires ``S`` seconds after it was typed so — every triple with it as subject or
+  object goes (the shipped ontology gives ``artprof:Perception`` sightings one).
+
+Asserting a triple again renews its lifespan (or makes it permanent when the new write
+has none). Expired facts are removed in one batch through :meth:`KnowledgeBase.apply`,
+so live subscribers see the expiry as one change and a persistent store records it.
+The schedule itself lives in memory: after a restart, facts kept by a durable store
+no longer expire (their assertion times are not stored).
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+import threading
+import time
+from collections.abc import Callable
+from typing import Literal as TypingLiteral
+
+from rdflib import OWL, RDFS, Literal
+from rdflib.term import Node
+
+from artprof_server.kb.knowledge_base import RDF_TYPE, Batch, KnowledgeBase, Triple
+from artprof_server.kb.store import GraphName
+from artprof_server.namespaces import ARTPROF
+
+log = logging.getLogger("artprof.kb.lifespans")
+
+LIFESPAN = ARTPROF.lifespan
+
+# What expires: one triple of a graph, or everything about an individual in a graph.
+Entry = tuple[TypingLiteral["triple", "individual"], GraphName, Triple | Node]
+
+
+class Lifespans:
+    """The expiry schedule of one knowledge base, and the thread that enforces it."""
+
+    def __init__(
+        self,
+        kb: KnowledgeBase,
+        clock: Callable[[], float] = time.monotonic,
+        *,
+        start: bool = True,
+    ) -> None:
+        """``start=False``: no thread; the owner calls :meth:`expire_due` itself."""
+        self.kb = kb
+        self.clock = clock
+        self._due: dict[Entry, float] = {}
+        self._heap: list[tuple[float, int, Entry]] = []
+        self._counter = 0
+        self._defaults_at = -1
+        self._property_defaults: dict[Node, float] = {}
+        self._class_defaults: dict[Node, float] = {}
+        self._class_cache: dict[Node, float | None] = {}
+        self._lock = threading.Condition(threading.Lock())
+        self._closed = False
+        self.expired_batches = 0
+        kb.add_batch_hook(self._on_batch)
+        self._thread = threading.Thread(target=self._run, name="artprof-lifespans", daemon=True)
+        if start:
+            self._thread.start()
+
+    def __len__(self) -> int:
+        """How many facts are scheduled to expire."""
+        return len(self._due)
+
+    # -------------------------------------------------------------- defaults
+
+    def _refresh_defaults(self) -> None:
+        """Read ``artprof:lifespan`` declarations (again after a schema change)."""
+        if self._defaults_at == self.kb.schema_generation:
+            return
+        properties: dict[Node, float] = {}
+        classes: dict[Node, float] = {}
+        for subject, _, value in self.kb.triples(None, LIFESPAN, None):
+            seconds = _seconds(value)
+            if seconds is None:
+                log.warning("ignoring artprof:lifespan %r of %s: not positive", value, subject)
+                continue
+            has_superclass = self.kb.value(subject, RDFS.subClassOf) is not None
+            if has_superclass or not _CLASS_TYPES.isdisjoint(self.kb.direct_types(subject)):
+                classes[subject] = seconds
+            else:
+                properties[subject] = seconds
+        self._property_defaults = properties
+        self._class_defaults = classes
+        self._class_cache = {}
+        self._defaults_at = self.kb.schema_generation
+
+    def _class_default(self, cls: Node) -> float | None:
+        found = self._class_cache.get(cls, 0.0)
+        if found != 0.0:
+            return found
+        spans = [s for c, s in self._class_defaults.items() if c in self.kb.superclasses_of(cls)]
+        found = min(spans) if spans else None
+        self._class_cache[cls] = found
+        return found
+
+    # ------------------------------------------------------------ scheduling
+
+    def _on_batch(self, batch: Batch) -> None:
+        """Runs under the write lock after every applied batch."""
+        if batch.graph == "tbox" or not batch.additions:
+            return
+        self._refresh_defaults()
+        explicit = batch.lifespan
+        properties = self._property_defaults
+        now = self.clock()
+        scheduled: list[tuple[Entry, float | None]] = []
+        for triple in batch.additions:
+            s, p, o = triple
+            span = explicit if explicit is not None else properties.get(p)
+            scheduled.append((("triple", batch.graph, triple), span))
+            if p == RDF_TYPE and self._class_defaults:
+                class_span = self._class_default(o)
+                if class_span is not None:
+                    scheduled.append((("individual", batch.graph, s), class_span))
+        with self._lock:
+            due = self._due
+            soonest = self._heap[0][0] if self._heap else None
+            for entry, span in scheduled:
+                if span is None:
+                    if due:
+                        due.pop(entry, None)  # asserted again without one: permanent
+                    continue
+                at = now + span
+                due[entry] = at
+                self._counter += 1
+                heapq.heappush(self._heap, (at, self._counter, entry))
+            if self._heap and (soonest is None or self._heap[0][0] < soonest):
+                self._lock.notify()
+
+    # --------------------------------------------------------------- expiry
+
+    def expire_due(self) -> int:
+        """Remove every fact whose time has come, one batch per graph; returns how many
+        triples went."""
+        now = self.clock()
+        doomed: dict[GraphName, list[Entry]] = {}
+        with self._lock:
+            heap, due = self._heap, self._due
+            while heap and heap[0][0] <= now:
+                at, _, entry = heapq.heappop(heap)
+                if due.get(entry) == at:  # not renewed since
+                    del due[entry]
+                    doomed.setdefault(entry[1], []).append(entry)
+        removed = 0
+        for graph, entries in doomed.items():
+            with self.kb.lock:
+                removals: list[Triple] = []
+                for kind, _, what in entries:
+                    if kind == "triple":
+                        removals.append(what)  # type: ignore[arg-type]
+                    else:
+                        removals += self.kb.triples(what, None, None)  # type: ignore[arg-type]
+                        removals += self.kb.triples(None, None, what)  # type: ignore[arg-type]
+                removed += self.kb.apply(
+                    Batch(graph=graph, removals=list(dict.fromkeys(removals)), remove_from=graph)
+                ).removed
+            self.expired_batches += 1
+        return removed
+
+    def _run(self) -> None:
+        while True:
+            with self._lock:
+                while not self._closed:
+                    wait = self._heap[0][0] - self.clock() if self._heap else None
+                    if wait is not None and wait <= 0:
+                        break
+                    self._lock.wait(timeout=wait)
+                if self._closed:
+                    return
+            try:
+                self.expire_due()
+            except Exception:  # the store failed: try again at the next due time
+                log.exception("expiring facts failed")
+                time.sleep(0.5)
+
+    def close(self) -> None:
+        with self._lock:
+            self._closed = True
+            self._lock.notify()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)
+
+
+_CLASS_TYPES = frozenset({OWL.Class, RDFS.Class})
+
+
+def _seconds(value: Node) -> float | None:
+    if isinstance(value, Literal):
+        try:
+            seconds = float(value.toPython())
+        except (TypeError, ValueError):
+            return None
+        return seconds if seconds > 0 else None
+    return None

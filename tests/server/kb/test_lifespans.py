@@ -1,0 +1,134 @@
+"""Lifespans: explicit ttl, ontology defaults on properties and classes, renewal, and
+expiry as one batch. A settable clock decides what is due (expire_due); one test lets
+the real thread expire on real time."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+
+import pytest
+from rdflib import OWL, RDF, RDFS, Literal, URIRef
+
+from artprof_server.kb import ChangeSummary, KnowledgeBase
+from artprof_server.kb.lifespans import LIFESPAN, Lifespans
+from artprof_server.namespaces import ARTPROF as A
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.now = 1000.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+@pytest.fixture
+def clock() -> Clock:
+    return Clock()
+
+
+@pytest.fixture
+def kb() -> KnowledgeBase:
+    kb = KnowledgeBase()
+    kb.add(
+        [
+            (A.Sighting, RDF.type, OWL.Class),
+            (A.Sighting, LIFESPAN, Literal(10.0)),
+            (A.Glimpse, RDFS.subClassOf, A.Sighting),
+            (A.seenAt, RDF.type, OWL.DatatypeProperty),
+            (A.seenAt, LIFESPAN, Literal(5.0)),
+        ],
+        graph="tbox",
+    )
+    return kb
+
+
+@pytest.fixture
+def lifespans(kb: KnowledgeBase, clock: Clock) -> Iterator[Lifespans]:
+    spans = Lifespans(kb, clock=clock, start=False)  # the test expires, not a thread
+    yield spans
+    spans.close()
+
+
+def x(name: str) -> URIRef:
+    return URIRef(f"http://x/{name}")
+
+
+def test_an_explicit_lifespan_expires_the_triples_in_one_batch(
+    kb: KnowledgeBase, lifespans: Lifespans, clock: Clock
+) -> None:
+    kept = (x("a"), A.colour, Literal("red"))
+    brief = [(x("a"), A.size, Literal(1)), (x("b"), A.size, Literal(2))]
+    kb.add([kept])
+    kb.add(brief, lifespan=3.0)
+    batches: list[ChangeSummary] = []
+    kb.add_listener(batches.append)
+    clock.now += 2.9
+    assert lifespans.expire_due() == 0
+    clock.now += 0.2
+    assert lifespans.expire_due() == 2
+    assert [(b.removed, set(b.removals)) for b in batches] == [(2, set(brief))]
+    assert kb.contains(*kept) and not any(kb.contains(*t) for t in brief)
+    assert len(lifespans) == 0
+
+
+def test_asserting_again_renews_or_makes_permanent(
+    kb: KnowledgeBase, lifespans: Lifespans, clock: Clock
+) -> None:
+    renewed, permanent = (x("a"), A.size, Literal(1)), (x("b"), A.size, Literal(2))
+    kb.add([renewed, permanent], lifespan=3.0)
+    clock.now += 2.0
+    kb.add([renewed], lifespan=3.0)  # already there: nothing changes, the expiry moves
+    kb.add([permanent])  # no lifespan now, and no default for A.size
+    clock.now += 2.0
+    assert lifespans.expire_due() == 0
+    clock.now += 1.5
+    assert lifespans.expire_due() == 1
+    assert not kb.contains(*renewed) and kb.contains(*permanent)
+
+
+def test_ontology_defaults_for_a_property_and_for_a_class(
+    kb: KnowledgeBase, lifespans: Lifespans, clock: Clock
+) -> None:
+    g = x("g1")
+    kb.add(
+        [
+            (g, RDF.type, A.Glimpse),  # a subclass of Sighting: 10 s, all about g
+            (g, A.score, Literal(0.9)),
+            (x("obj"), A.latest, g),
+            (x("obj"), A.seenAt, Literal(3.0)),  # 5 s
+            (x("obj"), A.colour, Literal("red")),  # no default: stays
+        ]
+    )
+    clock.now += 5.5
+    assert lifespans.expire_due() == 1
+    assert kb.objects(x("obj"), A.seenAt) == []
+    clock.now += 5.0
+    assert lifespans.expire_due() == 3
+    assert kb.triples(g, None, None) == [] and kb.triples(None, None, g) == []
+    assert kb.objects(x("obj"), A.colour) == [Literal("red")]
+
+
+def test_a_new_default_in_the_ontology_applies_to_later_writes(
+    kb: KnowledgeBase, lifespans: Lifespans, clock: Clock
+) -> None:
+    kb.add([(x("a"), A.temperature, Literal(20))])
+    kb.add([(A.temperature, LIFESPAN, Literal(1.0))], graph="tbox")
+    kb.add([(x("b"), A.temperature, Literal(21))])
+    clock.now += 2
+    assert lifespans.expire_due() == 1
+    assert kb.objects(x("a"), A.temperature) == [Literal(20)]
+
+
+def test_the_thread_expires_on_real_time(kb: KnowledgeBase) -> None:
+    spans = Lifespans(kb)
+    try:
+        kb.add([(x("a"), A.size, Literal(1))], lifespan=0.2)
+        deadline = time.monotonic() + 10
+        while kb.contains(x("a"), A.size, Literal(1)) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert not kb.contains(x("a"), A.size, Literal(1))
+        assert spans.expired_batches == 1
+    finally:
+        spans.close()
