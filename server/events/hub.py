@@ -125,7 +125,7 @@ class Subscription:
     solutions: dict[str, EncodedSolution] = field(default_factory=dict)
     keys: frozenset[Key] = frozenset()
     ended: str | None = None
-    evaluations: int = 0
+    initial: list[EncodedSolution] = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
     outbox: Outbox = field(init=False)
     detached_since: float | None = field(default_factory=time.monotonic)
@@ -205,9 +205,10 @@ class EventHub:
         once: bool = False,
         owner: str | None = None,
     ) -> Subscription:
-        """Open a subscription and evaluate its goal now (its ``solutions`` are the initial
-        state; no event is sent for it). Raises the query's errors (syntax, unknown
-        predicate, time limit) and ResourceLimitExceeded past a bound."""
+        """Open a subscription and evaluate its goal now (``initial`` is that state; no
+        event is sent for it, later events are changes from it). Raises the query's
+        errors (syntax, unknown predicate, time limit) and ResourceLimitExceeded past a
+        bound."""
         if on not in TRIGGERS:
             raise ValueError(f"unknown trigger {on!r}")
         self._check_room(owner)
@@ -228,6 +229,7 @@ class EventHub:
             with self._lock:
                 self._evaluating -= 1
         sub.solutions = solutions
+        sub.initial = list(solutions.values())  # events report changes from this state
         with self._lock:
             self._check_room(owner)
             self._subscriptions[sub.id] = sub

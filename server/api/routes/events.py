@@ -71,8 +71,8 @@ def _subscribed(sub: Subscription) -> dict[str, Any]:
         "query": sub.query,
         "on": sub.on,
         "once": sub.once,
-        "holds": sub.holds,
-        "solutions": list(sub.solutions.values()),
+        "holds": bool(sub.initial),
+        "solutions": sub.initial,
     }
 
 
