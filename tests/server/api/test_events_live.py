@@ -338,6 +338,28 @@ def test_the_token_guards_sockets_and_streams(live_server_factory: Any) -> None:
     assert ok.status_code == 201
 
 
+def test_roles_a_read_token_subscribes_but_its_goal_may_not_write(
+    live_server_factory: Any,
+) -> None:
+    server = live_server_factory(
+        Settings(query_time_limit=1.0, tokens={"reader": "read", "other": "read"})
+    )
+    as_reader = {"Authorization": "Bearer reader"}
+    with connect(ws_url(server), additional_headers=as_reader) as ws:
+        assert "subscribed" in ask(ws, {"subscribe": {"query": APPLES}})
+        writing = ask(ws, {"subscribe": {"query": "rdf_assert(artprof:a, artprof:b, artprof:c)"}})
+        assert writing["error"] == "forbidden", writing
+    sid = httpx.post(
+        f"{server.url}/subscriptions", json={"query": APPLES}, headers=as_reader
+    ).json()["subscribed"]
+    as_other = {"Authorization": "Bearer other"}
+    # another token cannot read or end it
+    assert httpx.delete(f"{server.url}/subscriptions/{sid}", headers=as_other).status_code == 404
+    gone = httpx.get(f"{server.url}/subscriptions/{sid}/events", headers=as_other)
+    assert gone.status_code == 404
+    assert httpx.delete(f"{server.url}/subscriptions/{sid}", headers=as_reader).status_code == 200
+
+
 def test_facts_with_a_ttl_expire_in_one_batch_that_subscribers_see(
     socket: ClientConnection, http: httpx.Client
 ) -> None:
