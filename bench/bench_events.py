@@ -32,6 +32,7 @@ import websockets
 from _common import percentile, print_table, server_process
 from bench_perception import detection
 
+HEADER = ["from", "stream asked (det/s)", "ingested (det/s)", "probes", "p50", "p90", "p99", "max"]
 IDLE_CLASSES = ["Bowl", "Watermelon", "Football", "Bottle", "Banana", "Orange", "Plate"]
 APPLES = "rdfs_individual_of(X, artprof:'Apple'), latest_detection(X, _)"
 
@@ -110,7 +111,7 @@ async def latency(url: str, rate: float, batch: int, probes: int, every: float) 
 
         reader = asyncio.create_task(read())
         await asyncio.sleep(2.0)  # let the stream settle
-        delays = []
+        delays, after_ack = [], []
         ingested_before, t0 = counter[0], time.perf_counter()
         async with httpx.AsyncClient(base_url=url, timeout=30) as http:
             for n in range(probes):
@@ -121,18 +122,20 @@ async def latency(url: str, rate: float, batch: int, probes: int, every: float) 
                     content=message(apple, 5000.0 + n),
                     headers={"content-type": "application/json"},
                 )
+                acked = time.perf_counter()
                 iri = r.json()["objects"][0]["object"]
                 while iri not in seen:
                     if time.perf_counter() - sent > 10:
                         raise RuntimeError("no event within 10 s")
                     await asyncio.sleep(0.0005)
                 delays.append(seen[iri] - sent)
+                after_ack.append(max(0.0, seen[iri] - acked))
                 await asyncio.sleep(every)
         ingest_rate = (counter[0] - ingested_before) / (time.perf_counter() - t0)
         stop.set()
         await feeder
         reader.cancel()
-    return {"delays": delays, "ingest_rate": ingest_rate}
+    return {"delays": delays, "after_ack": after_ack, "ingest_rate": ingest_rate}
 
 
 async def ingest_rate(url: str, batch: int, messages: int) -> float:
@@ -167,21 +170,25 @@ def main() -> None:
     with server_process() as url:
         httpx.delete(url + "/graphs/abox", timeout=30)
         measured = asyncio.run(latency(url, args.rate, args.batch, args.probes, args.probe_every))
-        delays = [d * 1000 for d in measured["delays"]]
-        print_table(
-            "write -> event with 1,000 subscriptions under a detection stream (ms)",
-            ["stream asked (det/s)", "ingested (det/s)", "probes", "p50", "p90", "p99", "max"],
-            [
+        rows = []
+        for what in ("delays", "after_ack"):
+            ms = [d * 1000 for d in measured[what]]
+            rows.append(
                 [
+                    "POST sent -> event" if what == "delays" else "POST answered -> event",
                     int(args.rate),
                     int(measured["ingest_rate"]),
-                    len(delays),
-                    percentile(delays, 50),
-                    percentile(delays, 90),
-                    percentile(delays, 99),
-                    max(delays),
+                    len(ms),
+                    percentile(ms, 50),
+                    percentile(ms, 90),
+                    percentile(ms, 99),
+                    max(ms),
                 ]
-            ],
+            )
+        print_table(
+            "write -> event with 1,000 subscriptions under a detection stream (ms)",
+            HEADER,
+            rows,
         )
         without, with_idle = asyncio.run(idle_cost(url, args.batch, args.messages, args.rounds))
         print_table(
