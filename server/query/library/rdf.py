@@ -34,7 +34,7 @@ from artprof_server.query.rdf_terms import (
     literal_value_term,
     to_node,
 )
-from artprof_server.query.terms import Atom, Struct, Term, Var, deref
+from artprof_server.query.terms import NIL, Atom, Struct, Term, Var, deref, list_to_python
 from artprof_server.query.writer import term_to_text
 
 __all__: list[str] = []
@@ -296,11 +296,46 @@ def _rdf_assert(ctx: CallContext, s: Term, p: Term, o: Term) -> bool:
 
 @deterministic("rdf_assert", 4)
 def _rdf_assert4(ctx: CallContext, s: Term, p: Term, o: Term, g: Term) -> bool:
-    """Into a named graph, created by this write when new (as semweb does)."""
-    name = _graph(g)
+    """``rdf_assert(S, P, O, Graph)`` into a named graph, created by this write when new
+    (as semweb does); or with options instead of a graph: ``lifespan(Seconds)``,
+    ``graph(G)``, or a list of them (the triple expires)."""
+    name, lifespan = _assert_options(g)
     create = [] if ctx.kb.has_graph(name) else [name]
-    ctx.kb.apply(Batch(graph=name, additions=[_triple(s, p, o)], create_graphs=create))
+    ctx.kb.apply(
+        Batch(graph=name, additions=[_triple(s, p, o)], create_graphs=create, lifespan=lifespan)
+    )
     return True
+
+
+def _assert_options(options: Term) -> tuple[str, float | None]:
+    options = deref(options)
+    if type(options) is Var:
+        raise InstantiationError("Arguments are not sufficiently instantiated (graph)")
+    if type(options) is Atom and options is not NIL:
+        return _graph(options), None
+    items = list_to_python(options)
+    if items is None:
+        items = [options]
+    graph, lifespan = "abox", None
+    for item in items:
+        item = deref(item)
+        if type(item) is Struct and len(item.args) == 1 and item.name == "graph":
+            graph = _graph(item.args[0])
+        elif type(item) is Struct and len(item.args) == 1 and item.name == "lifespan":
+            seconds = deref(item.args[0])
+            if type(seconds) is Var:
+                raise InstantiationError("Arguments are not sufficiently instantiated (lifespan)")
+            if isinstance(seconds, bool) or not isinstance(seconds, int | float) or seconds <= 0:
+                raise InvalidTerm(
+                    f"lifespan({term_to_text(seconds)}): the seconds must be a positive number"
+                )
+            lifespan = float(seconds)
+        else:
+            raise InvalidTerm(
+                f"rdf_assert/4: {term_to_text(item)} is neither a graph nor an option "
+                "graph(G) / lifespan(Seconds)"
+            )
+    return graph, lifespan
 
 
 @deterministic("rdf_retract", 3)

@@ -10,6 +10,7 @@ from rdflib import RDF, RDFS, XSD, BNode, Literal, URIRef
 
 from artprof_server.errors import InstantiationError, InvalidTerm
 from artprof_server.kb.knowledge_base import KnowledgeBase
+from artprof_server.kb.lifespans import Lifespans
 from artprof_server.namespaces import ARTPROF
 from artprof_server.query import Atom, Engine, Struct, Var
 from artprof_server.query.rdf_terms import from_node, to_node
@@ -290,3 +291,27 @@ def test_rdf4_names_the_graph_as_semweb_does(engine: Engine) -> None:
     assert ask(engine, "rdf(artprof:mug1, P, O, 'http://example.org/no-such-graph')") == []
     one(engine, f"rdf_retract(artprof:mug1, rdf:type, _, '{graph}')")
     assert ask(engine, "rdf(artprof:mug1, _, _)") == []
+
+
+def test_rdf_assert_with_a_lifespan_option(engine: Engine, kb: KnowledgeBase) -> None:
+    now = [100.0]
+    spans = Lifespans(kb, clock=lambda: now[0], start=False)
+    ask(engine, "rdf_assert(artprof:door1, artprof:isOpen, literal(true), lifespan(2))")
+    ask(
+        engine,
+        "rdf_assert(artprof:door2, artprof:isOpen, literal(true), "
+        "[graph(abox), lifespan(5)])",
+    )
+    ask(engine, "rdf_assert(artprof:door3, artprof:isOpen, literal(true), [graph(user)])")
+    now[0] += 3
+    assert spans.expire_due() == 1
+    doors = ask(engine, "rdf(D, artprof:isOpen, _)")
+    assert sorted(s["D"] for s in doors) == [str(ARTPROF.door2), str(ARTPROF.door3)]
+    for bad, error in [
+        ("lifespan(0)", InvalidTerm),
+        ("lifespan(soon)", InvalidTerm),
+        ("[colour(red)]", InvalidTerm),
+        ("lifespan(_)", InstantiationError),
+    ]:
+        with pytest.raises(error):
+            ask(engine, f"rdf_assert(artprof:d, artprof:isOpen, literal(true), {bad})")
