@@ -338,6 +338,8 @@ class KnowledgeBase:
         return graph in self._indexes
 
     def graph_size(self, graph: GraphName) -> int:
+        if self._recorders:
+            self._record(None, None, None)
         with self.lock:
             return len(self._index(graph))
 
@@ -346,6 +348,8 @@ class KnowledgeBase:
     ) -> list[Triple]:
         """Triples matching the pattern in the merge of some graphs (unknown names are
         empty graphs); a triple held by several of them is listed once."""
+        if self._recorders:
+            self._record(s, p, o)
         with self.lock:
             found: list[Triple] = []
             parts = 0
