@@ -146,9 +146,9 @@ def detection_array(spec: dict[str, Any]) -> Detection3DArray:
     return message
 
 
-def stats() -> dict[str, int]:
-    rospy.wait_for_service("/artprof/detection_stats", timeout=TIMEOUT)
-    reply = rospy.ServiceProxy("/artprof/detection_stats", DetectionStats)()
+def stats(service: str = "/artprof/detection_stats") -> dict[str, int]:
+    rospy.wait_for_service(service, timeout=TIMEOUT)
+    reply = rospy.ServiceProxy(service, DetectionStats)()
     return {
         name: int(getattr(reply, name))
         for name in ("received", "forwarded", "dropped", "rejected", "unknown_class_ids",
@@ -188,8 +188,27 @@ def scenario_publish(payload: dict[str, Any]) -> dict[str, Any]:
     return {"stats": delta, "published_s": published, "handled_s": elapsed}
 
 
-def scenario_stats(_: Any) -> dict[str, int]:
-    return stats()
+def scenario_stats(payload: dict[str, Any] | None) -> dict[str, int]:
+    return stats(*([payload["stats_service"]] if payload else []))
+
+
+def scenario_publish_unanswered(payload: dict[str, Any]) -> dict[str, Any]:
+    """Publish to a node whose server does not answer: wait until the node has received
+    every message and return its counters (nothing can be forwarded yet)."""
+    service = payload["stats_service"]
+    publisher = rospy.Publisher(payload["topic"], Detection3DArray, queue_size=None)
+    deadline = time.monotonic() + TIMEOUT
+    while publisher.get_num_connections() == 0:
+        if time.monotonic() > deadline:
+            raise SystemExit("no subscriber connected")
+        time.sleep(0.02)
+    for spec in payload["messages"]:
+        publisher.publish(detection_array(spec))
+    while stats(service)["received"] < len(payload["messages"]):
+        if time.monotonic() > deadline:
+            raise SystemExit(f"the node did not receive every message: {stats(service)}")
+        time.sleep(0.02)
+    return stats(service)
 
 
 def step_fields(step: Any) -> dict[str, Any]:
@@ -247,6 +266,7 @@ SCENARIOS = {
     "finish_all": scenario_finish_all,
     "publish": scenario_publish,
     "stats": scenario_stats,
+    "publish_unanswered": scenario_publish_unanswered,
     "plan": scenario_plan,
 }
 
