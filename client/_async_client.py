@@ -85,6 +85,7 @@ class AsyncProlog:
             response = await self._client.request(**self._config.request_args(call))
         except httpx.TransportError as exc:
             raise _base.map_transport_error(exc, self._config.base_url) from exc
+        self._config.saw(response)
         return _base.handle_response(call, response)
 
     async def aclose(self) -> None:

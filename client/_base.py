@@ -147,6 +147,9 @@ def map_transport_error(exc: httpx.TransportError, base_url: str) -> TransportEr
 
 # --- configuration shared by both clients ----------------------------------------
 
+LOG_POSITION_HEADER = "ARTProF-Log-Position"
+READ_AFTER_HEADER = "ARTProF-Read-After"
+
 
 class ClientConfig:
     """Base URL, credentials and defaults; turns a :class:`Call` into request arguments."""
@@ -162,6 +165,16 @@ class ClientConfig:
         }
         if token:
             self.headers["Authorization"] = f"Bearer {token}"
+        # The newest knowledge-log position any answer reported: sent back on every
+        # request, so a replica behind a load balancer answers after this client's own
+        # writes (read-your-writes; servers on the memory store send no position).
+        self.log_position = 0
+
+    def saw(self, response: httpx.Response) -> None:
+        """Remember the log position a response reports (``ARTProF-Log-Position``)."""
+        reported = response.headers.get(LOG_POSITION_HEADER)
+        if reported is not None and reported.isdigit():
+            self.log_position = max(self.log_position, int(reported))
 
     def request_args(self, call: Call[Any]) -> dict[str, Any]:
         """Keyword arguments for ``httpx.Client.request`` / ``AsyncClient.request``."""
@@ -171,6 +184,8 @@ class ClientConfig:
             "url": self.base_url + path,
             "headers": {**self.headers, **call.headers},
         }
+        if self.log_position:
+            args["headers"][READ_AFTER_HEADER] = str(self.log_position)
         if call.params:
             args["params"] = dict(call.params)
         if call.json is not None:

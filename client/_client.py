@@ -88,6 +88,7 @@ class Prolog:
             response = self._client.request(**self._config.request_args(call))
         except httpx.TransportError as exc:
             raise _base.map_transport_error(exc, self._config.base_url) from exc
+        self._config.saw(response)
         return _base.handle_response(call, response)
 
     def close(self) -> None:

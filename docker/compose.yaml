@@ -2,11 +2,47 @@
 #   docker compose -f docker/compose.yaml up --build
 # ROS 1 (profile "ros"): a master, the server and artprof-ros:
 #   docker compose -f docker/compose.yaml --profile ros up --build rosmaster server ros
+#   docker compose -f docker/compose.yaml --profile fleet up --build
+#     the `fleet` profile: PostgreSQL, two server replicas sharing its knowledge log, and
+#     nginx in front of them on port 8080 (docker/fleet/nginx.conf; docker/README.md).
 # Paths are relative to this file: the build context ".." is the repository root.
 # Not built in CI (no Docker daemon there); CI runs `docker compose config` on this file
 # and hadolint on both Dockerfiles (tests/docker/test_docker_files.py).
 
 name: artprof
+
+# One replica of the fleet; replica-1 and replica-2 below differ only in their name.
+x-replica: &replica
+  image: artprof-server:latest
+  profiles: [fleet]
+  environment: &replica-environment
+    ARTPROF_HOST: 0.0.0.0
+    ARTPROF_PORT: "8000"
+    ARTPROF_ONTOLOGY: '["/ontology"]'
+    # Every replica holds the whole knowledge base in memory and follows the shared log.
+    ARTPROF_STORE: postgres
+    ARTPROF_STORE_URL: postgresql://artprof:${ARTPROF_DB_PASSWORD:-artprof}@postgres:5432/artprof
+  volumes:
+    - type: bind
+      source: ${ONTOLOGY_DIR:-../ontology}
+      target: /ontology
+      read_only: true
+      bind:
+        create_host_path: false
+  depends_on:
+    postgres:
+      condition: service_healthy
+  healthcheck:
+    test:
+      - CMD
+      - python
+      - -c
+      - "import json, urllib.request; r = urllib.request.urlopen('http://127.0.0.1:8000/health', timeout=4); raise SystemExit(0 if json.load(r).get('status') == 'ok' else 1)"
+    interval: 15s
+    timeout: 5s
+    start_period: 30s
+    retries: 3
+  restart: unless-stopped
 
 services:
   server:
@@ -123,5 +159,59 @@ services:
         bind:
           create_host_path: false
 
+  # --- the fleet profile -------------------------------------------------------------
+  postgres:
+    image: postgres:16
+    profiles: [fleet]
+    environment:
+      POSTGRES_USER: artprof
+      POSTGRES_DB: artprof
+      # Set ARTPROF_DB_PASSWORD (compose variable, e.g. in docker/.env) for anything
+      # but a local trial.
+      POSTGRES_PASSWORD: ${ARTPROF_DB_PASSWORD:-artprof}
+    volumes:
+      - type: volume
+        source: artprof-postgres
+        target: /var/lib/postgresql/data
+    healthcheck:
+      test: ["CMD", "pg_isready", "-U", "artprof", "-d", "artprof"]
+      interval: 5s
+      timeout: 5s
+      start_period: 10s
+      retries: 10
+    restart: unless-stopped
+
+  replica-1:
+    <<: *replica
+    environment:
+      <<: *replica-environment
+      ARTPROF_STORE_REPLICA: replica-1
+
+  replica-2:
+    <<: *replica
+    environment:
+      <<: *replica-environment
+      ARTPROF_STORE_REPLICA: replica-2
+
+  proxy:
+    image: nginx:1.27-alpine
+    profiles: [fleet]
+    ports:
+      - "8080:8080"
+    volumes:
+      - type: bind
+        source: ./fleet/nginx.conf
+        target: /etc/nginx/nginx.conf
+        read_only: true
+        bind:
+          create_host_path: false
+    depends_on:
+      replica-1:
+        condition: service_healthy
+      replica-2:
+        condition: service_healthy
+    restart: unless-stopped
+
 volumes:
   artprof-data:
+  artprof-postgres:

@@ -67,14 +67,47 @@ class Settings(BaseSettings):
         default_factory=list, description="Extra rule files (*.pl) loaded at start."
     )
 
-    store: Literal["memory", "disk"] = Field(
-        default="memory", description="Knowledge store backend (see artprof_server.kb.store)."
+    store: Literal["memory", "sqlite", "disk", "postgres"] = Field(
+        default="memory",
+        description="Knowledge store backend: memory, sqlite (a log in one file), disk (the "
+        "JSON-lines journal in a folder) or postgres (a log shared by replicas).",
     )
     store_path: Path | None = Field(
-        default=None, description="The disk store's folder (required when store is 'disk')."
+        default=None,
+        description="The sqlite store's file, or the disk store's folder (required for both).",
+    )
+    store_url: SecretStr | None = Field(
+        default=None,
+        description="The postgres store's libpq URL, postgresql://user:password@host/db "
+        "(required when store is 'postgres').",
     )
     store_fsync: bool = Field(
-        default=True, description="Whether the disk store fsyncs each write before acknowledging."
+        default=True,
+        description="Whether the SQLite store syncs each write to disk before acknowledging "
+        "(synchronous=FULL; off: NORMAL, which survives a crash of the process only).",
+    )
+    store_compact_batches: int = Field(
+        default=10_000,
+        ge=1,
+        description="Log rows after the newest snapshot that make a durable store write a "
+        "new snapshot (and delete the rows no replica still needs).",
+    )
+    store_poll_interval: float = Field(
+        default=0.5,
+        gt=0,
+        le=60,
+        description="Seconds a postgres replica waits for a notification before it polls "
+        "the log anyway.",
+    )
+    store_replica: str | None = Field(
+        default=None,
+        description="This replica's name in the shared log's metrics (default: host:port).",
+    )
+    store_read_after_timeout: float = Field(
+        default=5.0,
+        gt=0,
+        description="Seconds a request carrying ARTProF-Read-After may wait for this "
+        "replica to apply that log position (then 503).",
     )
 
     max_body_bytes: int = Field(
@@ -221,11 +254,17 @@ class Settings(BaseSettings):
         return paths
 
     @model_validator(mode="after")
-    def _store_path_given(self) -> Settings:
-        if self.store == "disk" and self.store_path is None:
+    def _store_location_given(self) -> Settings:
+        if self.store in ("sqlite", "disk") and self.store_path is None:
+            what = "file" if self.store == "sqlite" else "folder"
             raise ValueError(
-                "the disk store needs a folder: set ARTPROF_STORE_PATH (store_path) "
-                "when ARTPROF_STORE is 'disk'"
+                f"the {self.store} store needs a {what}: set ARTPROF_STORE_PATH (store_path) "
+                f"when ARTPROF_STORE is '{self.store}'"
+            )
+        if self.store == "postgres" and self.store_url is None:
+            raise ValueError(
+                "the postgres store needs a database: set ARTPROF_STORE_URL (store_url) to "
+                "postgresql://user:password@host:port/database when ARTPROF_STORE is 'postgres'"
             )
         return self
 

@@ -11,12 +11,20 @@ from pathlib import Path
 from pydantic import ValidationError
 from pydantic_settings import SettingsError
 
+OPERATIONS = ("backup", "restore", "check", "migrate")
+
 
 def main(argv: list[str] | None = None) -> int:
+    arguments = sys.argv[1:] if argv is None else argv
+    if any(word in OPERATIONS for word in arguments):  # a subcommand: operate a store
+        from artprof_server.operations import main as operate
+
+        return operate(arguments)
     parser = argparse.ArgumentParser(
         prog="artprof-server",
         description="Run the ARTProF knowledge server. Every option is also an ARTPROF_* "
-        "environment variable (ARTPROF_HOST, ARTPROF_PORT, ARTPROF_ONTOLOGY='[\"a.ttl\"]').",
+        "environment variable (ARTPROF_HOST, ARTPROF_PORT, ARTPROF_ONTOLOGY='[\"a.ttl\"]'). "
+        "'artprof-server backup|restore|check --help' operate a durable store.",
     )
     parser.add_argument("--host", help="interface to listen on (default 127.0.0.1)")
     parser.add_argument("--port", type=int, help="port (default 8000)")
@@ -29,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--rules", type=Path, nargs="+", metavar="FILE", help="extra rule files")
     parser.add_argument("--log-level", default="info")
-    args = parser.parse_args(argv)
+    args = parser.parse_args(arguments)
 
     logging.basicConfig(level=args.log_level.upper(), format="%(levelname)s %(name)s: %(message)s")
     from artprof_server.config import describe_settings_error, load_settings

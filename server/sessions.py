@@ -197,7 +197,7 @@ class QueryManager:
         """The caller's open query ``query_id``; another caller's query is not found."""
         session = self._sessions.get((caller.owner, query_id))
         if session is None:
-            raise WrongQueryId(f"no open query with id {query_id!r}", id=query_id)
+            raise WrongQueryId(_no_open_query(query_id), id=query_id)
         return session
 
     def next(
@@ -208,7 +208,7 @@ class QueryManager:
         session = self.get(query_id, caller)
         with session.lock:
             if self._sessions.get(session.key) is not session:
-                raise WrongQueryId(f"no open query with id {query_id!r}", id=query_id)
+                raise WrongQueryId(_no_open_query(query_id), id=query_id)
             session.last_used = time.monotonic()
             try:
                 return session.take(min(n, self.max_solutions))
@@ -224,7 +224,7 @@ class QueryManager:
         with self._lock:
             session = self._forget((caller.owner, query_id))
         if session is None:
-            raise WrongQueryId(f"no open query with id {query_id!r}", id=query_id)
+            raise WrongQueryId(_no_open_query(query_id), id=query_id)
         session.query.close()
 
     def finish_all(self) -> int:
@@ -275,3 +275,10 @@ class QueryManager:
                 return solutions, False
             solutions.append(encode_solution(solution))
         return solutions, query.next_solution() is not None
+
+
+def _no_open_query(query_id: str) -> str:
+    return (
+        f"no open query with id {query_id!r} on this server (an incremental query lives on "
+        "the server that opened it: with several replicas, send its requests there)"
+    )

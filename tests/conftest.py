@@ -6,6 +6,8 @@ from collections.abc import Callable, Iterator
 
 import pytest
 from live_server import LiveServer, running_server
+from postgres_support import PostgresCluster, postgres_bindir
+from system_requirements import require_path
 
 from artprof_ontology import DIRECTORY
 from artprof_server.config import Settings
@@ -55,3 +57,21 @@ def live_server_factory() -> Iterator[Callable[..., LiveServer]]:
 def live_server() -> Iterator[LiveServer]:
     with running_server(Settings(query_time_limit=1.0)) as server:
         yield server
+
+
+@pytest.fixture(scope="session")
+def postgres_cluster() -> Iterator[PostgresCluster]:
+    """A throwaway PostgreSQL cluster (Debian's ``postgresql``) for the whole session."""
+    bindir = postgres_bindir()
+    if bindir is None:
+        require_path("/usr/lib/postgresql/<version>/bin/initdb", "postgresql")
+    assert bindir is not None
+    cluster = PostgresCluster(bindir)
+    yield cluster
+    cluster.stop()
+
+
+@pytest.fixture
+def postgres_url(postgres_cluster: PostgresCluster) -> str:
+    """The URL of a new, empty database on the session's cluster."""
+    return postgres_cluster.create_database()

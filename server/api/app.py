@@ -12,6 +12,7 @@ from fastapi.routing import APIRoute
 
 from artprof_server import __version__
 from artprof_server.access import ANONYMOUS
+from artprof_server.api.consistency import ReadYourWrites
 from artprof_server.api.deps import check_access, route_role
 from artprof_server.api.errors import install_error_handlers
 from artprof_server.api.fastpath import HotPaths, bearer_caller
@@ -29,6 +30,7 @@ from artprof_server.api.routes import (
 )
 from artprof_server.api.ui import install_ui
 from artprof_server.config import Settings, load_settings
+from artprof_server.kb.log import LogStore
 from artprof_server.services import Services, build_services
 
 DESCRIPTION = """
@@ -108,6 +110,13 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
             caller_of=(lambda _scope: ANONYMOUS) if not services.tokens else bearer_caller(
                 services.tokens
             ),
+        )
+    # Around the hot paths, so they too wait for ARTProF-Read-After and report the position.
+    if isinstance(services.kb.store, LogStore):
+        app.add_middleware(
+            ReadYourWrites,
+            store=services.kb.store,
+            timeout=settings.store_read_after_timeout,
         )
     # Outermost: a body past the limit, a repeated JSON key or NaN never reaches a route.
     app.add_middleware(RequestLimits, max_body_bytes=settings.max_body_bytes)

@@ -28,9 +28,9 @@ from typing import Any
 import orjson
 from pydantic import ValidationError
 
-from artprof_server import __version__
 from artprof_server.access import Principal, TokenTable
 from artprof_server.api.errors import error_payload, unexpected_payload
+from artprof_server.api.routes.health import health_payload
 from artprof_server.api.schemas.queries import RunQuery
 from artprof_server.errors import ArtprofError, Unauthenticated
 from artprof_server.services import Services
@@ -103,16 +103,7 @@ class HotPaths:
         await self.app(scope, receive, send)
 
     async def _health(self, send: Send) -> None:
-        await _reply(
-            send,
-            200,
-            {
-                "status": "ok",
-                "version": __version__,
-                "triples": len(self.services.kb),
-                "open_queries": len(self.services.queries),
-            },
-        )
+        await _reply(send, 200, health_payload(self.services).model_dump())
 
     async def _run_query(
         self, caller: Principal, scope: Scope, receive: Receive, send: Send

@@ -216,6 +216,7 @@ class KnowledgeBase:
         # class -> individuals typed with it directly (insertion-ordered, no duplicates)
         self._instances: dict[Node, dict[Node, None]] = {}
         self._rebuild_type_index()
+        self.store.attach(self)
 
     # ------------------------------------------------------------------ reads
 
@@ -487,26 +488,40 @@ class KnowledgeBase:
         triple asserted again."""
         self._batch_hooks.append(hook)
 
-    def apply(self, batch: Batch) -> ChangeSummary:
+    def apply(self, batch: Batch, *, record: bool = True) -> ChangeSummary:
         """Apply a batch atomically: graphs created, removals, additions, graphs dropped.
 
         Every graph a change names must exist (or be created by the same batch), else
         :class:`NotFound` and nothing changes. On a persistent store the effective
         changes are committed to it before this returns (so what the caller
         acknowledges survives a crash); when that commit fails, the in-memory change is
-        rolled back and :class:`StoreError` raised.
+        rolled back and :class:`StoreError` raised. The store's write transaction is
+        opened first (:meth:`Store.begin_write`: a shared log applies what other
+        replicas wrote before this batch is computed). ``record=False`` applies a batch
+        the store already holds (replication: checked on the replica that wrote it).
         """
-        demand(Role.WRITE, "changing the knowledge base")
-        added = [*batch.additions, *(triple for _, triple in batch.graph_additions)]
-        for number, (_, _, o) in enumerate(added):
-            if is_non_finite(o):
-                raise InvalidTerm(
-                    f"triple {number} of the change has the object {o.n3()}: NaN and "
-                    "infinities are not accepted",
-                    index=number,
-                )
+        if not (record and self.store.persistent):
+            return self._apply(batch, record=record)
+        with self.lock:
+            self.store.begin_write()
+            try:
+                return self._apply(batch, record=True)
+            finally:
+                self.store.abort_write()  # a no-op once the batch was committed
+
+    def _apply(self, batch: Batch, *, record: bool) -> ChangeSummary:
+        if record:
+            demand(Role.WRITE, "changing the knowledge base")
+            added = [*batch.additions, *(triple for _, triple in batch.graph_additions)]
+            for number, (_, _, o) in enumerate(added):
+                if is_non_finite(o):
+                    raise InvalidTerm(
+                        f"triple {number} of the change has the object {o.n3()}: NaN and "
+                        "infinities are not accepted",
+                        index=number,
+                    )
         hierarchy = _HIERARCHY_PREDICATES
-        journal = self.store.persistent
+        journal = record and self.store.persistent
         with self.lock:
             listeners = self._listeners
             self._check_graphs(batch)

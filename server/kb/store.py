@@ -24,6 +24,7 @@ from artprof_server.namespaces import is_valid_iri
 
 if TYPE_CHECKING:
     from artprof_server.config import Settings
+    from artprof_server.kb.knowledge_base import KnowledgeBase
 
 # A graph's name: one of GRAPH_NAMES for a built-in graph, else the graph's IRI.
 GraphName = str
@@ -118,6 +119,18 @@ class Store(ABC):
         exists while it holds triples. Raising makes the knowledge base roll the batch
         back."""
 
+    def attach(self, kb: KnowledgeBase) -> None:  # noqa: B027 - a no-op unless shared
+        """Called once by the knowledge base built over this store (a replica of a shared
+        log applies what other replicas write through it)."""
+
+    def begin_write(self) -> None:  # noqa: B027 - a no-op unless persistent
+        """Open the store's write transaction before a batch is computed (under the
+        knowledge base's write lock; only when ``persistent``). Raising refuses the
+        batch; :meth:`commit` or :meth:`abort_write` ends the transaction."""
+
+    def abort_write(self) -> None:  # noqa: B027 - a no-op unless persistent
+        """End a write transaction without recording anything (a no-op after a commit)."""
+
     def close(self) -> None:  # noqa: B027 - optional hook, a no-op for memory
         """Release what the backend holds (files, connections)."""
 
@@ -181,3 +194,5 @@ def open_store(name: str, settings: Settings | None = None) -> Store:
 
 # The bundled backends register themselves on import.
 from artprof_server.kb import disk as _disk  # noqa: E402, F401
+from artprof_server.kb import postgres_log as _postgres_log  # noqa: E402, F401
+from artprof_server.kb import sqlite_log as _sqlite_log  # noqa: E402, F401

@@ -313,7 +313,11 @@ class Planner:
         with self._lock:
             found = self._plans.pop(plan_id, None)
         if found is None:
-            raise NotFound(f"no plan {plan_id}", plan=plan_id)
+            raise NotFound(
+                f"no plan {plan_id} on this server (a plan lives in the memory of the server "
+                "that created it: with several replicas, send its requests there)",
+                plan=plan_id,
+            )
         with found.lock:
             found.run.close()
             batch = Batch(graph="plans", remove_from="plans")
@@ -326,7 +330,11 @@ class Planner:
         with self._lock:
             found = self._plans.get(plan_id)
         if found is None:
-            raise NotFound(f"no plan {plan_id}", plan=plan_id)
+            raise NotFound(
+                f"no plan {plan_id} on this server (a plan lives in the memory of the server "
+                "that created it: with several replicas, send its requests there)",
+                plan=plan_id,
+            )
         return found
 
     def close(self) -> None:

@@ -523,3 +523,35 @@ def test_compose_healthcheck_runs(compose: dict, health_endpoint: int) -> None:
     assert "127.0.0.1:8000/" in code  # the port the container listens on
     assert run_check(code.replace(":8000/", f":{health_endpoint}/"), 0) == 0
     assert run_check(code.replace(":8000/", f":{closed_port()}/"), 0) != 0
+
+
+def test_compose_fleet_profile(compose_cli: str) -> None:
+    """``--profile fleet``: PostgreSQL, two replicas on its log, nginx in front."""
+    result = compose_config(compose_cli, COMPOSE_FILE, COMPOSE_PROFILES="fleet")
+    assert result.config is not None, result.stderr
+    assert "error" not in result.stderr.lower(), result.stderr
+    services = result.config["services"]
+    assert {"postgres", "replica-1", "replica-2", "proxy"} <= set(services)
+    urls = set()
+    for name in ("replica-1", "replica-2"):
+        replica = services[name]
+        env = replica["environment"]
+        assert env["ARTPROF_STORE"] == "postgres"
+        assert env["ARTPROF_STORE_REPLICA"] == name
+        urls.add(env["ARTPROF_STORE_URL"])
+        assert replica["depends_on"]["postgres"]["condition"] == "service_healthy"
+        assert "/health" in " ".join(replica["healthcheck"]["test"])
+        from artprof_server.config import Settings
+
+        Settings(store="postgres", store_url=env["ARTPROF_STORE_URL"], ontology=[])
+    assert len(urls) == 1 and "@postgres:5432/" in urls.pop()  # one shared log
+    proxy = services["proxy"]
+    assert [(p["target"], str(p["published"])) for p in proxy["ports"]] == [(8080, "8080")]
+    conf = {v["target"]: v for v in proxy["volumes"]}["/etc/nginx/nginx.conf"]
+    assert Path(conf["source"]) == DOCKER / "fleet" / "nginx.conf" and conf["read_only"]
+    nginx_conf = (DOCKER / "fleet" / "nginx.conf").read_text()
+    assert "replica-1:8000" in nginx_conf and "replica-2:8000" in nginx_conf
+    for name in ("replica-1", "replica-2"):
+        assert proxy["depends_on"][name]["condition"] == "service_healthy"
+    assert services["postgres"]["healthcheck"]["test"][1] == "pg_isready"
+    assert "artprof-postgres" in result.config["volumes"]

@@ -1,0 +1,173 @@
+"""The text form of batches and terms that durable stores write (N-Triples terms).
+
+A term is written in N-Triples syntax on one line (newlines in literals escaped) and
+read back with ``rdflib.util.from_n3``; blank node labels are kept, so a blank node is
+the same node across graphs and restarts.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterable
+from typing import Any, NamedTuple
+
+from rdflib import BNode, Literal, URIRef
+from rdflib.term import Node
+from rdflib.util import from_n3
+
+Triple = tuple[Node, Node, Node]
+
+
+def term_to_nt(term: Node) -> str:
+    """A term in N-Triples syntax (one line: newlines in literals are escaped)."""
+    if isinstance(term, Literal):
+        lexical = (
+            str(term)
+            .replace("\\", "\\\\")
+            .replace('"', '\\"')
+            .replace("\n", "\\n")
+            .replace("\r", "\\r")
+        )
+        if term.language:
+            return f'"{lexical}"@{term.language}'
+        if term.datatype is not None:
+            return f'"{lexical}"^^<{term.datatype}>'
+        return f'"{lexical}"'
+    if isinstance(term, URIRef | BNode):
+        return term.n3()
+    raise TypeError(f"cannot store {type(term).__name__} term {term!r}")
+
+
+def term_from_nt(text: str) -> Node:
+    """The term written by :func:`term_to_nt`; ValueError for anything else."""
+    if not isinstance(text, str) or not _looks_like_a_term(text):
+        raise ValueError(f"not a term: {text!r}")
+    try:
+        term = from_n3(text)
+    except Exception as exc:  # from_n3 raises assorted types for bad input
+        raise ValueError(f"not a term: {text!r} ({exc})") from exc
+    if not isinstance(term, URIRef | BNode | Literal):
+        raise ValueError(f"not a term: {text!r}")
+    return term
+
+
+def _looks_like_a_term(text: str) -> bool:
+    """The outline of an N-Triples term (``from_n3`` itself accepts nearly anything)."""
+    if text.startswith("<"):
+        return len(text) > 2 and text.endswith(">") and ">" not in text[1:-1]
+    if text.startswith("_:"):
+        return len(text) > 2 and " " not in text
+    if text.startswith('"'):
+        end = text.rfind('"')
+        suffix = text[end + 1 :]
+        return end > 0 and (
+            suffix == ""
+            or (suffix.startswith("@") and len(suffix) > 1)
+            or (suffix.startswith("^^<") and suffix.endswith(">"))
+        )
+    return False
+
+
+def triple_from_nt(terms: list[Any]) -> Triple:
+    s, p, o = (term_from_nt(t) for t in terms)
+    if isinstance(s, Literal) or not isinstance(p, URIRef):
+        raise ValueError(f"not a triple: {terms!r}")
+    return s, p, o
+
+
+class DecodedBatch(NamedTuple):
+    """One batch record: removals first, then additions, each naming its graph."""
+
+    removals: list[tuple[str, Triple]]
+    additions: list[tuple[str, Triple]]
+    id: str | None
+
+
+def encode_batch(
+    added: Iterable[tuple[str, Triple]],
+    removed: Iterable[tuple[str, Triple]],
+    batch_id: str | None = None,
+) -> str:
+    """A batch as one line of JSON: ``{"add": [[graph, s, p, o]...], "del": [[graph, s,
+    p, o]...]}`` with terms in N-Triples syntax and graphs as plain strings (a built-in
+    graph's word or a client graph's IRI); ``id``, when given, names the batch so a
+    writer can tell whether an interrupted commit landed."""
+    nt = term_to_nt
+    record: dict[str, Any] = {
+        "add": [[name, nt(s), nt(p), nt(o)] for name, (s, p, o) in added],
+        "del": [[name, nt(s), nt(p), nt(o)] for name, (s, p, o) in removed],
+    }
+    if batch_id is not None:
+        record["id"] = batch_id
+    return json.dumps(record, ensure_ascii=False, separators=(",", ":"))
+
+
+_RECORD_KEYS = frozenset({"add", "del"})
+
+
+def decode_batch(raw: str | bytes, is_graph: Callable[[str], bool]) -> DecodedBatch:
+    """The batch written by :func:`encode_batch`; ValueError naming what is wrong
+    (``is_graph``: whether a record may name that graph)."""
+    try:
+        record = json.loads(raw)
+    except ValueError as exc:
+        raise ValueError(f"not JSON ({exc})") from exc
+    if not isinstance(record, dict) or not (
+        set(record) == _RECORD_KEYS or set(record) == {*_RECORD_KEYS, "id"}
+    ):
+        raise ValueError("not a batch record")
+    batch_id = record.get("id")
+    if batch_id is not None and not isinstance(batch_id, str):
+        raise ValueError(f"bad batch id {batch_id!r}")
+    parts: dict[str, list[tuple[str, Triple]]] = {}
+    for key in ("add", "del"):
+        if not isinstance(record[key], list):
+            raise ValueError(f"{key!r} must be a list")
+        found = parts[key] = []
+        for item in record[key]:
+            if (
+                not isinstance(item, list)
+                or len(item) != 4
+                or not isinstance(item[0], str)
+                or not is_graph(item[0])
+            ):
+                raise ValueError(f"bad {'addition' if key == 'add' else 'removal'} {item!r}")
+            found.append((item[0], triple_from_nt(item[1:])))
+    return DecodedBatch(parts["del"], parts["add"], batch_id)
+
+
+class TermReader:
+    """:func:`term_from_nt` with a memo: a snapshot repeats its predicates and classes
+    millions of times, and each is parsed once (IRIs without ``from_n3`` at all)."""
+
+    def __init__(self) -> None:
+        self._seen: dict[str, Node] = {}
+
+    def __call__(self, text: str) -> Node:
+        term = self._seen.get(text)
+        if term is None:
+            term = self._parse(text)
+            if len(self._seen) < 2_000_000:
+                self._seen[text] = term
+        return term
+
+    def _parse(self, text: str) -> Node:
+        if "\\" not in text and _looks_like_a_term(text):
+            if text[0] == "<":
+                return URIRef(text[1:-1])
+            if text[0] == '"':  # a literal without escapes: no from_n3 round
+                end = text.rfind('"')
+                lexical, suffix = text[1:end], text[end + 1 :]
+                if '"' not in lexical:
+                    if not suffix:
+                        return Literal(lexical)
+                    if suffix[0] == "@":
+                        return Literal(lexical, lang=suffix[1:])
+                    return Literal(lexical, datatype=self(suffix[2:]))
+        return term_from_nt(text)
+
+    def triple(self, s: str, p: str, o: str) -> Triple:
+        subject, predicate, obj = self(s), self(p), self(o)
+        if isinstance(subject, Literal) or not isinstance(predicate, URIRef):
+            raise ValueError(f"not a triple: {[s, p, o]!r}")
+        return subject, predicate, obj

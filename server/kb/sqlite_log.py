@@ -1,0 +1,362 @@
+"""The embedded durable store: the batch log in one SQLite database file.
+
+``ARTPROF_STORE=sqlite`` with ``ARTPROF_STORE_PATH=<file>``. The database runs in WAL
+mode with ``synchronous=FULL`` when ``ARTPROF_STORE_FSYNC`` is on (a committed batch
+survives a power cut) and ``NORMAL`` otherwise (it survives a crash of the process).
+One server opens a file at a time (an flock on ``<file>.lock``); ``artprof-server
+backup`` and ``check`` read it while the server runs (SQLite's own locking keeps them
+consistent). A file that is not an ARTProF store, fails SQLite's ``quick_check`` or
+misses part of its log is refused at open with the reason named.
+
+A folder of the JSON-lines ``disk`` store (``journal.log`` + ``snapshot/``) is copied into
+a new SQLite store once by :func:`migrate_journal` (``artprof-server migrate``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import logging
+import os
+import sqlite3
+import threading
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from artprof_server.errors import StoreError
+from artprof_server.kb.log import (
+    DEFAULT_COMPACT_BATCHES,
+    FORMAT,
+    FORMAT_VERSION,
+    LogEngine,
+    LogStore,
+    SnapshotInfo,
+    SnapshotRow,
+)
+from artprof_server.kb.store import register_store
+
+if TYPE_CHECKING:
+    from artprof_server.config import Settings
+
+log = logging.getLogger("artprof.store.sqlite")
+
+DATABASE_IN_FOLDER = "artprof.sqlite3"
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS head (id INTEGER PRIMARY KEY CHECK (id = 1),
+                                 position INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS log (position INTEGER PRIMARY KEY, record TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS snapshots (position INTEGER PRIMARY KEY,
+                                      triples INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS snapshot_triples (position INTEGER NOT NULL, graph TEXT NOT NULL,
+                                             s TEXT NOT NULL, p TEXT NOT NULL,
+                                             o TEXT NOT NULL);
+CREATE INDEX IF NOT EXISTS snapshot_triples_position ON snapshot_triples (position);
+"""
+TABLES = ("meta", "head", "log", "snapshots", "snapshot_triples")
+
+
+def connect(path: Path, *, fsync: bool = True, readonly: bool = False) -> sqlite3.Connection:
+    """A connection to an ARTProF SQLite store (autocommit: transactions are explicit)."""
+    uri = f"file:{path}?mode=ro" if readonly else f"file:{path}"
+    connection = sqlite3.connect(
+        uri, uri=True, isolation_level=None, check_same_thread=False, timeout=30
+    )
+    if not readonly:
+        connection.execute("PRAGMA journal_mode=WAL")
+        connection.execute(f"PRAGMA synchronous={'FULL' if fsync else 'NORMAL'}")
+    return connection
+
+
+def initialise(connection: sqlite3.Connection) -> None:
+    """Create the tables of an empty store (no-op on an existing one)."""
+    connection.execute("BEGIN IMMEDIATE")
+    try:
+        for statement in SCHEMA.split(";"):
+            if statement.strip():
+                connection.execute(statement)
+        connection.execute(
+            "INSERT OR IGNORE INTO meta VALUES ('format', ?), ('version', ?)",
+            (FORMAT, FORMAT_VERSION),
+        )
+        connection.execute("INSERT OR IGNORE INTO head VALUES (1, 0)")
+        connection.execute("COMMIT")
+    except BaseException:
+        connection.execute("ROLLBACK")
+        raise
+
+
+def verify(connection: sqlite3.Connection, path: Path, *, full: bool = False) -> None:
+    """Refuse a file that is not a sound ARTProF store, naming the reason.
+
+    ``full`` runs ``PRAGMA integrity_check`` (every page and index) instead of the
+    faster ``quick_check`` done at every open."""
+    where = str(path)
+    try:
+        pragma = "integrity_check" if full else "quick_check"
+        problems = [row[0] for row in connection.execute(f"PRAGMA {pragma}")]
+        if problems != ["ok"]:
+            raise StoreError(
+                f"{where}: the SQLite file is damaged ({pragma}: {'; '.join(problems[:5])})",
+                path=where,
+            )
+        tables = {row[0] for row in connection.execute("SELECT name FROM sqlite_master")}
+        missing = [table for table in TABLES if table not in tables]
+        if missing:
+            raise StoreError(
+                f"{where}: not an ARTProF store (tables missing: {', '.join(missing)})",
+                path=where,
+            )
+        meta = dict(connection.execute("SELECT key, value FROM meta"))
+        if meta.get("format") != FORMAT:
+            raise StoreError(f"{where}: not an ARTProF store (format {meta.get('format')!r})")
+        if meta.get("version") != FORMAT_VERSION:
+            raise StoreError(
+                f"{where}: store format version {meta.get('version')!r}, this server reads "
+                f"{FORMAT_VERSION!r}",
+                path=where,
+            )
+        if connection.execute("SELECT count(*) FROM head").fetchone()[0] != 1:
+            raise StoreError(f"{where}: the head row is missing", path=where)
+    except sqlite3.DatabaseError as exc:
+        raise StoreError(f"{where}: not a readable SQLite store: {exc}", path=where) from exc
+
+
+class SQLiteEngine(LogEngine):
+    """The log in one SQLite file, written by one process."""
+
+    shared = False
+
+    def __init__(self, path: Path | str, *, fsync: bool = True, readonly: bool = False) -> None:
+        """``readonly``: read a store another process may be serving (backup, check):
+        no lock, no tables created, nothing written."""
+        self.path = Path(path)
+        self.description = str(self.path)
+        self.readonly = readonly
+        if self.path.is_dir():
+            raise StoreError(
+                f"{self.path} is a folder; the sqlite store needs a file path "
+                "(ARTPROF_STORE=disk takes a folder)",
+                path=str(self.path),
+            )
+        self._mutex = threading.RLock()
+        self._lock_fd: int | None = None
+        if not readonly:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._lock_fd = _take_lock(self.path)
+        try:
+            existed = self.path.exists() and self.path.stat().st_size > 0
+            try:
+                self.connection = connect(self.path, fsync=fsync, readonly=readonly)
+                if not existed and not readonly:
+                    initialise(self.connection)
+            except sqlite3.DatabaseError as exc:
+                raise StoreError(
+                    f"{self.path}: not a readable SQLite store: {exc}", path=str(self.path)
+                ) from exc
+            verify(self.connection, self.path)
+        except BaseException:
+            if self._lock_fd is not None:
+                os.close(self._lock_fd)
+            raise
+
+    def _one(self, sql: str, *args: object) -> object:
+        row = self.connection.execute(sql, args).fetchone()
+        return None if row is None else row[0]
+
+    def head(self) -> int:
+        with self._mutex:
+            return int(self._one("SELECT position FROM head"))  # type: ignore[arg-type]
+
+    def begin(self) -> int:
+        with self._mutex:
+            self.connection.execute("BEGIN IMMEDIATE")
+            return int(self._one("SELECT position FROM head"))  # type: ignore[arg-type]
+
+    def entries_after(self, position: int, *, limit: int | None = None) -> list[tuple[int, str]]:
+        sql = "SELECT position, record FROM log WHERE position > ? ORDER BY position"
+        args: tuple[int, ...] = (position,)
+        if limit is not None:
+            sql += " LIMIT ?"
+            args = (position, limit)
+        with self._mutex:
+            return self.connection.execute(sql, args).fetchall()
+
+    def append(self, position: int, record: str) -> None:
+        with self._mutex:
+            self.connection.execute("INSERT INTO log VALUES (?, ?)", (position, record))
+            self.connection.execute("UPDATE head SET position = ?", (position,))
+
+    def commit(self) -> None:
+        with self._mutex:
+            self.connection.execute("COMMIT")
+
+    def rollback(self) -> None:
+        with self._mutex, contextlib.suppress(sqlite3.Error):
+            if self.connection.in_transaction:
+                self.connection.execute("ROLLBACK")
+
+    def record_at(self, position: int) -> str | None:
+        with self._mutex:
+            return self._one("SELECT record FROM log WHERE position = ?", position)  # type: ignore[return-value]
+
+    def latest_snapshot(self) -> SnapshotInfo | None:
+        with self._mutex:
+            row = self.connection.execute(
+                "SELECT position, triples FROM snapshots ORDER BY position DESC LIMIT 1"
+            ).fetchone()
+        return None if row is None else SnapshotInfo(int(row[0]), int(row[1]))
+
+    def snapshot_rows(self, position: int) -> Iterator[SnapshotRow]:
+        cursor = self.connection.execute(
+            "SELECT graph, s, p, o FROM snapshot_triples WHERE position = ?", (position,)
+        )
+        while True:
+            rows = cursor.fetchmany(10_000)
+            if not rows:
+                return
+            yield from rows
+
+    def write_snapshot(self, position: int, rows: Iterable[SnapshotRow], count: int) -> None:
+        with self._mutex:
+            c = self.connection
+            c.execute("DELETE FROM snapshot_triples WHERE position = ?", (position,))
+            c.executemany(
+                "INSERT INTO snapshot_triples VALUES (?, ?, ?, ?, ?)",
+                ((position, g, s, p, o) for g, s, p, o in rows),
+            )
+            c.execute("INSERT OR REPLACE INTO snapshots VALUES (?, ?)", (position, count))
+            c.execute("DELETE FROM snapshot_triples WHERE position < ?", (position,))
+            c.execute("DELETE FROM snapshots WHERE position < ?", (position,))
+
+    def delete_entries_through(self, position: int) -> int:
+        with self._mutex:
+            return self.connection.execute(
+                "DELETE FROM log WHERE position <= ?", (position,)
+            ).rowcount
+
+    def first_entry(self) -> int | None:
+        with self._mutex:
+            found = self._one("SELECT min(position) FROM log")
+        return None if found is None else int(found)  # type: ignore[arg-type]
+
+    def close(self) -> None:
+        with self._mutex:
+            if self._closed_already():
+                return
+            if not self.readonly:
+                with contextlib.suppress(sqlite3.Error):
+                    self.connection.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+            self.connection.close()
+            if self._lock_fd is not None:
+                os.close(self._lock_fd)  # closing the descriptor drops the flock
+                self._lock_fd = None
+
+    def _closed_already(self) -> bool:
+        closed = getattr(self, "_closed", False)
+        self._closed = True
+        return closed
+
+
+def _take_lock(path: Path) -> int:
+    lock_path = path.with_name(path.name + ".lock")
+    fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        holder = ""
+        with contextlib.suppress(OSError):
+            holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+        os.close(fd)
+        by = f" by process {holder}" if holder else ""
+        raise StoreError(
+            f"the store {path} is already open{by} (lock on {lock_path} is held); "
+            "two servers cannot share one SQLite file (use the postgres store for a fleet)",
+            path=str(path),
+        ) from None
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    return fd
+
+
+class SQLiteStore(LogStore):
+    """``ARTPROF_STORE=sqlite``: the in-memory indexes over a log in one SQLite file."""
+
+    name = "sqlite"
+
+    def __init__(
+        self,
+        path: Path | str,
+        *,
+        fsync: bool = True,
+        compact_batches: int = DEFAULT_COMPACT_BATCHES,
+    ) -> None:
+        engine = SQLiteEngine(path, fsync=fsync)
+        try:
+            super().__init__(engine, compact_batches=compact_batches)
+        except BaseException:
+            engine.close()
+            raise
+
+    @classmethod
+    def from_settings(cls, settings: Settings) -> SQLiteStore:
+        if settings.store_path is None:
+            raise ValueError("the sqlite store needs a file (ARTPROF_STORE_PATH)")
+        return cls(
+            settings.store_path,
+            fsync=settings.store_fsync,
+            compact_batches=settings.store_compact_batches,
+        )
+
+
+def has_journal(folder: Path) -> bool:
+    """Whether ``folder`` holds data of the former JSON-lines journal store."""
+    from artprof_server.kb import disk
+
+    return (folder / disk.JOURNAL).exists() or (folder / disk.SNAPSHOTS).is_dir()
+
+
+def migrate_journal(folder: Path, database: Path, *, fsync: bool = True) -> int:
+    """Copy a JSON-lines journal store (``folder``) into a new SQLite store ``database``
+    as one snapshot, then rename the journal files to ``*.migrated`` so it happens once.
+    Returns the number of triples. The database is built beside its final name and
+    renamed into place, so a crash part-way leaves the journal as the only copy."""
+    from artprof_server.kb import disk as journal
+
+    old = journal.DiskStore(folder, fsync=fsync)
+    building = database.with_name(database.name + ".migrating")
+    building.unlink(missing_ok=True)
+    try:
+        target = SQLiteStore(building, fsync=fsync)
+        try:
+            for graph in old.graph_names():
+                add = target._graph_index(graph).add_triple
+                for triple in old.index(graph).match(None, None, None):
+                    add(*triple)
+            count = sum(len(index) for index in target._indexes.values())
+            target.compact()
+        finally:
+            target.close()
+    finally:
+        old.close()
+    os.replace(building, database)
+    for leftover in (building.with_name(building.name + ".lock"),):
+        leftover.unlink(missing_ok=True)
+    for name in (journal.JOURNAL, journal.SNAPSHOTS):
+        source = folder / name
+        if source.exists():
+            os.replace(source, folder / f"{name}.migrated")
+    (folder / journal.LOCK).unlink(missing_ok=True)
+    log.warning(
+        "migrated the journal store in %s (%d triples) into %s; the old files are kept as "
+        "*.migrated",
+        folder,
+        count,
+        database,
+    )
+    return count
+
+
+register_store(SQLiteStore)

@@ -1,0 +1,188 @@
+"""PostgresStore: replicas of one knowledge log in a real PostgreSQL (a throwaway cluster
+started by the ``postgres_cluster`` fixture), in one process: replication, serialised
+conflicting writes, broken connections, compaction and late starters."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Iterator
+
+import psycopg
+import pytest
+from live_server import free_port
+from rdflib import RDF, Literal
+from store_support import P, fill, state, u
+
+from artprof_server.errors import StoreError
+from artprof_server.kb import KnowledgeBase
+from artprof_server.kb.postgres_log import PostgresStore, redact
+
+Open = Callable[..., KnowledgeBase]
+
+
+@pytest.fixture
+def replica(postgres_url: str) -> Iterator[Open]:
+    opened: list[KnowledgeBase] = []
+
+    def open_replica(name: str, **kwargs: object) -> KnowledgeBase:
+        kwargs.setdefault("poll_interval", 0.2)
+        kb = KnowledgeBase(PostgresStore(postgres_url, replica=name, **kwargs))  # type: ignore[arg-type]
+        opened.append(kb)
+        return kb
+
+    yield open_replica
+    for kb in opened:
+        kb.store.close()
+
+
+def eventually(check: Callable[[], bool], timeout: float = 5.0) -> float:
+    """Seconds until ``check()`` held; fails after ``timeout``."""
+    start = time.monotonic()
+    while not check():
+        if time.monotonic() - start > timeout:
+            pytest.fail(f"not within {timeout} s")
+        time.sleep(0.005)
+    return time.monotonic() - start
+
+
+def test_a_write_on_one_replica_reaches_the_others(replica: Open) -> None:
+    a, b, c = replica("a"), replica("b"), replica("c")
+    fill(a)
+    eventually(lambda: b.store.position == c.store.position == a.store.position)
+    assert state(b) == state(c) == state(a)
+    assert b.individuals_of(u("Fruit")) == [u("a1"), u("a2")]  # through the KB: type index
+    b.add([(u("from-b"), P, u("o"))])
+    eventually(lambda: a.contains(u("from-b"), P, u("o")) and c.contains(u("from-b"), P, u("o")))
+    assert a.store.batches_replicated >= 1 and b.store.batches_written == 1
+
+
+def test_concurrent_writers_on_every_replica_end_in_one_order(replica: Open) -> None:
+    kbs = [replica(name) for name in ("a", "b", "c")]
+    errors: list[BaseException] = []
+
+    def write(kb: KnowledgeBase, who: int) -> None:
+        try:
+            for i in range(30):
+                # Every writer adds and removes the same contested triple: only the log's
+                # order decides what is left, and every replica must agree on it.
+                kb.add([(u("contested"), P, Literal(f"{who}-{i}")), (u(f"w{who}"), P, Literal(i))])
+                kb.remove([(u("contested"), P, Literal(f"{(who + 1) % 3}-{i}"))])
+        except BaseException as exc:
+            errors.append(exc)
+
+    threads = [threading.Thread(target=write, args=(kb, n)) for n, kb in enumerate(kbs)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert errors == []
+    head = max(kb.store.position for kb in kbs)
+    eventually(lambda: all(kb.store.position == head for kb in kbs))
+    assert state(kbs[0]) == state(kbs[1]) == state(kbs[2])
+    for who in range(3):
+        assert {o for _, _, o in kbs[0].triples(u(f"w{who}"), P, None)} == {
+            Literal(i) for i in range(30)
+        }
+    with psycopg.connect(kbs[0].store.engine.url) as connection:
+        positions = [
+            p for (p,) in connection.execute("SELECT position FROM artprof_log ORDER BY 1")
+        ]
+    assert positions == list(range(1, head + 1))  # gapless
+
+
+def test_a_late_replica_starts_from_the_snapshot_and_the_log(replica: Open) -> None:
+    a = replica("a", compact_batches=5)
+    for i in range(12):
+        a.add([(u(f"s{i}"), P, Literal(i))])
+    assert a.store._snapshot_position == 10
+    late = replica("late")
+    assert late.store.position == 12 and state(late) == state(a)
+
+
+def test_rows_a_live_replica_still_needs_are_kept(replica: Open) -> None:
+    a = replica("a", compact_batches=1000)
+    b = replica("b")
+    a.add([(u("x"), P, u("o"))])
+    eventually(lambda: b.store.position == 1)
+    b.store.engine.report_position("b", 1)
+    b.store._stop.set()  # b stops following (stalled) but still counts as live
+    b.store._follower.join()  # type: ignore[union-attr]
+    for i in range(5):
+        a.add([(u(f"s{i}"), P, Literal(i))])
+    a.store.compact()
+    assert a.store.engine.first_entry() == 2  # b is at 1: rows from 2 on are kept
+    b.store.catch_up()
+    assert state(b) == state(a)
+
+
+def test_broken_connections_are_reopened_and_no_write_is_lost(
+    replica: Open, postgres_cluster, postgres_url: str
+) -> None:
+    a, b = replica("a"), replica("b")
+    a.add([(u("before"), P, u("o"))])
+    eventually(lambda: b.store.position == a.store.position)
+    assert postgres_cluster.terminate_connections(postgres_url) >= 2
+    a.add([(u("after"), P, u("o"))])  # the writer reconnects
+    eventually(lambda: b.contains(u("after"), P, u("o")))  # the follower reconnects
+    b.add([(u("from-b"), P, u("o"))])
+    eventually(lambda: a.contains(u("from-b"), P, u("o")))
+    assert state(a) == state(b)
+
+
+def test_a_write_while_postgres_is_unreachable_is_refused_and_rolled_back(
+    replica: Open, postgres_url: str
+) -> None:
+    a = replica("a")
+    a.add([(u("kept"), RDF.type, u("Apple"))])
+    before = state(a)
+    a.store.engine.url = f"postgresql://postgres@127.0.0.1:{free_port()}/gone"  # nothing there
+    a.store.engine._drop("_writer")
+    with pytest.raises(StoreError, match="cannot start a write"):
+        a.add([(u("lost"), RDF.type, u("Apple"))])
+    assert state(a) == before and a.individuals_of(u("Apple")) == [u("kept")]
+    a.store.engine.url = postgres_url
+    a.add([(u("later"), P, u("o"))])
+    assert a.store.position == 2
+
+
+def test_an_interrupted_commit_is_settled_by_reading_the_row_back(replica: Open) -> None:
+    a, b = replica("a"), replica("b")
+    engine = a.store.engine
+    real_commit = type(engine).commit
+
+    def commit_then_lose_the_answer(self) -> None:  # the COMMIT lands, its reply is lost
+        real_commit(self)
+        from artprof_server.kb.log import UnknownCommit
+
+        raise UnknownCommit("server closed the connection unexpectedly")
+
+    engine.commit = commit_then_lose_the_answer.__get__(engine)  # type: ignore[method-assign]
+    a.add([(u("landed"), P, u("o"))])  # acknowledged: the row is there
+    engine.commit = real_commit.__get__(engine)  # type: ignore[method-assign]
+    assert a.store.position == 1
+    eventually(lambda: b.contains(u("landed"), P, u("o")))
+
+
+def test_the_url_password_never_reaches_messages() -> None:
+    assert redact("postgresql://robot:s3cret@db:5432/kb") == "postgresql://robot:***@db:5432/kb"
+    assert redact("postgresql://db/kb") == "postgresql://db/kb"
+
+
+def test_a_row_without_notification_is_picked_up_by_polling(replica: Open) -> None:
+    """A lost notification (here: a row committed with no NOTIFY at all) delays a
+    replica by at most the poll interval."""
+    from artprof_server.kb.records import encode_batch
+
+    a = replica("a", poll_interval=0.3)
+    a.add([(u("first"), P, u("o"))])
+    record = encode_batch([("abox", (u("silent"), P, u("o")))], [], batch_id="silent-writer")
+    with psycopg.connect(a.store.engine.url) as connection, connection.transaction():
+        head = connection.execute("SELECT position FROM artprof_head FOR UPDATE").fetchone()[0]
+        connection.execute(
+            "INSERT INTO artprof_log (position, record) VALUES (%s, %s)", (head + 1, record)
+        )
+        connection.execute("UPDATE artprof_head SET position = %s", (head + 1,))
+    waited = eventually(lambda: a.contains(u("silent"), P, u("o")), timeout=3.0)
+    assert waited < 0.3 + 0.5  # one poll interval, plus slack for a loaded machine
+    assert a.store.position == head + 1

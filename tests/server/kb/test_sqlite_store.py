@@ -1,0 +1,327 @@
+"""SQLiteStore: the batch log in one SQLite file, on real files; migration from ``disk``.
+
+Every test ends with ``PRAGMA integrity_check`` on the SQLite files it left behind
+(except the ones a test damaged on purpose)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from rdflib import RDF, Literal
+from store_support import P, X, assert_sqlite_sound, fill, state, u
+
+from artprof_server.config import Settings
+from artprof_server.errors import StoreError
+from artprof_server.kb import KnowledgeBase, open_store
+from artprof_server.kb import disk as old_journal
+from artprof_server.kb.sqlite_log import SQLiteStore, migrate_journal
+from artprof_server.services import build_services
+
+DAMAGED: set[Path] = set()
+
+
+@pytest.fixture(autouse=True)
+def integrity_checked(tmp_path: Path) -> Iterator[None]:
+    DAMAGED.clear()
+    yield
+    for path in sorted(tmp_path.rglob("*.sqlite3")):
+        if path not in DAMAGED:
+            assert_sqlite_sound(path)
+
+
+def db(tmp_path: Path) -> Path:
+    return tmp_path / "kb.sqlite3"
+
+
+def open_kb(path: Path, **kwargs: object) -> KnowledgeBase:
+    return KnowledgeBase(SQLiteStore(path, **kwargs))  # type: ignore[arg-type]
+
+
+def rows(path: Path, sql: str) -> list[tuple]:
+    connection = sqlite3.connect(path)
+    try:
+        return connection.execute(sql).fetchall()
+    finally:
+        connection.close()
+
+
+def execute(path: Path, *statements: str) -> None:
+    connection = sqlite3.connect(path, isolation_level=None)
+    try:
+        for statement in statements:
+            connection.execute(statement)
+    finally:
+        connection.close()
+
+
+@pytest.mark.parametrize("close_first", [True, False], ids=["closed", "log-only"])
+def test_reopen_gives_back_every_graph(tmp_path: Path, close_first: bool) -> None:
+    kb = open_kb(db(tmp_path))
+    shared = fill(kb)
+    before = state(kb)
+    assert all(before.values())
+    if close_first:
+        kb.store.close()
+        assert rows(db(tmp_path), "SELECT count(*) FROM log") == [(0,)]  # close compacts
+        assert rows(db(tmp_path), "SELECT position FROM snapshots") == [(6,)]
+    else:
+        kb.store.engine.close()  # a "crash": no snapshot at exit, the log holds it all
+    again = open_kb(db(tmp_path))
+    assert state(again) == before
+    assert again.store.position == 6
+    assert again.individuals_of(u("Fruit")) == [u("a1"), u("a2")]  # type index rebuilt
+    assert (shared, P, u("a1")) in again.graph_triples("abox")
+    assert (u("plan1"), u("step"), shared) in again.graph_triples("plans")
+    assert (u("a1"), P, Literal("plain")) not in again.graph_triples("abox")
+    again.store.close()
+
+
+def test_log_rows_hold_each_effective_batch(tmp_path: Path) -> None:
+    kb = open_kb(db(tmp_path))
+    kb.add([(u("s"), P, Literal("v", lang="en"))])
+    kb.remove([(u("s"), P, Literal("v", lang="en"))])
+    kb.add([(u("s"), P, u("o"))])
+    kb.add([(u("s"), P, u("o"))])  # already there: no row
+    kb.remove([(u("nothing"), P, u("o"))])  # nothing to remove: no row
+    logged = rows(db(tmp_path), "SELECT position, record FROM log ORDER BY position")
+    assert [position for position, _ in logged] == [1, 2, 3]
+    first, second, third = (json.loads(record) for _, record in logged)
+    assert {k: first[k] for k in ("add", "del")} == {
+        "add": [["abox", f"<{X}s>", f"<{X}p>", '"v"@en']],
+        "del": [],
+    }
+    assert second["del"] == [["abox", f"<{X}s>", f"<{X}p>", '"v"@en']]
+    assert third["add"] == [["abox", f"<{X}s>", f"<{X}p>", f"<{X}o>"]]
+    assert len({first["id"], second["id"], third["id"]}) == 3
+    assert rows(db(tmp_path), "SELECT position FROM head") == [(3,)]
+    assert rows(db(tmp_path), "PRAGMA journal_mode") == [("wal",)]
+    kb.store.close()
+
+
+def test_killed_writer_loses_no_committed_batch(tmp_path: Path) -> None:
+    script = textwrap.dedent(
+        f"""
+        import os, signal, sys
+        from rdflib import Literal, URIRef
+        from artprof_server.kb import KnowledgeBase
+        from artprof_server.kb.sqlite_log import SQLiteStore
+        kb = KnowledgeBase(SQLiteStore(sys.argv[1]))
+        for i in range(50):
+            kb.add([(URIRef("{X}s%d" % i), URIRef("{X}p"), Literal(i))])
+            print(i, flush=True)
+        os.kill(os.getpid(), signal.SIGKILL)
+        """
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script, str(db(tmp_path))],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == -signal.SIGKILL, done.stderr
+    acknowledged = [int(n) for n in done.stdout.split()]
+    assert acknowledged == list(range(50))
+    kb = open_kb(db(tmp_path))  # the dead process's lock went with it
+    assert all(kb.contains(u(f"s{i}"), P, Literal(i)) for i in acknowledged)
+    assert len(kb) == 50
+    kb.store.close()
+
+
+def damaged(path: Path) -> Path:
+    DAMAGED.add(path)
+    return path
+
+
+def filled_file(tmp_path: Path, *, snapshot: bool) -> Path:
+    kb = open_kb(db(tmp_path))
+    kb.add([(u(f"s{i}"), P, Literal(i)) for i in range(200)])
+    kb.add([(u("t"), RDF.type, u("Apple"))])
+    if snapshot:
+        kb.store.close()
+    else:
+        kb.store.engine.close()
+    return db(tmp_path)
+
+
+def test_a_file_that_is_no_database_is_refused(tmp_path: Path) -> None:
+    path = damaged(db(tmp_path))
+    path.write_bytes(b"this is not SQLite at all\n" * 100)
+    with pytest.raises(
+        StoreError, match=r"kb\.sqlite3: not a readable SQLite store: file is not a database"
+    ):
+        SQLiteStore(path)
+
+
+def test_a_cut_file_is_refused(tmp_path: Path) -> None:
+    path = damaged(filled_file(tmp_path, snapshot=True))
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(StoreError, match=r"kb\.sqlite3: .*(damaged|malformed|not a readable)"):
+        SQLiteStore(path)
+
+
+def test_an_overwritten_page_is_refused(tmp_path: Path) -> None:
+    path = damaged(filled_file(tmp_path, snapshot=True))
+    data = bytearray(path.read_bytes())
+    page = 4096
+    assert len(data) > 3 * page
+    data[2 * page + 8 : 3 * page] = b"\xff" * (page - 8)  # garbage over a whole page
+    path.write_bytes(bytes(data))
+    with pytest.raises(StoreError, match=r"kb\.sqlite3: .*(damaged|malformed)"):
+        SQLiteStore(path)
+
+
+def test_another_sqlite_database_is_refused(tmp_path: Path) -> None:
+    path = db(tmp_path)
+    execute(path, "CREATE TABLE notes (text TEXT)")
+    with pytest.raises(StoreError, match=r"not an ARTProF store \(tables missing: meta, head, log"):
+        SQLiteStore(path)
+
+
+def test_a_snapshot_missing_triples_is_refused(tmp_path: Path) -> None:
+    path = filled_file(tmp_path, snapshot=True)
+    execute(path, "DELETE FROM snapshot_triples WHERE rowid % 2 = 0")
+    with pytest.raises(StoreError, match=r"snapshot 2 is damaged: it holds 101 of the 201 triples"):
+        SQLiteStore(path)
+
+
+def test_a_missing_snapshot_is_refused(tmp_path: Path) -> None:
+    path = filled_file(tmp_path, snapshot=True)
+    execute(path, "DELETE FROM snapshots", "DELETE FROM snapshot_triples")
+    with pytest.raises(StoreError, match=r"log row 1 is missing \(the log ends before the head\)"):
+        SQLiteStore(path)
+
+
+def test_a_missing_log_row_is_refused(tmp_path: Path) -> None:
+    path = filled_file(tmp_path, snapshot=False)
+    execute(path, "DELETE FROM log WHERE position = 1")
+    with pytest.raises(StoreError, match=r"log row 1 is missing \(the next row is 2\)"):
+        SQLiteStore(path)
+    execute(path, "DELETE FROM log")
+    with pytest.raises(StoreError, match=r"log row 1 is missing \(the log ends before the head\)"):
+        SQLiteStore(path)
+
+
+def test_a_corrupt_log_row_is_refused(tmp_path: Path) -> None:
+    path = filled_file(tmp_path, snapshot=False)
+    execute(path, 'UPDATE log SET record = \'{"g": "abox"\' WHERE position = 2')
+    with pytest.raises(StoreError, match=r"log row 2 is corrupt: not JSON"):
+        SQLiteStore(path)
+
+
+def test_compaction_starts_by_itself_and_keeps_everything(tmp_path: Path) -> None:
+    kb = open_kb(db(tmp_path), compact_batches=10)
+    for i in range(25):
+        kb.add([(u(f"s{i}"), P, Literal(i))])
+    assert rows(db(tmp_path), "SELECT position, triples FROM snapshots") == [(20, 20)]
+    assert rows(db(tmp_path), "SELECT min(position), max(position) FROM log") == [(21, 25)]
+    before = state(kb)
+    kb.store.engine.close()
+    again = open_kb(db(tmp_path))
+    assert state(again) == before
+    again.store.close()
+
+
+def test_a_second_open_of_the_same_file_is_refused(tmp_path: Path) -> None:
+    first = SQLiteStore(db(tmp_path))
+    with pytest.raises(StoreError, match=r"already open by process \d+ .*cannot share one SQLite"):
+        SQLiteStore(db(tmp_path))
+    first.close()
+    SQLiteStore(db(tmp_path)).close()  # free again after close
+
+
+def test_a_failed_commit_rolls_the_batch_back(tmp_path: Path) -> None:
+    kb = open_kb(db(tmp_path))
+    kb.add([(u("s"), P, u("o"))])
+    kb.add([(u("t"), RDF.type, u("Apple"))])
+    before, count = state(kb), len(kb)
+    # Another connection makes every append fail, as a full disk would.
+    execute(
+        db(tmp_path),
+        "CREATE TRIGGER full_disk BEFORE INSERT ON log BEGIN "
+        "SELECT RAISE(ABORT, 'database or disk is full'); END",
+    )
+    with pytest.raises(StoreError, match=r"nothing was applied.*disk is full"):
+        kb.add([(u(f"n{i}"), RDF.type, u("Apple")) for i in range(100)])
+    with pytest.raises(StoreError, match="disk is full"):
+        kb.remove([(u("s"), P, u("o"))])
+    assert len(kb) == count and state(kb) == before
+    assert kb.individuals_of(u("Apple")) == [u("t")]
+    assert rows(db(tmp_path), "SELECT position FROM head") == [(2,)]
+    execute(db(tmp_path), "DROP TRIGGER full_disk")
+    kb.add([(u("later"), P, u("o"))])  # the store works again
+    kb.store.engine.close()
+    again = open_kb(db(tmp_path))
+    assert state(again) == {**before, "abox": before["abox"] | {(u("later"), P, u("o"))}}
+    again.store.close()
+
+
+def test_a_closed_store_refuses_writes(tmp_path: Path) -> None:
+    kb = open_kb(db(tmp_path))
+    kb.store.close()
+    kb.store.close()  # idempotent
+    with pytest.raises(StoreError, match="closed"):
+        kb.add([(u("s"), P, u("o"))])
+    assert len(kb) == 0
+
+
+def test_a_folder_path_for_the_sqlite_store_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(StoreError, match="is a folder; the sqlite store needs a file"):
+        SQLiteStore(tmp_path)
+
+
+def test_settings_name_what_each_store_needs(tmp_path: Path) -> None:
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError, match="sqlite store needs a file: set ARTPROF_STORE_PATH"):
+        Settings(store="sqlite")
+    with pytest.raises(
+        ValidationError, match="postgres store needs a database: set ARTPROF_STORE_URL"
+    ):
+        Settings(store="postgres")
+    store = open_store("sqlite", Settings(store="sqlite", store_path=db(tmp_path)))
+    assert isinstance(store, SQLiteStore)
+    store.close()
+
+
+def test_the_journal_folder_is_migrated_once(tmp_path: Path) -> None:
+    folder = tmp_path / "kb"
+    old = KnowledgeBase(old_journal.DiskStore(folder))
+    shared = fill(old)
+    old.store.compact()  # some of it in the old snapshots ...
+    old.add([(u("late"), P, Literal("after the snapshot"))])  # ... and some in the journal
+    before = state(old)
+    old.store._release_lock()  # the old server died: no compaction at exit
+    assert (folder / "journal.log").read_bytes()
+
+    database = tmp_path / "kb.sqlite3"
+    assert migrate_journal(folder, database) == sum(len(v) for v in before.values())
+    migrated = KnowledgeBase(SQLiteStore(database))
+    assert state(migrated) == before
+    assert (shared, P, u("a1")) in migrated.graph_triples("abox")
+    assert not (folder / "journal.log").exists() and not (folder / "snapshot").exists()
+    assert (folder / "journal.log.migrated").exists() and (folder / "snapshot.migrated").is_dir()
+    migrated.store.close()
+    assert_sqlite_sound(database)
+
+
+def test_restarts_with_the_shipped_ontology_do_not_grow_the_log(tmp_path: Path) -> None:
+    settings = Settings(store="sqlite", store_path=db(tmp_path))
+    build_services(settings).close()
+    head = rows(db(tmp_path), "SELECT position FROM head")
+    assert head[0][0] >= 1  # the first start logged the ontology
+    sizes = []
+    for _ in range(2):
+        services = build_services(settings)
+        sizes.append(len(services.kb.graph_triples("tbox")))
+        assert rows(db(tmp_path), "SELECT position FROM head") == head
+        services.close()
+    assert sizes[0] == sizes[1] > 1000
