@@ -37,12 +37,12 @@ import threading
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from rdflib import BNode, Literal, URIRef
+from rdflib import Literal, URIRef
 from rdflib.term import Node
-from rdflib.util import from_n3
 
 from artprof_server.errors import StoreError
 from artprof_server.kb.index import TripleIndex
+from artprof_server.kb.records import term_from_nt, term_to_nt
 from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, register_store
 
 if TYPE_CHECKING:
@@ -57,56 +57,6 @@ LOCK = "LOCK"
 DEFAULT_COMPACT_BYTES = 64 * 1024 * 1024
 
 Triple = tuple[Node, Node, Node]
-
-
-def term_to_nt(term: Node) -> str:
-    """A term in N-Triples syntax (one line: newlines in literals are escaped)."""
-    if isinstance(term, Literal):
-        lexical = (
-            str(term)
-            .replace("\\", "\\\\")
-            .replace('"', '\\"')
-            .replace("\n", "\\n")
-            .replace("\r", "\\r")
-        )
-        if term.language:
-            return f'"{lexical}"@{term.language}'
-        if term.datatype is not None:
-            return f'"{lexical}"^^<{term.datatype}>'
-        return f'"{lexical}"'
-    if isinstance(term, URIRef | BNode):
-        return term.n3()
-    raise TypeError(f"cannot store {type(term).__name__} term {term!r}")
-
-
-def term_from_nt(text: str) -> Node:
-    """The term written by :func:`term_to_nt`; ValueError for anything else."""
-    if not isinstance(text, str) or not _looks_like_a_term(text):
-        raise ValueError(f"not a term: {text!r}")
-    try:
-        term = from_n3(text)
-    except Exception as exc:  # from_n3 raises assorted types for bad input
-        raise ValueError(f"not a term: {text!r} ({exc})") from exc
-    if not isinstance(term, URIRef | BNode | Literal):
-        raise ValueError(f"not a term: {text!r}")
-    return term
-
-
-def _looks_like_a_term(text: str) -> bool:
-    """The outline of an N-Triples term (``from_n3`` itself accepts nearly anything)."""
-    if text.startswith("<"):
-        return len(text) > 2 and text.endswith(">") and ">" not in text[1:-1]
-    if text.startswith("_:"):
-        return len(text) > 2 and " " not in text
-    if text.startswith('"'):
-        end = text.rfind('"')
-        suffix = text[end + 1 :]
-        return end > 0 and (
-            suffix == ""
-            or (suffix.startswith("@") and len(suffix) > 1)
-            or (suffix.startswith("^^<") and suffix.endswith(">"))
-        )
-    return False
 
 
 def _fsync_dir(path: Path) -> None:
