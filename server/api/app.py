@@ -13,7 +13,7 @@ from fastapi.routing import APIRoute
 from artprof_server import __version__
 from artprof_server.access import ANONYMOUS
 from artprof_server.api.consistency import ReadYourWrites
-from artprof_server.api.deps import check_access, route_role
+from artprof_server.api.deps import app_routes, check_access, route_role
 from artprof_server.api.errors import install_error_handlers
 from artprof_server.api.fastpath import HotPaths, bearer_caller
 from artprof_server.api.limits import RequestLimits
@@ -100,7 +100,7 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
         app.include_router(router, dependencies=guard)
     # The console and the docs need no token: the page asks for one for its API calls.
     install_ui(app)
-    for route in app.routes:
+    for route in app_routes(app.router.routes):
         if isinstance(route, APIRoute) and route.include_in_schema:
             route_role(route)  # every API route declares its role, or the server does not start
     if settings.hot_paths:

@@ -3,11 +3,13 @@ and the role each route needs (see ``docs/contracts.md``, "Roles")."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 from typing import Annotated, Any
 
 from fastapi import Depends, Request
 from fastapi.routing import APIRoute
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from starlette.routing import BaseRoute
 
 from artprof_server.access import ANONYMOUS, Principal, Role, require
 from artprof_server.services import Services
@@ -31,6 +33,17 @@ def role(needed: Role | None) -> dict[str, Any]:
     """``openapi_extra=`` of a route needing ``needed`` (None: no token at all); join it
     to the route's other OpenAPI additions with ``|``: ``role(Role.WRITE) | body_example(...)``."""
     return {ROLE_EXTENSION: needed.value if needed else PUBLIC}
+
+
+def app_routes(routes: Iterable[BaseRoute]) -> Iterator[BaseRoute]:
+    """Every route of an app, the included routers' ones too (FastAPI keeps an included
+    router as one entry holding ``original_router``; none of ours has a prefix)."""
+    for route in routes:
+        included = getattr(route, "original_router", None)
+        if included is not None:
+            yield from app_routes(included.routes)
+        else:
+            yield route
 
 
 def route_role(route: APIRoute) -> Role | None:

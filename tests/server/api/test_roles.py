@@ -316,3 +316,33 @@ def test_the_shipped_rules_survive_every_role(server: LiveServer) -> None:
         assert body["details"]["error"] == "permission_error(modify,static_procedure,precondition/3)"
     after = [p for p in server.services.engine.predicates() if p["name"] == "precondition"]
     assert after == before and before[0]["clauses"] > 0
+
+
+def test_a_route_without_a_role_stops_the_server_from_starting(monkeypatch) -> None:
+    from fastapi import APIRouter
+
+    from artprof_server.api import app as app_module
+
+    forgotten = APIRouter()
+
+    @forgotten.get("/forgotten", operation_id="forgotten")
+    def forgotten_route() -> dict:
+        return {}
+
+    monkeypatch.setattr(
+        app_module, "PROTECTED_ROUTERS", (*app_module.PROTECTED_ROUTERS, forgotten)
+    )
+    with pytest.raises(RuntimeError, match="/forgotten declares no role"):
+        app_module.create_app(Settings())
+
+
+def test_a_405_says_which_methods_the_path_has(server: LiveServer) -> None:
+    for method, path, allowed in (
+        ("PUT", "/sparql", "GET, POST"),  # two routes share the path
+        ("TRACE", "/query", "POST"),
+        ("PATCH", "/plans/p1", "DELETE, GET"),
+    ):
+        reply = httpx.request(method, server.url + path, headers=_auth("admin"))
+        assert reply.status_code == 405
+        assert reply.headers["allow"] == allowed
+        assert reply.json()["error"] == "method_not_allowed"
