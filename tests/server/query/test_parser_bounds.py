@@ -32,5 +32,9 @@ def test_a_long_quoted_token_is_lexed_in_bounded_memory(open_: str, close: str) 
 
 
 def test_escaped_quotes_still_lex() -> None:
-    goal, variables = parse_query("X = 'it''s', Y = \"a\"\"b\"", PrefixMap())
-    assert set(variables) == {"X", "Y"}
+    from artprof_server.kb import KnowledgeBase
+    from artprof_server.query import Engine
+
+    engine = Engine(KnowledgeBase())
+    [solution] = engine.solutions("X = 'it''s', atom_length(X, N), Y = \"a\\\"b\"")
+    assert (solution["X"], solution["N"], solution["Y"]) == ("it's", 4, 'a"b')
