@@ -33,7 +33,10 @@ POLICY = {
     "createQuery": "read",
     "nextSolution": "read",
     "finishQuery": "read",
-    "sparqlQueryPost": "read",  # an update in it needs write (admin to manage graphs)
+    "sparqlQueryPost": "read",
+    # a subscription's goal is evaluated with the read role; a token sees only its own
+    "createSubscription": "read",
+    "deleteSubscription": "read",  # an update in it needs write (admin to manage graphs)
     "putGraph": "write",
     "postGraph": "write",
     "assertTriples": "write",
