@@ -118,7 +118,7 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
             store=services.kb.store,
             timeout=settings.store_read_after_timeout,
         )
-    # Outermost: a body past the limit, a repeated JSON key or NaN never reaches a route.
+    # Outermost: a body past the limit or a repeated JSON key never reaches a route.
     app.add_middleware(RequestLimits, max_body_bytes=settings.max_body_bytes)
 
     def openapi_with_socket_messages() -> dict[str, Any]:

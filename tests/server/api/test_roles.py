@@ -55,7 +55,8 @@ POLICY = {
     "removePerceptionService": "admin",
     "registerPrefix": "admin",
 }
-PUBLIC = {"health"}
+# /health and /metrics hold counters, no knowledge: open like the liveness probe.
+PUBLIC = {"health", "metrics"}
 
 # Values for path parameters; what matters is reaching the route's guard.
 PATH_VALUES = {"graph": "abox", "step": "1"}
