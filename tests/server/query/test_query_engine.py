@@ -214,7 +214,9 @@ def test_time_limit_counts_per_next_solution(rules: Engine) -> None:
 
 
 def test_trail_limit() -> None:
-    engine = Engine(KnowledgeBase(), max_trail=1000)
+    # The trail limit is under test, not the time limit: a loaded machine must not turn
+    # this into a timeout.
+    engine = Engine(KnowledgeBase(), max_trail=1000, time_limit=120)
     with pytest.raises(ResourceLimitExceeded, match="1000"):
         engine.solutions("between(1, 3, _), numlist(1, 5000, L), length(L2, 5000), L2 = L")
     engine.consult("grow(N) :- N > 0, N1 is N - 1, grow(N1), true.\ngrow(0).", "g.pl")
