@@ -80,6 +80,10 @@ def execute(world: World, service_name: str, request: dict[str, Any]) -> Outcome
         outcome = fn(world, dict(request))
     except _Refused as exc:
         outcome = Outcome(False, str(exc), exc.details)
+    # Meanwhile someone else may have changed the world (the scene's world events).
+    events = world.primitive_done(service_name, request.get("object"))
+    if events:
+        outcome.details["world_events"] = events
     outcome.details.setdefault("sim_steps", world.steps - steps0)
     outcome.details.setdefault("sim_time", round((world.steps - steps0) * world.dt, 4))
     return outcome
@@ -583,22 +587,25 @@ def _carry_posture(world: World) -> None:
 
 
 # ----------------------------------------------------------------- opening
-def _open(world: World, request: dict[str, Any], joint_type: str) -> Outcome:
-    """Shared body of open_box_lid / open_drawer: hook the handle, motor drives the joint."""
+def _open(world: World, request: dict[str, Any], joint_type: str, opening: bool = True) -> Outcome:
+    """Shared body of open_box_lid / open_drawer / close_drawer: hook the handle, the
+    motor drives the joint to its open position (``opening``) or back to its initial,
+    closed one, the tool riding on the handle."""
     robot = world.robot
     entity = _entity(world, request)
+    verb = "open" if opening else "close"
     art = _articulated(world, entity)
     if art is None or art[1]["joint"]["type"] != joint_type:
         kind = "hinged lid" if joint_type == "revolute" else "drawer"
-        raise _Refused(f"{entity.id} has no {kind} to open")
+        raise _Refused(f"{entity.id} has no {kind} to {verb}")
     index, link = art
     joint = link["joint"]
     if robot.held is not None:
         raise _Refused(f"the gripper holds {robot.held}; put it down first", holds=robot.held)
-    if world.is_open(entity.id):
+    if bool(world.is_open(entity.id)) == opening:
         return Outcome(
             True,
-            f"{entity.id} is already open",
+            f"{entity.id} is already {'open' if opening else 'closed'}",
             {"joint_position": world.joint_position(entity.id)},
         )
     handle = _handle_world(world, entity)
@@ -626,7 +633,7 @@ def _open(world: World, request: dict[str, Any], joint_type: str) -> Outcome:
     # so arm-link contacts are switched off for the moving link only.
     robot.set_link_collision(entity.uid, index, enabled=False)
     q0 = world.joint_position(entity.id) or 0.0
-    q_open = joint["open"]
+    q_open = joint["open"] if opening else joint["initial"]  # where the joint is driven
     # Follow the handle only while it moves in a way a top hook can track (a lid past
     # ~70 degrees swings over towards the hinge; the motor finishes that part alone).
     follow_until = q0 + (q_open - q0) * (0.7 if joint_type == "revolute" else 1.0)
@@ -653,14 +660,16 @@ def _open(world: World, request: dict[str, Any], joint_type: str) -> Outcome:
     robot.go_home()
     robot.set_link_collision(entity.uid, index, enabled=True)
     q = world.joint_position(entity.id) or 0.0
-    details = {"joint_position": round(q, 4), "open_target": q_open}
-    if world.is_open(entity.id):
-        return Outcome(True, f"{entity.id} is open (joint at {q:.2f})", details)
-    return Outcome(
-        False,
-        f"{entity.id} did not open: joint at {q:.2f}, needs {joint['open_threshold'] * q_open:.2f}",
-        details,
-    )
+    if not opening:
+        # Closed: the motor keeps it shut with the latch force, as at the start.
+        world.hold_joint(entity.uid, index, joint["initial"], joint["hold_force"])
+    details = {"joint_position": round(q, 4), "target": q_open}
+    threshold = joint["initial"] + joint["open_threshold"] * (joint["open"] - joint["initial"])
+    if bool(world.is_open(entity.id)) == opening:
+        state = "open" if opening else "closed"
+        return Outcome(True, f"{entity.id} is {state} (joint at {q:.2f})", details)
+    need = f"needs {threshold:.2f}" if opening else f"must be below {threshold:.2f}"
+    return Outcome(False, f"{entity.id} did not {verb}: joint at {q:.2f}, {need}", details)
 
 
 @register("open_box_lid")
@@ -673,6 +682,12 @@ def open_box_lid(world: World, request: dict[str, Any]) -> Outcome:
 def open_drawer(world: World, request: dict[str, Any]) -> Outcome:
     """Pull a drawer out along its prismatic joint, the tool riding on the handle."""
     return _open(world, request, "prismatic")
+
+
+@register("close_drawer")
+def close_drawer(world: World, request: dict[str, Any]) -> Outcome:
+    """Push a drawer back in along its prismatic joint, the tool riding on the handle."""
+    return _open(world, request, "prismatic", opening=False)
 
 
 __all__ = ["PRIMITIVES", "Outcome", "execute", "register"]

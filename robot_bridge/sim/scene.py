@@ -16,6 +16,7 @@ SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"
 
 SHAPES = ("box", "sphere", "cylinder")
 JOINT_TYPES = ("revolute", "prismatic")
+EVENT_KINDS = ("move", "remove", "open", "close")
 
 ROBOT_DEFAULTS: dict[str, Any] = {
     "base_pose": {"x": 0.0, "y": 0.0, "yaw": 0.0},
@@ -153,6 +154,7 @@ def _validate(raw: dict[str, Any]) -> dict[str, Any]:
         "robot": _merge(ROBOT_DEFAULTS, raw.get("robot")),
         "viewer": _merge(VIEWER_DEFAULTS, raw.get("viewer")),
         "faults": [],
+        "events": [],
         "bodies": [],
     }
     robot = scene["robot"]
@@ -243,4 +245,44 @@ def _validate(raw: dict[str, Any]) -> dict[str, Any]:
                 "at_fraction": float(fault.get("at_fraction", 0.5)),
             }
         )
+    for i, event in enumerate(raw.get("events", [])):
+        scene["events"].append(_validate_event(event, f"events[{i}]", seen))
     return scene
+
+
+def _validate_event(event: Any, where: str, ids: set[str]) -> dict[str, Any]:
+    """A world event: someone else changes the world while the robot works.
+
+    ``when`` is one of ``{"action": "navigate", "object"?: id, "occurrence"?: 1}`` (at
+    the end of the occurrence-th primitive of that kind, ``pick`` meaning any
+    ``pick_*``; on that object, if given), ``{"step": n}`` (at the end of the n-th
+    primitive executed) or ``{"after_s": t}`` (as soon as simulated time passes t s).
+    """
+    if not isinstance(event, dict):
+        raise SceneError(f"{where}: expected an object")
+    kind = event.get("kind")
+    if kind not in EVENT_KINDS:
+        raise SceneError(f"{where}.kind: expected one of {EVENT_KINDS}, got {kind!r}")
+    obj = event.get("object")
+    if obj not in ids:
+        raise SceneError(f"{where}.object: unknown body {obj!r}")
+    out: dict[str, Any] = {"kind": kind, "object": obj, "note": str(event.get("note", ""))}
+    if kind == "move":
+        out["position"] = _vec(event.get("position"), 3, f"{where}.position")
+    when = event.get("when")
+    if not isinstance(when, dict) or len({"action", "step", "after_s"} & set(when)) != 1:
+        raise SceneError(f"{where}.when: give exactly one of 'action', 'step', 'after_s'")
+    if "action" in when:
+        target = when.get("object")
+        if target is not None and target not in ids:
+            raise SceneError(f"{where}.when.object: unknown body {target!r}")
+        out["when"] = {
+            "action": str(when["action"]),
+            "object": target,
+            "occurrence": int(when.get("occurrence", 1)),
+        }
+    elif "step" in when:
+        out["when"] = {"step": int(when["step"])}
+    else:
+        out["when"] = {"after_s": float(when["after_s"])}
+    return out

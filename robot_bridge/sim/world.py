@@ -70,6 +70,12 @@ class World:
         self.robot = MobileManipulator(self, self.scene["robot"])
         self.faults = list(self.scene["faults"])
         self.action_counts: dict[tuple[str, str], int] = {}
+        # World events (someone else changes the world): pending ones, what happened.
+        self.pending_events = list(self.scene["events"])
+        self.event_log: list[dict[str, Any]] = []
+        self.primitives_run = 0
+        self._event_counts: dict[tuple[str, str | None], int] = {}
+        self._applying = False
         self._closed = False
         # Let stacked objects settle into contact before anything is measured.
         self.step(120)
@@ -197,6 +203,8 @@ class World:
         for _ in range(n):
             p.stepSimulation(physicsClientId=self.client)
             self.steps += 1
+            if self.pending_events and not self._applying:
+                self._timed_events()
 
     @property
     def sim_time(self) -> float:
@@ -292,6 +300,77 @@ class World:
             ):
                 return fault
         return None
+
+    # --------------------------------------------------------- world events
+    def primitive_done(self, service_name: str, object_id: str | None) -> list[dict[str, Any]]:
+        """Count a primitive that has just run and apply the world events scheduled for
+        it (``when.action`` / ``when.step``); returns the events applied."""
+        self.primitives_run += 1
+        counted: set[tuple[str, str | None]] = set()
+        applied = []
+        for event in list(self.pending_events):
+            when = event["when"]
+            if "step" in when:
+                due = when["step"] == self.primitives_run
+            elif "action" in when:
+                action = when["action"]
+                if service_name != action and not service_name.startswith(action + "_"):
+                    continue
+                if when["object"] not in (None, object_id):
+                    continue
+                key = (action, when["object"])
+                if key not in counted:  # one count per primitive, however many events
+                    counted.add(key)
+                    self._event_counts[key] = self._event_counts.get(key, 0) + 1
+                due = self._event_counts[key] == when["occurrence"]
+            else:
+                continue
+            if due:
+                applied.append(self._apply_event(event))
+        return applied
+
+    def _timed_events(self) -> None:
+        for event in list(self.pending_events):
+            after = event["when"].get("after_s")
+            if after is not None and self.sim_time >= after:
+                self._apply_event(event)
+
+    def _apply_event(self, event: dict[str, Any]) -> dict[str, Any]:
+        """Someone else changes the world: move a body, take it away, open or close a
+        lid or drawer. Physics then runs a moment so the change settles."""
+        self.pending_events.remove(event)
+        entity = self.entity(event["object"])
+        kind = event["kind"]
+        self._applying = True
+        try:
+            if kind == "move":
+                _, orn = self.pose(entity.id)
+                p.resetBasePositionAndOrientation(
+                    entity.uid, event["position"], orn, physicsClientId=self.client
+                )
+                p.resetBaseVelocity(entity.uid, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
+            elif kind == "remove":
+                if self.robot.held == entity.id:
+                    self.robot.release()
+                p.removeBody(entity.uid, physicsClientId=self.client)
+                for key in [k for k, v in self.owner.items() if v == entity.id]:
+                    del self.owner[key]
+                del self.entities[entity.id]
+            else:
+                joint = entity.joint
+                if joint is None:
+                    raise ValueError(f"world event {kind}: {entity.id} has no lid or drawer")
+                index = entity.link if entity.link >= 0 else entity.child_links[0]
+                q = joint["open"] if kind == "open" else joint["initial"]
+                p.resetJointState(entity.uid, index, q, physicsClientId=self.client)
+                self.hold_joint(entity.uid, index, q, joint["hold_force"])
+            if kind != "remove":
+                self.step(60)
+        finally:
+            self._applying = False
+        record = {**event, "sim_time": round(self.sim_time, 3)}
+        self.event_log.append(record)
+        return record
 
     # ------------------------------------------------------------ rendering
     def snapshot(self, path: str | Path) -> Path:
