@@ -9,7 +9,13 @@ Two kinds of knowledge leave the robot:
 * **the robot's own state**: a robot individual (``artprof:Robot`` or a subclass) with
   ``positionX/Y/Z`` (of the arm's first axis: where ``armReach`` is measured from),
   ``yaw``, ``armReach`` and ``holds``, and ``isOpen`` of every container, as triples in
-  the client's ``TripleLike`` form.
+  the client's ``TripleLike`` form;
+* **the furniture's structure**: ``partOf`` from each named part (a drawer) to the body
+  it belongs to (the cabinet) and the part's own ``positionZ`` (the centre height of its
+  bounds, surveyed like the map: a camera sees only a drawer's front, so a detection's
+  height does not say which drawer is above which), which the planner's "what hides
+  what" knowledge reads (an open drawer hides the drawers below it in the same
+  furniture).
 
 Nothing here talks HTTP; :mod:`artprof_bridge.loop` sends it.
 """
@@ -118,4 +124,18 @@ def state_facts(
     for eid, container in sorted(state.get("containers", {}).items()):
         if container.get("is_open") is not None and eid in iri_of:
             facts.append((iri_of[eid], ARTPROF + "isOpen", bool(container["is_open"])))
+    return facts
+
+
+def structure_facts(robot: SimRobot, iri_of: Mapping[str, str]) -> list[Triple]:
+    """``(part, artprof:partOf, whole)`` and ``(part, artprof:positionZ, height)`` for
+    every named link of the scene (a drawer of a cabinet) whose part and whole the
+    server knows (``iri_of``)."""
+    world = robot.world
+    facts: list[Triple] = []
+    for eid, entity in sorted(world.entities.items()):
+        if entity.parent is not None and eid in iri_of and entity.parent in iri_of:
+            lo, hi = world.aabb(eid)
+            facts.append((iri_of[eid], ARTPROF + "partOf", iri_of[entity.parent]))
+            facts.append((iri_of[eid], ARTPROF + "positionZ", float((lo[2] + hi[2]) / 2)))
     return facts

@@ -36,7 +36,7 @@ from typing import Any, TypeVar
 from artprof import ConflictError, NotFoundError, Prolog, PrologException, TransportError
 
 from .camera_service import CameraService
-from .knowledge import ARTPROF, map_message, robot_iri, state_facts
+from .knowledge import ARTPROF, map_message, robot_iri, state_facts, structure_facts
 from .sim import Outcome, SimRobot
 from .sim.caption import Caption, StepFrames, capture, write_step_picture
 
@@ -259,7 +259,10 @@ class Bridge:
         """Map, a first camera frame, the robot's state, and the camera service."""
         self._ingest(map_message(self.robot))
         self._ingest(self.perceive())
-        self._replace_facts(state_facts(self.robot, self.state(), self.iri_of))
+        self._replace_facts(
+            state_facts(self.robot, self.state(), self.iri_of)
+            + structure_facts(self.robot, self.iri_of)
+        )
         if self._camera is not None:
             self.client.register_perception_service(PERCEPTION_SERVICE, self._camera.url)
 

@@ -40,6 +40,18 @@
 %   held(X)          the robot holds X (X a class: an instance of it)
 %   closed(X)        X is not isOpen true
 %   known(X)         X has a position: a latest detection, or its own positionX/Y
+%   unobstructed(X)  no other object hides X now (hidden_by/3: an open upper drawer
+%                    hides the lower one), so X can be opened
+%
+% WHAT HIDES WHAT (ontology/planning.ttl, artprof:Occlusion individuals):
+%
+%   hidden_by(?Container, ?Occluder, ?Occlusion)
+%       now, Occluder hides Container by Occlusion (its occluderClass, occluderState,
+%       occludedClass and occlusionRelation all hold; a closed container hides its own
+%       inside by artprof:closedContainerHidesItsInside).
+%   spatial_relation(+Relation, ?Occluder, ?Occluded)   (EXTENSION POINT)
+%       the meaning of a SpatialRelation individual: artprof:itself,
+%       artprof:belowInSameFurniture (same partOf, lower object_z/2).
 %
 % The robot is the individual of class artprof:Robot (or a subclass); its pose is
 % artprof:positionX/Y, its reach artprof:armReach (metres), its load artprof:holds.
@@ -57,6 +69,10 @@ precondition(artprof:'PuttingDownAnObject', A, within_reach(L)) :- action_locati
 precondition(artprof:'OpeningAContainer', A, known(C)) :- action_object(A, C).
 precondition(artprof:'OpeningAContainer', A, closed(C)) :- action_object(A, C).
 precondition(artprof:'OpeningAContainer', A, within_reach(C)) :- action_object(A, C).
+precondition(artprof:'OpeningAContainer', A, unobstructed(C)) :- action_object(A, C).
+
+precondition(artprof:'ClosingAContainer', A, known(C)) :- action_object(A, C).
+precondition(artprof:'ClosingAContainer', A, within_reach(C)) :- action_object(A, C).
 
 precondition(artprof:'NavigatingTo', A, known(O)) :- action_object(A, O).
 
@@ -68,20 +84,28 @@ pre_action_candidate(_, within_reach(X), [action(artprof:'NavigatingTo', O)],
     resolve_object(X, O),
     object_position(O, _, _).
 
-% Not seen: open the known, still closed containers where the containment priors say
-% such objects may be — by prior rank, then nearest container first.
-pre_action_candidate(_, perceived(C), [action(Open, K)],
+% Not seen: reveal the known containers whose inside is hidden where the containment
+% priors say such objects may be — by prior rank, then nearest container first. A
+% closed container is opened; an open one that another object hides (an open drawer
+% above it) has that object's state undone (the upper drawer closed).
+pre_action_candidate(_, perceived(C), [action(Reveal, Obj)],
                      containment_prior(P, ObjectClass, ContainerClass, Rank)) :-
     is_class(C),
-    findall(k(Rank0, D)-c(P0, OC0, KC0, K0, Open0),
+    findall(k(Rank0, D)-c(P0, OC0, KC0, Reveal0, Obj0),
             ( prior_for(C, P0, OC0, KC0, Rank0),
               rdfs_individual_of(K0, KC0),
-              \+ is_open(K0),
-              opening_action(K0, Open0),
+              reveal_action(K0, Reveal0, Obj0),
               container_distance(K0, D) ),
             Keyed),
     keysort(Keyed, Sorted),
-    member(k(Rank, _)-c(P, ObjectClass, ContainerClass, K, Open), Sorted).
+    member(k(Rank, _)-c(P, ObjectClass, ContainerClass, Reveal, Obj), Sorted).
+
+% Hidden by another object: undo the state in which that object hides (close the open
+% drawer above). The reason names the occluder and the Occlusion individual.
+pre_action_candidate(_, unobstructed(K), [action(Undo, O)], hidden_by(K, O, V)) :-
+    hidden_by(K, O, V),
+    O \== K,
+    undo_action(V, O, Undo).
 
 % A location (or target) that is not known is looked for the same way.
 pre_action_candidate(A, known(C), Seq, Reason) :-
@@ -102,6 +126,10 @@ effect(artprof:'OpeningAContainer', A, del(C, artprof:isOpen, _)) :- action_obje
 effect(artprof:'OpeningAContainer', A, add(C, artprof:isOpen, literal(type(xsd:boolean, true)))) :-
     action_object(A, C).
 
+effect(artprof:'ClosingAContainer', A, del(C, artprof:isOpen, _)) :- action_object(A, C).
+effect(artprof:'ClosingAContainer', A, add(C, artprof:isOpen, literal(type(xsd:boolean, false)))) :-
+    action_object(A, C).
+
 % ---------------------------------------------------------------------- goals
 
 % goal(+ActionClass, +A, -Cond): what holds once A is done. An action whose goals all
@@ -110,6 +138,7 @@ effect(artprof:'OpeningAContainer', A, add(C, artprof:isOpen, literal(type(xsd:b
 % without goals is never skipped.
 goal(artprof:'PickingUpAnObject', A, held(O)) :- action_object(A, O).
 goal(artprof:'OpeningAContainer', A, opened(C)) :- action_object(A, C).
+goal(artprof:'ClosingAContainer', A, closed(C)) :- action_object(A, C).
 
 satisfied(opened(X)) :- \+ satisfied(closed(X)).
 
@@ -163,6 +192,43 @@ satisfied(held(X)) :-
     (   is_class(X) -> rdfs_individual_of(O, X) ; O == X ), !.
 satisfied(closed(X)) :- resolve_object(X, O), \+ is_open(O).
 satisfied(known(X)) :- resolve_object(X, O), object_position(O, _, _), !.
+satisfied(unobstructed(X)) :- resolve_object(X, K), \+ (hidden_by(K, O, _), O \== K).
+
+% ------------------------------------------------------------ what hides what
+
+hidden_by(K, O, V) :-
+    rdf(V, rdf:type, artprof:'Occlusion'),
+    rdf(V, artprof:occludedClass, KC),
+    rdfs_individual_of(K, KC),
+    rdf(V, artprof:occlusionRelation, Rel),
+    spatial_relation(Rel, O, K),
+    rdf(V, artprof:occluderClass, OC),
+    rdfs_individual_of(O, OC),
+    rdf(V, artprof:occluderState, S),
+    in_state(O, S).
+
+spatial_relation(artprof:itself, K, K).
+spatial_relation(artprof:belowInSameFurniture, Upper, Lower) :-
+    rdf(Lower, artprof:partOf, F),
+    rdf(Upper, artprof:partOf, F),
+    Upper \== Lower,
+    object_z(Upper, ZU),
+    object_z(Lower, ZL),
+    ZL < ZU.
+
+in_state(O, artprof:'Opened') :- is_open(O).
+in_state(O, artprof:'Closed') :- \+ is_open(O).
+
+% undo_action(+Occlusion, +Occluder, -ActionClass): the action that ends the state in
+% which Occluder hides (an open one is closed, a closed one opened).
+undo_action(V, O, Undo) :-
+    rdf(V, artprof:occluderState, S),
+    (   S == artprof:'Opened' -> closing_action(O, Undo) ; opening_action(O, Undo) ).
+
+% reveal_action(+Container, -ActionClass, -Object): what makes the inside of Container
+% visible: open it when it is closed, else undo what another object hides it by.
+reveal_action(K, Open, K) :- \+ is_open(K), !, opening_action(K, Open).
+reveal_action(K, Undo, O) :- hidden_by(K, O, V), O \== K, undo_action(V, O, Undo), !.
 
 % ------------------------------------------------------------------- helpers
 
@@ -234,8 +300,20 @@ prior_for(C, P, OC, KC, Rank) :-
     (   rdf(P, artprof:priorRank, literal(type(_, Rank))) -> true ; Rank = 1000 ).
 
 % opening_action(+Container, -ActionClass): the openingAction of the container's
-% class or of its nearest superclass that has one.
+% class or of its nearest superclass that has one; closing_action/2 the same for
+% artprof:closingAction.
 opening_action(K, Open) :-
     rdf(K, rdf:type, T),
     rdfs_subclass_of(T, S),
     rdf(S, artprof:openingAction, Open), !.
+closing_action(K, Close) :-
+    rdf(K, rdf:type, T),
+    rdfs_subclass_of(T, S),
+    rdf(S, artprof:closingAction, Close), !.
+
+% object_z(+X, -Z): X's height: its own positionZ (a surveyed part of furniture: a
+% camera sees only a drawer's front), else its latest detection's.
+object_z(X, Z) :- rdf(X, artprof:positionZ, literal(type(_, Z))), !.
+object_z(X, Z) :-
+    rdf(X, artprof:latestDetection, P),
+    rdf(P, artprof:positionZ, literal(type(_, Z))).

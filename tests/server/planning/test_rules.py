@@ -93,7 +93,12 @@ def test_a_new_opening_action_inherits_the_container_preconditions(services: Ser
     fridge = seen(services, "fridge", fridge_cls, 2.0)
     act = action(services, "open", opening, fridge)
     conditions = ask(services, f"action_precondition('{act}', C)")
-    assert [c["C"]["term"][0] for c in conditions] == ["known", "closed", "within_reach"]
+    assert [c["C"]["term"][0] for c in conditions] == [
+        "known",
+        "closed",
+        "within_reach",
+        "unobstructed",
+    ]
     assert unmet(services, act) == {"term": ["within_reach", str(fridge)]}
     services.kb.add([(fridge, A.isOpen, Literal(True))])
     assert unmet(services, act) == {"term": ["closed", str(fridge)]}
