@@ -180,6 +180,10 @@ class Domain(Protocol[A]):
     def describe(self, action: A) -> str:
         """A short human-readable name (``NavigatingTo_001(plate_1)``)."""
 
+    def drop(self, action: A, reason: str) -> None:
+        """``action`` (an entered pre-action) will not be executed: the condition it
+        was inserted for holds already (``reason`` says so)."""
+
 
 PlanRun = Generator[Step[A], Outcome, PlanResult[A]]
 _Run = Generator[Step[A], Outcome, "Failure[A] | None"]
@@ -191,6 +195,10 @@ class _Planner(Generic[A]):
         self.max_depth = max_depth
         self.retries = retries
         self.visited: set[A] = set()  # the paper's T'
+        # (action, its unmet condition) for every pre-action sequence being run, outermost
+        # first: what the pre-actions now running are for.
+        self.purposes: list[tuple[A, Condition]] = []
+        self.dropped: set[A] = set()
 
     # Each generator below returns None when everything it was given was achieved, or
     # the Failure of the first action that was not.
@@ -203,10 +211,30 @@ class _Planner(Generic[A]):
                 return failure
         return None
 
+    def obsolete(self) -> str | None:
+        """Why a pre-action about to run is no longer needed: the condition it was
+        inserted for (or one it serves further up) holds now — the world changed
+        (someone put the apple in view). None while every purpose is still unmet."""
+        for owner, condition in reversed(self.purposes):
+            now = self.domain.unmet(owner)
+            if now is None or now.text != condition.text:
+                after = f"; {now} is unmet now" if now is not None else ""
+                return (
+                    f"dropped before it was executed: {condition} (for "
+                    f"{self.domain.describe(owner)}) holds now{after}"
+                )
+        return None
+
     def achieve(self, action: A, depth: int, reason: str) -> _Run:
         domain = self.domain
         if domain.achieved(action):
             return None
+        if self.purposes:
+            why_not = self.obsolete()
+            if why_not is not None:
+                domain.drop(action, why_not)
+                self.dropped.add(action)
+                return None
         attempts = 0
         if action in self.visited:
             # Re-tried at the end of its own pre-action sequence (S = P + [a]).
@@ -229,31 +257,92 @@ class _Planner(Generic[A]):
         self.visited.add(action)
         failure = self._failure(action, condition, attempts)
         failure.expanded = True
-        for candidate in domain.pre_actions(action, condition):
-            if depth + 1 > self.max_depth:
-                failure.cut.append(candidate)
-                continue
+        tried: set[tuple[str, ...]] = set()
+        cut: set[tuple[str, ...]] = set()
+        repeats = 0
+        note = ""
+        last_key: tuple[str, ...] | None = None  # the candidate tried last, if it all succeeded
+        while True:
+            candidate = None
+            # getPreActionsList is asked again before every candidate: the knowledge is
+            # the latest perception (the world may have changed while the last one ran).
+            for proposed in domain.pre_actions(action, condition):
+                key = self._key(proposed)
+                if depth + 1 > self.max_depth:
+                    if key not in cut:
+                        cut.add(key)
+                        failure.cut.append(proposed)
+                    continue
+                if key not in tried:
+                    candidate, note = proposed, ""
+                    break
+                if (
+                    candidate is None
+                    and repeats < self.retries
+                    and key == last_key
+                    and not all(domain.achieved(a) for a in proposed.actions)
+                ):
+                    # The last candidate fully succeeded, yet its condition is unmet
+                    # again and the rules propose it again: the world changed after it
+                    # (the apple was moved while the robot drove to it). Do it again.
+                    candidate = proposed
+                    note = (
+                        f"the world changed: {condition} is unmet again after "
+                        f"[{', '.join(domain.describe(a) for a in failure.tried[-1][0].actions)}]"
+                        " succeeded; re-planned from the latest knowledge; "
+                    )
+            if candidate is None:
+                break
+            if note:
+                repeats += 1
+            key = self._key(candidate)
+            tried.add(key)
             domain.enter(candidate, depth + 1, action)
-            why = f"pre-action for {domain.describe(action)}: {condition} unmet; {candidate.reason}"
-            items = [(a, depth + 1, why) for a in candidate.actions]
-            items.append((action, depth, reason))
-            sub = yield from self.sequence(items)
-            if domain.achieved(action):
+            why = (
+                f"pre-action for {domain.describe(action)}: {note}{condition} unmet; "
+                f"{candidate.reason}"
+            )
+            self.purposes.append((action, condition))
+            try:
+                sub = yield from self.sequence([(a, depth + 1, why) for a in candidate.actions])
+            finally:
+                self.purposes.pop()
+            if sub is None:
+                sub = yield from self.achieve(action, depth, reason)
+            if domain.achieved(action) or action in self.dropped:
                 return None
             failure.tried.append((candidate, sub))
-            if domain.unmet(action) is None:
-                if sub is not None and sub.action != action:
-                    # The sequence stopped at a pre-action, yet the action has become
-                    # executable (a side effect, or the world changed): execute it.
-                    attempts, ok = yield from self.execute(action, depth, reason)
-                    if ok:
-                        return None
-                    if domain.unmet(action) is not None:
-                        continue
-                # Executable but it failed through its retries: nothing else will help.
-                failure.note = f"{domain.describe(action)} then failed through its retries"
-                break
+            last_key = key if self._all_done((candidate, sub)) else None
+            now = domain.unmet(action)
+            if now is not None:
+                condition = now
+                continue
+            if sub is not None and sub.action != action:
+                # The sequence stopped at a pre-action, yet the action has become
+                # executable (a side effect, or the world changed): execute it.
+                attempts, ok = yield from self.execute(action, depth, reason)
+                if ok:
+                    return None
+                now = domain.unmet(action)
+                if now is not None:
+                    condition = now
+                    continue
+            # Executable but it failed through its retries: nothing else will help.
+            failure.note = f"{domain.describe(action)} then failed through its retries"
+            break
         return failure
+
+    def _key(self, candidate: Candidate[A]) -> tuple[str, ...]:
+        """What makes two proposed candidates the same (fresh askings give new action
+        objects for the same proposal)."""
+        return (candidate.reason, *(self.domain.describe(a) for a in candidate.actions))
+
+    @staticmethod
+    def _all_done(tried: tuple[Candidate[A], Failure[A] | None]) -> bool:
+        """Every pre-action of a tried candidate was achieved (what stopped it was the
+        action it was for, not one of its own)."""
+        candidate, sub = tried
+        return sub is None or sub.action not in candidate.actions
 
     def execute(
         self, action: A, depth: int, reason: str

@@ -55,7 +55,7 @@ class PlanAction:
     iri: URIRef | None = None
     parent: PlanAction | None = None
     reason: str = ""
-    status: str = "pending"  # pending, issued, succeeded, failed
+    status: str = "pending"  # pending, issued, succeeded, failed, dropped
     attempts: int = 0
 
     @property
@@ -179,6 +179,7 @@ class KnowledgeDomain:
         self.actions: list[PlanAction] = []
         self._numbers: dict[str, itertools.count[int]] = {}
         self.subjects: set[URIRef] = set()
+        self.dropped: list[PlanAction] = []  # dropped since the last decision was written
         self._unmet: dict[tuple[PlanAction, int], Condition | None] = {}
         self._achieved: dict[tuple[PlanAction, int], bool] = {}
 
@@ -242,6 +243,12 @@ class KnowledgeDomain:
 
     def describe(self, action: PlanAction) -> str:
         return self.show.action(action)
+
+    def drop(self, action: PlanAction, reason: str) -> None:
+        """Record that an entered pre-action will not run (status ``dropped``, and why
+        in its ``planReason``); the planner writes it with the next decision."""
+        action.reason = f"{action.reason}; {reason}" if action.reason else reason
+        self.dropped.append(action)
 
     # ----------------------------------------------------------- helpers
 

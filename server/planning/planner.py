@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from rdflib import RDF, URIRef
+from rdflib import Literal as RDFLiteral
 from rdflib.term import Node
 
 from artprof_server.errors import Conflict, InvalidInput, NotFound
@@ -360,6 +361,7 @@ class Planner:
         except StopIteration as stop:
             found.result = stop.value
             found.current = None
+            self._write_dropped(domain, batch)
             self.kb.apply(batch)
             return
         except Exception as exc:
@@ -368,13 +370,25 @@ class Planner:
             message = getattr(exc, "message", None) or f"{type(exc).__name__}: {exc}"
             found.result = PlanResult(False, f"planning stopped by an error: {message}")
             found.current = None
+            self._write_dropped(domain, batch)
             self.kb.apply(batch)
             raise
+        self._write_dropped(domain, batch)
         action = step.action
         domain.resolve_roles(action, batch)
         domain.set_status(action, "issued", batch)
         self.kb.apply(batch)
         found.current = IssuedStep(next(found.numbers), step, self._operator(action))
+
+    def _write_dropped(self, domain: KnowledgeDomain, batch: Batch) -> None:
+        """Pre-actions the run dropped during this decision (their condition came to
+        hold): status ``dropped``, and their planReason says why."""
+        for action in domain.dropped:
+            domain.set_status(action, "dropped", batch)
+            if action.iri is not None:
+                batch.removals.extend(self.kb.triples(action.iri, ARTPROF.planReason, None))
+                batch.add(action.iri, ARTPROF.planReason, RDFLiteral(action.reason))
+        domain.dropped.clear()
 
     def _operator(self, action: PlanAction) -> dict[str, Any] | None:
         rank = self._rank
@@ -443,6 +457,7 @@ class Planner:
             "toLocation": str(action.location) if action.location is not None else None,
             "depth": action.depth,
             "status": action.status,
+            "reason": action.reason or None,
         }
 
     def _state(self, found: Plan) -> dict[str, Any]:

@@ -40,7 +40,15 @@ class PlanActionOut(BaseModel):
     objectActedOn: str | None = None
     toLocation: str | None = None
     depth: int = Field(description="0 for a task step; d+1 for a pre-action of depth d.")
-    status: Literal["pending", "issued", "succeeded", "failed"]
+    status: Literal["pending", "issued", "succeeded", "failed", "dropped"] = Field(
+        description="dropped: a pre-action not executed because its condition came to hold "
+        "meanwhile (the world changed); its reason says why."
+    )
+    reason: str | None = Field(
+        default=None,
+        description="Why the action is in the plan (the rule or prior that proposed it) and, "
+        "when dropped, why it was dropped.",
+    )
 
 
 class OperatorOut(BaseModel):

@@ -36,6 +36,7 @@ class Toy:
         self.alternatives = alternatives or {}
         self.done: set[str] = set()
         self.entered: list[tuple[tuple[str, ...], int, str]] = []
+        self.dropped: list[tuple[str, str]] = []
 
     def unmet(self, action: str) -> Condition | None:
         groups = self.alternatives.get(action) or [self.needs.get(action, [])]
@@ -57,6 +58,9 @@ class Toy:
 
     def describe(self, action: str) -> str:
         return action
+
+    def drop(self, action: str, reason: str) -> None:
+        self.dropped.append((action, reason))
 
     def execute(self, step: Step[str]) -> Outcome:
         if self.faults.get(step.action, 0) > 0:
@@ -214,3 +218,63 @@ def test_the_generator_waits_for_each_outcome() -> None:
 def test_negative_bounds_are_rejected(kw: dict[str, int]) -> None:
     with pytest.raises(ValueError):
         next(plan(Toy({}, {}), ["a"], **kw))
+
+
+# ------------------------------------------------- a world that changes (issue 19)
+
+
+def test_pre_actions_whose_purpose_came_to_hold_are_dropped_with_the_reason() -> None:
+    """pick needs seen; the candidate [open] needs near first. While the robot drives
+    (near), someone puts the object in view: open is dropped, pick runs."""
+    domain = Toy(
+        needs={"pick": ["seen"], "open": ["near"]},
+        candidates={
+            "pick": [["open"]],
+            "open": [["near"]],
+        },
+    )
+
+    def execute(step: Step[str]) -> Outcome:
+        outcome = domain.execute(step)
+        if step.action == "near":
+            domain.done.add("seen")  # the world changed during the drive
+        return outcome
+
+    steps, result = drive(domain, ["pick"], execute=execute)
+    assert result.succeeded, result.reason
+    assert names(steps) == ["near", "pick"]
+    assert [a for a, _ in domain.dropped] == ["open"]
+    assert "dropped before it was executed: done(seen) (for pick) holds now" in domain.dropped[0][1]
+
+
+def test_a_candidate_undone_by_the_world_is_asked_for_again_and_redone() -> None:
+    """go is what pick needs; someone undoes it before pick runs: the rules propose go again,
+    which is re-tried (the reason says the world changed), at most ``retries`` times."""
+    domain = Toy(needs={"pick": ["go"]}, candidates={"pick": [["go"]]})
+    undo = {"left": 1}
+
+    def execute(step: Step[str]) -> Outcome:
+        outcome = domain.execute(step)
+        if step.action == "go" and undo["left"] > 0:
+            undo["left"] -= 1
+            domain.done.discard("go")  # the apple was moved away meanwhile
+        return outcome
+
+    steps, result = drive(domain, ["pick"], execute=execute)
+    assert result.succeeded, result.reason
+    assert names(steps) == ["go", "go", "pick"]
+    assert "the world changed: done(go) is unmet again after [go] succeeded" in steps[1].reason
+
+
+def test_a_world_that_keeps_undoing_a_candidate_ends_after_the_retry_bound() -> None:
+    domain = Toy(needs={"pick": ["go"]}, candidates={"pick": [["go"]]})
+
+    def execute(step: Step[str]) -> Outcome:
+        outcome = domain.execute(step)
+        domain.done.discard("go")  # always undone
+        return outcome
+
+    steps, result = drive(domain, ["pick"], execute=execute, retries=2)
+    assert not result.succeeded
+    assert names(steps) == ["go", "go", "go"]  # once, then 2 repeats
+    assert "pick cannot execute: done(go) is unmet" in result.reason
