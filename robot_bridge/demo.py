@@ -35,6 +35,7 @@ import httpx
 
 from artprof import NotFoundError, Prolog
 
+from .beyond import run_beyond
 from .experiment1 import HEATMAP_NOTE, Experiment1Result, run_experiment1
 from .loop import Bridge, RetryPolicy, RunResult
 from .paper import expected_sequence, paper_scenes, paper_sequence
@@ -214,6 +215,8 @@ def run_demo(
         )
         runs.append(run)
         say(format_scene(run))
+    if scenes is None:  # the new scenes (issue 19): their own section, not the paper's
+        run_beyond(client, out, say, reset_server, epoch=EPOCH)
     total = time.perf_counter() - t0
     demo = DemoResult(exp1, runs, total, server_start_s)
     say()

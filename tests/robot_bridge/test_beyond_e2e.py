@@ -1,0 +1,67 @@
+"""Planning beyond the paper (issue 19), for real: a real server (uvicorn on 127.0.0.1),
+the simulated robot in pybullet, HTTP only — what ``artprof demo`` runs in its "beyond
+the paper" section."""
+
+from __future__ import annotations
+
+import pytest
+
+from artprof import Prolog
+from artprof_bridge.beyond import beyond_scene, beyond_scenes, run_beyond_scene
+from artprof_bridge.demo import EPOCH
+
+A = "http://artprof.org/ontology#"
+
+
+def run(client: Prolog, scene: str):
+    return run_beyond_scene(client, scene, epoch=EPOCH)
+
+
+def history(client: Prolog, plan_id: str) -> list[dict]:
+    return client.get_plan(plan_id)["history"]
+
+
+# Scenes with a test of their own below (each also checks the recorded sequence).
+DEDICATED = {"lower_drawer", "apple_moved"}
+
+
+@pytest.mark.parametrize("scene", [s for s in beyond_scenes() if s not in DEDICATED])
+def test_beyond_scene_gives_the_recorded_sequence(client: Prolog, scene: str) -> None:
+    done = run(client, scene)
+    assert done.result.succeeded, done.result.reason
+    assert done.result.sequence == beyond_scene(scene)["expected"]
+
+
+def test_lower_drawer_closes_the_upper_drawer_first_and_says_why(client: Prolog) -> None:
+    done = run(client, "lower_drawer")
+    assert done.result.succeeded, done.result.reason
+    assert done.result.sequence == beyond_scene("lower_drawer")["expected"]
+    steps = history(client, done.result.plans[-1])
+    close = next(h for h in steps if h["action"]["type"] == A + "ClosingADrawer")
+    assert close["operator"]["serviceName"] == "close_drawer"
+    assert close["depth"] == 2
+    # the reason names the unmet condition and the Occlusion individual that explains it
+    assert "unobstructed(drawer_2) unmet" in close["reason"], close["reason"]
+    assert "hidden_by(drawer_2, drawer_1, artprof:openDrawerHidesLowerDrawers)" in close["reason"]
+    # what the robot saw afterwards: the lower drawer open, the upper one closed
+    found = client.all_solutions(
+        "rdf(D, artprof:isOpen, literal(type(_, V))), rdfs_individual_of(D, artprof:'Drawer')"
+    )
+    states = {s["D"].rsplit("/", 1)[-1]: s["V"] for s in found}
+    assert states == {"drawer_1": "false", "drawer_2": "true"}
+
+
+def test_apple_moved_during_navigation_drops_the_box_opening(client: Prolog) -> None:
+    done = run(client, "apple_moved")
+    assert done.result.succeeded, done.result.reason
+    assert done.result.sequence == beyond_scene("apple_moved")["expected"]
+    assert "OpeningABox(box_1)" not in done.result.sequence
+    plan = client.get_plan(done.result.plans[-1])
+    dropped = [a for a in plan["inserted"] if a["status"] == "dropped"]
+    assert [a["name"] for a in dropped] == ["OpeningABox_001"]
+    assert "dropped before it was executed: perceived(artprof:Apple)" in dropped[0]["reason"]
+    assert "holds now" in dropped[0]["reason"]
+    # the pick used the latest perception: the apple where it was put, beside the box
+    pick = next(h for h in plan["history"] if h["action"]["type"] == A + "PickingUpAnObject")
+    assert pick["status"] == "succeeded"
+    assert pick["action"]["objectActedOn"].endswith("/apple_1")
