@@ -38,7 +38,8 @@ def beyond_scenes() -> list[str]:
 
 
 def beyond_scene(name: str) -> dict[str, Any]:
-    """``title``, ``task``, ``expected`` and (optional) ``knowledge`` of one scene."""
+    """``title``, ``task``, ``expected`` and (optional) ``knowledge`` and ``facts`` of
+    one scene."""
     spec: dict[str, Any] = beyond_results()["scenes"][name]
     return spec
 
@@ -100,6 +101,10 @@ def run_beyond_scene(
         SimRobot(scene, epoch=epoch) as robot,
         Bridge(client, robot, task=spec["task"], out_dir=out_dir, log=log) as bridge,
     ):
+        bridge.start()  # the world as the robot reports it; then what it was told
+        facts = [tuple(fact) for fact in spec.get("facts", [])]
+        if facts:
+            client.assert_triples(facts)
         result = bridge.run()
     trace = plan_trace(client, result.plans[-1])
     return BeyondRun(

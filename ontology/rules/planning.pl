@@ -29,7 +29,9 @@
 %   already_achieved(+Action)                 its goals hold already: skip it
 %   resolve_object(+ClassOrIndividual, -Individual)
 %       the individual a role names: an individual itself; for a class, the instance
-%       the robot holds, else the nearest perceived instance.
+%       the robot holds, else the candidate of least choice_cost/2 (reachable first,
+%       then nearest, then fewest containers to open).
+%   resolve_choice(+Class, -Individual, -Why)   the same with the reason (the trace).
 %
 % CONDITIONS DEFINED HERE:
 %
@@ -169,12 +171,48 @@ action_effect(A, Effect) :-
     rdfs_subclass_of(T, C),
     effect(C, A, Effect).
 
-resolve_object(X, O) :-
-    is_class(X), !,
-    (   held_instance(X, O0) -> O = O0
-    ;   nearest_perceived(X, O)
-    ).
+resolve_object(X, O) :- is_class(X), !, resolve_choice(X, O, _).
 resolve_object(X, X).
+
+% resolve_choice(+Class, -Individual, -Why): the instance a class-valued role means now
+% and why: the one the robot holds, else the candidate of least choice_cost/2.
+resolve_choice(X, O, held_by_the_robot) :- held_instance(X, O), !.
+resolve_choice(X, O, Why) :- object_choice(X, O, Why).
+
+% ------------------------------------------------------------------ choosing
+%
+% When a role names a class (an apple, a plate) and several individuals fit, the planner
+% takes the one of least cost. The candidates are the perceived instances and those not
+% seen but known to be in a container (apple_2 in box_1).
+%
+%   choice_cost(+Individual, -Cost)    (EXTENSION POINT; the first clause that gives a
+%       cost wins, so a user's clause posted before ... or a replaced source decides)
+%       Cost is a list compared in the standard order of terms, smaller first. Shipped:
+%       [Unreachable, Distance, ToOpen]: 0 when within reach, else 1; the planar
+%       distance from the robot in metres (to the container for an unseen one), to the
+%       centimetre; how many closed containers it is known to be in.
+
+object_choice(C, O, chosen(O, Cost, over(Others))) :-
+    findall(Cost0-X, (choice_candidate(C, X), choice_cost(X, Cost0)), Pairs),
+    keysort(Pairs, [Cost-O|Others]).
+
+choice_candidate(C, O) :- perceived_instance(C, O).
+choice_candidate(C, O) :-
+    rdfs_individual_of(O, C),
+    \+ rdf(O, artprof:latestDetection, _),
+    rdf(O, artprof:in, _).
+
+choice_cost(O, [R, D, N]) :-
+    (   satisfied(within_reach(O)) -> R = 0 ; R = 1 ),
+    (   choice_distance(O, D0) -> D is round(D0 * 100) / 100 ; D = 1000000 ),
+    containers_to_open(O, N), !.
+
+choice_distance(O, D) :- robot_distance(O, D), !.
+choice_distance(O, D) :- rdf(O, artprof:in, K), robot_distance(K, D), !.
+
+containers_to_open(O, N) :-
+    findall(K, (rdf(O, artprof:in, K), \+ is_open(K)), Ks),
+    length(Ks, N).
 
 % ------------------------------------------------------------------ conditions
 
@@ -250,15 +288,6 @@ held_instance(C, O) :-
     planning_robot(R),
     rdf(R, artprof:holds, O),
     rdfs_individual_of(O, C), !.
-
-nearest_perceived(C, O) :-
-    robot_pose(RX, RY, _),
-    findall(D2-X,
-            ( perceived_instance(C, X),
-              object_position(X, PX, PY),
-              D2 is (PX - RX) ** 2 + (PY - RY) ** 2 ),
-            Pairs),
-    keysort(Pairs, [_-O|_]).
 
 % reach_target(+X, -O): what must be within reach for within_reach(X): X itself, or
 % (X a class) any perceived instance of it.

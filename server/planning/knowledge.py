@@ -293,16 +293,21 @@ class KnowledgeDomain:
             node, RDF.type, RDFS.Class
         )
 
-    def resolve_roles(self, action: PlanAction, batch: Batch) -> None:
-        """Replace every class-valued role by the individual ``resolve_object/2`` gives
-        (the held one, else the nearest perceived one); leave it when there is none."""
+    def resolve_roles(self, action: PlanAction, batch: Batch) -> list[str]:
+        """Replace every class-valued role by the individual ``resolve_choice/3`` gives
+        (the held one, else the candidate of least ``choice_cost/2``); leave it when
+        there is none. Returns why, for each role where there was a choice to make."""
+        choices: list[str] = []
         for prop in ROLES:
             value = action.roles.get(prop)
             if value is None or not self.is_class(value):
                 continue
-            found = self.rules.first("resolve_object", value, None)
+            found = self.rules.first("resolve_choice", value, None, None)
             if found is None:
                 continue
+            choice = self._choice_text(found[1])
+            if choice:
+                choices.append(f"{local_name(prop)} {self.show.term(found[0])} {choice}")
             node = self.rules.to_node(found[0])
             if node is None or node == value:
                 continue
@@ -310,6 +315,30 @@ class KnowledgeDomain:
                 batch.remove(action.iri, prop, value)
                 batch.add(action.iri, prop, node)
             action.roles[prop] = node
+        return choices
+
+    def _choice_text(self, why: object) -> str:
+        """``chosen(O, Cost, over([Cost-X, ...]))`` as text; "" when there was no other
+        candidate (nothing to explain)."""
+        why = terms.deref(why)
+        if type(why) is not terms.Struct or why.name != "chosen" or len(why.args) != 3:
+            return ""
+        over = terms.deref(why.args[2])
+        others = terms.list_to_python(over.args[0]) if type(over) is terms.Struct else None
+        if not others:
+            return ""
+        shown = []
+        for pair in others:
+            pair = terms.deref(pair)
+            if type(pair) is terms.Struct and pair.name == "-" and len(pair.args) == 2:
+                shown.append(f"{self.show.term(pair.args[1])} {self.show.term(pair.args[0])}")
+            else:
+                shown.append(self.show.term(pair))
+        return (
+            f"chosen by choice_cost/2 {self.show.term(why.args[1])} over "
+            f"{', '.join(shown)} (cost: [not within reach, distance in m, closed "
+            "containers it is in], smallest first)"
+        )
 
     def effects(self, action: PlanAction) -> tuple[list[tuple], list[tuple]]:
         """(deletion patterns, additions) of ``action_effect/2`` for a succeeded action."""

@@ -21,6 +21,7 @@ serialised by its lock.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import itertools
 import threading
 import time
@@ -47,6 +48,7 @@ REQUIRED_RULES = (
     ("pre_action_candidate", 4),
     ("action_effect", 2),
     ("resolve_object", 2),
+    ("resolve_choice", 3),
 )
 RankOperators = Callable[[KnowledgeBase, Node, Node], list[Any]]
 
@@ -375,7 +377,10 @@ class Planner:
             raise
         self._write_dropped(domain, batch)
         action = step.action
-        domain.resolve_roles(action, batch)
+        choices = domain.resolve_roles(action, batch)
+        if choices:
+            # The trace says which individual a class-valued role became, and why.
+            step = dataclasses.replace(step, reason=f"{step.reason}; {'; '.join(choices)}")
         domain.set_status(action, "issued", batch)
         self.kb.apply(batch)
         found.current = IssuedStep(next(found.numbers), step, self._operator(action))

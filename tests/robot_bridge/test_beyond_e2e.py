@@ -22,7 +22,7 @@ def history(client: Prolog, plan_id: str) -> list[dict]:
 
 
 # Scenes with a test of their own below (each also checks the recorded sequence).
-DEDICATED = {"lower_drawer", "apple_moved"}
+DEDICATED = {"lower_drawer", "apple_moved", "two_apples"}
 
 
 @pytest.mark.parametrize("scene", [s for s in beyond_scenes() if s not in DEDICATED])
@@ -65,3 +65,16 @@ def test_apple_moved_during_navigation_drops_the_box_opening(client: Prolog) -> 
     pick = next(h for h in plan["history"] if h["action"]["type"] == A + "PickingUpAnObject")
     assert pick["status"] == "succeeded"
     assert pick["action"]["objectActedOn"].endswith("/apple_1")
+
+
+def test_two_apples_the_cheaper_one_is_taken_and_no_container_opened(client: Prolog) -> None:
+    done = run(client, "two_apples")
+    assert done.result.succeeded, done.result.reason
+    assert done.result.sequence == beyond_scene("two_apples")["expected"]
+    assert not any(s.action.startswith("Opening") for s in done.result.steps)
+    pick = history(client, done.result.plans[-1])[0]
+    assert pick["action"]["objectActedOn"].endswith("/apple_1")
+    # the trace: the chosen apple's cost, and the other apple's (not within reach, ~2 m
+    # away, in one closed container)
+    assert "objectActedOn apple_1 chosen by choice_cost/2 [0, " in pick["reason"], pick["reason"]
+    assert "over apple_2 [1, 2" in pick["reason"] and ", 1]" in pick["reason"]

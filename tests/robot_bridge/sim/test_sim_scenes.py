@@ -8,7 +8,16 @@ import pytest
 
 from artprof_bridge.sim import SCENES_DIR, SceneError, World, load_scene
 
-SCENES = ["scene1", "scene2", "scene3", "scene4", "experiment1", "lower_drawer", "apple_moved"]
+SCENES = [
+    "scene1",
+    "scene2",
+    "scene3",
+    "scene4",
+    "experiment1",
+    "lower_drawer",
+    "apple_moved",
+    "two_apples",
+]
 
 
 @pytest.mark.parametrize("name", SCENES)

@@ -138,3 +138,23 @@ def test_put_down_needs_the_object_held_and_the_place_in_reach(services: Service
         }
     ]
     assert ask(services, "resolve_object(artprof:'Apple', O)") == [{"O": str(apple)}]  # held
+
+
+def test_a_class_role_is_the_candidate_of_least_cost_with_the_reason(
+    services: Services,
+) -> None:
+    """choice_cost/2: within reach first, then distance, then closed containers to open;
+    an unseen apple known to be in a closed box is a candidate too."""
+    far = seen(services, "far", A.Apple, 0.9)
+    near = seen(services, "near", A.Apple, 0.5)
+    box = seen(services, "box", A.Box, 0.3, 0.2)
+    unseen = URIRef(KB + "unseen")
+    services.kb.add([(unseen, RDF.type, A.Apple), (unseen, A["in"], box)])
+    found = ask(services, "resolve_choice(artprof:'Apple', O, chosen(_, C, over(Others)))")
+    assert found[0]["O"] == str(near)
+    assert found[0]["C"] == [0, 0.5, 0]
+    others = [(o["term"][2], o["term"][1]) for o in found[0]["Others"]]
+    assert others == [(str(unseen), [1, 0.36, 1]), (str(far), [1, 0.9, 0])]
+    # once the box is open, the unseen apple has no container left to open
+    services.kb.add([(box, A.isOpen, Literal(True))])
+    assert ask(services, f"choice_cost('{unseen}', C)") == [{"C": [1, 0.36, 0]}]
