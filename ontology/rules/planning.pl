@@ -42,6 +42,8 @@
 %   held(X)          the robot holds X (X a class: an instance of it)
 %   closed(X)        X is not isOpen true
 %   known(X)         X has a position: a latest detection, or its own positionX/Y
+%   nothing_left_open(A)  no container an opening action of A's plan opened is open
+%                    (the tidy finish, goal of TidyingUp)
 %   unobstructed(X)  no other object hides X now (hidden_by/3: an open upper drawer
 %                    hides the lower one), so X can be opened
 %
@@ -141,6 +143,34 @@ effect(artprof:'ClosingAContainer', A, add(C, artprof:isOpen, literal(type(xsd:b
 goal(artprof:'PickingUpAnObject', A, held(O)) :- action_object(A, O).
 goal(artprof:'OpeningAContainer', A, opened(C)) :- action_object(A, C).
 goal(artprof:'ClosingAContainer', A, closed(C)) :- action_object(A, C).
+
+% Tidy finish: a TidyingUp step (the last of a task class's subActionSequence) is done
+% when nothing this plan opened is still open; until then, close one after the other.
+goal(artprof:'TidyingUp', A, nothing_left_open(A)).
+precondition(artprof:'TidyingUp', A, nothing_left_open(A)).
+
+satisfied(nothing_left_open(A)) :- \+ left_open(A, _, _).
+
+pre_action_candidate(_, nothing_left_open(A), [action(Close, K)], opened_by(X)) :-
+    left_open(A, K, X),
+    closing_action(K, Close).
+
+% left_open(+Step, -Container, -Opening): an opening action of Step's plan succeeded on
+% Container, which is open now.
+left_open(A, K, X) :-
+    rdf(T, artprof:subAction, A),
+    plan_action(T, X),
+    rdf(X, rdf:type, C),
+    rdfs_subclass_of(C, artprof:'OpeningAContainer'),
+    rdf(X, artprof:actionStatus, literal(succeeded)),
+    action_object(X, K),
+    is_open(K).
+
+% plan_action(+Task, -Action): a step of the task instance, or a pre-action inserted
+% (at any depth) for one.
+plan_action(T, X) :- rdf(T, artprof:subAction, S), inserted_for(X, S).
+inserted_for(S, S).
+inserted_for(X, S) :- rdf(Y, artprof:preActionFor, S), inserted_for(X, Y).
 
 satisfied(opened(X)) :- \+ satisfied(closed(X)).
 

@@ -4,8 +4,6 @@ the paper" section."""
 
 from __future__ import annotations
 
-import pytest
-
 from artprof import Prolog
 from artprof_bridge.beyond import beyond_scene, beyond_scenes, run_beyond_scene
 from artprof_bridge.demo import EPOCH
@@ -21,15 +19,9 @@ def history(client: Prolog, plan_id: str) -> list[dict]:
     return client.get_plan(plan_id)["history"]
 
 
-# Scenes with a test of their own below (each also checks the recorded sequence).
-DEDICATED = {"lower_drawer", "apple_moved", "two_apples"}
-
-
-@pytest.mark.parametrize("scene", [s for s in beyond_scenes() if s not in DEDICATED])
-def test_beyond_scene_gives_the_recorded_sequence(client: Prolog, scene: str) -> None:
-    done = run(client, scene)
-    assert done.result.succeeded, done.result.reason
-    assert done.result.sequence == beyond_scene(scene)["expected"]
+def test_every_new_scene_has_its_own_test_here() -> None:
+    tested = {"lower_drawer", "apple_moved", "two_apples", "tidy_drawer"}
+    assert set(beyond_scenes()) == tested
 
 
 def test_lower_drawer_closes_the_upper_drawer_first_and_says_why(client: Prolog) -> None:
@@ -78,3 +70,23 @@ def test_two_apples_the_cheaper_one_is_taken_and_no_container_opened(client: Pro
     # away, in one closed container)
     assert "objectActedOn apple_1 chosen by choice_cost/2 [0, " in pick["reason"], pick["reason"]
     assert "over apple_2 [1, 2" in pick["reason"] and ", 1]" in pick["reason"]
+
+
+def test_tidy_finish_closes_what_the_plan_opened(client: Prolog) -> None:
+    done = run(client, "tidy_drawer")
+    assert done.result.succeeded, done.result.reason
+    assert done.result.sequence == beyond_scene("tidy_drawer")["expected"]
+    plan = client.get_plan(done.result.plans[-1])
+    # the declared last step of the task class, achieved by its goal
+    assert [a["type"].rsplit("#", 1)[-1] for a in plan["actions"]] == [
+        "PickingUpAnObject",
+        "PuttingDownAnObject",
+        "TidyingUp",
+    ]
+    close = plan["history"][-1]
+    assert close["action"]["type"] == A + "ClosingADrawer"
+    assert (
+        "nothing_left_open(TidyingUp_001) unmet; opened_by(OpeningADrawer_001)" in close["reason"]
+    )
+    found = client.all_solutions("rdf(D, artprof:isOpen, literal(type(_, V)))")
+    assert {s["D"].rsplit("/", 1)[-1]: s["V"] for s in found}["drawer_1"] == "false"

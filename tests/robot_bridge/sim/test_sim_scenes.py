@@ -17,6 +17,7 @@ SCENES = [
     "lower_drawer",
     "apple_moved",
     "two_apples",
+    "tidy_drawer",
 ]
 
 
