@@ -453,6 +453,9 @@ def _approach_direction(world: World, entity: Entity) -> np.ndarray | None:
     if art is None:
         return None
     index, link = art
+    if "approach" in link:  # given in the scene (a door on a vertical hinge)
+        _, body_orn = p.getBasePositionAndOrientation(entity.uid, physicsClientId=world.client)
+        return _horizontal_unit(matrix_from_quat(body_orn) @ np.asarray(link["approach"]))
     ls = p.getLinkState(
         entity.uid, index, computeForwardKinematics=True, physicsClientId=world.client
     )

@@ -218,6 +218,8 @@ def _validate(raw: dict[str, Any]) -> dict[str, Any]:
             }
             if "handle" in link:
                 link["handle"] = _vec(link["handle"], 3, f"{lw}.handle")
+            if "approach" in link:
+                link["approach"] = _vec(link["approach"], 3, f"{lw}.approach")
             links.append(link)
         body["links"] = links
         for key in ("friction", "rolling_friction", "spinning_friction", "restitution"):

@@ -260,6 +260,7 @@ def test_operators(kb: KnowledgeBase) -> None:
         "NavigatingTo": ("Object", "navigate"),
         "OpeningABox": ("Box", "open_box_lid"),
         "OpeningADrawer": ("Drawer", "open_drawer"),
+        "ClosingADrawer": ("Drawer", "close_drawer"),
     }
 
 

@@ -17,6 +17,7 @@ def test_registry_has_the_contract_service_names() -> None:
         "put_down",
         "open_box_lid",
         "open_drawer",
+        "close_drawer",
     } <= set(PRIMITIVES)
 
 
@@ -172,3 +173,37 @@ def test_registering_a_new_primitive(make_robot) -> None:
         assert outcome.details["sim_steps"] == 24
     finally:
         del PRIMITIVES["wait"]
+
+
+def test_close_drawer_pushes_an_open_drawer_shut(make_robot) -> None:
+    robot = make_robot("lower_drawer")
+    world = robot.world
+    assert robot.execute("navigate", {"object": "drawer_1"}).succeeded
+    assert robot.execute("open_drawer", {"object": "drawer_1"}).succeeded
+    assert world.is_open("drawer_1")
+    closed = robot.execute("close_drawer", {"object": "drawer_1"})
+    assert closed.succeeded, closed.reason
+    assert world.is_open("drawer_1") is False  # decided from the joint, not a flag
+    assert abs(world.joint_position("drawer_1") or 0.0) < 0.05
+    again = robot.execute("close_drawer", {"object": "drawer_1"})
+    assert again.succeeded and "already closed" in again.reason
+
+
+def test_the_open_upper_drawer_blocks_the_lower_one(make_robot) -> None:
+    """The physics behind artprof:openDrawerHidesLowerDrawers: with drawer_1 open, the
+    arm cannot get at drawer_2's handle, and the apple inside drawer_2 is not seen."""
+    robot = make_robot("lower_drawer")
+    assert robot.execute("navigate", {"object": "drawer_1"}).succeeded
+    assert robot.execute("open_drawer", {"object": "drawer_1"}).succeeded
+    blocked = robot.execute("open_drawer", {"object": "drawer_2"})
+    assert not blocked.succeeded and "cannot reach drawer_2's handle" in blocked.reason
+    assert robot.execute("close_drawer", {"object": "drawer_1"}).succeeded
+    assert robot.execute("open_drawer", {"object": "drawer_2"}).succeeded
+    seen = {d["id"] for d in robot.perceive()["detections"]}
+    assert "apple_1" in seen
+
+
+def test_close_drawer_on_a_box_is_refused(make_robot) -> None:
+    robot = make_robot("scene3")
+    refused = robot.execute("close_drawer", {"object": "box_1"})
+    assert not refused.succeeded and "has no drawer to close" in refused.reason

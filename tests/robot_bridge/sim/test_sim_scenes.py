@@ -18,6 +18,7 @@ SCENES = [
     "apple_moved",
     "two_apples",
     "tidy_drawer",
+    "cupboard",
 ]
 
 

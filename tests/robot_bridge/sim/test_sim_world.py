@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import struct
 from pathlib import Path
 
 import numpy as np
 import pybullet as p
+import pytest
 
-from artprof_bridge.sim import SimRobot, World
+from artprof_bridge.sim import SCENES_DIR, SceneError, SimRobot, World, load_scene
 
 
 def _run_scene1(robot: SimRobot) -> dict[str, tuple[tuple[float, ...], tuple[float, ...]]]:
@@ -75,3 +77,64 @@ def test_lookup_by_scene_id(make_robot) -> None:
     assert world.body_uid("drawer_1") == world.body_uid("cabinet_1")
     lo, hi = world.aabb("apple_1")
     assert np.allclose(hi - lo, 0.08, atol=1e-3)
+
+
+# ------------------------------------------------------------------ world events
+
+
+def _with_events(events: list[dict]) -> dict:
+    scene = json.loads((SCENES_DIR / "scene4.json").read_text())
+    scene["events"] = events
+    return scene
+
+
+def test_world_events_move_remove_open_and_close_at_their_time() -> None:
+    scene = _with_events(
+        [
+            {
+                "when": {"action": "navigate", "occurrence": 1},
+                "kind": "move",
+                "object": "apple_1",
+                "position": [0.45, 0.1, 0.76],
+            },
+            {"when": {"step": 2}, "kind": "open", "object": "drawer_2"},
+            {
+                "when": {"action": "navigate", "object": "plate_1", "occurrence": 1},
+                "kind": "remove",
+                "object": "plate_1",
+            },
+            {"when": {"after_s": 0.0}, "kind": "close", "object": "drawer_2"},
+        ]
+    )
+    with SimRobot(scene, epoch=0.0) as robot:
+        world = robot.world
+        # the timed one is due at once: drawer_2 was closed already; it stays closed
+        assert world.is_open("drawer_2") is False
+        assert [e["kind"] for e in world.event_log] == ["close"]
+        moved = robot.execute("navigate", {"object": "box_1"})
+        assert [e["kind"] for e in moved.details["world_events"]] == ["move"]
+        apple = world.pose("apple_1")[0]
+        assert abs(apple[0] - 0.45) < 0.02 and abs(apple[1] - 0.1) < 0.02
+        assert apple[2] < 0.76  # it fell onto the table and rests there
+        robot.execute("navigate", {"object": "table_1"})  # the second primitive
+        assert world.is_open("drawer_2") is True
+        gone = robot.execute("navigate", {"object": "plate_1"})
+        assert [e["kind"] for e in gone.details["world_events"]] == ["remove"]
+        assert "plate_1" not in world.entities
+        assert "plate_1" not in {d["id"] for d in robot.perceive()["detections"]}
+        assert not robot.execute("navigate", {"object": "plate_1"}).succeeded
+        assert world.pending_events == []
+
+
+@pytest.mark.parametrize(
+    ("event", "message"),
+    [
+        ({"kind": "explode", "object": "apple_1", "when": {"step": 1}}, "kind"),
+        ({"kind": "move", "object": "nothing", "when": {"step": 1}}, "unknown body"),
+        ({"kind": "move", "object": "apple_1", "when": {"step": 1}}, "position"),
+        ({"kind": "close", "object": "drawer_1", "when": {"step": 1, "after_s": 2}}, "exactly one"),
+    ],
+)
+def test_world_event_errors_name_the_field(event: dict, message: str) -> None:
+    with pytest.raises(SceneError, match=message):
+        load_scene(_with_events([event]))
