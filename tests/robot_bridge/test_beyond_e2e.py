@@ -20,7 +20,7 @@ def history(client: Prolog, plan_id: str) -> list[dict]:
 
 
 def test_every_new_scene_has_its_own_test_here() -> None:
-    tested = {"lower_drawer", "apple_moved", "two_apples", "tidy_drawer"}
+    tested = {"lower_drawer", "apple_moved", "two_apples", "tidy_drawer", "cupboard"}
     assert set(beyond_scenes()) == tested
 
 
@@ -90,3 +90,17 @@ def test_tidy_finish_closes_what_the_plan_opened(client: Prolog) -> None:
     )
     found = client.all_solutions("rdf(D, artprof:isOpen, literal(type(_, V)))")
     assert {s["D"].rsplit("/", 1)[-1]: s["V"] for s in found}["drawer_1"] == "false"
+
+
+def test_a_cupboard_posted_as_knowledge_is_used_with_no_code_change(client: Prolog) -> None:
+    known = "rdfs_subclass_of(artprof:'HingedDoorCupboard', artprof:'Container')"
+    assert client.all_solutions(known) == []  # not in the shipped ontology
+    done = run(client, "cupboard")  # posts scenes/knowledge/cupboard.ttl, then runs
+    assert client.all_solutions(known) == [{}]
+    assert done.result.succeeded, done.result.reason
+    assert done.result.sequence == beyond_scene("cupboard")["expected"]
+    opening = history(client, done.result.plans[-1])[0]
+    assert opening["action"]["type"] == A + "OpeningACupboardDoor"
+    assert opening["operator"]["operator"] == A + "openingCupboardDoor"
+    assert opening["operator"]["exact"] and opening["operator"]["serviceName"] == "open_box_lid"
+    assert "containment_prior(artprof:fruitInCupboard" in opening["reason"]
