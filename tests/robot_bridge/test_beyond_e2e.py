@@ -20,7 +20,7 @@ def history(client: Prolog, plan_id: str) -> list[dict]:
 
 
 def test_every_new_scene_has_its_own_test_here() -> None:
-    tested = {"lower_drawer", "apple_moved", "two_apples", "tidy_drawer", "cupboard"}
+    tested = {"lower_drawer", "apple_moved", "plate_moved", "two_apples", "tidy_drawer", "cupboard"}
     assert set(beyond_scenes()) == tested
 
 
@@ -104,3 +104,16 @@ def test_a_cupboard_posted_as_knowledge_is_used_with_no_code_change(client: Prol
     assert opening["operator"]["operator"] == A + "openingCupboardDoor"
     assert opening["operator"]["exact"] and opening["operator"]["serviceName"] == "open_box_lid"
     assert "containment_prior(artprof:fruitInCupboard" in opening["reason"]
+
+
+def test_plate_moved_during_the_pick_the_next_decision_uses_what_is_seen(
+    client: Prolog,
+) -> None:
+    """Someone takes the plate from the far table to the near one while the robot picks
+    the apple up: the frame reported with the pick shows it there, so no drive."""
+    done = run(client, "plate_moved")
+    assert done.result.succeeded, done.result.reason
+    assert done.result.sequence == beyond_scene("plate_moved")["expected"]
+    assert done.result.steps[0].details["world_events"][0]["object"] == "plate_1"
+    plan = client.get_plan(done.result.plans[-1])
+    assert plan["inserted"] == []  # no NavigatingTo(plate_1) was ever needed

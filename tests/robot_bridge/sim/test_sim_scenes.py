@@ -19,6 +19,7 @@ SCENES = [
     "two_apples",
     "tidy_drawer",
     "cupboard",
+    "plate_moved",
 ]
 
 
