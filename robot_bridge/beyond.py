@@ -141,7 +141,7 @@ def run_beyond(
 
 
 def format_beyond(run: BeyondRun) -> str:
-    lines = ["  why (the plan's trace):"]
+    lines = [f"  sequence (new): {', '.join(run.result.sequence)}", "  why (the plan's trace):"]
     lines.extend(f"    {line}" for line in run.trace)
     verdict = "as the knowledge predicts" if run.as_expected else "NOT the sequence recorded"
     extra = "" if run.result.succeeded else f" — {run.result.reason.splitlines()[0]}"

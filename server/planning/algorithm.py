@@ -56,9 +56,21 @@ Refinements of the pseudo-code (documented deviations):
   rolled out of reach) falls through to the pre-action branch if it has not been
   expanded yet, instead of being given up.
 * An action already achieved is skipped.
-* Candidates are consumed lazily, so a domain may compute them on demand; before a
-  candidate is explored ``domain.enter(candidate, depth)`` lets the domain materialise
-  its actions (candidates cut by MAXLEN are never entered).
+* Before a candidate is explored ``domain.enter(candidate, depth)`` lets the domain
+  materialise its actions (candidates cut by MAXLEN are never entered).
+
+A world that changes during execution (beyond the paper):
+
+* getPreActionsList is asked again before each candidate, for the condition unmet
+  *now* (it may have changed: the apple is seen, but out of reach); the first proposal
+  not yet tried for this action is taken. Proposals are told apart by their reason and
+  the description of their actions.
+* When the candidate tried last fully succeeded, its condition is unmet again and it is
+  proposed again, the world undid it (the apple was moved away): it is re-tried, at
+  most ``retries`` times per action, its reason saying so.
+* Before a pre-action runs, the conditions it serves (``purposes``: its own action's
+  and those further up) are checked; if one holds now, it is dropped
+  (``domain.drop(action, why)``) instead of executed.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
 """``artprof demo`` as a user runs it: a subprocess that starts its own server, runs
-Experiment 1 and scenes 1-4 in pybullet, and says ``match`` for each."""
+Experiment 1 and scenes 1-4 in pybullet, and says ``match`` for each; then the new
+scenes beyond the paper, in their own section."""
 
 from __future__ import annotations
 
@@ -40,6 +41,13 @@ def test_demo_matches_the_paper(tmp_path: Path) -> None:
             line.startswith(name) and line.rstrip().endswith("match") for line in text.splitlines()
         )
     assert "total" in text and "server start" in text
+    # the new scenes: marked as new, each as the knowledge predicts, never "match"
+    from artprof_bridge.beyond import beyond_scenes
+
+    assert "== Beyond the paper (NEW: not in the paper" in text
+    for scene in beyond_scenes():
+        assert f"{scene} (new): as the knowledge predicts" in text
+        assert f"{scene}: match" not in text
     assert (out / "similarity_matrix.png").read_bytes()[:8] == PNG
     for scene, n in STEPS.items():
         pngs = sorted((out / scene).glob("*.png"))
