@@ -184,7 +184,12 @@ class SparqlEngine:
         graph being their union). Naming only default graphs leaves no named graphs,
         and the other way round, as SPARQL 1.1 specifies.
         """
-        with self.cache.borrow("query", text, self._prefixes()) as parsed:
+        # The time limit covers parsing too (a new text's parse is most of a small
+        # query's time, and cannot be interrupted: the text's size bounds it).
+        with (
+            limits.bounded(self.time_limit, self._service),
+            self.cache.borrow("query", text, self._prefixes()) as parsed,
+        ):
             algebra = parsed.algebra
             default, named = default_graph_uris, named_graph_uris
             if default is None and named is None and algebra.datasetClause:
@@ -199,8 +204,7 @@ class SparqlEngine:
             )
             ctx = self._context(view)
             ctx.prologue = parsed.prologue
-            with limits.bounded(self.time_limit, self._service):
-                return self._materialise(evalPart(ctx, algebra))
+            return self._materialise(evalPart(ctx, algebra))
 
     def _context(self, view: DatasetView) -> QueryContext:
         dataset = dataset_of(view)
