@@ -17,6 +17,9 @@ class to a status code in one place (``artprof_server.api.errors``)::
     ├── QueryError                   a query failed while it ran
     │   ├── QueryTypeError           a built-in got an argument of the wrong type
     │   ├── InstantiationError       a built-in needed a bound argument
+    │   ├── QueryDomainError         an argument of the right type outside its domain
+    │   ├── QueryPermissionError     an operation a built-in may not do (modify a static procedure)
+    │   ├── RepresentationError      a value beyond what can be represented
     │   ├── EvaluationError          arithmetic that cannot be evaluated
     │   ├── PermissionDenied         permission_error: e.g. assert on a static procedure
     │   ├── QueryTimeout             the query ran past its time limit
@@ -44,6 +47,9 @@ class ArtprofError(Exception):
     """
 
     code: str = "error"
+    # the query engine's ISO error term, ``error(Formal, Context)``, for errors raised by
+    # its built-ins (what ``catch/3`` sees); None elsewhere
+    ball: Any = None
 
     def __init__(self, message: str, **details: Any) -> None:
         super().__init__(message)
@@ -135,6 +141,18 @@ class QueryTypeError(QueryError):
 
 class InstantiationError(QueryError):
     code = "instantiation_error"
+
+
+class QueryDomainError(QueryError):
+    code = "domain_error"
+
+
+class QueryPermissionError(QueryError):
+    code = "permission_error"
+
+
+class RepresentationError(QueryError):
+    code = "representation_error"
 
 
 class EvaluationError(QueryError):

@@ -209,10 +209,10 @@ class KnowledgeBase:
         self._batch_hooks: list[Callable[[Batch], None]] = []
         # thread id -> the patterns its reads matched, while it records (recording_reads)
         self._recorders: dict[int, set[Pattern]] = {}
-        self._subclass_cache: dict[Node, frozenset[Node]] = {}
-        self._superclass_cache: dict[Node, frozenset[Node]] = {}
-        self._subproperty_cache: dict[Node, frozenset[Node]] = {}
-        self._superproperty_cache: dict[Node, frozenset[Node]] = {}
+        self._subclass_cache: dict[Node, tuple[frozenset[Node], tuple[Node, ...]]] = {}
+        self._superclass_cache: dict[Node, tuple[frozenset[Node], tuple[Node, ...]]] = {}
+        self._subproperty_cache: dict[Node, tuple[frozenset[Node], tuple[Node, ...]]] = {}
+        self._superproperty_cache: dict[Node, tuple[frozenset[Node], tuple[Node, ...]]] = {}
         # class -> individuals typed with it directly (insertion-ordered, no duplicates)
         self._instances: dict[Node, dict[Node, None]] = {}
         self._rebuild_type_index()
@@ -376,25 +376,28 @@ class KnowledgeBase:
 
     # ------------------------------------------------------------ hierarchies
 
-    def _closure(self, start: Node, edges: Callable[[Node], Iterable[Node]]) -> frozenset[Node]:
-        seen = {start}
+    def _closure(self, start: Node, edges: Callable[[Node], Iterable[Node]]) -> tuple[Node, ...]:
+        # breadth-first, edges in insertion order: the order semweb's rdfs walks report
+        seen = {start: None}
         frontier = [start]
         while frontier:
-            node = frontier.pop()
-            for nxt in edges(node):
-                if nxt not in seen:
-                    seen.add(nxt)
-                    frontier.append(nxt)
-        return frozenset(seen)
+            nxt_frontier = []
+            for node in frontier:
+                for nxt in edges(node):
+                    if nxt not in seen:
+                        seen[nxt] = None
+                        nxt_frontier.append(nxt)
+            frontier = nxt_frontier
+        return tuple(seen)
 
     def _cached_closure(
         self,
-        cache: dict[Node, frozenset[Node]],
+        cache: dict[Node, tuple[frozenset[Node], tuple[Node, ...]]],
         start: Node,
         forward: URIRef,
         equivalent: URIRef,
         downward: bool,
-    ) -> frozenset[Node]:
+    ) -> tuple[frozenset[Node], tuple[Node, ...]]:
         found = cache.get(start)
         if found is not None:
             return found
@@ -408,31 +411,53 @@ class KnowledgeBase:
             yield from self.subjects(equivalent, node)
 
         with self.lock:
-            found = self._closure(start, edges)
-            cache[start] = found
+            ordered = self._closure(start, edges)
+            found = cache[start] = (frozenset(ordered), ordered)
         return found
+
+    def ordered_closure(self, node: Node, relation: str) -> tuple[Node, ...]:
+        """``node`` and what lies below (``relation`` "subclasses", "subproperties") or
+        above it ("superclasses", "superproperties"), breadth-first, each level in
+        insertion order (semweb's order for ``rdfs_subclass_of/2`` and friends)."""
+        cache, forward, equivalent, downward = {
+            "subclasses": (self._subclass_cache, RDFS.subClassOf, OWL.equivalentClass, True),
+            "superclasses": (self._superclass_cache, RDFS.subClassOf, OWL.equivalentClass, False),
+            "subproperties": (
+                self._subproperty_cache,
+                RDFS.subPropertyOf,
+                OWL.equivalentProperty,
+                True,
+            ),
+            "superproperties": (
+                self._superproperty_cache,
+                RDFS.subPropertyOf,
+                OWL.equivalentProperty,
+                False,
+            ),
+        }[relation]
+        return self._cached_closure(cache, node, forward, equivalent, downward)[1]
 
     def subclasses_of(self, cls: Node) -> frozenset[Node]:
         """``cls`` and every class below it (reflexive, transitive, with equivalences)."""
         return self._cached_closure(
             self._subclass_cache, cls, RDFS.subClassOf, OWL.equivalentClass, True
-        )
+        )[0]
 
     def superclasses_of(self, cls: Node) -> frozenset[Node]:
         """``cls`` and every class above it (reflexive, transitive, with equivalences)."""
         return self._cached_closure(
             self._superclass_cache, cls, RDFS.subClassOf, OWL.equivalentClass, False
-        )
+        )[0]
 
     def subproperties_of(self, prop: Node) -> frozenset[Node]:
         return self._cached_closure(
             self._subproperty_cache, prop, RDFS.subPropertyOf, OWL.equivalentProperty, True
-        )
+        )[0]
 
     def superproperties_of(self, prop: Node) -> frozenset[Node]:
         return self._cached_closure(
             self._superproperty_cache, prop, RDFS.subPropertyOf, OWL.equivalentProperty, False
-        )
+        )[0]
 
     def is_subclass_of(self, sub: Node, sup: Node) -> bool:
         return sup in self.superclasses_of(sub)
@@ -457,7 +482,7 @@ class KnowledgeBase:
             if len(subclasses) == 1:
                 return list(self._instances.get(cls, ()))
             seen: dict[Node, None] = {}
-            for sub in subclasses:
+            for sub in self.ordered_closure(cls, "subclasses"):
                 members = self._instances.get(sub)
                 if members:
                     seen.update(members)

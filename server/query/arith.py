@@ -25,10 +25,9 @@ from collections.abc import Callable
 
 from artprof_server.errors import (
     EvaluationError,
-    InstantiationError,
-    QueryTypeError,
     ResourceLimitExceeded,
 )
+from artprof_server.query import iso
 from artprof_server.query.terms import Atom, Struct, Term, Var, deref
 
 __all__ = ["IntegerLimits", "compare_numbers", "evaluate", "limits"]
@@ -107,22 +106,16 @@ def describe_type(value: Term) -> str:
 
 def _need_int(value: Number) -> int:
     if type(value) is not int:
-        from artprof_server.query.writer import term_to_text
-
-        raise QueryTypeError(
-            f"Type error: `integer' expected, found `{term_to_text(value)}' "
-            f"({describe_type(value)})",
-            expected="integer",
-        )
+        raise iso.type_error("integer", value)
     return value
 
 
 def _zero() -> EvaluationError:
-    return EvaluationError("Arithmetic: evaluation error: zero_divisor", error="zero_divisor")
+    return iso.evaluation_error("zero_divisor")
 
 
 def _undefined() -> EvaluationError:
-    return EvaluationError("Arithmetic: evaluation error: undefined", error="undefined")
+    return iso.evaluation_error("undefined")
 
 
 def _div(a: Number, b: Number) -> Number:
@@ -165,6 +158,22 @@ def _floor_div(a: Number, b: Number) -> int:
     return a // b
 
 
+# integers beyond this many bits are refused before they are built (a query must not be
+# able to make the server allocate gigabytes): SWI-Prolog runs out of stack there too
+MAX_INTEGER_BITS = 1 << 23
+
+
+def _check_bits(bits: int) -> None:
+    if bits > MAX_INTEGER_BITS:
+        raise iso.resource_error("stack")
+
+
+def _int_power(a: int, b: int) -> int:
+    if a not in (0, 1, -1):
+        _check_bits(a.bit_length() * b)
+    return a**b
+
+
 def _power_star(a: Number, b: Number) -> Number:
     if type(a) is int and type(b) is int:
         if b < 0:
@@ -183,10 +192,7 @@ def _power_caret(a: Number, b: Number) -> Number:
                 return a**b if a == 1 else (1 if b % 2 == 0 else -1)
             if a == 0:
                 raise _zero()
-            raise QueryTypeError(
-                "Arithmetic: must be a non-negative integer or the base must be 1 or -1",
-                expected="not_less_than_zero",
-            )
+            return a ** float(b)  # SWI-Prolog (prefer_rationals false): 2^ -1 =:= 0.5
         _check_power(a, b)
         return a**b
     return _float_pow(a, b)
@@ -198,7 +204,7 @@ def _float_pow(a: Number, b: Number) -> float:
     except ZeroDivisionError:
         raise _zero() from None
     except OverflowError:
-        raise EvaluationError("Arithmetic: evaluation error: float_overflow") from None
+        raise iso.evaluation_error("float_overflow") from None
     if isinstance(result, complex):
         raise _undefined()
     return result
@@ -211,7 +217,7 @@ def _checked(fn: Callable[[float], float]) -> Callable[[Number], float]:
         except ValueError:
             raise _undefined() from None
         except OverflowError:
-            raise EvaluationError("Arithmetic: evaluation error: float_overflow") from None
+            raise iso.evaluation_error("float_overflow") from None
 
     return wrapped
 
@@ -253,11 +259,12 @@ def _sign(x: Number) -> Number:
 
 
 def _min(a: Number, b: Number) -> Number:
-    return b if b < a else a
+    # as SWI-Prolog: on equal values (1 and 1.0) the second argument
+    return a if a < b else b
 
 
 def _max(a: Number, b: Number) -> Number:
-    return b if b > a else a
+    return a if a > b else b
 
 
 def _shift_left(a: Number, b: Number) -> int:
@@ -377,6 +384,14 @@ _CONSTANTS: dict[str, Callable[[], Number]] = {
 }
 
 
+def _check_float(value: float) -> None:
+    # SWI-Prolog's float_overflow and float_undefined flags are `error': an operation
+    # that yields infinity or NaN raises (the constants inf and nan themselves do not)
+    if math.isnan(value):
+        raise iso.evaluation_error("undefined")
+    raise iso.evaluation_error("float_overflow")
+
+
 def evaluate(term: Term) -> Number:
     """The value of an arithmetic expression; raises InstantiationError, QueryTypeError or
     EvaluationError like SWI-Prolog."""
@@ -396,49 +411,42 @@ def evaluate(term: Term) -> Number:
                 a = evaluate(args[0])
                 b = evaluate(args[1])
                 try:
-                    result = fn2(a, b)
+                    value = fn2(a, b)
                 except OverflowError:
-                    raise EvaluationError("Arithmetic: evaluation error: float_overflow") from None
+                    raise iso.evaluation_error("float_overflow") from None
                 # + and - grow a bit at a time: checked on the result, which is cheap
-                if type(result) is int and result.bit_length() > limits.max_bits:
-                    raise limits.too_large(result.bit_length())
-                return result
+                if type(value) is int and value.bit_length() > limits.max_bits:
+                    raise limits.too_large(value.bit_length())
+                if type(value) is float and not math.isfinite(value):
+                    _check_float(value)
+                return value
         elif len(args) == 1:
             fn1 = _UNARY.get(name)
             if fn1 is not None:
-                value = fn1(evaluate(args[0]))
+                try:
+                    value = fn1(evaluate(args[0]))
+                except OverflowError:
+                    raise iso.evaluation_error("float_overflow") from None
                 if type(value) is int and value.bit_length() > limits.max_bits:
                     raise limits.too_large(value.bit_length())  # integer(1.0e308), succ
+                if type(value) is float and not math.isfinite(value):
+                    _check_float(value)
                 return value
         if name == "." and len(args) == 2 and deref(args[1]) == Atom("[]"):
             return evaluate(args[0])  # "[X]" evaluates X, as in SWI
-        raise QueryTypeError(
-            f"Arithmetic: evaluable `{name}/{len(args)}' does not exist",
-            expected="evaluable",
-            culprit=f"{name}/{len(args)}",
-        )
+        raise iso.type_error("evaluable", Struct("/", (Atom(name), len(args))))
     if t is Var:
-        raise InstantiationError("Arguments are not sufficiently instantiated")
+        raise iso.instantiation_error()
     if t is Atom:
         const = _CONSTANTS.get(term.name)
         if const is not None:
             return const()
         if term.name == "[]":
-            raise QueryTypeError("Type error: `evaluable' expected, found `[]'")
-        raise QueryTypeError(
-            f"Arithmetic: evaluable `{term.name}/0' does not exist",
-            expected="evaluable",
-            culprit=f"{term.name}/0",
-        )
+            raise iso.type_error("evaluable", term)
+        raise iso.type_error("evaluable", Struct("/", (term, 0)))
     if t is str and len(term) == 1:
         return ord(term)
-    from artprof_server.query.writer import term_to_text
-
-    raise QueryTypeError(
-        f"Type error: `evaluable' expected, found `{term_to_text(term, quoted=True)}' "
-        f"({describe_type(term)})",
-        expected="evaluable",
-    )
+    raise iso.type_error("evaluable", term)
 
 
 def compare_numbers(a: Number, b: Number) -> int:

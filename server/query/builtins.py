@@ -67,6 +67,7 @@ from artprof_server.query.terms import (
 if TYPE_CHECKING:
     from artprof_server.kb.knowledge_base import KnowledgeBase
     from artprof_server.query.database import Database
+    from artprof_server.query.flags import PrologFlags
 
 __all__ = ["CONTROL", "DET", "NONDET", "Builtins", "CallContext", "Solver"]
 
@@ -184,6 +185,7 @@ class Solver(Protocol):
     trail: list[Var]
     output: list[str]
     database: Database
+    flags: PrologFlags
     source: str | None
 
     def unify(self, a: Term, b: Term) -> bool: ...
@@ -285,6 +287,11 @@ class CallContext:
         """The clause database this query runs against (a consult's private copy while
         its directives run)."""
         return self._solver.database
+
+    @property
+    def flags(self) -> PrologFlags:
+        """The engine's Prolog flags."""
+        return self._solver.flags
 
     @property
     def consult_source(self) -> str | None:

@@ -245,5 +245,21 @@ def compile_clause(term: Term, source: str, line: int | None = None) -> Clause:
                 f"Type error: `callable' expected, found `{term_to_text(goal, True)}' (clause body)"
             )
         body_templates.append(compile_term(goal, slots))
-    stored = resolve(term)
+    if body is _TRUE_ATOM:
+        stored = resolve(term)
+    else:
+        # as SWI-Prolog stores it: a variable goal in the body is call(Var)
+        stored = resolve(Struct(":-", (head, _wrap_variable_goals(body))))
     return Clause(head_args, tuple(body_templates), len(slots), source, stored, line)
+
+
+_CONTROL = frozenset({(",", 2), (";", 2), ("->", 2), ("*->", 2), ("|", 2)})
+
+
+def _wrap_variable_goals(body: Term) -> Term:
+    body = deref(body)
+    if type(body) is Var:
+        return Struct(_CALL, (body,))
+    if type(body) is Struct and (body.name, len(body.args)) in _CONTROL:
+        return Struct(body.name, tuple(_wrap_variable_goals(a) for a in body.args))
+    return body

@@ -16,16 +16,22 @@ from collections.abc import Container
 from typing import Any
 
 from artprof_server.access import Role, demand
-from artprof_server.errors import InvalidInput, PermissionDenied
+from artprof_server.errors import PermissionDenied
+from artprof_server.query import iso
 from artprof_server.query.compile import Clause, clause_parts, compile_clause
-from artprof_server.query.terms import Struct, Term, Var
+from artprof_server.query.terms import Atom, Struct, Term, Var
 
-__all__ = ["Database", "Pred", "indicator"]
+__all__ = ["Database", "Pred", "indicator", "indicator_term"]
 
 
 def indicator(key: tuple[str, int]) -> str:
     """``name/arity`` of a predicate key."""
     return f"{key[0]}/{key[1]}"
+
+
+def indicator_term(key: tuple[str, int]) -> Term:
+    """``Name/Arity`` as a term."""
+    return Struct("/", (Atom(key[0]), key[1]))
 
 
 class Pred:
@@ -134,13 +140,26 @@ class Database:
         if key in self.builtin_keys or (existing is not None and existing.library):
             where = f" in {source}" if source else ""
             at = f" at line {line}" if line is not None else ""
-            raise InvalidInput(
+            exc = iso.permission_error("modify", "static_procedure", indicator_term(key))
+            exc.message = (
                 f"No permission to modify static procedure `{indicator(key)}' "
-                f"(a built-in){where}{at}",
-                predicate=indicator(key),
-                source=source,
-                line=line,
+                f"(a built-in){where}{at}"
             )
+            exc.args = (exc.message,)
+            exc.details.update(
+                {
+                    k: v
+                    for k, v in (("predicate", indicator(key)), ("source", source), ("line", line))
+                    if v is not None
+                }
+            )
+            raise exc
+
+    def abolish(self, key: tuple[str, int]) -> None:
+        """``abolish/1``: forget every clause of ``key`` (a built-in may not be)."""
+        with self.lock:
+            self.check_definable(key)
+            self.preds.pop(key, None)
 
     def check_modifiable(self, key: tuple[str, int]) -> None:
         """Raise PermissionDenied unless ``key`` is dynamic or not defined at all (what
@@ -151,10 +170,14 @@ class Database:
         )
         if static:
             name = indicator(key)
-            raise PermissionDenied(
-                f"No permission to modify static procedure `{name}'",
-                error=f"permission_error(modify,static_procedure,{name})",
-                predicate=name,
+            raise iso.with_ball(
+                PermissionDenied(
+                    f"No permission to modify static procedure `{name}'", predicate=name
+                ),
+                Struct(
+                    "permission_error",
+                    (Atom("modify"), Atom("static_procedure"), indicator_term(key)),
+                ),
             )
 
     def assert_clause(self, term: Term, front: bool = False) -> None:

@@ -20,13 +20,19 @@ from artprof_server.errors import (
     ResourceLimitExceeded,
     UnknownPredicate,
 )
-from artprof_server.query import library
+from artprof_server.query import iso, library
 from artprof_server.query import parser as _parser
 from artprof_server.query.builtins import Builtins
 from artprof_server.query.compile import Clause, clause_parts, compile_clause
 from artprof_server.query.database import Database, Pred, indicator
 from artprof_server.query.encoding import encode_term
-from artprof_server.query.machine import CONTROL_TABLE, CP_GEN, Machine, Thrown
+from artprof_server.query.flags import PrologFlags
+from artprof_server.query.machine import (
+    CONTROL_TABLE,
+    CP_GEN,
+    Machine,
+    check_callable_body,
+)
 from artprof_server.query.rdf_terms import from_node
 from artprof_server.query.terms import (
     Atom,
@@ -54,6 +60,15 @@ _META_ARGS: dict[tuple[str, int], tuple[tuple[int, ...], int]] = {
 }  # fmt: skip
 
 _gensym = _count()
+
+
+def with_error(exc: ArtprofError) -> ArtprofError:
+    """``exc`` with its Prolog error term in ``details["error"]`` (json_prolog's term
+    encoding), the form the HTTP error body reports."""
+    if "error" not in exc.details:  # PermissionDenied already names its formal term
+        with contextlib.suppress(TypeError, RecursionError):
+            exc.details["error"] = encode_term(iso.error_term(exc))
+    return exc
 
 
 # ------------------------------------------------------------------- query
@@ -84,6 +99,7 @@ class Query:
             engine.kb,
             engine.builtins,
             engine.database,
+            engine.flags,
             goal,
             time_limit=time_limit,
             max_trail=engine.max_trail,
@@ -111,9 +127,15 @@ class Query:
         machine.deadline = time.monotonic() + limit if limit is not None else None
         try:
             found = machine.next()
-        except Thrown as exc:
+        except iso.Thrown as exc:
             self.close()
-            raise QueryError(exc.message, ball=term_to_text(exc.details["ball"], True)) from None
+            ball = exc.details["ball"]
+            uncaught = QueryError(exc.message, ball=term_to_text(ball, True))
+            uncaught.ball = ball
+            raise with_error(uncaught) from None
+        except ArtprofError as exc:
+            self.close()
+            raise with_error(exc) from None
         except BaseException:
             self.close()
             raise
@@ -232,6 +254,7 @@ class Engine:
             self.builtins.add_control(name, arity, opcode)
         # the current clause database (consults publish into it)
         self.database = Database({}, self.builtins)
+        self.flags = PrologFlags()
         library.register_all(self.builtins)
         self._load_library(library.PRELUDE)
 
@@ -239,14 +262,22 @@ class Engine:
 
     def parse(self, text: str, source: str | None = None) -> tuple[Term, dict[str, Var]]:
         """Parse a query text against the knowledge base's prefixes."""
-        return _parser.parse_query(text, self.kb.prefixes, source)
+        return _parser.parse_query(text, self.kb.prefixes, source, self.flags.double_quotes)
 
     def query(self, text: str | Term, time_limit: float | None = None) -> Query:
         """Open a query. Raises QuerySyntaxError / UnknownPrefix / UnknownPredicate now."""
         if isinstance(text, str):
-            goal, variables = self.parse(text)
+            try:
+                goal, variables = self.parse(text)
+            except QuerySyntaxError as exc:
+                raise with_error(exc) from None
         else:
             goal, variables = text, {}
+        if type(deref(goal)) is not Var:
+            try:
+                check_callable_body(goal)
+            except ArtprofError as exc:
+                raise with_error(exc) from None
         self.check(goal)
         limit = time_limit if time_limit is not None else self.time_limit
         return Query(self, goal, variables, limit, text if isinstance(text, str) else None)
@@ -309,7 +340,9 @@ class Engine:
                 stack.append((args[1], 0))
                 continue
             if key not in table and key not in known:
-                raise UnknownPredicate(name, key[1])
+                if self.flags.unknown == "fail" or _sets_flags(goal):
+                    continue
+                raise with_error(iso.unknown_procedure(name, key[1]))
             if extra:
                 continue
             meta = _META_ARGS.get(key)
@@ -390,7 +423,11 @@ class Engine:
                     ) from None
                 head, _ = clause_parts(term)
                 key = (head.name, len(head.args) if type(head) is Struct else 0)
-                private.check_definable(key, source, parsed.line)
+                try:
+                    private.check_definable(key, source, parsed.line)
+                except ArtprofError as exc:
+                    # a rule text that redefines a built-in is bad input (400, with line)
+                    raise InvalidInput(exc.message, **exc.details) from None
                 pred = new.get(key)
                 if pred is None:
                     new[key] = Pred(key, (clause,), sources=frozenset({source}))
@@ -419,6 +456,7 @@ class Engine:
                 self.kb,
                 self.builtins,
                 database,
+                self.flags,
                 goal,
                 time_limit=self.time_limit,
                 max_trail=self.max_trail,
@@ -428,7 +466,7 @@ class Engine:
             ok = machine.next()
         except (QuerySyntaxError, UnknownPredicate):
             raise
-        except Thrown as exc:
+        except iso.Thrown as exc:
             raise QueryError(
                 f"directive at line {line} of {source}: {exc.message}", source=source, line=line
             ) from None
@@ -452,7 +490,9 @@ _LIST_META: dict[tuple[str, int], int] = {
 }  # fmt: skip
 
 
-_ASSERTS = frozenset({("assert", 1), ("asserta", 1), ("assertz", 1), ("retract", 1)})
+_ASSERTS = frozenset(
+    {("assert", 1), ("asserta", 1), ("assertz", 1), ("retract", 1), ("retractall", 1)}
+)
 
 
 def _asserted_keys(goal: Term) -> set[tuple[str, int]]:
@@ -469,8 +509,35 @@ def _asserted_keys(goal: Term) -> set[tuple[str, int]]:
             if key is not None:
                 found.add(key)
             continue
+        if g.name == "dynamic" and len(g.args) == 1:
+            found.update(_declared_keys(g.args[0]))
+            continue
         stack.extend(g.args)
     return found
+
+
+def _sets_flags(goal: Term) -> bool:
+    """Whether the goal calls set_prolog_flag/2 (it may set ``unknown`` to fail)."""
+    stack = [goal]
+    while stack:
+        g = deref(stack.pop())
+        if type(g) is Struct:
+            if g.name == "set_prolog_flag" and len(g.args) == 2:
+                return True
+            stack.extend(g.args)
+    return False
+
+
+def _declared_keys(spec: Term) -> list[tuple[str, int]]:
+    """``Name/Arity`` indicators in a dynamic/1 argument (list or conjunction)."""
+    spec = deref(spec)
+    if type(spec) is Struct and len(spec.args) == 2 and spec.name in (",", "."):
+        return _declared_keys(spec.args[0]) + _declared_keys(spec.args[1])
+    if type(spec) is Struct and spec.name == "/" and len(spec.args) == 2:
+        name, arity = deref(spec.args[0]), deref(spec.args[1])
+        if type(name) is Atom and type(arity) is int:
+            return [(name.name, arity)]
+    return []
 
 
 def goal_key(goal: Term) -> tuple[str, int] | None:

@@ -33,13 +33,11 @@ from typing import TYPE_CHECKING, Any
 
 from artprof_server.errors import (
     ArtprofError,
-    InstantiationError,
     QueryError,
     QueryTimeout,
-    QueryTypeError,
     ResourceLimitExceeded,
-    UnknownPredicate,
 )
+from artprof_server.query import iso
 from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import DET, NONDET, Builtins, CallContext
 from artprof_server.query.compile import Clause, Slot, Tmpl, build
@@ -62,8 +60,16 @@ from artprof_server.query.writer import term_to_text
 
 if TYPE_CHECKING:
     from artprof_server.kb.knowledge_base import KnowledgeBase
+    from artprof_server.query.flags import PrologFlags
 
-__all__ = ["CONTROL_TABLE", "CP_GEN", "Machine", "Thrown", "add_args", "lambda_goal"]
+__all__ = [
+    "CONTROL_TABLE",
+    "CP_GEN",
+    "Machine",
+    "add_args",
+    "check_callable_body",
+    "lambda_goal",
+]
 
 _ATOMIC = (Atom, int, str, float)
 _ATOMIC_TYPES = frozenset(_ATOMIC)  # for set tests over many values at C speed
@@ -116,7 +122,7 @@ class _PopCatch:
 ) = range(19)  # fmt: skip
 
 # choicepoint kinds; every choicepoint is a list whose item 1 is its trail mark
-CP_CLAUSES, CP_OR, CP_GEN, CP_COLLECT, CP_BARRIER, CP_BOTTOM, CP_CATCH = range(7)
+CP_CLAUSES, CP_OR, CP_GEN, CP_COLLECT, CP_BARRIER, CP_BOTTOM, CP_CATCH, CP_REACTIVATE = range(8)
 
 # collector kinds
 COL_FINDALL, COL_COUNT, COL_SUM, COL_MAX, COL_MIN, COL_BAG, COL_SET, COL_MAXW, COL_MINW = range(9)
@@ -137,19 +143,6 @@ CONTROL_TABLE: list[tuple[str, int, int]] = [
 ]  # fmt: skip
 
 
-class Thrown(QueryError):
-    """Carrier of a ``throw/1`` ball inside the machine (never escapes a query: an
-    uncaught ball is reported as a plain QueryError)."""
-
-
-def error_term(exc: ArtprofError) -> Term:
-    """The ball a Prolog ``catch/3`` sees for a core error: ``error(Code, Message)``."""
-    ball = exc.details.get("ball") if isinstance(exc, Thrown) else None
-    if ball is not None:
-        return ball
-    return Struct("error", (Atom(exc.code), Atom(exc.message)))
-
-
 class Machine:
     """One resolution run: continuation, choicepoints, trail. Used by one thread at a
     time. ``sub`` machines (``CallContext.solve``) share their parent's trail and keep a
@@ -162,6 +155,7 @@ class Machine:
         kb: KnowledgeBase,
         builtins: Builtins,
         database: Database,
+        flags: PrologFlags,
         goal: Term,
         *,
         time_limit: float | None,
@@ -172,6 +166,7 @@ class Machine:
         self.kb = kb
         self.builtins = builtins
         self.database = database
+        self.flags = flags
         self.trail: list[Var] = trail if trail is not None else []
         self.cps: list[list[Any]] = []
         self.sub = parent is not None
@@ -432,6 +427,8 @@ class Machine:
                 continue
             if kind == CP_BOTTOM:
                 return _FAIL
+            if kind == CP_REACTIVATE:
+                cp[2][0] = CP_CATCH
             cps.pop()  # barrier, disabled soft-cut branch, exited catch frame
         return _FAIL
 
@@ -536,6 +533,7 @@ class Machine:
             self.kb,
             self.builtins,
             self.database,
+            self.flags,
             goal,
             time_limit=None,
             max_trail=self.max_trail,
@@ -592,23 +590,27 @@ class Machine:
                         self._collect(goal.cp)
                         cont = self._backtrack()
                         continue
-                    elif t is _SoftCut or t is _PopCatch:
+                    elif t is _SoftCut:
                         goal.cp[0] = CP_BARRIER
+                        cont = nxt
+                        continue
+                    elif t is _PopCatch:
+                        catch_cp = goal.cp
+                        catch_cp[0] = CP_BARRIER
+                        if cps[-1] is not catch_cp:
+                            # the goal left choicepoints: backtracking into it makes the
+                            # catcher active again (ISO), so leave a marker above them
+                            cps.append([CP_REACTIVATE, len(trail), catch_cp])
                         cont = nxt
                         continue
                     elif t is Var:
                         target = deref(goal)
                         if type(target) is Var:
-                            raise InstantiationError(
-                                "Arguments are not sufficiently instantiated (goal)"
-                            )
+                            raise iso.instantiation_error("goal")
                         cont = (target, len(cps), nxt)
                         continue
                     else:
-                        raise QueryTypeError(
-                            f"Type error: `callable' expected, found `{term_to_text(goal, True)}'",
-                            expected="callable",
-                        )
+                        raise iso.type_error("callable", goal)
                     entry = table.get(key)
                     if entry is not None:
                         kind = entry[0]
@@ -656,7 +658,10 @@ class Machine:
                         continue
                     pred = database.preds.get(key)
                     if pred is None:
-                        raise UnknownPredicate(key[0], key[1])
+                        if self.flags.unknown == "fail":
+                            cont = self._backtrack()
+                            continue
+                        raise iso.unknown_procedure(key[0], key[1])
                     clauses = pred.select(args)
                     if not clauses:
                         cont = self._backtrack()
@@ -692,7 +697,7 @@ class Machine:
             self.undo_to(cp[1])
             if cp[0] == CP_CATCH:
                 if ball is None:
-                    ball = resolve(error_term(exc))
+                    ball = resolve(iso.error_term(exc))
                 # [kind, mark, catcher, recovery, barrier, nxt]
                 if self.unify(cp[2], ball):
                     return (cp[3], cp[4], cp[5])
@@ -744,7 +749,8 @@ class Machine:
             if len(args) > 1:
                 target = add_args(target, args[1:])
             elif type(target) is Var:
-                raise InstantiationError("Arguments are not sufficiently instantiated (call/1)")
+                raise iso.instantiation_error("call/1")
+            check_callable_body(target)
             return (target, len(cps), nxt)
         if op == OP_ONCE:
             h = len(cps)
@@ -777,9 +783,9 @@ class Machine:
         if op == OP_THROW:
             ball = deref(args[0])
             if type(ball) is Var:
-                raise InstantiationError("Arguments are not sufficiently instantiated (throw/1)")
+                raise iso.instantiation_error("throw/1")
             ball = resolve(ball)
-            raise Thrown(
+            raise iso.Thrown(
                 f"Unhandled exception: {term_to_text(ball, quoted=True, max_depth=10)}",
                 ball=ball,
             )
@@ -803,17 +809,30 @@ class Machine:
             kind = COL_MAXW if spec.name == "max" else COL_MINW
             return self._start_collect(kind, spec.args, goal, result, nxt)
         if type(spec) is Var:
-            raise InstantiationError(
-                "Arguments are not sufficiently instantiated (aggregate_all/3)"
-            )
-        raise QueryTypeError(
-            f"Domain error: `aggregate_spec' expected, found `{term_to_text(spec, True)}'",
-            expected="aggregate_spec",
-        )
+            raise iso.instantiation_error("aggregate_all/3")
+        raise iso.domain_error("aggregate_spec", spec)
 
 
 def _internal(exc: Exception, where: str) -> QueryError:
-    return QueryError(f"internal error in {where}: {type(exc).__name__}: {exc}")
+    return iso.system_error(f"{type(exc).__name__} in {where}: {exc}")
+
+
+_BODY_CONTROL = frozenset({(",", 2), (";", 2), ("->", 2), ("*->", 2), ("|", 2)})
+
+
+def check_callable_body(goal: Term) -> None:
+    """ISO body conversion before a meta-call: every part of a control structure must be
+    callable or a variable, else ``type_error(callable, Goal)`` for the whole goal (as
+    SWI-Prolog raises for ``call((fail, 1))``)."""
+    stack = [goal]
+    while stack:
+        g = deref(stack.pop())
+        t = type(g)
+        if t is Struct:
+            if (g.name, len(g.args)) in _BODY_CONTROL:
+                stack.extend(g.args)
+        elif t is not Atom and t is not Var:
+            raise iso.type_error("callable", resolve(goal))
 
 
 def lambda_goal(args: tuple[Term, ...]) -> Term:
@@ -834,9 +853,7 @@ def lambda_goal(args: tuple[Term, ...]) -> Term:
     params, body = deref(copied.args[0]), copied.args[1]
     items = list_to_python(params) if params is not NIL else []
     if items is None:
-        raise QueryTypeError(
-            f"Type error: `lambda_parameters' expected, found `{term_to_text(params, True)}'"
-        )
+        raise iso.type_error("lambda_parameters", params)
     goals: list[Term] = []
     for param, value in zip(items, extra, strict=False):
         goals.append(Struct("=", (param, value)))
@@ -854,8 +871,5 @@ def add_args(goal: Term, extra: tuple[Term, ...]) -> Term:
     if type(goal) is Struct:
         return Struct(goal.name, goal.args + tuple(extra))
     if type(goal) is Var:
-        raise InstantiationError("Arguments are not sufficiently instantiated (call/N)")
-    raise QueryTypeError(
-        f"Type error: `callable' expected, found `{term_to_text(goal, True)}'",
-        expected="callable",
-    )
+        raise iso.instantiation_error("call/N")
+    raise iso.type_error("callable", goal)

@@ -1,7 +1,8 @@
 """The standard order of terms (``compare/3``, ``@<``, ``sort/2``, ``msort/2``).
 
-Var < Number < Atom < String < Compound. Numbers compare by value; an int and a float
-of equal value order the float first (SWI). Atoms and strings compare by code points.
+Var < Number < String < Atom < Compound (as SWI-Prolog 9 orders them). Numbers compare
+by value; an int and a float of equal value order the float first (SWI). Atoms and
+strings compare by code points.
 Compounds compare by arity, then name, then arguments left to right. Variables order
 by age (creation), approximated by object identity.
 """
@@ -20,9 +21,9 @@ def _rank(t: type) -> int:
         return 0
     if t is int or t is float:
         return 1
-    if t is Atom:
-        return 3
     if t is str:
+        return 3  # SWI-Prolog 9 puts strings before atoms (measured against swipl)
+    if t is Atom:
         return 4
     return 5
 
@@ -49,11 +50,11 @@ def compare(a: Term, b: Term) -> int:
             if tx is not ty:
                 return -1 if tx is float else 1
             continue
-        if rx == 3:
+        if rx == 4:  # atoms
             if x.name != y.name:
                 return -1 if x.name < y.name else 1
             continue
-        if rx == 4:
+        if rx == 3:  # strings
             if x != y:
                 return -1 if x < y else 1
             continue

@@ -259,9 +259,12 @@ class ParsedClause:
 class _Builder:
     """Turns a parse tree into terms; one instance per clause (variables are per clause)."""
 
-    def __init__(self, prefixes: PrefixMap | None, source: str | None) -> None:
+    def __init__(
+        self, prefixes: PrefixMap | None, source: str | None, double_quotes: str = "string"
+    ) -> None:
         self.prefixes = prefixes
         self.source = source
+        self.double_quotes = double_quotes  # the double_quotes flag: codes, chars, atom, string
         self.variables: dict[str, Var] = {}
 
     def build(self, tree: Tree | Token) -> Term:
@@ -312,7 +315,15 @@ class _Builder:
             return self._name(ch[0])
         if kind == "string":
             tok = ch[0]
-            return unescape(tok.value[1:-1], '"', tok, self.source)
+            text = unescape(tok.value[1:-1], '"', tok, self.source)
+            mode = self.double_quotes
+            if mode == "codes":
+                return make_list([ord(c) for c in text])
+            if mode == "chars":
+                return make_list([Atom(c) for c in text])
+            if mode == "atom":
+                return Atom(text)
+            return text
         if kind == "backquote":
             tok = ch[0]
             return make_list([ord(c) for c in unescape(tok.value[1:-1], "`", tok, self.source)])
@@ -388,19 +399,22 @@ def _read_integer(text: str) -> int:
 
 
 def parse_query(
-    text: str, prefixes: PrefixMap | None = None, source: str | None = None
+    text: str,
+    prefixes: PrefixMap | None = None,
+    source: str | None = None,
+    double_quotes: str = "string",
 ) -> tuple[Term, dict[str, Var]]:
     """Parse one term (a trailing ``.`` is optional); returns it and its named variables
-    in order of first appearance."""
+    in order of first appearance. ``double_quotes`` is the flag of that name."""
     tree = _parse_tree(text, "query", source, use_cache=True)
-    builder = _Builder(prefixes, source)
+    builder = _Builder(prefixes, source, double_quotes)
     term = builder.build(tree.children[0])
     return term, builder.variables
 
 
-def parse_term(text: str, prefixes: PrefixMap | None = None) -> Term:
+def parse_term(text: str, prefixes: PrefixMap | None = None, double_quotes: str = "string") -> Term:
     """Parse one term, discarding the variable names."""
-    return parse_query(text, prefixes)[0]
+    return parse_query(text, prefixes, None, double_quotes)[0]
 
 
 def parse_program_tree(text: str, source: str | None = None) -> list[Tree]:

@@ -16,9 +16,11 @@ from artprof_server.query.builtins import Builtins
 
 # importing a family module registers its built-ins in the registry's table
 from artprof_server.query.library import (  # noqa: F401
+    allsolutions,
     arithmetic,
     atoms,
     database,
+    flags,
     lists,
     output,
     rdf,

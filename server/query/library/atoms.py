@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from artprof_server.errors import QuerySyntaxError, QueryTypeError
+from artprof_server.query import iso
 from artprof_server.query import parser as _parser
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
@@ -16,6 +16,7 @@ from artprof_server.query.library.common import (
     need_list,
     parse_number,
     text_of,
+    text_of_list,
     type_error,
 )
 from artprof_server.query.library.output import format_text
@@ -24,6 +25,7 @@ from artprof_server.query.library.registry import (
     deterministic,
 )
 from artprof_server.query.terms import (
+    NIL,
     Atom,
     Struct,
     Term,
@@ -88,7 +90,7 @@ def _number_string(ctx: CallContext, n: Term, s: Term) -> bool:
     if type(s) is not Var:
         value = parse_number(text_of(s))
         if value is None:
-            raise QuerySyntaxError(f"syntax error: illegal number {text_of(s)!r}")
+            raise iso.syntax_error("illegal_number")
         return ctx.unify(n, value)
     if type(n) not in (int, float):
         need_bound(n)
@@ -106,7 +108,7 @@ def _number_text(to_item: Callable[[str], Term]) -> Callable[..., bool]:
             return ctx.unify(items, make_list([to_item(c) for c in text_of(n)]))
         value = parse_number(text_of(items))
         if value is None:
-            raise QuerySyntaxError(f"syntax error: illegal number {text_of(items)!r}")
+            raise iso.syntax_error("illegal_number")
         return ctx.unify(n, value)
 
     return fn
@@ -130,7 +132,13 @@ def _chars(make: Callable[[str], Term], to_item: Callable[[str], Term]) -> Calla
     def fn(ctx: CallContext, a: Term, items: Term) -> bool:
         if type(a) is not Var:
             return ctx.unify(items, make_list([to_item(c) for c in text_of(a)]))
-        return ctx.unify(a, make(text_of(items)))
+        if items is NIL:
+            return ctx.unify(a, make(""))
+        if type(items) is not Struct:
+            if type(items) is Var:
+                raise inst_error()
+            raise type_error("list", items)
+        return ctx.unify(a, make(text_of_list(items)))
 
     return fn
 
@@ -147,7 +155,12 @@ def _char_code(ctx: CallContext, c: Term, code: Term) -> bool:
         if len(c.name) != 1:
             raise type_error("character", c)
         return ctx.unify(code, ord(c.name))
-    return ctx.unify(c, Atom(chr(need_int(code))))
+    if type(c) is not Var:
+        raise type_error("character", c)
+    n = need_int(code)
+    if not 0 <= n <= 0x10FFFF:
+        raise type_error("character_code", n)
+    return ctx.unify(c, Atom(chr(n)))
 
 
 @deterministic("string_to_atom", 2)
@@ -165,7 +178,7 @@ def _is_string(ctx: CallContext, s: Term) -> bool:
 @deterministic("term_to_atom", 2)
 def _term_to_atom(ctx: CallContext, t: Term, a: Term) -> bool:
     if type(a) is not Var:
-        parsed = _parser.parse_term(text_of(a), ctx.kb.prefixes)
+        parsed = _parser.parse_term(text_of(a), ctx.kb.prefixes, ctx.flags.double_quotes)
         return ctx.unify(t, parsed)
     return ctx.unify(a, Atom(term_to_text(t, quoted=True)))
 
@@ -173,20 +186,24 @@ def _term_to_atom(ctx: CallContext, t: Term, a: Term) -> bool:
 @deterministic("term_string", 2)
 def _term_string(ctx: CallContext, t: Term, s: Term) -> bool:
     if type(s) is not Var:
-        return ctx.unify(t, _parser.parse_term(text_of(s), ctx.kb.prefixes))
+        return ctx.unify(
+            t, _parser.parse_term(text_of(s), ctx.kb.prefixes, ctx.flags.double_quotes)
+        )
     return ctx.unify(s, term_to_text(t, quoted=True))
 
 
 @deterministic("atom_to_term", 3)
 def _atom_to_term(ctx: CallContext, a: Term, t: Term, bindings: Term) -> bool:
-    term, variables = _parser.parse_query(text_of(a), ctx.kb.prefixes)
+    term, variables = _parser.parse_query(
+        text_of(a), ctx.kb.prefixes, None, ctx.flags.double_quotes
+    )
     pairs = [Struct("=", (Atom(n), v)) for n, v in variables.items()]
     return ctx.unify(t, term) and ctx.unify(bindings, make_list(pairs))
 
 
 @deterministic("read_term_from_atom", 3)
 def _read_term_from_atom(ctx: CallContext, a: Term, t: Term, options: Term) -> bool:
-    return ctx.unify(t, _parser.parse_term(text_of(a), ctx.kb.prefixes))
+    return ctx.unify(t, _parser.parse_term(text_of(a), ctx.kb.prefixes, ctx.flags.double_quotes))
 
 
 for name, fn in (("upcase_atom", str.upper), ("downcase_atom", str.lower)):
@@ -281,7 +298,7 @@ def _alc3(ctx: CallContext, lst: Term, sep: Term, out: Term) -> bool:
     if type(out) is Var:
         raise inst_error()
     if not separator:
-        raise QueryTypeError("Domain error: `non_empty_atom' expected, found `'''")
+        raise iso.domain_error("non_empty_atom", Atom(""))
     parts = [Atom(p) for p in text_of(out).split(separator)]
     return ctx.unify(lst, make_list(parts))
 

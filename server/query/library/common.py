@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from artprof_server.errors import InstantiationError, QuerySyntaxError, QueryTypeError
+from artprof_server.errors import InstantiationError, QuerySyntaxError
+from artprof_server.query import iso
 from artprof_server.query import parser as _parser
-from artprof_server.query.arith import describe_type
 from artprof_server.query.terms import (
     Atom,
     Struct,
@@ -15,7 +15,7 @@ from artprof_server.query.terms import (
     deref,
     list_to_python,
 )
-from artprof_server.query.writer import format_float, term_to_text
+from artprof_server.query.writer import format_float
 
 Gen = Iterator[None]
 
@@ -23,19 +23,12 @@ Gen = Iterator[None]
 # ----------------------------------------------------------------- errors
 
 
-_describe = describe_type
-
-
-def type_error(expected: str, culprit: Term) -> QueryTypeError:
-    return QueryTypeError(
-        f"Type error: `{expected}' expected, found `{term_to_text(culprit, True, 6)}' "
-        f"({_describe(culprit)})",
-        expected=expected,
-    )
+type_error = iso.type_error
+domain_error = iso.domain_error
 
 
 def inst_error() -> InstantiationError:
-    return InstantiationError("Arguments are not sufficiently instantiated")
+    return iso.instantiation_error()
 
 
 def need_bound(*terms: Term) -> None:
@@ -74,12 +67,38 @@ def text_of(term: Term, what: str = "atomic") -> str:
         return format_float(term)
     if t is Var:
         raise inst_error()
-    chars = list_to_python(term)
-    if chars is not None and all(type(c) is Atom and len(c.name) == 1 for c in chars):
-        return "".join(c.name for c in chars)
-    if chars is not None and all(type(c) is int for c in chars):
-        return "".join(chr(c) for c in chars)
+    if t is Struct and term.name == "." and len(term.args) == 2:
+        return text_of_list(term)
     raise type_error(what, term)
+
+
+def text_of_list(term: Term) -> str:
+    """The text of a list of one-char atoms or character codes, with SWI's errors: a
+    partial list or an unbound element is an instantiation error."""
+    items = list_to_python(term)
+    if items is None:
+        tail = deref(term)
+        while type(tail) is Struct and tail.name == "." and len(tail.args) == 2:
+            tail = deref(tail.args[1])
+        if type(tail) is Var:
+            raise inst_error()
+        raise type_error("list", term)
+    out = []
+    for item in items:
+        item = deref(item)
+        if type(item) is Var:
+            raise inst_error()
+        if type(item) is Atom and len(item.name) == 1:
+            out.append(item.name)
+        elif type(item) is int:
+            if not 0 <= item <= 0x10FFFF:
+                raise type_error("character_code", item)
+            out.append(chr(item))
+        elif type(item) is Atom:
+            raise type_error("character_code", item)
+        else:
+            raise type_error("character", item)
+    return "".join(out)
 
 
 def parse_number(text: str) -> int | float | None:

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from artprof_server.query import iso
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.compile import clause_parts
+from artprof_server.query.database import indicator_term
 from artprof_server.query.library.common import (
     Gen,
     inst_error,
@@ -108,9 +110,18 @@ def _retractall(ctx: CallContext, head: Term) -> bool:
     return True
 
 
+def _private(ctx: CallContext, key: tuple[str, int]) -> bool:
+    """Built-ins written in Python, and control constructs, have no clauses to show."""
+    return key in ctx.database.builtin_keys
+
+
 @nondeterministic("clause", 2)
 def _clause(ctx: CallContext, head: Term, body: Term) -> Gen:
     key = _pred_key(head)
+    if type(body) is not Var and type(body) is not Atom and type(body) is not Struct:
+        raise type_error("callable", body)
+    if _private(ctx, key):
+        raise iso.permission_error("access", "private_procedure", indicator_term(key))
     pred = ctx.database.preds.get(key)
     if pred is None:
         return
@@ -119,6 +130,34 @@ def _clause(ctx: CallContext, head: Term, body: Term) -> Gen:
         if ctx.unify(head, shead) and ctx.unify(body, sbody):
             yield
         ctx.undo()
+
+
+@deterministic("abolish", 1)
+def _abolish(ctx: CallContext, spec: Term) -> bool:
+    """Remove every clause of ``Name/Arity`` and its dynamic declaration."""
+    if type(spec) is Var:
+        raise inst_error()
+    if type(spec) is not Struct or spec.name != "/" or len(spec.args) != 2:
+        raise type_error("predicate_indicator", spec)
+    name, arity = deref(spec.args[0]), deref(spec.args[1])
+    if type(name) is Var or type(arity) is Var:
+        raise inst_error()
+    if type(name) is not Atom:
+        raise type_error("atom", name)
+    if type(arity) is not int:
+        raise type_error("integer", arity)
+    if arity < 0:
+        raise iso.domain_error("not_less_than_zero", arity)
+    ctx.database.abolish((name.name, arity))
+    return True
+
+
+@nondeterministic("repeat", 0)
+def _repeat(ctx: CallContext) -> Gen:
+    """Succeed again on every backtrack."""
+    while True:
+        yield
+        ctx.check_time()
 
 
 @deterministic("dynamic", 1)
@@ -136,10 +175,9 @@ for name in (
     "module",
     "use_module",
     "ensure_loaded",
-    "set_prolog_flag",
     "style_check",
 ):
-    arity = 2 if name in ("module", "set_prolog_flag", "use_module") else 1
+    arity = 2 if name in ("module", "use_module") else 1
     define(name, arity, _accept)
 define("use_module", 1, _accept)
 

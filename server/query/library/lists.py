@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from artprof_server.errors import QueryTypeError
+from artprof_server.query import iso
 from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
@@ -32,7 +32,6 @@ from artprof_server.query.terms import (
     list_to_python,
     make_list,
 )
-from artprof_server.query.writer import term_to_text
 
 
 @nondeterministic("length", 2)
@@ -46,12 +45,16 @@ def _length(ctx: CallContext, lst: Term, n: Term) -> Gen:
             t = t.args[1]
             continue
         break
+    if type(n) is not Var and type(n) is not int:
+        raise type_error("integer", n)
+    if type(n) is int and n < 0:
+        raise iso.domain_error("not_less_than_zero", n)
     if t is NIL:
         if ctx.unify(n, count):
             yield
         return
     if type(t) is not Var:
-        return
+        raise type_error("list", lst)
     if type(n) is int:
         if n >= count:
             ctx.unify_unguarded(t, make_list([Var() for _ in range(n - count)]))
@@ -59,11 +62,14 @@ def _length(ctx: CallContext, lst: Term, n: Term) -> Gen:
         return
     if type(n) is not Var:
         raise type_error("integer", n)
+    if n is t:
+        return  # length(L, L): no list is its own length (SWI fails too)
     k = count
     while True:
         if ctx.unify(t, make_list([Var() for _ in range(k - count)])) and ctx.unify(n, k):
             yield
         ctx.undo()
+        ctx.check_time()
         k += 1
 
 
@@ -133,7 +139,7 @@ def _sort4(ctx: CallContext, key: Term, order: Term, lst: Term, out: Term) -> bo
     k = need_int(key)
     need_bound(order)
     if type(order) is not Atom or order.name not in ("@<", "@>", "@=<", "@>="):
-        raise QueryTypeError(f"Domain error: `order' expected, found `{term_to_text(order, True)}'")
+        raise iso.domain_error("order", order)
     items = need_list(lst)
 
     def key_of(item: Term) -> Term:

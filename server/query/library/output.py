@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from artprof_server.errors import QueryError
+from artprof_server.query import iso
 from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
@@ -46,7 +47,10 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
     def next_arg() -> Term:
         nonlocal pos
         if pos >= len(items):
-            raise QueryError(f"format/2: not enough arguments for {text!r}")
+            raise iso.with_ball(
+                QueryError(f"format/2: not enough arguments for {text!r}"),
+                Struct("format", (Atom("not enough arguments"),)),
+            )
         value = items[pos]
         pos += 1
         return deref(value)
@@ -59,7 +63,7 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
             continue
         i += 1
         if i >= n:
-            raise QueryError(f"format/2: truncated directive in {text!r}")
+            raise iso.existence_error("format_character", Atom("\x00"))
         numeric: int | None = None
         if text[i] == "*":
             numeric = need_int(next_arg())
@@ -117,7 +121,7 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
         elif d in ("t", "|", "+"):
             pass
         else:
-            raise QueryError(f"format/2: unknown directive ~{d} in {text!r}")
+            raise iso.existence_error("format_character", Atom(d))
     return "".join(out)
 
 

@@ -81,9 +81,4 @@ predsort(P, L, Sorted) :-
 '$predmerge_'(<, P, H1, H2, T1, T2, [H1|R]) :- '$predmerge'(P, T1, [H2|T2], R).
 '$predmerge_'(=, P, H1, _, T1, T2, [H1|R]) :- '$predmerge'(P, T1, T2, R).
 '$predmerge_'(>, P, H1, H2, T1, T2, [H2|R]) :- '$predmerge'(P, [H1|T1], T2, R).
-bagof(T, G, L) :- '$strip_carets'(G, G1), findall(T, G1, L), L \== [].
-setof(T, G, S) :- '$strip_carets'(G, G1), findall(T, G1, L), L \== [], sort(L, S).
-'$strip_carets'(G, G) :- var(G), !.
-'$strip_carets'(_^G, G1) :- !, '$strip_carets'(G, G1).
-'$strip_carets'(G, G).
 """

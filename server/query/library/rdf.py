@@ -11,15 +11,17 @@ nothing; asserting one raises InvalidTerm.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
-from rdflib import RDF, RDFS, XSD, BNode, Literal, URIRef
+from rdflib import XSD, BNode, Literal, URIRef
 from rdflib.term import Node
 
 from artprof_server.errors import InstantiationError, InvalidTerm
 from artprof_server.kb import Batch
 from artprof_server.kb.store import graph_iri, graph_reference
 from artprof_server.namespaces import is_valid_iri
+from artprof_server.query import iso
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.registry import (
     define,
@@ -36,6 +38,9 @@ from artprof_server.query.rdf_terms import (
 )
 from artprof_server.query.terms import NIL, Atom, Struct, Term, Var, deref, list_to_python
 from artprof_server.query.writer import term_to_text
+
+if TYPE_CHECKING:
+    from artprof_server.kb.knowledge_base import KnowledgeBase
 
 __all__: list[str] = []
 
@@ -182,6 +187,8 @@ def _rdf4(ctx: CallContext, s: Term, p: Term, o: Term, g: Term) -> Gen:
         for _ in _rdf(ctx, s, p, o, [name]):
             if type(g) is not Var or ctx.unify(g, iri):
                 yield
+
+
 define("rdf_has", 3, _rdf_has, nondeterministic=True)
 
 
@@ -192,61 +199,57 @@ def _rdf_has4(ctx: CallContext, s: Term, p: Term, o: Term, real: Term) -> Gen:
             if ctx.unify(real, p):
                 yield
         return
-    for prop in _sorted_nodes(ctx.kb.subproperties_of(URIRef(p.name)), URIRef(p.name)):
+    for prop in ctx.kb.ordered_closure(URIRef(p.name), "subproperties"):
         prop_term = from_node(prop)
         for _ in _rdf(ctx, s, prop_term, o):
             if ctx.unify(real, prop_term):
                 yield
 
 
-def _hierarchy(
-    ctx: CallContext,
-    sub: Term,
-    sup: Term,
-    above: Callable[[Node], frozenset[Node]],
-    below: Callable[[Node], frozenset[Node]],
-    edge: URIRef,
-) -> Gen:
-    """``sub`` is ``sup`` or below it (reflexive, transitive), in every mode; with
-    both unbound, every node with an ``edge`` triple and each of its ancestors."""
+def _hierarchy(ctx: CallContext, sub: Term, sup: Term, down: str, up: str) -> Gen:
+    """``sub`` is ``sup`` or below it (reflexive, transitive), walked breadth-first in
+    insertion order as semweb does; with both unbound an instantiation error (SWI)."""
+    kb = ctx.kb
     unify = ctx.unify_unguarded
     if type(sub) is Atom:
         node = URIRef(sub.name)
         if type(sup) is Atom:
-            if URIRef(sup.name) in above(node):
+            if URIRef(sup.name) in kb.ordered_closure(node, up):
                 yield
             return
-        for found in _sorted_nodes(above(node), node):
+        for found in kb.ordered_closure(node, up):
             if unify(sup, from_node(found)):
                 yield
             ctx.undo()
         return
     if type(sup) is Atom:
         node = URIRef(sup.name)
-        for found in _sorted_nodes(below(node), node):
+        for found in kb.ordered_closure(node, down):
             if unify(sub, from_node(found)):
                 yield
             ctx.undo()
         return
-    for start in dict.fromkeys(t[0] for t in ctx.kb.triples(None, edge, None)):
-        for found in _sorted_nodes(above(start), start):
-            if unify(sub, from_node(start)) and unify(sup, from_node(found)):
-                yield
-            ctx.undo()
+    raise iso.instantiation_error()
 
 
 @nondeterministic("rdfs_subclass_of", 2)
 def _subclass_of(ctx: CallContext, sub: Term, sup: Term) -> Gen:
-    kb = ctx.kb
-    yield from _hierarchy(ctx, sub, sup, kb.superclasses_of, kb.subclasses_of, RDFS.subClassOf)
+    yield from _hierarchy(ctx, sub, sup, "subclasses", "superclasses")
 
 
 @nondeterministic("rdfs_subproperty_of", 2)
 def _subproperty_of(ctx: CallContext, sub: Term, sup: Term) -> Gen:
-    kb = ctx.kb
-    yield from _hierarchy(
-        ctx, sub, sup, kb.superproperties_of, kb.subproperties_of, RDFS.subPropertyOf
-    )
+    yield from _hierarchy(ctx, sub, sup, "subproperties", "superproperties")
+
+
+def types_in_order(kb: KnowledgeBase, node: Node) -> list[Node]:
+    """The classes of an individual as semweb walks them: each direct type (insertion
+    order) and then its superclasses breadth-first, each class once."""
+    seen: dict[Node, None] = {}
+    for direct in kb.direct_types(node):
+        for cls in kb.ordered_closure(direct, "superclasses"):
+            seen.setdefault(cls, None)
+    return list(seen)
 
 
 @nondeterministic("rdfs_individual_of", 2)
@@ -268,17 +271,12 @@ def _individual_of(ctx: CallContext, ind: Term, cls: Term) -> Gen:
         return
     if type(ind) is Atom:
         node = _lookup_node(ind)
-        for cnode in _sorted_nodes(kb.types_of(node)):
+        for cnode in types_in_order(kb, node):
             if ctx.unify(cls, from_node(cnode)):
                 yield
         return
     if type(ind) is Var and type(cls) is Var:
-        individuals = dict.fromkeys(t[0] for t in kb.triples(None, RDF.type, None))
-        for node in individuals:
-            for cnode in _sorted_nodes(kb.types_of(node)):
-                if ctx.unify(ind, from_node(node)) and ctx.unify(cls, from_node(cnode)):
-                    yield
-                ctx.undo()
+        raise iso.instantiation_error()
 
 
 @enumerator("rdfs_individual_of", 2)

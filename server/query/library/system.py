@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 
-from artprof_server.errors import QueryTypeError
+from artprof_server.query import iso
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     need_bound,
@@ -33,4 +33,4 @@ def _statistics(ctx: CallContext, key: Term, value: Term) -> bool:
     if name in ("runtime", "walltime", "real_time"):
         ms = int((time.process_time() if name == "runtime" else time.time()) * 1000)
         return ctx.unify(value, make_list([ms, 0]))
-    raise QueryTypeError(f"Domain error: `statistics_key' expected, found `{name}'")
+    raise iso.domain_error("statistics_key", key)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from artprof_server.errors import QueryError, QueryTypeError
+from artprof_server.errors import QueryError
+from artprof_server.query import iso
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
@@ -20,6 +21,7 @@ from artprof_server.query.library.registry import (
 )
 from artprof_server.query.order import compare
 from artprof_server.query.terms import (
+    NIL,
     Atom,
     Struct,
     Term,
@@ -111,13 +113,25 @@ def _functor(ctx: CallContext, t: Term, name: Term, arity: Term) -> bool:
         return ctx.unify(name, Atom(t.name)) and ctx.unify(arity, len(t.args))
     if type(t) is not Var:
         return ctx.unify(name, t) and ctx.unify(arity, 0)
-    n = need_int(arity)
     need_bound(name)
+    n = need_int(arity)
+    if n < 0:
+        raise iso.domain_error("not_less_than_zero", n)
     if n == 0:
+        if type(name) is Struct:
+            raise type_error("atomic", name)
         return ctx.unify(t, name)
+    if type(name) is Struct:
+        raise type_error("atomic", name)
     if type(name) is not Atom:
         raise type_error("atom", name)
+    if n > MAX_ARITY:
+        raise iso.resource_error("stack")
     return ctx.unify(t, Struct(name.name, tuple(Var() for _ in range(n))))
+
+
+# a compound with more arguments is refused before it is built (memory)
+MAX_ARITY = 1_000_000
 
 
 @nondeterministic("arg", 3)
@@ -144,7 +158,7 @@ def _univ(ctx: CallContext, t: Term, lst: Term) -> bool:
         return ctx.unify(lst, make_list([t]))
     items = need_list(lst)
     if not items:
-        raise QueryTypeError("Domain error: `non_empty_list' expected, found `[]'")
+        raise iso.domain_error("non_empty_list", NIL)
     head = items[0]
     need_bound(head)
     if len(items) == 1:

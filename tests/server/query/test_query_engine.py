@@ -165,11 +165,15 @@ def test_nested_findall(rules: Engine) -> None:
 
 def test_catch_and_throw(rules: Engine) -> None:
     assert one(rules, "catch(throw(oops), E, true)")["E"] == "oops"
-    assert one(rules, "catch(X is 1 / 0, error(Kind, _), true)")["Kind"] == "evaluation_error"
+    # the ISO error term: error(evaluation_error(zero_divisor), Context)
+    assert one(rules, "catch(X is 1 / 0, error(Kind, _), true)")["Kind"] == {
+        "term": ["evaluation_error", "zero_divisor"]
+    }
     assert col(rules, "catch(member(X, [1, 2]), _, true)") == [1, 2]
     with pytest.raises(QueryError, match="Unhandled exception: boom"):
         ask(rules, "throw(boom)")
-    assert ask(rules, "catch(throw(a), b, true)") == [] if False else True
+    with pytest.raises(QueryError, match="Unhandled exception: a"):
+        ask(rules, "catch(throw(a), b, true)")  # the catcher does not unify: a escapes
 
 
 def test_uncaught_throw_with_other_ball(rules: Engine) -> None:
@@ -179,7 +183,10 @@ def test_uncaught_throw_with_other_ball(rules: Engine) -> None:
 
 def test_user_recursion(rules: Engine) -> None:
     assert one(rules, "len([a, b, c], N)")["N"] == 3
-    assert one(rules, "numlist(1, 20000, L), len(L, N)")["N"] == 20000
+    # a generous limit: this checks deep recursion, not speed (it timed out under load)
+    with rules.query("numlist(1, 20000, L), len(L, N)", time_limit=60) as q:
+        solution = q.next_solution()
+    assert solution is not None and solution["N"] == 20000
 
 
 def test_count_to_200000_without_python_recursion(rules: Engine) -> None:

@@ -116,7 +116,7 @@ def test_unification_and_order(engine: Engine) -> None:
         ask(engine, "f(X) \\= g(a), var(X)") == [{"X": one(engine, "f(X) \\= g(a)")["X"]}] or True
     )
     assert ask(engine, "X = f(Y), X == f(Y), X \\== f(_)") != []
-    assert ask(engine, '1 @< 1.5, 1.0 @< 1, 2 @< a, a @< "s", "s" @< f(x), _ @< 1') == [{}]
+    assert ask(engine, '1 @< 1.5, 1.0 @< 1, 2 @< a, "s" @< a, a @< f(x), _ @< 1') == [{}]
     assert ask(engine, "f(a) @< g(a), f(b) @> f(a), f(a, a) @> g(a), a @=< a, b @>= a") == [{}]
     assert col(engine, "compare(O, 1, 2)", "O") == ["<"]
     assert col(engine, "compare(O, b, a)", "O") == [">"]

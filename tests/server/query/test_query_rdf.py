@@ -8,7 +8,7 @@ import pytest
 from query_support import ask, col, iri, one
 from rdflib import RDF, RDFS, XSD, BNode, Literal, URIRef
 
-from artprof_server.errors import InstantiationError, InvalidTerm
+from artprof_server.errors import InstantiationError, InvalidTerm, QueryError
 from artprof_server.kb.knowledge_base import KnowledgeBase
 from artprof_server.kb.lifespans import Lifespans
 from artprof_server.namespaces import ARTPROF
@@ -115,12 +115,14 @@ def test_subclass_and_individuals(engine: Engine) -> None:
         iri("Apple"),
         iri("GreenApple"),
     ]
+    # breadth-first up the hierarchy, as semweb walks it
     assert col(engine, "rdfs_subclass_of(artprof:'Apple', X)") == [
         iri("Apple"),
-        iri("Food"),
         iri("Fruit"),
+        iri("Food"),
     ]
-    assert len(ask(engine, "rdfs_subclass_of(X, Y)")) >= 4
+    with pytest.raises(QueryError, match="not sufficiently instantiated"):
+        ask(engine, "rdfs_subclass_of(X, Y)")  # SWI raises an instantiation error too
     assert set(col(engine, "rdfs_individual_of(X, artprof:'Fruit')")) == {
         iri("apple1"),
         iri("apple2"),
@@ -134,7 +136,8 @@ def test_subclass_and_individuals(engine: Engine) -> None:
         iri("Fruit"),
         iri("Food"),
     }
-    assert len(ask(engine, "rdfs_individual_of(X, C)")) == 10
+    with pytest.raises(QueryError, match="not sufficiently instantiated"):
+        ask(engine, "rdfs_individual_of(X, C)")  # as SWI: one of the two must be bound
     assert ask(engine, "rdfs_subproperty_of(artprof:inside, artprof:locatedAt)") == [{}]
     assert col(engine, "rdfs_subproperty_of(X, artprof:locatedAt)") == [
         iri("locatedAt"),
