@@ -62,12 +62,23 @@ _META_ARGS: dict[tuple[str, int], tuple[tuple[int, ...], int]] = {
 _gensym = _count()
 
 
+def _unbound_as_underscore(term: Term) -> Term:
+    """The term with its unbound variables written ``_`` (an error body must read the
+    same on every run: a fresh variable's name would not)."""
+    term = deref(term)
+    if type(term) is Var:
+        return Atom("_")
+    if type(term) is Struct:
+        return Struct(term.name, tuple(_unbound_as_underscore(a) for a in term.args))
+    return term
+
+
 def with_error(exc: ArtprofError) -> ArtprofError:
     """``exc`` with its Prolog error term in ``details["error"]`` (json_prolog's term
     encoding), the form the HTTP error body reports."""
     if "error" not in exc.details:  # PermissionDenied already names its formal term
         with contextlib.suppress(TypeError, RecursionError):
-            exc.details["error"] = encode_term(iso.error_term(exc))
+            exc.details["error"] = encode_term(_unbound_as_underscore(iso.error_term(exc)))
     return exc
 
 
