@@ -13,8 +13,10 @@ import pytest
 from harness import HERE, Comparison, engine_for_corpus, load_corpus, run_engine, run_swi
 from system_requirements import require_program
 
-CORPUS_FLOOR = 0.87
-HELDOUT_FLOOR = 0.80
+# reached: corpus 87.1-87.9 %, held-out 89.6-90.3 % (a few goals run near the 2 s limit
+# and come out differently on a loaded machine, hence the margin)
+CORPUS_FLOOR = 0.85
+HELDOUT_FLOOR = 0.87
 
 
 @pytest.fixture(scope="module")
