@@ -211,7 +211,7 @@ def measure_sparql(n: int, repeat: int) -> dict[str, float]:
     services = build_services(Settings())
     services.kb.add(abox_triples(n))
     rdflib_ms = time_ms(
-        lambda: services.kb.sparql(SPARQL_ENUMERATION),
+        lambda: services.sparql.query(SPARQL_ENUMERATION),
         max(1, repeat // 5) if n > 10_000 else repeat,
     )
     services.close()
