@@ -208,7 +208,8 @@ def measure_swi(n: int, repeat: int, workdir: Path) -> dict[str, tuple[float, in
 
 def measure_sparql(n: int, repeat: int) -> dict[str, float]:
     """The enumeration as SPARQL: rdflib over ARTProF's own store, and pyoxigraph."""
-    services = build_services(Settings())
+    # every row of the enumeration, and time for rdflib to produce them at 100k
+    services = build_services(Settings(max_solutions_per_request=10_000_000, query_time_limit=600))
     services.kb.add(abox_triples(n))
     rdflib_ms = time_ms(
         lambda: services.sparql.query(SPARQL_ENUMERATION),

@@ -37,7 +37,8 @@ def populate(services, n: int) -> None:
 
 
 def measure_enumeration(n: int, repeat: int) -> list[object]:
-    services = build_services(Settings())
+    # SPARQL must return every row (the endpoint's cap is a per-request limit)
+    services = build_services(Settings(max_solutions_per_request=10_000_000, query_time_limit=600))
     populate(services, n)
     # The process settings artprof-server runs with (GC thresholds, frozen start-up heap).
     tune_runtime()

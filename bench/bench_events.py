@@ -41,7 +41,10 @@ def message(detections: list[dict[str, Any]], stamp: float) -> str:
     sec = int(stamp)
     return json.dumps(
         {
-            "header": {"stamp": {"sec": sec, "nanosec": int((stamp - sec) * 1e9)}, "frame_id": "map"},
+            "header": {
+                "stamp": {"sec": sec, "nanosec": int((stamp - sec) * 1e9)},
+                "frame_id": "map",
+            },
             "detections": detections,
         }
     )

@@ -64,7 +64,11 @@ CASES: list[tuple[str, dict]] = [
     ),
     (
         "retract((precondition(A,B,C) :- D))",
-        {"method": "POST", "url": "/query", "json": {"query": "retract((precondition(A,B,C) :- D))"}},
+        {
+            "method": "POST",
+            "url": "/query",
+            "json": {"query": "retract((precondition(A,B,C) :- D))"},
+        },
     ),
 ]
 

@@ -15,7 +15,17 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ORDER = ["anchors", "core", "sparql", "perception", "operators", "planning", "events", "demo", "ros"]
+ORDER = [
+    "anchors",
+    "core",
+    "sparql",
+    "perception",
+    "operators",
+    "planning",
+    "events",
+    "demo",
+    "ros",
+]
 
 
 def main(argv: list[str]) -> int:
