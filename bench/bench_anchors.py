@@ -548,7 +548,7 @@ def write_results(report: Report, out: Path, stem: str, load_before: tuple[float
     body = "\n\n".join(report.sections)
     pictures = "\n".join(f"![{name}]({name})" for name in report.plots)
     path = out / f"{stem}.md"
-    path.write_text("\n".join(header) + body + "\n\n" + pictures + "\n", encoding="utf-8")
+    path.write_text("\n".join(header) + "\n" + body + "\n\n" + pictures + "\n", encoding="utf-8")
     return path
 
 
