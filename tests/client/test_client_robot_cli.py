@@ -70,13 +70,9 @@ def test_similarity_matrix_prints_and_plots(url: str, tmp_path: Path) -> None:
 
 
 def test_detections_and_plan(url: str, tmp_path: Path) -> None:
-    frame = tmp_path / "frame.json"
-    frame.write_text(json.dumps(FRAME))
-    result = artprof_cli(url, "detections", str(frame))
-    assert result.returncode == 0, result.stderr
-    assert "apple_1" in result.stdout and "artprof:Apple" in result.stdout
-    # No robot is known yet, so nothing is within reach: the plan fails, and so does the
-    # command (it exited 0 before issue 16).
+    # No apple has been seen yet and nothing could hide one: the plan fails, and so does
+    # the command (it exited 0 before issue 16). (Without a robot but with the apple seen,
+    # the plan no longer fails: since issue 19 it navigates to the apple first.)
     created = artprof_cli(url, "plan", "artprof:TakeAnAppleToPlate", "--json")
     assert created.returncode == 1, created.stderr
     plan_id = json.loads(created.stdout)["id"]
@@ -85,6 +81,11 @@ def test_detections_and_plan(url: str, tmp_path: Path) -> None:
     assert shown.stdout.startswith(f"plan {plan_id} (artprof:TakeAnAppleToPlate): failed")
     assert "task steps: artprof:PickingUpAnObject" in shown.stdout
     assert f"plan {plan_id} failed" in shown.stderr
+    frame = tmp_path / "frame.json"
+    frame.write_text(json.dumps(FRAME))
+    result = artprof_cli(url, "detections", str(frame))
+    assert result.returncode == 0, result.stderr
+    assert "apple_1" in result.stdout and "artprof:Apple" in result.stdout
     # With a robot beside the apple the plan runs: exit 0.
     robot = "http://artprof.org/kb/robot/cli_bot"
     facts = [(robot, "rdf:type", "artprof:YouBot")] + [
