@@ -53,7 +53,9 @@ def check_common_steps(steps: dict[str, dict[str, Any]]) -> None:
     assert steps["query"]["solutions"] == [{"X": "a"}, {"X": "b"}, {"X": "c"}]
     assert steps["query"]["finished"] == 1
     assert steps["error"]["error"] == "syntax_error"
-    assert steps["error"]["details"] == {"line": 1, "column": 13}
+    details = steps["error"]["details"]
+    assert (details["line"], details["column"]) == (1, 13)
+    assert details["error"]["term"][0] == "error"  # the ISO error term (issue 12)
     objects = {o["object"]: o for o in steps["detections"]["objects"]}
     assert set(objects) == {APPLE, PLATE}
     assert objects[APPLE]["class"] == "http://artprof.org/ontology#Apple"
