@@ -30,6 +30,8 @@ BUILTIN_ROLES: dict[tuple[str, int], Role] = {
     ("rdf_retractall", 4): Role.WRITE,
     # asks a perception service and records what it saw
     ("comp_object_detect", 2): Role.WRITE,
+    # Prolog flags are the engine's, shared by every client (double_quotes, unknown, ...)
+    ("set_prolog_flag", 2): Role.ADMIN,
     ("rdf_register_prefix", 2): Role.ADMIN,
     ("rdf_register_prefix", 3): Role.ADMIN,
 }

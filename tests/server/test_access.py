@@ -22,7 +22,8 @@ from artprof_server.services import build_services
 # both this set and BUILTIN_ROLES fails test_every_builtin_is_classified: whoever adds a
 # built-in decides here whether it has side effects.
 _READ_ONLY_TEXT = """!/0 *->/2 ,/2 ->/2 :/2 ;/2 </2 =../2 =/2 =:=/2 =</2 ==/2 =\\=/2 >/2 >=/2 >>/2 >>/3
-    >>/4 >>/5 >>/6 >>/7 >>/8 >>/9 @</2 @=</2 @>/2 @>=/2 \\+/1 \\=/2 \\==/2 aggregate_all/3
+    >>/4 >>/5 >>/6 >>/7 >>/8 >>/9 @</2 @=</2 @>/2 @>=/2 \\+/1 \\=/2 \\==/2 ^/2 aggregate_all/3
+    bagof/3 setof/3 current_prolog_flag/2 repeat/0
     arg/3 atom/1 atom_chars/2 atom_codes/2 atom_concat/3 atom_length/2 atom_number/2
     atom_string/2 atom_to_term/3 atomic/1 atomic_list_concat/2 atomic_list_concat/3
     between/3 call/1 call/2 call/3 call/4 call/5 call/6 call/7 call/8 callable/1 catch/3
@@ -38,7 +39,7 @@ _READ_ONLY_TEXT = """!/0 *->/2 ,/2 ->/2 :/2 ;/2 </2 =../2 =/2 =:=/2 =</2 ==/2 =\
     rdf_current_prefix/2 rdf_equal/2 rdf_global_id/2 rdf_has/3 rdf_has/4 rdf_is_bnode/1
     rdf_is_literal/1 rdf_is_resource/1 rdf_literal_value/2 rdf_resource/1 rdf_subject/1
     rdfs_individual_of/2 rdfs_subclass_of/2 rdfs_subproperty_of/2 read_term_from_atom/3
-    reverse/2 select_operator/4 set_prolog_flag/2 setarg/3 sformat/3 sort/2 sort/4
+    reverse/2 select_operator/4 setarg/3 sformat/3 sort/2 sort/4
     split_string/4 statistics/2 string/1 string_chars/2 string_codes/2 string_concat/3
     string_length/2 string_lower/2 string_to_atom/2 string_upper/2 style_check/1
     sub_atom/5 sub_string/5 succ/2 sum_list/2 sumlist/2 tab/1 table/1 term_string/2
