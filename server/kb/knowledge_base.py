@@ -19,6 +19,11 @@ Semantics worth knowing:
   what perception and the robot report all the time) — and an ``rdf:type`` triple is one
   only when its class is watched (:meth:`watch_types`, e.g. operators' ``Algorithm``)
   or a meta-class such as ``owl:Class``. TBox writes always are.
+* :meth:`~KnowledgeBase.generation_excluding` moves only with writes that changed a
+  graph other than the one named (perception's optimistic check ignores the planner's
+  writes to the plans graph).
+* :meth:`~KnowledgeBase.atomic` makes several batches one: one store transaction (one
+  log row), all applied or none (a plan step's ingest, effects and decision).
 * Change listeners (:meth:`add_listener`) see every applied batch as a
   :class:`ChangeSummary` with the triples it really added and removed. Every change of
   the knowledge — HTTP writes, perception, plans, rules' ``rdf_assert``, expiries, and
@@ -109,6 +114,8 @@ def refuse_unsafe_document(data: str | bytes, rdf_format: str, source: str) -> N
                 stack.extend(node.values())
             elif isinstance(node, list):
                 stack.extend(node)
+
+
 Pattern = tuple[Node | None, Node | None, Node | None]
 
 # rdflib builds a new URIRef on every ``RDF.type`` attribute access: look it up once.
@@ -203,6 +210,9 @@ class KnowledgeBase:
             index.lock = self.lock  # rdflib's reads (serialisation) take it per lookup
         self._generation = 0
         self._schema_generation = 0
+        # graph -> a counter moved by every write that changed another graph
+        self._generation_excluding: dict[GraphName, int] = {}
+        self._atomic: AtomicWrite | None = None
         self._volatile: set[Node] = set()
         self._watched_types: set[Node] = set()
         self._listeners: list[ChangeListener] = []
@@ -224,6 +234,12 @@ class KnowledgeBase:
     def generation(self) -> int:
         """A counter bumped by every applied write (cheap change detection for caches)."""
         return self._generation
+
+    def generation_excluding(self, graph: GraphName) -> int:
+        """A counter moved by every write that changed a graph other than ``graph``
+        (writes confined to ``graph`` leave it); compare it for equality only."""
+        with self.lock:
+            return self._generation_excluding.setdefault(graph, 0)
 
     @property
     def schema_generation(self) -> int:
@@ -528,6 +544,8 @@ class KnowledgeBase:
         if not (record and self.store.persistent):
             return self._apply(batch, record=record)
         with self.lock:
+            if self._atomic is not None and self._atomic.thread == get_ident():
+                return self._apply(batch, record=True)  # the section's transaction
             self.store.begin_write()
             try:
                 return self._apply(batch, record=True)
@@ -549,6 +567,11 @@ class KnowledgeBase:
         journal = record and self.store.persistent
         with self.lock:
             listeners = self._listeners
+            atomic = self._atomic if record else None
+            if atomic is not None and atomic.thread != get_ident():
+                atomic = None
+            if atomic is not None and batch.drop_graphs:
+                raise InvalidInput("a graph cannot be dropped inside an atomic section")
             self._check_graphs(batch)
             for name in batch.create_graphs:
                 self._create_index(name)
@@ -608,7 +631,9 @@ class KnowledgeBase:
                     members[s] = None
                 elif p in hierarchy:
                     touched_hierarchy = True
-            if journal and (added_to or removed_from):
+            if atomic is not None:
+                atomic.applied.append((batch, added_to, removed_from))
+            elif journal and (added_to or removed_from):
                 try:
                     self.store.commit(added_to, removed_from)
                 except Exception as exc:
@@ -624,6 +649,11 @@ class KnowledgeBase:
             changed_graphs = bool(batch.create_graphs or batch.drop_graphs)
             if added or removed or changed_graphs:
                 self._generation += 1
+                self._count_change(
+                    {name for name, _ in added_to}
+                    | {name for name, _ in removed_from}
+                    | {*batch.create_graphs, *batch.drop_graphs}
+                )
             if schema:
                 self._schema_generation += 1
                 schema = True
@@ -636,13 +666,85 @@ class KnowledgeBase:
                     removals=tuple(dict.fromkeys(t for _, t in removed_from)),
                     schema=schema,
                 )
-                for listener in listeners:
-                    listener(summary)
+                if atomic is not None:
+                    atomic.summaries.append(summary)
+                else:
+                    for listener in listeners:
+                        listener(summary)
             else:
                 summary = ChangeSummary(added=added, removed=removed, graph=batch.graph)
-            for hook in self._batch_hooks:
-                hook(batch)
+            if atomic is not None:
+                atomic.hooks.append(batch)
+            else:
+                for hook in self._batch_hooks:
+                    hook(batch)
             return summary
+
+    def _count_change(self, graphs: set[GraphName]) -> None:
+        counters = self._generation_excluding
+        for name in counters:
+            if graphs - {name}:
+                counters[name] += 1
+
+    @contextmanager
+    def atomic(self) -> Iterator[None]:
+        """Make every batch applied by this thread inside the block one write: one store
+        transaction and one log row, committed when the block ends; when the block
+        raises (or the commit fails), every batch of it is undone and nothing reaches
+        the store. The write lock is held throughout, so no reader sees part of it;
+        listeners and batch hooks run after the commit. A nested block joins the
+        outer one. Graphs cannot be dropped inside."""
+        with self.lock:
+            if self._atomic is not None:
+                yield
+                return
+            persistent = self.store.persistent
+            if persistent:
+                self.store.begin_write()
+            section = self._atomic = AtomicWrite(get_ident())
+            try:
+                try:
+                    yield
+                finally:
+                    self._atomic = None
+                if persistent:
+                    added, removed = section.net_changes()
+                    if added or removed:
+                        try:
+                            self.store.commit(added, removed)
+                        except Exception as exc:
+                            raise StoreError(
+                                f"the store could not record the change, nothing was applied: {exc}"
+                            ) from exc
+            except BaseException:
+                self._undo(section)
+                raise
+            finally:
+                if persistent:
+                    self.store.abort_write()  # a no-op once committed
+            for summary in section.summaries:
+                for listener in self._listeners:
+                    listener(summary)
+            for batch in section.hooks:
+                for hook in self._batch_hooks:
+                    hook(batch)
+
+    def _undo(self, section: AtomicWrite) -> None:
+        """Take back every batch of a failed atomic section, newest first."""
+        for batch, added, removed in reversed(section.applied):
+            for name, triple in added:
+                self._indexes[name].remove_triple(*triple)
+            for name, triple in removed:
+                self._indexes[name].add_triple(*triple)
+            for name in batch.create_graphs:
+                if name in self._indexes:
+                    self._drop_index(name)
+        if section.applied:
+            self._rebuild_type_index()
+            self._drop_hierarchy_caches()
+            self._generation += 1
+            self._schema_generation += 1
+            self._count_change({name for b, a, r in section.applied for name, _ in (*a, *r)})
 
     def _check_graphs(self, batch: Batch) -> None:
         """Refuse a batch naming a graph that does not exist (or that it creates twice,
@@ -818,6 +920,36 @@ class KnowledgeBase:
             self._instances.clear()
             for s, _, o in self.triples(None, RDF_TYPE, None):
                 self._instances.setdefault(o, {})[s] = None
+
+
+@dataclass
+class AtomicWrite:
+    """The batches applied inside one :meth:`KnowledgeBase.atomic` block."""
+
+    thread: int
+    applied: list[tuple[Batch, list[tuple[GraphName, Triple]], list[tuple[GraphName, Triple]]]] = (
+        field(default_factory=list)
+    )
+    summaries: list[ChangeSummary] = field(default_factory=list)
+    hooks: list[Batch] = field(default_factory=list)
+
+    def net_changes(
+        self,
+    ) -> tuple[list[tuple[GraphName, Triple]], list[tuple[GraphName, Triple]]]:
+        """(added, removed) of all batches together: a triple added then removed again
+        is in neither, one removed then added again likewise."""
+        state: dict[tuple[GraphName, Triple], bool] = {}  # True: added, False: removed
+        for _, added, removed in self.applied:
+            for change in removed:
+                if state.pop(change, None) is None:
+                    state[change] = False
+            for change in added:
+                if state.pop(change, None) is None:
+                    state[change] = True
+        return (
+            [change for change, new in state.items() if new],
+            [change for change, new in state.items() if not new],
+        )
 
 
 def _canonical(graph: Graph) -> Graph:

@@ -225,7 +225,9 @@ class Perception:
             timeout=settings.perception_timeout,
             allowed_hosts=HostAllowList(settings.perception_hosts),
         )
-        self._lock = threading.Lock()
+        # Re-entrant: a plan step holds it around its whole transaction (taken before the
+        # knowledge base's lock, as every ingest does) and ingests inside.
+        self._lock = threading.RLock()
         self._objects: dict[URIRef, _Tracked] = {}
         self._by_track: dict[str, URIRef] = {}
         self._grid = _Grid(self.radius)
@@ -239,9 +241,12 @@ class Perception:
         self._frames: dict[str, RdfLiteral] = {}
         self._doubles: dict[float, RdfLiteral] = {}
         self._label_literals: dict[str, RdfLiteral] = {}
+        # Batches planned against a state that changed before they could be applied
+        # (then planned again from the knowledge base).
+        self.replans = 0
         with kb.lock:
             self._resync()
-            self._seen_generation = kb.generation
+            self._seen_generation = self._generation()
         with Perception._by_kb_lock:
             Perception._by_kb[id(kb)] = self
 
@@ -265,17 +270,18 @@ class Perception:
             # when somebody did, plan again from the truth, holding the lock.
             try:
                 with kb.lock:
-                    if kb.generation != self._seen_generation:
+                    if self._generation() != self._seen_generation:
                         self._foreign_write()
-                    planned_at = kb.generation
+                    planned_at = self._generation()
                 batch, outcomes, written = self._plan(message)
                 with kb.lock:
-                    if kb.generation != planned_at:
+                    if self._generation() != planned_at:
+                        self.replans += 1
                         self._resync()
                         self._foreign_write()
                         batch, outcomes, written = self._plan(message)
                     summary = kb.apply(batch)
-                    self._seen_generation = kb.generation
+                    self._seen_generation = self._generation()
                 self._check_mints = False
             except BaseException:
                 # The indexes were updated while planning; rebuild them from the KB, which
@@ -283,17 +289,35 @@ class Perception:
                 log.exception("perception ingest failed; rebuilding indexes from the KB")
                 with kb.lock:
                     self._resync()
-                    self._seen_generation = kb.generation
+                    self._seen_generation = self._generation()
                 raise
         return IngestResult(outcomes, written, summary.added, summary.removed)
 
     def lookup_class(self, label: str) -> URIRef | None:
         """The object class a detector label names (None: unknown label)."""
         with self._lock, self.kb.lock:
-            if self.kb.generation != self._seen_generation:
+            if self._generation() != self._seen_generation:
                 self._foreign_write()
-                self._seen_generation = self.kb.generation
+                self._seen_generation = self._generation()
             return self._label_index().lookup(label)
+
+    @property
+    def lock(self) -> threading.RLock:
+        """Held by every ingest, before the knowledge base's lock: a caller that ingests
+        inside its own atomic section takes it first (the same lock order)."""
+        return self._lock
+
+    def _generation(self) -> int:
+        """What the optimistic check compares: writes to any graph but the plans graph
+        (the planner's bookkeeping never touches what perception tracks)."""
+        return self.kb.generation_excluding("plans")
+
+    def resync(self) -> None:
+        """Rebuild the indexes from the knowledge base (after a write of ours was taken
+        back, e.g. a plan step that failed as a whole)."""
+        with self._lock, self.kb.lock:
+            self._resync()
+            self._seen_generation = self._generation()
 
     def known_objects(self) -> int:
         """How many objects the association indexes hold."""

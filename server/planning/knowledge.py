@@ -35,8 +35,11 @@ from artprof_server.errors import ArtprofError, InvalidInput
 from artprof_server.kb import Batch, KnowledgeBase
 from artprof_server.namespaces import ARTPROF
 from artprof_server.planning.algorithm import Candidate, Condition
+from artprof_server.planning.state import Trace, nodes_from_json, nodes_to_json
 from artprof_server.planning.tasks import PLAN_NS, ROLES
 from artprof_server.query import rdf_terms, terms
+from artprof_server.query.parser import parse_term
+from artprof_server.query.writer import term_to_text
 
 if TYPE_CHECKING:
     from artprof_server.query import Engine
@@ -168,7 +171,12 @@ class Show:
 
 
 class KnowledgeDomain:
-    """Algorithm 1's Domain for one plan (its own action instances and status)."""
+    """Algorithm 1's Domain for one plan (its own action instances and status).
+
+    Every answer it gives the run is recorded in :attr:`trace`; while the trace
+    replays (a plan restored from the knowledge, :mod:`.state`) the answers come from
+    it instead of the rules, and entering a candidate writes nothing (its actions are
+    in the knowledge already)."""
 
     def __init__(self, kb: KnowledgeBase, rules: Rules, plan_id: str) -> None:
         self.kb = kb
@@ -180,32 +188,73 @@ class KnowledgeDomain:
         self._numbers: dict[str, itertools.count[int]] = {}
         self.subjects: set[URIRef] = set()
         self.dropped: list[PlanAction] = []  # dropped since the last decision was written
-        self._unmet: dict[tuple[PlanAction, int], Condition | None] = {}
+        self._unmet_memo: dict[tuple[PlanAction, int], Condition | None] = {}
         self._achieved: dict[tuple[PlanAction, int], bool] = {}
+        self.trace = Trace()
 
     # ------------------------------------------------------------ Domain
 
     def unmet(self, action: PlanAction) -> Condition | None:
+        trace = self.trace
+        if trace.replaying:
+            entry = trace.take("u")
+            return None if entry[1] is None else Condition(entry[1], parse_term(entry[2]))
+        condition = self._unmet(action)
+        trace.record(
+            ["u", None]
+            if condition is None
+            else ["u", condition.text, term_to_text(condition.term, quoted=True)]
+        )
+        return condition
+
+    def _unmet(self, action: PlanAction) -> Condition | None:
         # Algorithm 1 asks about the same action several times within one decision;
         # between two writes of the knowledge base the answer cannot change, so it is
         # memoised per kb.generation (the planner also clears the memo before every
         # decision, so rules consulted meanwhile are seen).
         key = (action, self.kb.generation)
-        if key in self._unmet:
-            return self._unmet[key]
+        if key in self._unmet_memo:
+            return self._unmet_memo[key]
         found = self.rules.first("unmet_precondition", action.iri, None)
         condition = None if found is None else Condition(self.show.term(found[0]), found[0])
-        if len(self._unmet) > 256:
-            self._unmet.clear()
-        self._unmet[key] = condition
+        if len(self._unmet_memo) > 256:
+            self._unmet_memo.clear()
+        self._unmet_memo[key] = condition
         return condition
 
     def forget(self) -> None:
         """Drop memoised answers (before a decision)."""
-        self._unmet.clear()
+        self._unmet_memo.clear()
         self._achieved.clear()
 
     def pre_actions(self, action: PlanAction, unmet: Condition) -> Iterable[Candidate[PlanAction]]:
+        trace = self.trace
+        if trace.replaying:
+            while trace.peek() == "c":
+                _, reason, sequence = trace.take("c")
+                yield Candidate(
+                    tuple(
+                        PlanAction(
+                            cls=URIRef(cls), roles=nodes_from_json(roles), depth=action.depth + 1
+                        )
+                        for cls, roles in sequence
+                    ),
+                    reason,
+                )
+            trace.take("e")
+            return
+        for candidate in self._pre_actions(action, unmet):
+            trace.record(
+                [
+                    "c",
+                    candidate.reason,
+                    [[str(a.cls), nodes_to_json(a.roles)] for a in candidate.actions],
+                ]
+            )
+            yield candidate
+        trace.record(["e"])
+
+    def _pre_actions(self, action: PlanAction, unmet: Condition) -> Iterable[Candidate[PlanAction]]:
         seen: set[tuple[object, ...]] = set()
         for seq_term, reason_term in self.rules.solve(
             "pre_action_candidate", action.iri, unmet.term, None, None
@@ -219,6 +268,14 @@ class KnowledgeDomain:
 
     def achieved(self, action: PlanAction) -> bool:
         """Executed with success, or its goals (``already_achieved/1``) hold already."""
+        trace = self.trace
+        if trace.replaying:
+            return bool(trace.take("a")[1])
+        found = self._is_achieved(action)
+        trace.record(["a", found])
+        return found
+
+    def _is_achieved(self, action: PlanAction) -> bool:
         if action.status == "succeeded":
             return True
         if action.iri is None:
@@ -233,13 +290,15 @@ class KnowledgeDomain:
         return found
 
     def enter(self, candidate: Candidate[PlanAction], depth: int, parent: PlanAction) -> None:
-        with self.kb.transaction("plans") as batch:
-            for action in candidate.actions:
-                if action.iri is None:
-                    action.depth = depth
-                    action.parent = parent
-                    action.reason = f"pre-action for {self.show.action(parent)}: {candidate.reason}"
-                    self.materialise(action, batch)
+        batch = Batch(graph="plans")
+        for action in candidate.actions:
+            if action.iri is None:
+                action.depth = depth
+                action.parent = parent
+                action.reason = f"pre-action for {self.show.action(parent)}: {candidate.reason}"
+                self.materialise(action, batch)
+        if not self.trace.replaying:  # replayed actions are in the knowledge already
+            self.kb.apply(batch)
 
     def describe(self, action: PlanAction) -> str:
         return self.show.action(action)

@@ -16,6 +16,15 @@ Life of a plan (the HTTP layer maps each method to one route):
 Plans share nothing but the knowledge base: each has its own action individuals,
 counters, run and lock, so two plans at once do not interfere. Calls on one plan are
 serialised by its lock.
+
+**One transaction per step.** Creating a plan, and each reported result (its
+detections, the action's effects, the robot's facts and the next decision), is one
+:meth:`KnowledgeBase.atomic` section: one batch in the log, applied whole or not at
+all. **Plans are knowledge** (:mod:`.state`): the header and every decision are stored
+in the plans graph with the step, so a plan survives a restart on a durable store and
+any replica of a shared store can read and step it; the run in memory is only a cache,
+rebuilt from the knowledge whenever it is missing or behind (another replica stepped
+the plan), and thrown away when a step fails.
 """
 
 from __future__ import annotations
@@ -37,6 +46,7 @@ from rdflib.term import Node
 from artprof_server.errors import Conflict, InvalidInput, NotFound
 from artprof_server.kb import Batch, KnowledgeBase, nodes
 from artprof_server.namespaces import ARTPROF
+from artprof_server.planning import state
 from artprof_server.planning.algorithm import Outcome, PlanResult, PlanRun, Step, plan
 from artprof_server.planning.knowledge import KnowledgeDomain, PlanAction, Rules, local_name
 from artprof_server.planning.tasks import read_task, step_roles
@@ -78,6 +88,7 @@ class Plan:
     history: list[dict[str, Any]] = field(default_factory=list)
     numbers: itertools.count[int] = field(default_factory=lambda: itertools.count(1))
     created: float = field(default_factory=time.time)
+    decisions: int = 0  # decisions stored in the knowledge (and replayed into ``run``)
     # Re-entrant: create() deletes its own plan under this lock when the first decision
     # fails, and delete() takes it so no decision writes after the knowledge is gone.
     lock: threading.RLock = field(default_factory=threading.RLock)
@@ -181,29 +192,40 @@ class Planner:
         self._forget_old_plans()
         plan_id = uuid.uuid4().hex[:12]
         domain = KnowledgeDomain(self.kb, self.rules, plan_id)
-        with self.kb.transaction("plans") as batch:
-            task_instance = domain.mint(task_iri)
-            domain.subjects.add(task_instance)
-            batch.add(task_instance, RDF.type, task_iri)
-            for prop, value in shape.roles.items():
-                batch.add(task_instance, prop, value)
-            steps: list[PlanAction] = []
-            for cls in shape.steps:
-                action = domain.new_action(cls, step_roles(self.kb, cls, shape.roles))
-                action.reason = f"step {len(steps) + 1} of {local_name(task_iri)}"
-                domain.materialise(action, batch)
-                batch.add(task_instance, ARTPROF.subAction, action.iri)
-                steps.append(action)
-        run = plan(domain, steps, max_depth=maxlen, retries=retries, reason="task step")
-        new = Plan(plan_id, task_iri, task_instance, maxlen, retries, domain, steps, run)
-        with new.lock:
-            with self._lock:
-                self._plans[plan_id] = new
-            try:
-                self._advance(new, None)
-            except BaseException:
-                self.delete(plan_id)
-                raise
+        subject = state.plan_subject(plan_id)
+        domain.subjects.add(subject)
+        with self.kb.atomic():
+            with self.kb.transaction("plans") as batch:
+                task_instance = domain.mint(task_iri)
+                domain.subjects.add(task_instance)
+                batch.add(task_instance, RDF.type, task_iri)
+                for prop, value in shape.roles.items():
+                    batch.add(task_instance, prop, value)
+                steps: list[PlanAction] = []
+                for cls in shape.steps:
+                    action = domain.new_action(cls, step_roles(self.kb, cls, shape.roles))
+                    action.reason = f"step {len(steps) + 1} of {local_name(task_iri)}"
+                    domain.materialise(action, batch)
+                    batch.add(task_instance, ARTPROF.subAction, action.iri)
+                    steps.append(action)
+                new = Plan(
+                    plan_id,
+                    task_iri,
+                    task_instance,
+                    maxlen,
+                    retries,
+                    domain,
+                    steps,
+                    plan(domain, steps, max_depth=maxlen, retries=retries, reason="task step"),
+                )
+                batch.add(subject, RDF.type, state.PLAN_CLASS)
+                batch.add(subject, state.PLAN_HEADER, state.encode(self._header(new, shape.roles)))
+            with new.lock:
+                error = self._advance(new, None)
+                if error is not None:
+                    raise error  # the first decision failed: the plan is never made
+        with self._lock:
+            self._plans[plan_id] = new
         return {
             "id": plan_id,
             "task": str(task_iri),
@@ -213,9 +235,20 @@ class Planner:
             "actions": [self._action_json(a) for a in steps],
         }
 
+    def _header(self, new: Plan, roles: dict[URIRef, Node]) -> dict[str, Any]:
+        return {
+            "id": new.id,
+            "task": str(new.task),
+            "task_instance": str(new.task_instance),
+            "roles": state.nodes_to_json(roles),
+            "maxlen": new.maxlen,
+            "retries": new.retries,
+            "created": new.created,
+            "steps": [[str(a.cls), state.nodes_to_json(a.roles), a.reason] for a in new.steps],
+        }
+
     def _forget_old_plans(self) -> None:
-        with self._lock:
-            ended = [p for p in self._plans.values() if p.status != "running"]
+        ended = [p for p in self._all_plans() if p.status != "running"]
         ended.sort(key=lambda p: p.created)
         for old in ended[: max(0, len(ended) - self.keep_ended)]:
             with contextlib.suppress(NotFound):  # deleted meanwhile by its owner
@@ -240,41 +273,69 @@ class Planner:
         """Apply the robot's result for step ``number`` and decide the next step.
         Conflict when ``number`` is not the current step (or the plan has ended).
         ``reason`` is the robot's account of the outcome, kept in the history."""
-        found = self.get_plan(plan_id)
-        with found.lock:
-            current = found.current
-            if current is None or current.number != number:
-                expected = current.number if current is not None else None
-                raise Conflict(
-                    f"plan {plan_id}: step {number} is not the current step"
-                    + (f" (the current step is {expected})" if expected else " (it has ended)"),
-                    plan=plan_id,
-                    step=number,
-                    current=expected,
-                )
-            triples = self._facts(facts or [])
-            action = current.step.action
-            outcome = Outcome.SUCCEEDED if status == "succeeded" else Outcome.FAILED
-            if detections is not None:
-                self._ingest(detections)
-            batch = Batch(graph="abox")
-            if outcome is Outcome.SUCCEEDED:
-                deletions, additions = found.domain.effects(action)
-                for pattern in deletions:
-                    for t in self.kb.triples(*pattern):
+        triples = self._facts(facts or [])
+        for _attempt in range(3):
+            found = self.get_plan(plan_id)
+            with found.lock:
+                try:
+                    return self._step(found, number, status, detections, triples, reason)
+                except _SteppedElsewhere:
+                    continue  # another replica (or thread) stepped it first: read it again
+        raise Conflict(
+            f"plan {plan_id} is being stepped elsewhere at the same time; try again",
+            plan=plan_id,
+            step=number,
+        )
+
+    def _step(
+        self,
+        found: Plan,
+        number: int,
+        status: Literal["succeeded", "failed"],
+        detections: Any | None,
+        triples: list[tuple[Node, Node, Node]],
+        reason: str | None,
+    ) -> dict[str, Any]:
+        """One reported result as one transaction: detections, effects, facts, the
+        decision and its record in the plans graph."""
+        perception = self._perception_for(detections)
+        ingesting = perception.lock if perception is not None else contextlib.nullcontext()
+        error: BaseException | None = None
+        try:
+            with ingesting, self.kb.atomic():
+                if self._stored_decisions(found.id) != found.decisions:
+                    raise _SteppedElsewhere
+                current = found.current
+                if current is None or current.number != number:
+                    expected = current.number if current is not None else None
+                    raise Conflict(
+                        f"plan {found.id}: step {number} is not the current step"
+                        + (f" (the current step is {expected})" if expected else " (it has ended)"),
+                        plan=found.id,
+                        step=number,
+                        current=expected,
+                    )
+                action = current.step.action
+                outcome = Outcome.SUCCEEDED if status == "succeeded" else Outcome.FAILED
+                if perception is not None:
+                    perception.ingest(detections)
+                batch = Batch(graph="abox")
+                if outcome is Outcome.SUCCEEDED:
+                    deletions, additions = found.domain.effects(action)
+                    for pattern in deletions:
+                        for t in self.kb.triples(*pattern):
+                            batch.remove(*t)
+                    batch.additions.extend(additions)
+                # Robot-reported facts win: each reported (s, p) replaces its old values,
+                # and an effect on the same (s, p) is dropped.
+                reported = dict.fromkeys((t[0], t[1]) for t in triples)
+                for s, p in reported:
+                    for t in self.kb.triples(s, p, None):
                         batch.remove(*t)
-                batch.additions.extend(additions)
-            # Robot-reported facts win: each reported (s, p) replaces its old values,
-            # and an effect on the same (s, p) is dropped.
-            reported = dict.fromkeys((t[0], t[1]) for t in triples)
-            for s, p in reported:
-                for t in self.kb.triples(s, p, None):
-                    batch.remove(*t)
-            batch.additions = [t for t in batch.additions if (t[0], t[1]) not in reported]
-            batch.additions.extend(triples)
-            self.kb.apply(batch)
-            found.history.append(
-                {
+                batch.additions = [t for t in batch.additions if (t[0], t[1]) not in reported]
+                batch.additions.extend(triples)
+                self.kb.apply(batch)
+                entry = {
                     "step": current.number,
                     # the action as reported on: its status is this step's outcome
                     "action": {**self._action_json(action), "status": status},
@@ -289,9 +350,19 @@ class Planner:
                     "facts": len(triples),
                     "detections": _count_detections(detections),
                 }
-            )
-            self._advance(found, outcome)
-            return self._state(found)
+                found.history.append(entry)
+                error = self._advance(found, outcome, entry)
+        except BaseException as exc:
+            if not isinstance(exc, Conflict | _SteppedElsewhere):
+                # Nothing of the step was applied, but the run in memory moved on: throw
+                # it away (the next call rebuilds the plan from the knowledge).
+                self._evict(found)
+                if perception is not None:
+                    perception.resync()
+            raise
+        if error is not None:
+            raise error  # the plan ended with it (stored); the caller sees it too
+        return self._state(found)
 
     def get(self, plan_id: str) -> dict[str, Any]:
         found = self.get_plan(plan_id)
@@ -307,22 +378,23 @@ class Planner:
             }
 
     def list(self) -> list[dict[str, Any]]:
-        with self._lock:
-            plans = list(self._plans.values())
-        return [self._summary(p) for p in plans]
+        return [self._summary(p) for p in self._all_plans()]
+
+    def _all_plans(self) -> list[Plan]:
+        """Every plan stored in the knowledge (rebuilt where not in memory)."""
+        plans = []
+        for subject in self.kb.subjects(RDF.type, state.PLAN_CLASS):
+            with contextlib.suppress(NotFound):  # deleted meanwhile
+                plans.append(self.get_plan(state.plan_id_of(subject)))
+        plans.sort(key=lambda p: p.created)
+        return plans
 
     def delete(self, plan_id: str) -> dict[str, Any]:
         """Forget the plan and remove its temporary knowledge from the plans graph."""
-        with self._lock:
-            found = self._plans.pop(plan_id, None)
-        if found is None:
-            raise NotFound(
-                f"no plan {plan_id} on this server (a plan lives in the memory of the server "
-                "that created it: with several replicas, send its requests there)",
-                plan=plan_id,
-            )
+        found = self.get_plan(plan_id)
         with found.lock:
             found.run.close()
+            self._evict(found)
             batch = Batch(graph="plans", remove_from="plans")
             for subject in found.domain.subjects:
                 batch.removals.extend(self.kb.triples(subject, None, None))
@@ -330,25 +402,106 @@ class Planner:
         return {"id": plan_id, "removed": summary.removed}
 
     def get_plan(self, plan_id: str) -> Plan:
+        """The plan as stored in the knowledge: the one in memory when it is up to date,
+        else rebuilt by replaying its stored decisions. NotFound when there is none."""
+        subject = state.plan_subject(plan_id)
+        with self.kb.lock:
+            header = self.kb.value(subject, state.PLAN_HEADER)
+            decisions = self.kb.objects(subject, state.PLAN_DECISION)
+        if header is None:
+            raise NotFound(f"no plan {plan_id}", plan=plan_id)
         with self._lock:
-            found = self._plans.get(plan_id)
-        if found is None:
-            raise NotFound(
-                f"no plan {plan_id} on this server (a plan lives in the memory of the server "
-                "that created it: with several replicas, send its requests there)",
-                plan=plan_id,
-            )
-        return found
+            cached = self._plans.get(plan_id)
+        if cached is not None and cached.decisions == len(decisions):
+            return cached
+        rebuilt = self._restore(
+            state.decode(header, f"header of plan {plan_id}"),
+            sorted(
+                (state.decode(d, f"decision of plan {plan_id}") for d in decisions),
+                key=lambda d: int(d["n"]),
+            ),
+        )
+        with self._lock:
+            now = self._plans.get(plan_id)
+            if now is not None and now.decisions >= rebuilt.decisions:
+                return now
+            self._plans[plan_id] = rebuilt
+        return rebuilt
+
+    def _stored_decisions(self, plan_id: str) -> int:
+        return len(self.kb.objects(state.plan_subject(plan_id), state.PLAN_DECISION))
+
+    def _evict(self, found: Plan) -> None:
+        with self._lock:
+            if self._plans.get(found.id) is found:
+                del self._plans[found.id]
 
     def close(self) -> None:
-        for summary in self.list():
-            with contextlib.suppress(NotFound):
-                self.delete(summary["id"])
+        """Stop the runs in memory. The plans stay in the knowledge (a durable store
+        keeps them for the next start)."""
+        with self._lock:
+            plans = list(self._plans.values())
+            self._plans.clear()
+        for found in plans:
+            with found.lock:
+                found.run.close()
+
+    def _restore(self, header: dict[str, Any], decisions: list[dict[str, Any]]) -> Plan:
+        """A plan rebuilt from its stored header and decisions (see :mod:`.state`)."""
+        plan_id = str(header["id"])
+        domain = KnowledgeDomain(self.kb, self.rules, plan_id)
+        domain.subjects.add(state.plan_subject(plan_id))
+        task = URIRef(header["task"])
+        task_instance = domain.mint(task)
+        if str(task_instance) != header["task_instance"]:
+            raise state.ReplayMismatch(
+                f"plan {plan_id}: its task instance would be {task_instance}, stored "
+                f"{header['task_instance']}"
+            )
+        domain.subjects.add(task_instance)
+        scratch = Batch(graph="plans")  # what is materialised is in the knowledge already
+        steps: list[PlanAction] = []
+        for cls, roles, reason in header["steps"]:
+            action = domain.new_action(URIRef(cls), state.nodes_from_json(roles))
+            action.reason = reason
+            domain.materialise(action, scratch)
+            steps.append(action)
+        maxlen, retries = int(header["maxlen"]), int(header["retries"])
+        restored = Plan(
+            plan_id,
+            task,
+            task_instance,
+            maxlen,
+            retries,
+            domain,
+            steps,
+            plan(domain, steps, max_depth=maxlen, retries=retries, reason="task step"),
+            created=float(header["created"]),
+        )
+        for decision in decisions:
+            if decision.get("history") is not None:
+                restored.history.append(decision["history"])
+            outcome = decision.get("outcome")
+            self._advance(
+                restored, Outcome(outcome) if outcome is not None else None, replay=decision
+            )
+        return restored
 
     # ----------------------------------------------------------- internals
 
-    def _advance(self, found: Plan, outcome: Outcome | None) -> None:
-        """Mark the current action, run Algorithm 1 to its next step, issue it."""
+    def _advance(
+        self,
+        found: Plan,
+        outcome: Outcome | None,
+        history: dict[str, Any] | None = None,
+        *,
+        replay: dict[str, Any] | None = None,
+    ) -> BaseException | None:
+        """Mark the current action, run Algorithm 1 to its next step, issue it, and
+        store the decision (one plans batch). Returns the error that stopped the run
+        (stored as the plan's failure; the caller raises it once the step is
+        committed). ``replay``: a stored decision to replay instead — its answers feed
+        the run and nothing is written."""
         domain = found.domain
         domain.forget()
         batch = Batch(graph="plans", remove_from="plans")
@@ -358,32 +511,72 @@ class Planner:
             domain.set_status(
                 action, "succeeded" if outcome is Outcome.SUCCEEDED else "failed", batch
             )
+        if replay is not None:
+            # A decision that ended in an error is not re-run (its answers stop short).
+            stopped = replay.get("error") is not None
+            domain.trace.start_replay([] if stopped else replay.get("trace", []))
+        error: BaseException | None = None
+        step: Step[PlanAction] | None = None
         try:
+            if replay is not None and replay.get("error") is not None:
+                raise _StoredError(str(replay["error"]))
             step = next(found.run) if outcome is None else found.run.send(outcome)
         except StopIteration as stop:
             found.result = stop.value
-            found.current = None
-            self._write_dropped(domain, batch)
-            self.kb.apply(batch)
-            return
         except Exception as exc:
             # A rule raised (a time limit, a broken clause added over HTTP): the run is
             # over. The plan fails with the error as its reason; the caller sees it too.
             message = getattr(exc, "message", None) or f"{type(exc).__name__}: {exc}"
+            if isinstance(exc, _StoredError):
+                message = str(exc)
+            else:
+                error = exc
             found.result = PlanResult(False, f"planning stopped by an error: {message}")
-            found.current = None
-            self._write_dropped(domain, batch)
-            self.kb.apply(batch)
-            raise
+            found.run.close()
         self._write_dropped(domain, batch)
-        action = step.action
-        choices = domain.resolve_roles(action, batch)
-        if choices:
-            # The trace says which individual a class-valued role became, and why.
-            step = dataclasses.replace(step, reason=f"{step.reason}; {'; '.join(choices)}")
-        domain.set_status(action, "issued", batch)
+        decision: dict[str, Any] = {
+            "n": found.decisions,
+            "outcome": outcome.value if outcome is not None else None,
+            "history": history,
+            "error": None,
+            "issued": None,
+        }
+        if step is None:
+            found.current = None
+            if error is not None and found.result is not None:
+                decision["error"] = found.result.reason.removeprefix(
+                    "planning stopped by an error: "
+                )
+        else:
+            action = step.action
+            if replay is None:
+                choices = domain.resolve_roles(action, batch)
+                if choices:
+                    # The trace says which individual a class-valued role became, and why.
+                    step = dataclasses.replace(step, reason=f"{step.reason}; {'; '.join(choices)}")
+                operator = self._operator(action)
+                issued_at = time.time()
+            else:
+                issued = replay["issued"]
+                action.roles = state.nodes_from_json(issued["roles"])
+                step = dataclasses.replace(step, reason=issued["reason"])
+                operator, issued_at = issued["operator"], float(issued["issued_at"])
+            domain.set_status(action, "issued", batch)
+            found.current = IssuedStep(next(found.numbers), step, operator, issued_at)
+            decision["issued"] = {
+                "roles": state.nodes_to_json(action.roles),
+                "reason": step.reason,
+                "operator": operator,
+                "issued_at": issued_at,
+            }
+        found.decisions += 1
+        if replay is not None:
+            domain.trace.end_replay()
+            return None
+        decision["trace"] = domain.trace.take_recorded()
+        batch.add(state.plan_subject(found.id), state.PLAN_DECISION, state.encode(decision))
         self.kb.apply(batch)
-        found.current = IssuedStep(next(found.numbers), step, self._operator(action))
+        return error
 
     def _write_dropped(self, domain: KnowledgeDomain, batch: Batch) -> None:
         """Pre-actions the run dropped during this decision (their condition came to
@@ -408,7 +601,10 @@ class Planner:
             return None  # no operator: the step goes out without one, the robot fails it
         return _ranked_operator(ranked[0]) if ranked else None
 
-    def _ingest(self, detections: Any) -> None:
+    def _perception_for(self, detections: Any | None) -> Any | None:
+        """The Perception that ingests a result's detections (None without any)."""
+        if detections is None:
+            return None
         perception = self._perception
         if perception is None:
             from artprof_server.perception import Perception
@@ -421,7 +617,7 @@ class Planner:
                     self._settings = Settings()
                 perception = Perception(self.kb, self._settings)
             self._perception = perception
-        perception.ingest(detections)
+        return perception
 
     def _facts(self, facts: list[dict[str, Any]]) -> list[tuple[Node, Node, Node]]:
         prefixes = self.kb.prefixes
@@ -491,3 +687,11 @@ class Planner:
             "steps": len(found.history) + (found.current is not None),
             "created": found.created,
         }
+
+
+class _SteppedElsewhere(Exception):
+    """The plan in memory is behind the stored one (stepped on another replica)."""
+
+
+class _StoredError(Exception):
+    """The error a stored decision ended the plan with (replayed, not raised again)."""

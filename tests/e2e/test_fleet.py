@@ -2,6 +2,7 @@
 (a throwaway cluster), writes alternated between them and the answers compared, a
 replica SIGKILLed in the middle of a stream of writes and PostgreSQL's connections
 terminated under load. Nothing acknowledged may be lost, nothing half-applied may show.
+A plan made on one replica is read and stepped on the others.
 """
 
 from __future__ import annotations
@@ -224,7 +225,7 @@ def test_writes_alternated_over_three_replicas_read_back_anywhere(
             reader._config.log_position = writer._config.log_position
             assert reader.once(f"rdfs_individual_of('{NS}c{n}', artprof:'Fruit')") == {}
 
-    # Incremental queries and plans stay on the replica that made them: elsewhere, 404.
+    # Incremental queries stay on the replica that opened them: elsewhere, 404.
     opened = httpx.post(
         f"{replicas[0].url}/queries", json={"query": "member(X, [a, b])", "id": "held-by-r1"}
     )
@@ -235,13 +236,52 @@ def test_writes_alternated_over_three_replicas_read_back_anywhere(
     held = httpx.post(f"{replicas[0].url}/queries/held-by-r1/next")
     assert held.json()["solution"] == {"X": "a"}
     assert httpx.delete(f"{replicas[0].url}/queries/held-by-r1").status_code == 200
+    # Plans are knowledge: made on r1, read and stepped on r2 and r3, read back on r1.
+    # (An apple seen and no robot known: the plan navigates to it, step after step.)
+    seen_apple = {
+        "header": {"frame_id": "map", "stamp": {"sec": 5, "nanosec": 0}},
+        "detections": [
+            {
+                "results": [{"hypothesis": {"class_id": "apple", "score": 0.9}}],
+                "bbox": {
+                    "center": {"position": {"x": 2.0, "y": 1.0, "z": 0.8}},
+                    "size": {"x": 0.1, "y": 0.1, "z": 0.1},
+                },
+            }
+        ],
+    }
+    assert httpx.post(f"{replicas[0].url}/detections", json=seen_apple).status_code == 200
     plan = httpx.post(f"{replicas[0].url}/plans", json={"task": "artprof:TakeAnAppleToPlate"})
     assert plan.status_code == 201, plan.text
     plan_id = plan.json()["id"]
-    assert httpx.get(f"{replicas[0].url}/plans/{plan_id}").status_code == 200
-    missing = httpx.get(f"{replicas[1].url}/plans/{plan_id}")
-    assert missing.status_code == 404
-    assert "lives in the memory of the server that created it" in missing.json()["message"]
+    after = {"ARTProF-Read-After": plan.headers["ARTProF-Log-Position"]}
+    made = httpx.get(f"{replicas[0].url}/plans/{plan_id}").json()
+    assert httpx.get(f"{replicas[1].url}/plans/{plan_id}", headers=after).json() == made
+    for n, replica in enumerate((replicas[1], replicas[2], replicas[1])):
+        current = httpx.get(f"{replica.url}/plans/{plan_id}/next", headers=after).json()
+        assert not current["done"] and current["step"] == n + 1, current
+        # Reporting on a stale step number is refused wherever it is sent.
+        stepped = httpx.post(
+            f"{replica.url}/plans/{plan_id}/actions/{n + 1}/result",
+            json={"status": "failed", "reason": f"failed on {replica.name}"},
+            headers=after,
+        )
+        assert stepped.status_code == 200, stepped.text
+        after = {"ARTProF-Read-After": stepped.headers["ARTProF-Log-Position"]}
+        stale = httpx.post(
+            f"{replicas[0].url}/plans/{plan_id}/actions/{n + 1}/result",
+            json={"status": "failed"},
+            headers=after,
+        )
+        assert stale.status_code == 409, stale.text
+    detail = httpx.get(f"{replicas[0].url}/plans/{plan_id}", headers=after).json()
+    assert [h["outcome_reason"] for h in detail["history"]] == [
+        "failed on r2",
+        "failed on r3",
+        "failed on r2",
+    ]
+    for replica in replicas[1:]:
+        assert httpx.get(f"{replica.url}/plans/{plan_id}", headers=after).json() == detail
 
     # Behind the fleet's proxy (round robin): one client reads its own writes, whichever
     # replica answers, and an incremental query stays on the replica that holds it.

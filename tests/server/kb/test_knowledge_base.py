@@ -207,3 +207,70 @@ def test_a_recording_thread_notes_the_patterns_of_its_reads_only(kb: KnowledgeBa
     }
     kb.triples(None, None, None)  # after the block: not recorded
     assert len(patterns) == 5
+
+
+# ------------------------------------------------------------ atomic sections
+
+
+def _x(local: str) -> URIRef:
+    return URIRef(f"http://x/{local}")
+
+
+def test_an_atomic_section_is_one_store_transaction(tmp_path) -> None:
+    """Three batches in one section: one log row on a durable store, holding their net
+    effect (a triple added then removed again is in neither list); they survive a
+    reopen."""
+    from artprof_server.kb.sqlite_log import SQLiteStore
+
+    path = tmp_path / "kb.sqlite3"
+    kb = KnowledgeBase(SQLiteStore(path))
+    kb.add([(_x("keep"), RDF.type, A.Apple)])
+    head = kb.store.engine.head()
+    with kb.atomic():
+        kb.add([(_x("a"), RDF.type, A.Apple), (_x("gone"), RDF.type, A.Apple)])
+        kb.remove([(_x("gone"), RDF.type, A.Apple), (_x("keep"), RDF.type, A.Apple)])
+        kb.add([(_x("p"), RDF.type, A.Apple)], graph="plans")
+    assert kb.store.engine.head() == head + 1
+    (row,) = kb.store.engine.entries_after(head)
+    assert "gone" not in row[1]
+    kb.store.close()
+    reopened = KnowledgeBase(SQLiteStore(path))
+    assert reopened.individuals_of(A.Apple) == [_x("a"), _x("p")]
+    reopened.store.close()
+
+
+@pytest.mark.parametrize("durable", [False, True])
+def test_an_atomic_section_that_raises_leaves_nothing(tmp_path, durable: bool) -> None:
+    from artprof_server.kb.sqlite_log import SQLiteStore
+
+    store = SQLiteStore(tmp_path / "kb.sqlite3") if durable else None
+    kb = KnowledgeBase(store)
+    kb.add([(_x("keep"), RDF.type, A.Apple)])
+    seen: list[int] = []
+    kb.add_listener(lambda summary: seen.append(summary.added))
+    before = {g: set(kb.graph_triples(g)) for g in kb.graph_names()}
+    generation = kb.generation
+    with pytest.raises(RuntimeError), kb.atomic():
+        kb.add([(_x("a"), RDF.type, A.Apple)])
+        kb.remove([(_x("keep"), RDF.type, A.Apple)])
+        kb.add([(_x("p"), RDF.type, A.Apple)], graph="plans")
+        assert kb.individuals_of(A.Apple) == [_x("a"), _x("p")]  # seen inside
+        raise RuntimeError("the decision failed")
+    assert {g: set(kb.graph_triples(g)) for g in kb.graph_names()} == before
+    assert kb.individuals_of(A.Apple) == [_x("keep")]
+    assert kb.generation != generation  # caches built inside are not trusted
+    assert seen == []  # listeners hear only of what was committed
+    if durable:
+        head = kb.store.engine.head()
+        kb.add([(_x("b"), RDF.type, A.Apple)])  # the store still takes writes
+        assert kb.store.engine.head() == head + 1
+        kb.store.close()
+
+
+def test_writes_of_one_graph_leave_the_counter_excluding_it() -> None:
+    kb = KnowledgeBase()
+    outside = kb.generation_excluding("plans")
+    kb.add([(_x("p"), RDF.type, A.Apple)], graph="plans")
+    assert kb.generation_excluding("plans") == outside
+    kb.add([(_x("a"), RDF.type, A.Apple)])
+    assert kb.generation_excluding("plans") != outside

@@ -263,3 +263,27 @@ def test_one_new_tracking_id_twice_in_a_message_is_one_object(
     # history bound 1: the first sighting, planned in this very batch, is never written
     assert out[0].perception is None
     assert kb.subjects(v.DETECTION_OF, out[0].object) == [out[1].perception]
+
+
+@pytest.mark.parametrize(("graph", "replans"), [("plans", 0), ("abox", 1)])
+def test_only_a_write_outside_the_plans_graph_fails_the_optimistic_check(
+    kb: KnowledgeBase, graph: str, replans: int
+) -> None:
+    """A write lands while a batch is being planned (outside the lock): the planner's
+    bookkeeping in the plans graph does not make the batch be planned again; a write
+    to the ABox does."""
+    from artprof_server.config import Settings
+
+    class WrittenMeanwhile(Perception):
+        def _plan(self, message):  # type: ignore[no-untyped-def]
+            planned = super()._plan(message)
+            if self.replans == 0 and not getattr(self, "wrote", False):
+                self.wrote = True
+                kb.add([(URIRef("http://x/meanwhile"), RDF.type, A.Task)], graph=graph)
+            return planned
+
+    perception = WrittenMeanwhile(kb, Settings(ontology=[]))
+    result = perception.ingest(message([detection("apple", 0.4, -0.1, 0.8)]))
+    assert perception.replans == replans
+    [out] = result.objects
+    assert out.status == "new" and kb.contains(out.object, RDF.type, A.Apple)
