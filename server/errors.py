@@ -95,6 +95,19 @@ class UnknownPredicate(InvalidInput):
     def __init__(self, name: str, arity: int) -> None:
         super().__init__(f"unknown procedure {name}/{arity}", predicate=f"{name}/{arity}")
         self.indicator = f"{name}/{arity}"
+        self.suggestions: list[str] = []
+
+    def suggest(self, indicators: list[str]) -> None:
+        """Name the nearest defined predicates: ``details["suggestions"]`` and the
+        message's "did you mean ...?" (the error term ``catch/3`` sees stays ISO's)."""
+        self.suggestions = list(indicators)
+        self.message = f"unknown procedure {self.indicator}"
+        if indicators:
+            self.message += f"; did you mean {' or '.join(indicators)}?"
+            self.details["suggestions"] = self.suggestions
+        else:
+            self.details.pop("suggestions", None)
+        self.args = (self.message,)
 
 
 class UnknownPrefix(InvalidInput):

@@ -19,7 +19,7 @@ import secrets
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 from artprof_server.access import ANONYMOUS, Principal, acting_as, require
 from artprof_server.errors import (
@@ -29,13 +29,22 @@ from artprof_server.errors import (
     WrongQueryId,
 )
 from artprof_server.goal_effects import GoalAccess
-from artprof_server.query import Engine, Query, encode_solution
+from artprof_server.query import Engine, Query, encode_solution, hints
 
 QueryMode = Literal["incremental", "all"]
 EncodedSolution = dict[str, Any]
 
 
 SessionKey = tuple[str, str]  # (owner, query id)
+
+
+class Answer(NamedTuple):
+    """A one-shot query's answer: solutions up to the limit, whether there are more, and
+    warnings about the goal (IRIs the knowledge base never mentions)."""
+
+    solutions: list[EncodedSolution]
+    more: bool
+    warnings: list[str]
 
 
 def new_query_id() -> str:
@@ -54,6 +63,8 @@ class QuerySession:
     last_used: float = field(default_factory=time.monotonic)
     buffered: list[EncodedSolution] = field(default_factory=list)
     exhausted: bool = False
+    # about the goal, as the knowledge base was when the query was opened
+    warnings: list[str] = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     @property
@@ -149,7 +160,9 @@ class QueryManager:
             self._check_room(owner)
         query = self._prepare(text, caller)
         sid = query_id if query_id is not None else new_query_id()
-        session = QuerySession(id=sid, text=text, mode=mode, query=query, caller=caller)
+        session = QuerySession(
+            id=sid, text=text, mode=mode, query=query, caller=caller, warnings=self.warnings(query)
+        )
         if mode == "all":
             try:
                 session.buffered = session.take(self.max_solutions)
@@ -218,6 +231,13 @@ class QueryManager:
             finally:
                 session.last_used = time.monotonic()
 
+    def step(
+        self, query_id: str, n: int = 1, caller: Principal = ANONYMOUS
+    ) -> tuple[list[EncodedSolution], list[str]]:
+        """:meth:`next` and the query's warnings (those it was opened with)."""
+        warnings = self.get(query_id, caller).warnings
+        return self.next(query_id, n, caller), warnings
+
     def finish(self, query_id: str, caller: Principal = ANONYMOUS) -> None:
         """Close and forget one of the caller's queries; an unknown id (or another
         caller's) raises WrongQueryId."""
@@ -250,16 +270,21 @@ class QueryManager:
             s.query.close()
         return len(stale)
 
-    def run(
-        self, text: str, limit: int | None = None, caller: Principal = ANONYMOUS
-    ) -> tuple[list[EncodedSolution], bool]:
+    def warnings(self, query: Query) -> list[str]:
+        """Warnings about a query's goal before it runs: each IRI it names that no
+        triple mentions, with the nearest ones that are (:mod:`artprof_server.query.hints`)."""
+        kb = self.engine.kb
+        return hints.iri_warnings(query.goal, kb, kb.prefixes)
+
+    def run(self, text: str, limit: int | None = None, caller: Principal = ANONYMOUS) -> Answer:
         """Solutions of a one-shot query (json_prolog's once / all_solutions), up to
-        ``limit``, and whether there are more."""
+        ``limit``, whether there are more, and the goal's warnings."""
         cap = self.max_solutions if limit is None else min(limit, self.max_solutions)
         query = self._prepare(text, caller)
         try:
+            warnings = self.warnings(query)
             with acting_as(caller.role):
-                return self._collect(query, cap)
+                return Answer(*self._collect(query, cap), warnings)
         finally:
             query.close()
 

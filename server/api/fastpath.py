@@ -31,6 +31,7 @@ from pydantic import ValidationError
 from artprof_server.access import Principal, TokenTable
 from artprof_server.api.errors import error_payload, unexpected_payload
 from artprof_server.api.routes.health import health_payload
+from artprof_server.api.routes.queries import next_reply, run_reply
 from artprof_server.api.schemas.queries import RunQuery
 from artprof_server.errors import ArtprofError, Unauthenticated
 from artprof_server.services import Services
@@ -118,7 +119,7 @@ class HotPaths:
             await self.app(scope, _replay(body, receive), send)  # the route's own 422
             return
         try:
-            solutions, more = await self._solve(
+            answer = await self._solve(
                 self.services.queries.run, request.query, request.limit, caller
             )
         except ArtprofError as exc:
@@ -127,7 +128,7 @@ class HotPaths:
         except Exception as exc:  # a bug: answered as the app's handler answers it
             await _reply(send, *unexpected_payload(exc))
             return
-        await _reply(send, 200, {"solutions": solutions, "more": more})
+        await _reply(send, 200, run_reply(answer))
 
     async def _next_solution(
         self, caller: Principal, query_id: str, scope: Scope, receive: Receive, send: Send
@@ -137,17 +138,14 @@ class HotPaths:
             await self.app(scope, _replay(body, receive), send)
             return
         try:
-            found = await self._solve(self.services.queries.next, query_id, 1, caller)
+            found, warnings = await self._solve(self.services.queries.step, query_id, 1, caller)
         except ArtprofError as exc:
             await _reply(send, *error_payload(exc))
             return
         except Exception as exc:
             await _reply(send, *unexpected_payload(exc))
             return
-        if found:
-            await _reply(send, 200, {"status": "OK", "solution": found[0]})
-        else:
-            await _reply(send, 200, {"status": "NO_SOLUTION"})
+        await _reply(send, 200, next_reply(found, warnings, many=False))
 
 
 def _is_json(scope: Scope) -> bool:

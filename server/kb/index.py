@@ -105,6 +105,14 @@ class TripleIndex(RdflibStore):
             return [(x, y, o) for x, ys in self._osp.get(o, {}).items() for y in ys]
         return [(x, y, z) for x, ys in self._spo.items() for y, zs in ys.items() for z in zs]
 
+    def mentions(self, node: Node) -> bool:
+        """True when some triple has ``node`` as its subject, predicate or object."""
+        return node in self._spo or node in self._pos or node in self._osp
+
+    def nodes(self) -> list[Node]:
+        """Every node some triple mentions, once each (subjects, predicates, objects)."""
+        return list(dict.fromkeys((*self._spo, *self._pos, *self._osp)))
+
     def subjects_of(self, p: Node, o: Node) -> list[Node]:
         return list(self._pos.get(p, {}).get(o, ()))
 

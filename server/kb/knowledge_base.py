@@ -310,6 +310,20 @@ class KnowledgeBase:
         with self.lock:
             return any(index.has(s, p, o) for index in self._index_list)
 
+    def mentions(self, node: Node) -> bool:
+        """True when a triple of some graph has ``node`` as subject, predicate or object."""
+        if self._recorders:
+            self._record(None, None, None)
+        with self.lock:
+            return any(index.mentions(node) for index in self._index_list)
+
+    def mentioned_nodes(self) -> list[Node]:
+        """Every node a triple of some graph mentions, once each."""
+        if self._recorders:
+            self._record(None, None, None)
+        with self.lock:
+            return list(dict.fromkeys(n for index in self._index_list for n in index.nodes()))
+
     def objects(self, s: Node, p: Node) -> list[Node]:
         if self._recorders:
             self._record(s, p, None)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from itertools import count as _count
 from pathlib import Path
 from typing import Any
@@ -20,7 +20,7 @@ from artprof_server.errors import (
     ResourceLimitExceeded,
     UnknownPredicate,
 )
-from artprof_server.query import iso, library
+from artprof_server.query import hints, iso, library
 from artprof_server.query import parser as _parser
 from artprof_server.query.builtins import Builtins
 from artprof_server.query.compile import Clause, clause_parts, compile_clause
@@ -146,6 +146,8 @@ class Query:
             raise with_error(uncaught) from None
         except ArtprofError as exc:
             self.close()
+            if isinstance(exc, UnknownPredicate):  # a call the static check could not see
+                self.engine.suggest(exc)
             raise with_error(exc) from None
         except BaseException:
             self.close()
@@ -323,6 +325,16 @@ class Engine:
         key = (name, arity)
         return key in self.builtins or key in self.database.preds
 
+    def suggest(
+        self, exc: UnknownPredicate, known: Iterable[tuple[str, int]] | None = None
+    ) -> UnknownPredicate:
+        """``exc`` naming the defined predicates nearest to its unknown one (built-ins,
+        the library and user predicates; ``known`` instead of the database's)."""
+        name, _, arity = exc.indicator.rpartition("/")
+        defined = [*self.builtins.table, *(known if known is not None else self.database.preds)]
+        exc.suggest(hints.predicate_suggestions(name, int(arity), defined))
+        return exc
+
     def check(self, goal: Term, preds: dict[tuple[str, int], Pred] | None = None) -> None:
         """Raise UnknownPredicate for a goal (looking through control constructs and
         meta-calls with a known goal argument) that is neither built-in nor defined."""
@@ -353,7 +365,7 @@ class Engine:
             if key not in table and key not in known:
                 if self.flags.unknown == "fail" or _sets_flags(goal):
                     continue
-                raise with_error(iso.unknown_procedure(name, key[1]))
+                raise with_error(self.suggest(iso.unknown_procedure(name, key[1]), known))
             if extra:
                 continue
             meta = _META_ARGS.get(key)

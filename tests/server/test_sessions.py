@@ -61,8 +61,8 @@ def test_an_error_while_solving_finishes_the_query(engine) -> None:
 
 def test_run_reports_more(engine) -> None:
     manager = QueryManager(engine, max_solutions=3)
-    assert manager.run("between(1, 5, X)") == ([{"X": 1}, {"X": 2}, {"X": 3}], True)
-    assert manager.run("between(1, 2, X)") == ([{"X": 1}, {"X": 2}], False)
+    assert manager.run("between(1, 5, X)") == ([{"X": 1}, {"X": 2}, {"X": 3}], True, [])
+    assert manager.run("between(1, 2, X)") == ([{"X": 1}, {"X": 2}], False, [])
 
 
 def test_each_token_has_its_own_limit_of_open_queries(engine) -> None:

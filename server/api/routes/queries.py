@@ -6,7 +6,7 @@ engine's time limit stops a runaway one.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, status
 from fastapi.responses import JSONResponse
@@ -22,10 +22,35 @@ from artprof_server.api.schemas.queries import (
     NextSolutionResult,
     RunQuery,
     RunQueryResult,
+    Solution,
 )
+from artprof_server.sessions import Answer
 
 # Documented here, not in app.py: the app adds the token check to this whole router.
 router = APIRouter(tags=["queries"], responses=error_responses(401, 403))
+
+
+def run_reply(answer: Answer) -> dict[str, Any]:
+    """The body of a runQuery reply (``warnings`` only when there are some)."""
+    reply: dict[str, Any] = {"solutions": answer.solutions, "more": answer.more}
+    if answer.warnings:
+        reply["warnings"] = answer.warnings
+    return reply
+
+
+def next_reply(found: list[Solution], warnings: list[str], *, many: bool) -> dict[str, Any]:
+    """The body of a nextSolution reply: one ``solution``, or ``solutions`` when ``n``
+    was given; the query's ``warnings`` only when there are some."""
+    reply: dict[str, Any]
+    if not found:
+        reply = {"status": "NO_SOLUTION", **({"solutions": []} if many else {})}
+    elif many:
+        reply = {"status": "OK", "solutions": found}
+    else:
+        reply = {"status": "OK", "solution": found[0]}
+    if warnings:
+        reply["warnings"] = warnings
+    return reply
 
 
 @router.post(
@@ -39,9 +64,9 @@ async def run_query(body: RunQuery, services: ServicesDep, caller: CallerDep) ->
     """All solutions of a goal (up to ``limit``): json_prolog's ``once`` / ``all_solutions``.
     A goal with side effects (``rdf_assert/3``, ``assertz/1``, ...) needs the write role
     (``rdf_register_prefix/2``: admin); a 403 says so before anything runs."""
-    solutions, more = await run_in_threadpool(services.queries.run, body.query, body.limit, caller)
+    answer = await run_in_threadpool(services.queries.run, body.query, body.limit, caller)
     # The engine's encoding is already JSON-ready: skip re-validating it on the hot path.
-    return JSONResponse({"solutions": solutions, "more": more})
+    return JSONResponse(run_reply(answer))
 
 
 @router.post(
@@ -49,6 +74,7 @@ async def run_query(body: RunQuery, services: ServicesDep, caller: CallerDep) ->
     operation_id="createQuery",
     status_code=status.HTTP_201_CREATED,
     response_model=CreateQueryResult,
+    response_model_exclude_none=True,
     responses=error_responses(400, 409, 422),
     openapi_extra=role(Role.READ) | body_example(model_example(CreateQuery)),
 )
@@ -59,7 +85,7 @@ async def create_query(
     belongs to the token that opened it: no other token can step or finish it. A goal
     with side effects needs the write role, as for ``runQuery``."""
     session = await run_in_threadpool(services.queries.open, body.query, body.id, body.mode, caller)
-    return CreateQueryResult(id=session.id, ok=True, message="")
+    return CreateQueryResult(id=session.id, ok=True, message="", warnings=session.warnings or None)
 
 
 @router.post(
@@ -77,12 +103,8 @@ async def next_solution(
     n: Annotated[int | None, Query(ge=1, description="Return up to n solutions as a list.")] = None,
 ) -> JSONResponse:
     """The next solution (json_prolog ``next_solution``), or up to ``n`` of them."""
-    found = await run_in_threadpool(services.queries.next, query_id, n or 1, caller)
-    if not found:
-        return JSONResponse({"status": "NO_SOLUTION", **({"solutions": []} if n else {})})
-    if n is None:
-        return JSONResponse({"status": "OK", "solution": found[0]})
-    return JSONResponse({"status": "OK", "solutions": found})
+    found, warnings = await run_in_threadpool(services.queries.step, query_id, n or 1, caller)
+    return JSONResponse(next_reply(found, warnings, many=n is not None))
 
 
 @router.delete(

@@ -12,6 +12,15 @@ Solution = dict[str, Any]
 
 _GOAL = "rdfs_individual_of(X, artprof:'Fruit')"
 
+# an optional field of every query reply (json_prolog's replies stay as they were)
+WARNINGS: Any = Field(
+        default=None,
+        description="Present only when there is something to warn about: each IRI the goal "
+        "names that no triple of the knowledge base mentions (checked before the goal runs), "
+        "with the nearest IRIs that are, e.g. \"artprof:Aple is not mentioned anywhere; did "
+        "you mean artprof:Apple?\". The solutions are the same with or without it.",
+    )
+
 
 class RunQuery(StrictModel):
     query: str = Field(description="A Prolog goal, e.g. " + _GOAL, min_length=1)
@@ -30,6 +39,7 @@ class RunQueryResult(BaseModel):
         'numbers as numbers, lists as arrays, compounds as {"term": [functor, args...]}.'
     )
     more: bool = Field(description="True when the query has solutions beyond the limit.")
+    warnings: list[str] | None = WARNINGS
 
 
 class CreateQuery(StrictModel):
@@ -58,6 +68,7 @@ class CreateQueryResult(BaseModel):
     id: str
     ok: bool = True
     message: str = ""
+    warnings: list[str] | None = WARNINGS
 
 
 class NextSolutionResult(BaseModel):
@@ -67,6 +78,7 @@ class NextSolutionResult(BaseModel):
     )
     solution: Solution | None = None
     solutions: list[Solution] | None = None
+    warnings: list[str] | None = WARNINGS
 
 
 class FinishResult(BaseModel):

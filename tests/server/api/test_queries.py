@@ -41,7 +41,12 @@ async def test_once_with_no_solution_is_an_empty_list(client: httpx.AsyncClient)
     r = await client.post(
         "/query", json={"query": "rdf(X, rdf:type, artprof:'Unicorn')", "limit": 1}
     )
-    assert r.json() == {"solutions": [], "more": False}
+    # no solution, and a warning that the class is nowhere (a typo would read the same)
+    assert r.json() == {
+        "solutions": [],
+        "more": False,
+        "warnings": ["artprof:Unicorn is not mentioned anywhere"],
+    }
 
 
 async def test_underscore_variables_are_not_returned(client: httpx.AsyncClient) -> None:

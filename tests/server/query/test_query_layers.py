@@ -18,7 +18,7 @@ ROOT = Path(query_package.__file__).parent
 # and never itself in a circle
 LAYERS: list[set[str]] = [
     {"terms"},
-    {"writer", "order"},
+    {"writer", "order", "hints"},
     {"iso"},
     {"arith", "parser", "rdf_terms", "encoding"},
     {"compile", "flags"},

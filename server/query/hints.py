@@ -1,0 +1,144 @@
+"""The "did you mean" hints: the nearest defined predicates for an unknown one, and warnings
+for IRIs a query names that the knowledge base never mentions.
+
+Both are computed only where they help a person (an error that is raised anyway, an
+IRI that is missing), so the cost on an ordinary query is one dictionary lookup per IRI
+the query names. Matching is rapidfuzz's normalised Indel similarity (``fuzz.ratio``),
+on predicate names and on IRIs' local names within their namespace.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Iterable
+from typing import Any
+
+from rapidfuzz import fuzz, process
+from rdflib import OWL, RDF, RDFS, SKOS, XSD, URIRef
+from rdflib.term import Node
+
+from artprof_server.namespaces import PrefixMap
+from artprof_server.query.terms import Atom, Struct, Term, deref
+
+__all__ = ["MAX_SUGGESTIONS", "iri_warnings", "nearest", "predicate_suggestions"]
+
+# at most this many candidates in a hint
+MAX_SUGGESTIONS = 3
+# the least rapidfuzz ratio (0..100) for a candidate to count as near
+_CUTOFF = 70.0
+# the W3C vocabularies' defined terms count as known even when no triple uses them
+_VOCABULARIES = (RDF, RDFS, OWL, XSD, SKOS)
+_VOCABULARY_TERMS: frozenset[str] = frozenset(
+    str(ns._NS) + name
+    for ns in _VOCABULARIES
+    for name in (*ns.__annotations__, *getattr(ns, "_extras", ()))
+)
+# the arguments of these goals are not resources the query looks for
+_NOT_RESOURCES = frozenset({("literal", 1), ("rdf_register_prefix", 2), ("rdf_register_prefix", 3)})
+
+
+def nearest(word: str, choices: Iterable[str], limit: int = MAX_SUGGESTIONS) -> list[str]:
+    """Up to ``limit`` of ``choices`` nearest to ``word`` (best first, ties in the order
+    given), leaving out ``word`` itself and everything below the similarity cutoff."""
+    candidates = [c for c in dict.fromkeys(choices) if c != word]
+    found = process.extract(word, candidates, scorer=fuzz.ratio, score_cutoff=_CUTOFF, limit=limit)
+    return [choice for choice, _score, _index in found]
+
+
+def predicate_suggestions(name: str, arity: int, defined: Iterable[tuple[str, int]]) -> list[str]:
+    """Indicators (``name/arity``) of defined predicates nearest to ``name/arity``: the
+    same name with another arity first, then near names (their arity ``arity`` first)."""
+    arities: dict[str, list[int]] = {}
+    for key_name, key_arity in defined:
+        if not key_name.startswith("$"):  # the library's internal helpers
+            arities.setdefault(key_name, []).append(key_arity)
+    near = nearest(name, arities, limit=2 * MAX_SUGGESTIONS)
+    out = [f"{name}/{a}" for a in sorted(arities.get(name, ())) if a != arity]
+    out += [f"{n}/{arity}" for n in near if arity in arities[n]]
+    out += [f"{n}/{a}" for n in near for a in sorted(arities[n]) if a != arity]
+    return out[:MAX_SUGGESTIONS]
+
+
+def _namespace_of(iri: str) -> tuple[str, str]:
+    """An IRI's namespace (through its last ``#`` or ``/``) and local name."""
+    cut = max(iri.rfind("#"), iri.rfind("/"))
+    return (iri[: cut + 1], iri[cut + 1 :]) if cut >= 0 else ("", iri)
+
+
+def _looks_like_iri(name: str, namespaces: tuple[str, ...]) -> bool:
+    if name.startswith(namespaces):
+        return name not in namespaces  # a namespace itself is no resource
+    scheme, sep, rest = name.partition(":")
+    return bool(sep) and scheme.isalpha() and (rest.startswith("//") or scheme == "urn")
+
+
+def _named_iris(goal: Term, namespaces: tuple[str, ...]) -> list[str]:
+    """The IRIs a goal names, in order of appearance, once each."""
+    found: dict[str, None] = {}
+    stack: list[Term] = [goal]
+    while stack:
+        term = deref(stack.pop())
+        kind = type(term)
+        if kind is Atom:
+            if _looks_like_iri(term.name, namespaces):
+                found[term.name] = None
+        elif kind is Struct and (term.name, len(term.args)) not in _NOT_RESOURCES:
+            stack.extend(reversed(term.args))
+    return list(found)
+
+
+def _shown(iri: str, prefixes: list[tuple[str, str]]) -> str:
+    """``prefix:local`` for an IRI in a registered namespace (the longest one), else the
+    IRI as it is."""
+    best = max((p for p in prefixes if iri.startswith(p[1])), key=lambda p: len(p[1]), default=None)
+    return f"{best[0]}:{iri[len(best[1]) :]}" if best is not None else iri
+
+
+class _LocalNames:
+    """The local names of every IRI the knowledge base mentions, by namespace, rebuilt
+    when the knowledge base has changed since (only a missing IRI asks for them)."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._generation: int | None = None
+        self._kb_id: int | None = None
+        self._by_namespace: dict[str, list[str]] = {}
+
+    def of(self, kb: Any, namespace: str) -> list[str]:
+        with self._lock:
+            if self._kb_id != id(kb) or self._generation != kb.generation:
+                by_namespace: dict[str, list[str]] = {}
+                for node in kb.mentioned_nodes():
+                    if type(node) is URIRef:
+                        space, local = _namespace_of(str(node))
+                        by_namespace.setdefault(space, []).append(local)
+                self._by_namespace = by_namespace
+                self._kb_id, self._generation = id(kb), kb.generation
+            names = list(self._by_namespace.get(namespace, ()))
+        names.extend(
+            _namespace_of(term)[1] for term in _VOCABULARY_TERMS if term.startswith(namespace)
+        )
+        return names
+
+
+_LOCAL_NAMES = _LocalNames()
+
+
+def iri_warnings(goal: Term, kb: Any, prefixes: PrefixMap) -> list[str]:
+    """A warning for each IRI ``goal`` names that no triple of ``kb`` mentions (and that
+    is no term of the RDF, RDFS, OWL, XSD or SKOS vocabularies), with the nearest
+    mentioned IRIs of its namespace: ``artprof:Aple is not mentioned anywhere; did you
+    mean artprof:Apple?``."""
+    table = prefixes.items()
+    namespaces = tuple(iri for _prefix, iri in table)
+    warnings: list[str] = []
+    for iri in _named_iris(goal, namespaces):
+        node: Node = URIRef(iri)
+        if iri in _VOCABULARY_TERMS or kb.mentions(node):
+            continue
+        namespace, local = _namespace_of(iri)
+        locals_known = _LOCAL_NAMES.of(kb, namespace)
+        near = [_shown(namespace + name, table) for name in nearest(local, locals_known)]
+        hint = f"; did you mean {' or '.join(near)}?" if near else ""
+        warnings.append(f"{_shown(iri, table)} is not mentioned anywhere{hint}")
+    return warnings
