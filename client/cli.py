@@ -775,26 +775,17 @@ def _print_error(exc: PrologException, err: TextIO) -> None:
 
 
 def suggestions_of(details: Any) -> list[str]:
-    """The server's "did you mean" candidates in an error's details or a warning."""
-    if not isinstance(details, dict):
-        return []
-    found = details.get("suggestions") or details.get("did_you_mean") or []
-    return [str(s) for s in (found if isinstance(found, list) else [found])]
+    """The server's "did you mean" candidates of an error (``details.suggestions``)."""
+    found = details.get("suggestions") if isinstance(details, dict) else None
+    return [str(s) for s in found] if isinstance(found, list) else []
 
 
 def _print_warnings(reply: Any, err: TextIO) -> None:
     """A reply's ``warnings`` (e.g. an IRI the knowledge base never mentions, which
-    otherwise just answers ``false.``) on stderr, each with its suggestions."""
+    otherwise just answers ``false.``) on stderr; each already says what was meant."""
     warnings = reply.get("warnings") if isinstance(reply, dict) else None
-    for warning in warnings or []:
-        if isinstance(warning, dict):
-            text = str(warning.get("message") or json.dumps(warning))
-            hints = [h for h in suggestions_of(warning) if h not in text]
-            if hints:
-                text += f" (did you mean: {', '.join(hints)}?)"
-        else:
-            text = str(warning)
-        print(f"warning: {text}", file=err)
+    for warning in warnings if isinstance(warnings, list) else []:
+        print(f"warning: {warning}", file=err)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -66,6 +66,29 @@ def test_unknown_predicate_error(server_url: str) -> None:
     assert result.stderr.startswith("error: unknown_predicate: ")
 
 
+def test_a_misspelled_predicate_prints_what_was_meant_and_fails(server_url: str) -> None:
+    result = artprof_cli(server_url, "query", "rdfs_subclas_of(X, artprof:'Fruit')")
+    assert result.returncode == 1
+    assert result.stdout == ""
+    assert result.stderr.splitlines()[0].startswith(
+        "error: unknown_predicate: unknown procedure rdfs_subclas_of/2; "
+        "did you mean rdfs_subclass_of/2"
+    )
+
+
+def test_a_misspelled_class_prints_a_warning_beside_false(server_url: str) -> None:
+    # before the warnings this printed a bare "false." and nothing else
+    result = artprof_cli(server_url, "query", "rdfs_individual_of(X, artprof:'Aple')")
+    assert result.returncode == 0, result.stderr  # the query ran; it has no solution
+    assert result.stdout.strip() == "false."
+    assert result.stderr.splitlines() == [
+        "warning: artprof:Aple is not mentioned anywhere; did you mean artprof:Apple?"
+    ]
+    # a class that is there: no warning
+    result = artprof_cli(server_url, "query", "rdfs_subclass_of(artprof:'Apple', C)", "--all")
+    assert result.returncode == 0 and result.stderr == "", result.stderr
+
+
 def test_health(server_url: str) -> None:
     result = artprof_cli(server_url, "health")
     assert result.returncode == 0, result.stderr

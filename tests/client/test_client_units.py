@@ -189,39 +189,3 @@ def test_client_does_not_import_the_server() -> None:
     )
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
 
-
-def test_cli_prints_warnings_and_did_you_mean_hints() -> None:
-    """The server's hints (issue 16: a misspelled class otherwise just prints false.)."""
-    import io
-
-    from artprof import PrologException
-    from artprof.cli import _print_error, _print_warnings
-
-    err = io.StringIO()
-    _print_warnings(
-        {
-            "solutions": [],
-            "warnings": [
-                {"message": "artprof:Aple is mentioned nowhere", "suggestions": ["artprof:Apple"]},
-                "plain text warning",
-            ],
-        },
-        err,
-    )
-    assert err.getvalue().splitlines() == [
-        "warning: artprof:Aple is mentioned nowhere (did you mean: artprof:Apple?)",
-        "warning: plain text warning",
-    ]
-    err = io.StringIO()
-    _print_error(
-        PrologException(
-            "unknown predicate membr/2",
-            code="unknown_predicate",
-            details={"predicate": "membr/2", "suggestions": ["member/2"]},
-        ),
-        err,
-    )
-    assert err.getvalue().splitlines() == [
-        "error: unknown_predicate: unknown predicate membr/2",
-        "did you mean: member/2?",
-    ]

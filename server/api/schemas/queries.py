@@ -14,12 +14,12 @@ _GOAL = "rdfs_individual_of(X, artprof:'Fruit')"
 
 # an optional field of every query reply (json_prolog's replies stay as they were)
 WARNINGS: Any = Field(
-        default=None,
-        description="Present only when there is something to warn about: each IRI the goal "
-        "names that no triple of the knowledge base mentions (checked before the goal runs), "
-        "with the nearest IRIs that are, e.g. \"artprof:Aple is not mentioned anywhere; did "
-        "you mean artprof:Apple?\". The solutions are the same with or without it.",
-    )
+    default=None,
+    description="Present only when there is something to warn about: each IRI the goal "
+    "names that no triple of the knowledge base mentions (checked before the goal runs), "
+    'with the nearest IRIs that are, e.g. "artprof:Aple is not mentioned anywhere; did '
+    'you mean artprof:Apple?". The solutions are the same with or without it.',
+)
 
 
 class RunQuery(StrictModel):

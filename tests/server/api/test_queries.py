@@ -136,3 +136,45 @@ async def test_rules_are_applied_whole_or_not_at_all(client: httpx.AsyncClient) 
     r = await client.post("/rules", params={"source": "mine"}, content="good(1).\ngood(2).\n")
     assert r.json()["predicates"] == ["good/1"]
     assert len((await client.post("/query", json={"query": "good(X)"})).json()["solutions"]) == 2
+
+
+async def test_every_query_reply_carries_the_goal_s_warnings(client: httpx.AsyncClient) -> None:
+    warning = "artprof:Aple is not mentioned anywhere; did you mean artprof:Apple?"
+    r = await client.post("/query", json={"query": "rdfs_individual_of(X, artprof:'Aple')"})
+    assert r.json() == {"solutions": [], "more": False, "warnings": [warning]}
+    r = await client.post("/queries", json={"query": "rdfs_subclass_of(X, artprof:'Aple')"})
+    assert r.status_code == 201
+    opened = r.json()
+    assert opened["warnings"] == [warning]
+    # one solution (the fast path) and n of them (the route): the same field both ways
+    r = await client.post(f"/queries/{opened['id']}/next")
+    assert r.json() == {
+        "status": "OK",
+        "solution": {"X": "http://artprof.org/ontology#Aple"},
+        "warnings": [warning],
+    }
+    r = await client.post(f"/queries/{opened['id']}/next", params={"n": 2})
+    assert r.json() == {"status": "NO_SOLUTION", "solutions": [], "warnings": [warning]}
+
+
+async def test_replies_without_anything_to_warn_about_have_no_warnings_field(
+    client: httpx.AsyncClient,
+) -> None:
+    r = await client.post("/query", json={"query": "rdfs_subclass_of(artprof:'Apple', C)"})
+    assert "warnings" not in r.json() and r.json()["solutions"]
+    opened = (await client.post("/queries", json={"query": "member(X, [a])"})).json()
+    assert opened == {"id": opened["id"], "ok": True, "message": ""}
+    r = await client.post(f"/queries/{opened['id']}/next")
+    assert r.json() == {"status": "OK", "solution": {"X": "a"}}
+
+
+async def test_an_unknown_predicate_names_the_nearest_in_the_error_body(
+    client: httpx.AsyncClient,
+) -> None:
+    for path in ("/query", "/queries"):
+        r = await client.post(path, json={"query": "rdfs_subclas_of(X, artprof:'Fruit')"})
+        assert r.status_code == 400
+        body = r.json()
+        assert body["error"] == "unknown_predicate"
+        assert body["details"]["suggestions"][0] == "rdfs_subclass_of/2"
+        assert "did you mean rdfs_subclass_of/2" in body["message"]
