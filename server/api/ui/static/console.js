@@ -196,10 +196,12 @@ function solutionTable(solutions) {
 // ----------------------------------------------------------------- errors and hints
 
 // An error body {"error", "message", "details"} as a block: the message, where (line and
-// column with a caret under the query text), and any "did you mean" suggestions.
+// column with a caret under the query text), and the server's "did you mean" candidates
+// (details.suggestions) when the message does not name them already.
 function describeError(error, source) {
   const body = error.body || { message: error.message };
-  const lines = [`${body.error ? body.error + ": " : ""}${body.message || error.message}`];
+  const message = body.message || error.message;
+  const lines = [`${body.error ? body.error + ": " : ""}${message}`];
   const details = body.details || {};
   if (details.line !== undefined && details.column !== undefined) {
     lines.push(`at line ${details.line}, column ${details.column}`);
@@ -209,28 +211,53 @@ function describeError(error, source) {
       lines.push("  " + " ".repeat(Math.max(details.column - 1, 0)) + "^");
     }
   }
-  const hints = suggestionsOf(details);
-  if (hints.length) lines.push(`did you mean: ${hints.join(", ")}?`);
+  const hints = suggestionsOf(details).filter((h) => !message.includes(h));
+  if (hints.length) lines.push(`did you mean ${hints.join(" or ")}?`);
   if (!body.error && error.status) lines.unshift(`HTTP ${error.status}`);
   return lines.join("\n");
 }
 
 function suggestionsOf(details) {
-  const found = details.suggestions || details.did_you_mean || details.hints || [];
-  return (Array.isArray(found) ? found : [found]).map((s) => (typeof s === "string" ? s : JSON.stringify(s)));
+  return Array.isArray(details && details.suggestions) ? details.suggestions.map(String) : [];
 }
 
+// The query console's error box: the error, and for an unknown predicate one button per
+// suggestion that puts the suggested name in place of the unknown one and runs again.
+function showQueryError(error, source) {
+  const box = $("query-error");
+  box.hidden = false;
+  clear(box, describeError(error, source));
+  const details = (error.body && error.body.details) || {};
+  const unknown = typeof details.predicate === "string" ? details.predicate.replace(/\/\d+$/, "") : null;
+  const hints = suggestionsOf(details).filter((h) => h.replace(/\/\d+$/, "") !== unknown);
+  if (!unknown || !hints.length) return;
+  box.append(el("div", { class: "row suggestions" }, hints.map((hint) => {
+    const name = hint.replace(/\/\d+$/, "");
+    return el("button", {
+      type: "button",
+      title: `replace ${unknown} by ${name} in the query and run it`,
+      onclick: () => {
+        // the unknown name as a whole word (not inside a longer name or a quoted atom)
+        const pattern = new RegExp(`(^|[^A-Za-z0-9_'])${escapeRegExp(unknown)}(?![A-Za-z0-9_'])`, "g");
+        $("query-text").value = $("query-text").value.replace(pattern, `$1${name}`);
+        updateShareLink();
+        runQuery();
+      },
+    }, `use ${hint}`);
+  })));
+}
+
+function escapeRegExp(text) {
+  return text.replace(/[.*+?^${}()|[\]\\]/g, "\\$&");
+}
+
+// A reply's warnings (strings: an IRI the knowledge base never mentions, with the
+// nearest that it does); the solutions are shown as they are.
 function showWarnings(reply) {
   const box = $("query-warnings");
-  const warnings = (reply && reply.warnings) || [];
+  const warnings = reply && Array.isArray(reply.warnings) ? reply.warnings : [];
   box.hidden = !warnings.length;
-  clear(box, warnings.map((w) => el("div", {}, "warning: ", typeof w === "string" ? w : warningText(w))));
-}
-
-function warningText(warning) {
-  const text = warning.message || JSON.stringify(warning);
-  const hints = suggestionsOf(warning);
-  return hints.length ? `${text} (did you mean: ${hints.join(", ")}?)` : text;
+  clear(box, warnings.map((w) => el("div", {}, "warning: ", String(w))));
 }
 
 // ----------------------------------------------------------------- query console
@@ -297,8 +324,7 @@ async function runQuery(event) {
         (reply.more ? ` (more exist beyond the limit of ${limit})` : "") + ` in ${ms} ms`;
     }
   } catch (error) {
-    $("query-error").hidden = false;
-    $("query-error").textContent = describeError(error, text);
+    showQueryError(error, text);
   }
 }
 
@@ -341,14 +367,14 @@ async function startIncremental() {
   history.replaceState(null, "", shareUrl(lang, text));
   try {
     const reply = await api("POST", "/queries", { json: { query: text, mode: "incremental" } });
+    showWarnings(reply);
     openQuery = reply.id;
     solutionsShown = [];
     setIncremental(true);
     $("query-summary").textContent = `query ${openQuery} open: ask for the next solution`;
     await nextSolutions(1);
   } catch (error) {
-    $("query-error").hidden = false;
-    $("query-error").textContent = describeError(error, text);
+    showQueryError(error, text);
   }
 }
 
@@ -367,8 +393,7 @@ async function nextSolutions(n) {
       $("query-summary").textContent = `${solutionsShown.length} solution(s) so far; Next for more`;
     }
   } catch (error) {
-    $("query-error").hidden = false;
-    $("query-error").textContent = describeError(error, queryInput().text);
+    showQueryError(error, queryInput().text);
     openQuery = null;
     setIncremental(false);
   }

@@ -148,6 +148,42 @@ def test_a_syntax_error_shows_line_and_column(page, server: LiveServer) -> None:
     assert "member(Y, [a, b)" in text and "^" in text
 
 
+def test_a_misspelled_predicate_offers_the_one_meant(page, server: LiveServer) -> None:
+    open_console(page, server)
+    page.fill("#query-text", "rdfs_subclas_of(X, artprof:'Fruit')")
+    page.click("#run")
+    page.wait_for_selector("#query-error:not([hidden])")
+    text = page.inner_text("#query-error")
+    assert text.startswith("unknown_predicate: unknown procedure rdfs_subclas_of/2")
+    assert "did you mean rdfs_subclass_of/2" in text
+    # the suggestion as a button: it mends the query and runs it again
+    page.click("#query-error button:text('use rdfs_subclass_of/2')")
+    page.wait_for_selector("#query-results table")
+    assert page.input_value("#query-text") == "rdfs_subclass_of(X, artprof:'Fruit')"
+    assert page.locator("#query-error").is_hidden()
+    assert "artprof:Apple" in cells(page)
+
+
+def test_a_misspelled_class_shows_a_warning(page, server: LiveServer) -> None:
+    warning = "warning: artprof:Aple is not mentioned anywhere; did you mean artprof:Apple?"
+    open_console(page, server)
+    page.fill("#query-text", "rdfs_individual_of(X, artprof:'Aple')")
+    page.click("#run")
+    page.wait_for_selector("#query-warnings:not([hidden])")
+    assert page.inner_text("#query-warnings") == warning
+    assert page.inner_text("#query-results") == "false."
+    # an incremental query shows the same warning with its solutions
+    page.fill("#query-text", "rdfs_subclass_of(X, artprof:'Aple')")
+    page.click("#incremental")
+    page.wait_for_function("document.querySelectorAll('#query-results td').length === 1")
+    assert page.inner_text("#query-warnings") == warning
+    # and a query with nothing to warn about clears it
+    page.fill("#query-text", "rdfs_subclass_of(X, artprof:'Apple')")
+    page.click("#run")
+    page.wait_for_selector("#query-results table")
+    assert page.locator("#query-warnings").is_hidden()
+
+
 def test_a_query_link_runs_on_load(page, server: LiveServer) -> None:
     sparql = f"SELECT ?fruit WHERE {{ ?fruit <http://www.w3.org/2000/01/rdf-schema#subClassOf> <{A}Fruit> }} ORDER BY ?fruit"
     open_console(page, server, f"/ui/?query={quote(sparql)}&lang=sparql")
