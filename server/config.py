@@ -70,7 +70,8 @@ class Settings(BaseSettings):
     store: Literal["memory", "sqlite", "disk", "postgres"] = Field(
         default="memory",
         description="Knowledge store backend: memory, sqlite (a log in one file), disk (the "
-        "JSON-lines journal in a folder) or postgres (a log shared by replicas).",
+        "sqlite store in a folder, <folder>/artprof.sqlite3; a JSON-lines journal found "
+        "there is migrated at the first start) or postgres (a log shared by replicas).",
     )
     store_path: Path | None = Field(
         default=None,

@@ -30,6 +30,7 @@ from artprof_server.kb.postgres_log import PostgresEngine
 from artprof_server.kb.sqlite_log import (
     SQLiteEngine,
     connect,
+    folder_database,
     initialise,
     migrate_journal,
     verify,
@@ -40,7 +41,10 @@ assert RUNNING_REPLICA_SECONDS < LIVE_REPLICA_SECONDS
 
 
 def sqlite_file(settings: Settings) -> Path:
+    """The SQLite file of a ``sqlite`` store, or of a ``disk`` store's folder."""
     assert settings.store_path is not None
+    if settings.store == "disk":
+        return folder_database(settings.store_path)
     return settings.store_path
 
 
@@ -50,7 +54,7 @@ def open_for_reading(settings: Settings) -> LogStore:
     if settings.store == "postgres":
         assert settings.store_url is not None
         return LogStore(PostgresEngine(settings.store_url.get_secret_value()))
-    if settings.store == "sqlite":
+    if settings.store in ("sqlite", "disk"):
         path = sqlite_file(settings)
         if not path.exists():
             raise StoreError(f"{path}: no such store file")
@@ -76,7 +80,7 @@ def check(settings: Settings) -> str:
 def backup(settings: Settings, out: Path) -> str:
     if out.exists():
         raise StoreError(f"{out} exists; a backup never overwrites a file")
-    if settings.store == "sqlite":
+    if settings.store in ("sqlite", "disk"):
         source_path = sqlite_file(settings)
         if not source_path.exists():
             raise StoreError(f"{source_path}: no such store file")
@@ -147,7 +151,7 @@ def restore(settings: Settings, source_path: Path, *, force: bool) -> str:
     source = LogStore(SQLiteEngine(source_path, readonly=True))
     try:
         verify(source.engine.connection, source_path, full=True)  # type: ignore[attr-defined]
-        if settings.store == "sqlite":
+        if settings.store in ("sqlite", "disk"):
             target_path = sqlite_file(settings)
             engine = SQLiteEngine(target_path)  # takes the lock: no server may hold it
             try:
@@ -214,8 +218,10 @@ def main(argv: list[str]) -> int:
         prog="artprof-server",
         description="Operate a durable knowledge store (the one ARTPROF_STORE* names).",
     )
-    parser.add_argument("--store", choices=["sqlite", "postgres"])
-    parser.add_argument("--store-path", type=Path, help="the sqlite store's file")
+    parser.add_argument("--store", choices=["sqlite", "disk", "postgres"])
+    parser.add_argument(
+        "--store-path", type=Path, help="the sqlite store's file (disk: its folder)"
+    )
     parser.add_argument("--store-url", help="postgresql://user:password@host:port/db")
     commands = parser.add_subparsers(dest="command", required=True)
     commands.add_parser("check", help="verify the store and print what it holds")

@@ -1,4 +1,9 @@
-"""A durable store: the in-memory indexes of :class:`MemoryStore` plus a journal on disk.
+"""The former durable store: the in-memory indexes plus a JSON-lines journal on disk.
+
+No longer a store a server opens: ``ARTPROF_STORE=disk`` is now the SQLite store in a
+folder (:class:`~artprof_server.kb.sqlite_log.FolderStore`), which reads an existing
+journal folder with this class once and migrates it (``migrate_journal``). The format,
+as written by earlier versions:
 
 Reads never touch the disk: the three graphs live in the same :class:`TripleIndex`
 objects as in the memory store. Durability comes from the folder ``path``::
@@ -43,7 +48,7 @@ from rdflib.term import Node
 from artprof_server.errors import StoreError
 from artprof_server.kb.index import TripleIndex
 from artprof_server.kb.records import term_from_nt, term_to_nt
-from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, register_store
+from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore
 
 if TYPE_CHECKING:
     from artprof_server.config import Settings
@@ -77,7 +82,7 @@ def _write_all(fd: int, data: bytes) -> None:
 class DiskStore(MemoryStore):
     """A :class:`MemoryStore` whose committed batches survive restarts and crashes."""
 
-    name = "disk"
+    name = "journal"
     persistent = True
 
     def __init__(
@@ -389,9 +394,6 @@ class DiskStore(MemoryStore):
                 os.close(self._journal_fd)
                 self._journal_fd = None
             self._release_lock()
-
-
-register_store(DiskStore)
 
 
 def _is_json(raw: bytes) -> bool:

@@ -8,8 +8,10 @@ backup`` and ``check`` read it while the server runs (SQLite's own locking keeps
 consistent). A file that is not an ARTProF store, fails SQLite's ``quick_check`` or
 misses part of its log is refused at open with the reason named.
 
-A folder of the JSON-lines ``disk`` store (``journal.log`` + ``snapshot/``) is copied into
-a new SQLite store once by :func:`migrate_journal` (``artprof-server migrate``).
+``ARTPROF_STORE=disk`` is the same store named by a folder (:class:`FolderStore`): the
+database is ``<folder>/artprof.sqlite3``. A folder of the former JSON-lines journal store
+(``journal.log`` + ``snapshot/``) is copied into it once, at the first start
+(:func:`migrate_journal`; also ``artprof-server migrate FOLDER`` into any file).
 """
 
 from __future__ import annotations
@@ -359,4 +361,34 @@ def migrate_journal(folder: Path, database: Path, *, fsync: bool = True) -> int:
     return count
 
 
+def folder_database(path: Path) -> Path:
+    """The SQLite file of the ``disk`` store at ``path``: ``<path>/artprof.sqlite3`` for a
+    folder (or a path that does not exist yet: it becomes a folder), else the file."""
+    if path.exists() and not path.is_dir():
+        return path
+    return path / DATABASE_IN_FOLDER
+
+
+class FolderStore(SQLiteStore):
+    """``ARTPROF_STORE=disk``: the sqlite store kept in a folder (``ARTPROF_STORE_PATH``),
+    migrating the folder's JSON-lines journal into it at the first start."""
+
+    name = "disk"
+
+    @classmethod
+    def from_settings(cls, settings: Settings) -> SQLiteStore:
+        if settings.store_path is None:
+            raise ValueError("the disk store needs a folder (ARTPROF_STORE_PATH)")
+        folder = settings.store_path
+        database = folder_database(folder)
+        if database.parent == folder and not database.exists() and has_journal(folder):
+            migrate_journal(folder, database, fsync=settings.store_fsync)
+        return cls(
+            database,
+            fsync=settings.store_fsync,
+            compact_batches=settings.store_compact_batches,
+        )
+
+
 register_store(SQLiteStore)
+register_store(FolderStore)

@@ -302,6 +302,10 @@ def test_settings_require_a_path_for_the_disk_store(tmp_path: Path) -> None:
 
 
 def test_services_on_a_disk_store_survive_a_restart(tmp_path: Path) -> None:
+    """ARTPROF_STORE=disk is the SQLite store in the folder (artprof.sqlite3), not this
+    journal: a write survives restarts and loading the ontology again logs nothing."""
+    from artprof_server.kb.sqlite_log import SQLiteStore
+
     ontology = tmp_path / "onto.ttl"
     ontology.write_text(
         f"@prefix x: <{X}> . @prefix rdfs: <{RDFS}> .\n"
@@ -309,28 +313,19 @@ def test_services_on_a_disk_store_survive_a_restart(tmp_path: Path) -> None:
     )
     settings = Settings(store="disk", store_path=tmp_path / "kb", ontology=[ontology])
     services = build_services(settings)
-    assert isinstance(services.kb.store, DiskStore)
+    assert isinstance(services.kb.store, SQLiteStore)
+    assert services.kb.store.engine.path == tmp_path / "kb" / "artprof.sqlite3"
     services.kb.add([(u("a1"), RDF.type, u("Apple"))])
     assert services.kb.individuals_of(u("Fruit")) == [u("a1")]
-    journal = tmp_path / "kb" / "journal.log"
-    assert len(journal_lines(tmp_path / "kb")) == 2  # the ontology load, then the write
+    head = services.kb.store.engine.head()
+    assert head == 2  # the ontology load, then the write
     services.close()
-    for _ in range(2):  # restarting twice: the ontology load journals nothing
+    assert not (tmp_path / "kb" / "journal.log").exists()
+    for _ in range(2):  # restarting twice: the ontology load logs nothing
         services = build_services(settings)
         assert services.kb.individuals_of(u("Fruit")) == [u("a1")]
         assert services.kb.contains(u("Fruit"), RDFS.label, Literal("Fruit", lang="en"))
-        assert journal.read_bytes() == b""
-        services.close()
-
-
-def test_restarts_with_the_shipped_ontology_do_not_grow_the_journal(tmp_path: Path) -> None:
-    settings = Settings(store="disk", store_path=tmp_path)
-    build_services(settings).close()
-    sizes = []
-    for _ in range(2):
-        services = build_services(settings)
-        sizes.append(len(services.kb.graph_triples("tbox")))
-        assert (tmp_path / "journal.log").read_bytes() == b""
+        assert services.kb.store.engine.head() == head
         services.close()
 
 

@@ -313,6 +313,34 @@ def test_the_journal_folder_is_migrated_once(tmp_path: Path) -> None:
     assert_sqlite_sound(database)
 
 
+def test_the_disk_store_migrates_a_journal_folder_at_its_first_start(tmp_path: Path) -> None:
+    """ARTPROF_STORE=disk names a folder; the store is <folder>/artprof.sqlite3. A folder
+    holding the former JSON-lines journal is migrated into it at the first start (the
+    old files kept as *.migrated), and only then."""
+    folder = tmp_path / "kb"
+    old = KnowledgeBase(old_journal.DiskStore(folder))
+    fill(old)
+    old.store.compact()
+    old.add([(u("late"), P, Literal("in the journal only"))])
+    before = state(old)
+    old.store._release_lock()  # the old server died
+    settings = Settings(store="disk", store_path=folder, store_fsync=False)
+    store = open_store("disk", settings)
+    assert isinstance(store, SQLiteStore)
+    assert store.engine.path == folder / "artprof.sqlite3"
+    kb = KnowledgeBase(store)
+    assert state(kb) == before
+    assert (folder / "journal.log.migrated").exists() and not (folder / "journal.log").exists()
+    kb.add([(u("after"), P, Literal("written after the migration"))])
+    store.close()
+    (folder / "journal.log.migrated").rename(folder / "journal.log")  # would migrate again
+    again = KnowledgeBase(open_store("disk", settings))
+    assert (u("after"), P, Literal("written after the migration")) in again.graph_triples("abox")
+    assert (folder / "journal.log").exists()  # an existing database is never overwritten
+    again.store.close()
+    assert_sqlite_sound(folder / "artprof.sqlite3")
+
+
 def test_restarts_with_the_shipped_ontology_do_not_grow_the_log(tmp_path: Path) -> None:
     settings = Settings(store="sqlite", store_path=db(tmp_path))
     build_services(settings).close()
