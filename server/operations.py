@@ -202,7 +202,7 @@ def _restore_postgres(engine: PostgresEngine, source: LogStore, *, force: bool) 
         for table in ("artprof_log", "artprof_snapshot_triples", "artprof_snapshots"):
             engine._writer.execute(f"DELETE FROM {table}")
         engine._writer.execute("DELETE FROM artprof_replicas")
-        count = sum(len(source.index(g)) for g in source.graph_names())
+        count = sum(len(source.index(g)) for g in source.graph_names()) + len(source.expiries)
         engine.write_snapshot(source.position, source._snapshot_rows(), count)
         engine._writer.execute(
             "UPDATE artprof_head SET position = %s WHERE id = 1", (source.position,)

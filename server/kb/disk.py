@@ -284,6 +284,7 @@ class DiskStore(MemoryStore):
         self,
         added: list[tuple[GraphName, Triple]],
         removed: list[tuple[GraphName, Triple]],
+        expiries: list[list[object]] | None = None,  # the journal never kept them
     ) -> None:
         nt = term_to_nt
         graph = added[0][0] if added else "abox"

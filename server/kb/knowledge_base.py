@@ -217,6 +217,7 @@ class KnowledgeBase:
         self._watched_types: set[Node] = set()
         self._listeners: list[ChangeListener] = []
         self._batch_hooks: list[Callable[[Batch], None]] = []
+        self._record_hooks: list[Callable[[Batch], list[list[object]]]] = []
         # thread id -> the patterns its reads matched, while it records (recording_reads)
         self._recorders: dict[int, set[Pattern]] = {}
         self._subclass_cache: dict[Node, tuple[frozenset[Node], tuple[Node, ...]]] = {}
@@ -543,6 +544,12 @@ class KnowledgeBase:
         triple asserted again."""
         self._batch_hooks.append(hook)
 
+    def add_record_hook(self, hook: Callable[[Batch], list[list[object]]]) -> None:
+        """Call ``hook`` with every batch (under the write lock, after its change and
+        before the store commits it); what it returns is committed with the batch (the
+        lifespans' schedule changes), on a persistent store."""
+        self._record_hooks.append(hook)
+
     def apply(self, batch: Batch, *, record: bool = True) -> ChangeSummary:
         """Apply a batch atomically: graphs created, removals, additions, graphs dropped.
 
@@ -645,11 +652,13 @@ class KnowledgeBase:
                     members[s] = None
                 elif p in hierarchy:
                     touched_hierarchy = True
+            expiries = [entry for hook in self._record_hooks for entry in hook(batch)]
             if atomic is not None:
                 atomic.applied.append((batch, added_to, removed_from))
-            elif journal and (added_to or removed_from):
+                atomic.expiries += expiries
+            elif journal and (added_to or removed_from or expiries):
                 try:
-                    self.store.commit(added_to, removed_from)
+                    self.store.commit(added_to, removed_from, expiries)
                 except Exception as exc:
                     self._roll_back(batch, added_to, removed_from)
                     raise StoreError(
@@ -723,9 +732,9 @@ class KnowledgeBase:
                     self._atomic = None
                 if persistent:
                     added, removed = section.net_changes()
-                    if added or removed:
+                    if added or removed or section.expiries:
                         try:
-                            self.store.commit(added, removed)
+                            self.store.commit(added, removed, section.expiries)
                         except Exception as exc:
                             raise StoreError(
                                 f"the store could not record the change, nothing was applied: {exc}"
@@ -946,6 +955,7 @@ class AtomicWrite:
     )
     summaries: list[ChangeSummary] = field(default_factory=list)
     hooks: list[Batch] = field(default_factory=list)
+    expiries: list[list[object]] = field(default_factory=list)
 
     def net_changes(
         self,

@@ -13,13 +13,19 @@ gives none, from the ontology:
 Asserting a triple again renews its lifespan (or makes it permanent when the new write
 has none). Expired facts are removed in one batch through :meth:`KnowledgeBase.apply`,
 so live subscribers see the expiry as one change and a persistent store records it.
-The schedule itself lives in memory: after a restart, facts kept by a durable store
-no longer expire (their assertion times are not stored).
+
+On a durable store the schedule is durable too: every change to it (a fact given an
+expiry, renewed, made permanent, expired) is committed in the same log row as the
+batch that made it (:meth:`KnowledgeBase.add_record_hook`), as a wall-clock time, and
+snapshots hold the schedule as of their position. After a restart the schedule is read
+back: a fact whose time passed while the server was down is removed at once (one
+batch), a pending one expires on time.
 """
 
 from __future__ import annotations
 
 import heapq
+import json
 import logging
 import threading
 import time
@@ -30,6 +36,7 @@ from rdflib import OWL, RDFS, Literal
 from rdflib.term import Node
 
 from artprof_server.kb.knowledge_base import RDF_TYPE, Batch, KnowledgeBase, Triple
+from artprof_server.kb.records import term_from_nt, term_to_nt, triple_from_nt
 from artprof_server.kb.store import GraphName
 from artprof_server.namespaces import ARTPROF
 
@@ -50,10 +57,13 @@ class Lifespans:
         clock: Callable[[], float] = time.monotonic,
         *,
         start: bool = True,
+        wall: Callable[[], float] = time.time,
     ) -> None:
-        """``start=False``: no thread; the owner calls :meth:`expire_due` itself."""
+        """``start=False``: no thread; the owner calls :meth:`expire_due` itself.
+        ``clock`` schedules; ``wall`` dates what a durable store keeps."""
         self.kb = kb
         self.clock = clock
+        self.wall = wall
         self._due: dict[Entry, float] = {}
         self._heap: list[tuple[float, int, Entry]] = []
         self._counter = 0
@@ -64,7 +74,10 @@ class Lifespans:
         self._lock = threading.Condition(threading.Lock())
         self._closed = False
         self.expired_batches = 0
-        kb.add_batch_hook(self._on_batch)
+        self._expiring: list[Entry] = []  # what the expiry batch being applied removes
+        with kb.lock:
+            self._restore(getattr(kb.store, "expiries", {}))
+            kb.add_record_hook(self._on_batch)
         self._thread = threading.Thread(target=self._run, name="artprof-lifespans", daemon=True)
         if start:
             self._thread.start()
@@ -107,10 +120,26 @@ class Lifespans:
 
     # ------------------------------------------------------------ scheduling
 
-    def _on_batch(self, batch: Batch) -> None:
-        """Runs under the write lock after every applied batch."""
+    def _restore(self, stored: dict[str, float]) -> None:
+        """Schedule what a durable store kept (wall-clock times: the time spent down
+        counts; what is overdue goes at the first expiry round)."""
+        offset = self.clock() - self.wall()
+        with self._lock:
+            for key, at in stored.items():
+                entry = _entry_from_key(key)
+                self._due[entry] = at + offset
+                self._counter += 1
+                heapq.heappush(self._heap, (at + offset, self._counter, entry))
+            self._lock.notify()
+
+    def _on_batch(self, batch: Batch) -> list[list[object]]:
+        """Runs under the write lock with every applied batch, before the store commits
+        it; returns the schedule's changes, committed with the batch."""
+        if self._expiring:
+            gone, self._expiring = self._expiring, []
+            return [[_key(entry), None] for entry in gone]
         if batch.graph == "tbox" or not batch.additions:
-            return
+            return []
         self._refresh_defaults()
         explicit = batch.lifespan
         properties = self._property_defaults
@@ -124,20 +153,25 @@ class Lifespans:
                 class_span = self._class_default(o)
                 if class_span is not None:
                     scheduled.append((("individual", batch.graph, s), class_span))
+        changes: list[list[object]] = []
+        wall = self.wall() if scheduled else 0.0
         with self._lock:
             due = self._due
             soonest = self._heap[0][0] if self._heap else None
             for entry, span in scheduled:
                 if span is None:
-                    if due:
-                        due.pop(entry, None)  # asserted again without one: permanent
+                    # asserted again without one: permanent
+                    if due and due.pop(entry, None) is not None:
+                        changes.append([_key(entry), None])
                     continue
                 at = now + span
                 due[entry] = at
+                changes.append([_key(entry), wall + span])
                 self._counter += 1
                 heapq.heappush(self._heap, (at, self._counter, entry))
             if self._heap and (soonest is None or self._heap[0][0] < soonest):
                 self._lock.notify()
+        return changes
 
     # --------------------------------------------------------------- expiry
 
@@ -163,9 +197,15 @@ class Lifespans:
                     else:
                         removals += self.kb.triples(what, None, None)  # type: ignore[arg-type]
                         removals += self.kb.triples(None, None, what)  # type: ignore[arg-type]
-                removed += self.kb.apply(
-                    Batch(graph=graph, removals=list(dict.fromkeys(removals)), remove_from=graph)
-                ).removed
+                self._expiring = entries  # their schedule entries go with the batch
+                try:
+                    removed += self.kb.apply(
+                        Batch(
+                            graph=graph, removals=list(dict.fromkeys(removals)), remove_from=graph
+                        )
+                    ).removed
+                finally:
+                    self._expiring = []
             self.expired_batches += 1
         return removed
 
@@ -194,6 +234,23 @@ class Lifespans:
 
 
 _CLASS_TYPES = frozenset({OWL.Class, RDFS.Class})
+
+
+def _key(entry: Entry) -> str:
+    """An entry as a durable store keeps it (one line of JSON, terms in N-Triples)."""
+    kind, graph, what = entry
+    if kind == "triple":
+        terms: object = [term_to_nt(t) for t in what]  # type: ignore[union-attr]
+    else:
+        terms = term_to_nt(what)  # type: ignore[arg-type]
+    return json.dumps([kind, graph, terms], ensure_ascii=False, separators=(",", ":"))
+
+
+def _entry_from_key(key: str) -> Entry:
+    kind, graph, terms = json.loads(key)
+    if kind == "triple":
+        return ("triple", graph, triple_from_nt(terms))
+    return ("individual", graph, term_from_nt(terms))
 
 
 def _seconds(value: Node) -> float | None:

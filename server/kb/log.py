@@ -41,7 +41,7 @@ from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from artprof_server.errors import StoreError
 from artprof_server.kb.records import (
@@ -67,6 +67,9 @@ DEFAULT_COMPACT_BATCHES = 10_000
 LIVE_REPLICA_SECONDS = 60.0
 
 SnapshotRow = tuple[str, str, str, str]  # graph, s, p, o in N-Triples syntax
+# Snapshot rows under this name (never a graph's: not an absolute IRI) hold the expiry
+# schedule: (EXPIRIES, key, wall-clock time, "").
+EXPIRIES = "#expiries"
 
 
 @dataclass(frozen=True)
@@ -205,6 +208,8 @@ class LogStore(MemoryStore):
         self.batches_replicated = 0
         self._recent: deque[float] = deque(maxlen=10_000)
         self.head_seen = 0
+        # The expiry schedule (lifespans) as of ``position``: key -> wall-clock time.
+        self.expiries: dict[str, float] = {}
         self._load()
 
     # ---------------------------------------------------------------- opening
@@ -216,6 +221,17 @@ class LogStore(MemoryStore):
             read = TermReader()
             loaded = 0
             for graph, s, p, o in engine.snapshot_rows(snapshot.position):
+                if graph == EXPIRIES:
+                    try:
+                        self.expiries[s] = float(p)
+                    except ValueError as exc:
+                        raise StoreError(
+                            f"{engine.description}: snapshot {snapshot.position} is damaged: "
+                            f"bad expiry {p!r}",
+                            store=engine.description,
+                        ) from exc
+                    loaded += 1
+                    continue
                 if not _is_graph(graph):
                     raise StoreError(
                         f"{engine.description}: snapshot {snapshot.position} names a graph "
@@ -281,8 +297,16 @@ class LogStore(MemoryStore):
                 position=position,
             ) from exc
 
+    def _schedule(self, expiries: Iterable[list[Any]]) -> None:
+        for key, at in expiries:
+            if at is None:
+                self.expiries.pop(str(key), None)
+            else:
+                self.expiries[str(key)] = float(at)  # type: ignore[arg-type]
+
     def _apply_direct(self, batch: DecodedBatch) -> None:
         """Replay a row straight into the indexes (before a knowledge base is attached)."""
+        self._schedule(batch.expiries)
         for graph, triple in batch.removals:
             self._graph_index(graph).remove_triple(*triple)
         for graph, triple in batch.additions:
@@ -325,10 +349,9 @@ class LogStore(MemoryStore):
             if kb is None:
                 self._apply_direct(batch)
             else:
+                self._schedule(batch.expiries)
                 known = set(self.graph_names())
-                new_graphs = list(
-                    dict.fromkeys(g for g, _ in batch.additions if g not in known)
-                )
+                new_graphs = list(dict.fromkeys(g for g, _ in batch.additions if g not in known))
                 kb.apply(
                     Batch(
                         graph_removals=[(g, t) for g, t in batch.removals if g in known],
@@ -437,12 +460,18 @@ class LogStore(MemoryStore):
         self,
         added: list[tuple[GraphName, Triple]],
         removed: list[tuple[GraphName, Triple]],
+        expiries: list[list[object]] | None = None,
     ) -> None:
         with self._mutex:
             if not self._in_transaction:
                 raise StoreError(f"{self.engine.description}: commit without begin_write")
             position = self.position + 1
-            record = encode_batch(added, removed, batch_id=uuid.uuid4().hex)
+            record = encode_batch(
+                added,
+                removed,
+                batch_id=uuid.uuid4().hex,
+                expiries=expiries,  # type: ignore[arg-type]
+            )
             try:
                 self.engine.append(position, record)
                 self._in_transaction = False
@@ -457,6 +486,8 @@ class LogStore(MemoryStore):
                 self.abort_write()
                 raise
             self.position = position
+            if expiries:
+                self._schedule(expiries)
             self.batches_written += 1
             self._recent.append(time.monotonic())
         with self._applied:
@@ -501,6 +532,7 @@ class LogStore(MemoryStore):
             try:
                 position = self.position
                 count = sum(len(self._indexes[g]) for g in self.graph_names())
+                count += len(self.expiries)
                 self.engine.write_snapshot(position, self._snapshot_rows(), count)
                 keep_from = position
                 for replica in self.engine.replica_positions():
@@ -522,6 +554,8 @@ class LogStore(MemoryStore):
         for graph in self.graph_names():
             for s, p, o in self._indexes[graph].match(None, None, None):
                 yield graph, nt(s), nt(p), nt(o)
+        for key, at in list(self.expiries.items()):
+            yield EXPIRIES, key, repr(at), ""
 
     # ----------------------------------------------------------------- status
 

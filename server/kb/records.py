@@ -8,7 +8,7 @@ the same node across graphs and restarts.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any, NamedTuple
 
 from rdflib import BNode, Literal, URIRef
@@ -76,17 +76,21 @@ def triple_from_nt(terms: list[Any]) -> Triple:
 
 
 class DecodedBatch(NamedTuple):
-    """One batch record: removals first, then additions, each naming its graph."""
+    """One batch record: removals first, then additions, each naming its graph; and the
+    expiry schedule changes it made (:mod:`.lifespans`: ``[key, wall-clock time or
+    None]``, None making a fact permanent again)."""
 
     removals: list[tuple[str, Triple]]
     additions: list[tuple[str, Triple]]
     id: str | None
+    expiries: Sequence[list[Any]] = ()
 
 
 def encode_batch(
     added: Iterable[tuple[str, Triple]],
     removed: Iterable[tuple[str, Triple]],
     batch_id: str | None = None,
+    expiries: list[list[Any]] | None = None,
 ) -> str:
     """A batch as one line of JSON: ``{"add": [[graph, s, p, o]...], "del": [[graph, s,
     p, o]...]}`` with terms in N-Triples syntax and graphs as plain strings (a built-in
@@ -99,10 +103,13 @@ def encode_batch(
     }
     if batch_id is not None:
         record["id"] = batch_id
+    if expiries:
+        record["exp"] = expiries
     return json.dumps(record, ensure_ascii=False, separators=(",", ":"))
 
 
 _RECORD_KEYS = frozenset({"add", "del"})
+_OPTIONAL_KEYS = frozenset({*_RECORD_KEYS, "id", "exp"})
 
 
 def decode_batch(raw: str | bytes, is_graph: Callable[[str], bool]) -> DecodedBatch:
@@ -112,10 +119,13 @@ def decode_batch(raw: str | bytes, is_graph: Callable[[str], bool]) -> DecodedBa
         record = json.loads(raw)
     except ValueError as exc:
         raise ValueError(f"not JSON ({exc})") from exc
-    if not isinstance(record, dict) or not (
-        set(record) == _RECORD_KEYS or set(record) == {*_RECORD_KEYS, "id"}
-    ):
+    if not isinstance(record, dict) or not (_RECORD_KEYS <= set(record) <= _OPTIONAL_KEYS):
         raise ValueError("not a batch record")
+    expiries = record.get("exp", [])
+    if not isinstance(expiries, list) or not all(
+        isinstance(e, list) and len(e) == 2 and isinstance(e[0], str) for e in expiries
+    ):
+        raise ValueError(f"bad expiries {expiries!r}")
     batch_id = record.get("id")
     if batch_id is not None and not isinstance(batch_id, str):
         raise ValueError(f"bad batch id {batch_id!r}")
@@ -133,7 +143,7 @@ def decode_batch(raw: str | bytes, is_graph: Callable[[str], bool]) -> DecodedBa
             ):
                 raise ValueError(f"bad {'addition' if key == 'add' else 'removal'} {item!r}")
             found.append((item[0], triple_from_nt(item[1:])))
-    return DecodedBatch(parts["del"], parts["add"], batch_id)
+    return DecodedBatch(parts["del"], parts["add"], batch_id, expiries)
 
 
 class TermReader:

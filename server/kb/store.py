@@ -112,12 +112,14 @@ class Store(ABC):
         self,
         added: list[tuple[GraphName, tuple[Node, Node, Node]]],
         removed: list[tuple[GraphName, tuple[Node, Node, Node]]],
+        expiries: list[list[object]] | None = None,
     ) -> None:
         """Make one applied batch durable (called under the knowledge base's write lock,
         after the indexes changed and before the write is acknowledged; only when
         ``persistent``). Each addition and removal names its graph; a client graph
-        exists while it holds triples. Raising makes the knowledge base roll the batch
-        back."""
+        exists while it holds triples. ``expiries``: the changes the batch made to the
+        expiry schedule (``[key, wall-clock time or None]``, :mod:`.lifespans`), kept
+        with it. Raising makes the knowledge base roll the batch back."""
 
     def attach(self, kb: KnowledgeBase) -> None:  # noqa: B027 - a no-op unless shared
         """Called once by the knowledge base built over this store (a replica of a shared

@@ -132,3 +132,51 @@ def test_the_thread_expires_on_real_time(kb: KnowledgeBase) -> None:
         assert spans.expired_batches == 1
     finally:
         spans.close()
+
+
+@pytest.mark.parametrize("snapshot", [True, False])
+def test_expiries_survive_a_restart_of_a_durable_store(tmp_path, snapshot: bool) -> None:
+    """On the SQLite store the schedule is kept with the batches (and in the snapshot
+    when the server closes; from the log rows alone after a crash): after a restart a
+    fact whose time passed while the server was down goes at the first expiry round,
+    as one batch; a pending one expires on time; one made permanent stays."""
+    from artprof_server.kb.sqlite_log import SQLiteStore
+
+    clock = Clock()
+
+    def wall() -> float:
+        return clock.now + 1_700_000_000.0  # another origin than the monotonic clock
+
+    path = tmp_path / "kb.sqlite3"
+    kb = KnowledgeBase(SQLiteStore(path))
+    spans = Lifespans(kb, clock=clock, wall=wall, start=False)
+    soon, later, kept = (x("soon"), A.p, x("o")), (x("later"), A.p, x("o")), (x("kept"), A.p, x("o"))
+    kb.add([soon, kept], lifespan=5.0)
+    kb.add([later], lifespan=100.0)
+    kb.add([kept])  # asserted again without one: permanent
+    spans.close()
+    if snapshot:
+        kb.store.close()  # a snapshot at close holds the schedule
+    else:
+        kb.store.engine.close()  # a crash: only the log rows hold it
+    clock.now += 10.0  # the server was down for 10 s
+
+    kb = KnowledgeBase(SQLiteStore(path))
+    assert kb.store._snapshot_position == (kb.store.position if snapshot else 0)
+    spans = Lifespans(kb, clock=clock, wall=wall, start=False)
+    assert len(spans) == 2
+    removed: list[ChangeSummary] = []
+    kb.add_listener(removed.append)
+    assert spans.expire_due() == 1
+    assert [s.removed for s in removed] == [1] and spans.expired_batches == 1
+    assert not kb.contains(*soon) and kb.contains(*later) and kb.contains(*kept)
+    clock.now += 80.0
+    assert spans.expire_due() == 0
+    clock.now += 20.0
+    assert spans.expire_due() == 1 and not kb.contains(*later)
+    assert kb.contains(*kept) and len(spans) == 0
+    spans.close()
+    kb.store.close()
+    reopened = SQLiteStore(path)
+    assert reopened.expiries == {}  # the expiries removed their schedule entries
+    reopened.close()
