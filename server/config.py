@@ -57,6 +57,14 @@ class Settings(BaseSettings):
         "path (artprof_server.api.fastpath); off sends them through FastAPI's routes, which "
         "answer the same.",
     )
+    bounded_query_budget: float = Field(
+        default=0.002,
+        ge=0.0,
+        le=0.05,
+        description="Seconds a bounded query (artprof_server.query.cost: it only reads, "
+        "each step is short) may run on the fast path's event loop before it is handed to "
+        "a worker thread and run again there; 0 sends every query to a thread.",
+    )
 
     ontology: list[Path] = Field(
         default_factory=lambda: [ONTOLOGY_DIRECTORY],

@@ -25,6 +25,7 @@ from artprof_server.access import ANONYMOUS, Principal, acting_as, require
 from artprof_server.errors import (
     PayloadTooLarge,
     QueryIdInUse,
+    QueryTimeout,
     ResourceLimitExceeded,
     WrongQueryId,
 )
@@ -36,6 +37,10 @@ EncodedSolution = dict[str, Any]
 
 
 SessionKey = tuple[str, str]  # (owner, query id)
+
+# A goal longer than this is parsed in a worker, not where QueryManager.run_bounded runs:
+# parsing time grows with the text.
+BOUNDED_TEXT = 2048
 
 
 class Answer(NamedTuple):
@@ -287,6 +292,56 @@ class QueryManager:
                 return Answer(*self._collect(query, cap), warnings)
         finally:
             query.close()
+
+    def run_bounded(
+        self, text: str, limit: int | None, caller: Principal, budget: float
+    ) -> Answer | None:
+        """:meth:`run` here and now, in the calling thread, when the goal's cost is bounded
+        (:meth:`Engine.is_bounded <artprof_server.query.Engine.is_bounded>`: it only
+        reads, and each step is short) and it finishes within ``budget`` seconds; else
+        None, having changed nothing, and the caller runs it with :meth:`run` where a
+        longer wait holds up no one (the HTTP fast path: a worker thread instead of the
+        event loop). Errors of the query itself are raised as :meth:`run` raises them.
+        It never waits for a write: while one is being applied, the answer is None."""
+        if len(text) > BOUNDED_TEXT or budget >= self.engine.time_limit:
+            return None
+        lock = self.engine.kb.lock
+        if not lock.acquire(blocking=False):
+            return None
+        try:
+            query = self._prepare(text, caller)
+            try:
+                if not self.engine.is_bounded(query.goal):
+                    return None
+                cap = self.max_solutions if limit is None else min(limit, self.max_solutions)
+                deadline = time.monotonic() + budget
+                warnings = self.warnings(query)
+                with acting_as(caller.role):
+                    found = self._collect_within(query, cap, deadline)
+                return None if found is None else Answer(*found, warnings)
+            finally:
+                query.close()
+        finally:
+            lock.release()
+
+    @staticmethod
+    def _collect_within(
+        query: Query, cap: int, deadline: float
+    ) -> tuple[list[EncodedSolution], bool] | None:
+        solutions: list[EncodedSolution] = []
+        try:
+            while True:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return None
+                solution = query.next_solution(time_limit=remaining)
+                if solution is None:
+                    return solutions, False
+                if len(solutions) == cap:
+                    return solutions, True
+                solutions.append(encode_solution(solution))
+        except QueryTimeout:  # the budget, not the query's own limit (see run_bounded)
+            return None
 
     @staticmethod
     def _collect(query: Query, cap: int) -> tuple[list[EncodedSolution], bool]:

@@ -9,6 +9,7 @@ from typing import Any
 
 from fastapi import Depends, FastAPI
 from fastapi.routing import APIRoute
+from starlette.types import Receive, Scope, Send
 
 from artprof_server import __version__
 from artprof_server.access import ANONYMOUS
@@ -56,6 +57,23 @@ PROTECTED_ROUTERS = (
 )
 
 
+class ArtprofApp(FastAPI):
+    """The FastAPI application with the hot paths (:mod:`artprof_server.api.fastpath`) in
+    front of its whole middleware stack: a hot request costs neither Starlette's error
+    and telemetry layers nor a second read of its body."""
+
+    hot_paths: HotPaths | None = None
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if self.hot_paths is not None:
+            await self.hot_paths(scope, receive, send)
+        else:
+            await super().__call__(scope, receive, send)
+
+    async def _without_hot_paths(self, scope: Scope, receive: Receive, send: Send) -> None:
+        await super().__call__(scope, receive, send)
+
+
 async def _expire_idle_queries(services: Services) -> None:
     period = max(1.0, min(30.0, services.settings.query_idle_timeout / 4))
     while True:
@@ -64,7 +82,7 @@ async def _expire_idle_queries(services: Services) -> None:
         services.events.expire_detached(services.settings.query_idle_timeout)
 
 
-def create_app(settings: Settings | None = None, services: Services | None = None) -> FastAPI:
+def create_app(settings: Settings | None = None, services: Services | None = None) -> ArtprofApp:
     """Build the app. Services are built from ``settings`` (or the environment) now, so a
     broken ontology or rule file fails here, loudly, before the server listens."""
     settings = settings if settings is not None else load_settings()
@@ -79,7 +97,7 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
             reaper.cancel()
             services.close()
 
-    app = FastAPI(
+    app = ArtprofApp(
         title="ARTProF knowledge server",
         version=__version__,
         description=DESCRIPTION,
@@ -103,23 +121,25 @@ def create_app(settings: Settings | None = None, services: Services | None = Non
     for route in app_routes(app.router.routes):
         if isinstance(route, APIRoute) and route.include_in_schema:
             route_role(route)  # every API route declares its role, or the server does not start
-    if settings.hot_paths:
+    log_store = services.kb.store if isinstance(services.kb.store, LogStore) else None
+    if log_store is not None:
         app.add_middleware(
-            HotPaths,
-            services=services,
-            caller_of=(lambda _scope: ANONYMOUS) if not services.tokens else bearer_caller(
-                services.tokens
-            ),
-        )
-    # Around the hot paths, so they too wait for ARTProF-Read-After and report the position.
-    if isinstance(services.kb.store, LogStore):
-        app.add_middleware(
-            ReadYourWrites,
-            store=services.kb.store,
-            timeout=settings.store_read_after_timeout,
+            ReadYourWrites, store=log_store, timeout=settings.store_read_after_timeout
         )
     # Outermost: a body past the limit or a repeated JSON key never reaches a route.
     app.add_middleware(RequestLimits, max_body_bytes=settings.max_body_bytes)
+    if settings.hot_paths:
+        app.hot_paths = HotPaths(
+            app._without_hot_paths,
+            services=services,
+            caller_of=(lambda _scope: ANONYMOUS)
+            if not services.tokens
+            else bearer_caller(services.tokens),
+            max_body_bytes=settings.max_body_bytes,
+            log_store=log_store,
+            read_after_timeout=settings.store_read_after_timeout,
+            bounded_query_budget=settings.bounded_query_budget,
+        )
 
     def openapi_with_socket_messages() -> dict[str, Any]:
         if app.openapi_schema is None:

@@ -24,6 +24,7 @@ from artprof_server.query import hints, iso, library
 from artprof_server.query import parser as _parser
 from artprof_server.query.builtins import Builtins
 from artprof_server.query.compile import Clause, clause_parts, compile_clause
+from artprof_server.query.cost import CostBound
 from artprof_server.query.database import Database, Pred, indicator
 from artprof_server.query.encoding import encode_term
 from artprof_server.query.flags import PrologFlags
@@ -270,6 +271,7 @@ class Engine:
         self.flags = PrologFlags()
         library.register_all(self.builtins)
         self._load_library(library.PRELUDE)
+        self._cost = CostBound(self.builtins.table.__contains__, self.clause_terms)
 
     # ------------------------------------------------------------ queries
 
@@ -376,6 +378,10 @@ class Engine:
                 stack.append((args[0], _LIST_META[key]))
 
     # ----------------------------------------------------------- database
+
+    def is_bounded(self, goal: Term) -> bool:
+        """Whether ``goal``'s cost is bounded: see :mod:`artprof_server.query.cost`."""
+        return self._cost.is_bounded(goal)
 
     def clause_terms(self, key: tuple[str, int]) -> list[Term]:
         """The clauses of user predicate ``key`` as terms (``Head :- Body`` or a fact);

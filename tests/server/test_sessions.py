@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import threading
 import time
 
 import pytest
 
+from artprof_server.access import ANONYMOUS
 from artprof_server.config import Settings
-from artprof_server.errors import QueryIdInUse, ResourceLimitExceeded, WrongQueryId
+from artprof_server.errors import ArtprofError, QueryIdInUse, ResourceLimitExceeded, WrongQueryId
 from artprof_server.services import build_services
 from artprof_server.sessions import QueryManager
 
@@ -86,3 +88,69 @@ def test_each_token_has_its_own_limit_of_open_queries(engine) -> None:
     assert manager.finish_all() == 2
     manager.open("true", caller=one)  # finish_all frees every token's places
     manager.open("true", caller=one)
+
+
+BOUNDED_GOALS = [
+    "X is 1+1",
+    "member(X, [a, b, c])",
+    "between(1, 5, X)",
+    "X = 'ünï', atom_length(X, N)",
+    "fail",
+]
+
+
+@pytest.mark.parametrize("goal", BOUNDED_GOALS)
+@pytest.mark.parametrize("limit", [None, 1, 2])
+def test_run_bounded_answers_as_run(engine, goal, limit) -> None:
+    manager = QueryManager(engine)
+    assert manager.run_bounded(goal, limit, ANONYMOUS, 0.5) == manager.run(goal, limit)
+
+
+def test_run_bounded_leaves_unbounded_goals_to_run(engine) -> None:
+    manager = QueryManager(engine)
+    assert manager.run_bounded("findall(X, member(X, [a]), L)", None, ANONYMOUS, 0.5) is None
+    assert manager.run_bounded("X is 1+1", None, ANONYMOUS, 0.0) is None  # the caller gave none
+    assert manager.run_bounded("true, " * 1000 + "true", None, ANONYMOUS, 0.5) is None  # long text
+
+
+def test_run_bounded_past_its_budget_changes_nothing_and_run_answers(engine) -> None:
+    manager = QueryManager(engine)
+    goal = "between(1, 200000, X), X >= 200000"
+    assert manager.run_bounded(goal, None, ANONYMOUS, 0.002) is None
+    assert manager.run(goal) == ([{"X": 200000}], False)
+    assert len(manager) == 0
+
+
+def test_run_bounded_raises_the_query_errors_run_raises(engine) -> None:
+    manager = QueryManager(engine)
+    for goal in ["X is foo + 1", "X = f("]:
+        with pytest.raises(ArtprofError) as bounded:
+            manager.run_bounded(goal, None, ANONYMOUS, 0.5)
+        with pytest.raises(ArtprofError) as threaded:
+            manager.run(goal)
+        assert type(bounded.value) is type(threaded.value)
+        assert bounded.value.details == threaded.value.details
+
+
+def test_run_bounded_never_waits_for_a_write(engine) -> None:
+    """While another thread applies a write (holds the knowledge base's lock), the bounded
+    path steps aside at once instead of blocking its caller (the event loop)."""
+    manager = QueryManager(engine)
+    held, release = threading.Event(), threading.Event()
+
+    def writer() -> None:
+        with engine.kb.lock:
+            held.set()
+            release.wait(10)
+
+    thread = threading.Thread(target=writer)
+    thread.start()
+    try:
+        assert held.wait(10)
+        started = time.monotonic()
+        assert manager.run_bounded("X is 1+1", None, ANONYMOUS, 0.5) is None
+        assert time.monotonic() - started < 1.0
+    finally:
+        release.set()
+        thread.join()
+    assert manager.run_bounded("X is 1+1", None, ANONYMOUS, 0.5) == ([{"X": 2}], False)

@@ -35,6 +35,26 @@ QUERY_CASES = [
     {"content": b"{not json", "headers": {"content-type": "application/json"}},
     {"content": b'{"query": "true"}', "headers": {"content-type": "text/plain"}},
     {"content": b""},
+    # a key given twice: the request limits' 400, not the last key's answer
+    {
+        "content": b'{"query": "true", "query": "fail"}',
+        "headers": {"content-type": "application/json"},
+    },
+    {
+        "content": b'{"query": "true", "limit": 1, "limit": 2}',
+        "headers": {"content-type": "application/json"},
+    },
+    # colons and escaped quotes inside the goal are no keys
+    {"json": {"query": "X = 'a:b', Y = \"c\\\":d\", Z = 'e\\'':'"}},
+    {
+        "content": b'{"query" : "X = \\"q\\"" , "limit":1}',
+        "headers": {"content-type": "application/json"},
+    },
+    # bounded, but past the event loop's budget: run again in a worker, the same answer
+    {"json": {"query": "between(1, 30000, X), X >= 30000"}},
+    {"json": {"query": "between(1, 30000, X), X >= 30000", "limit": 1}},
+    # a goal beyond the hot body limit: the application's path, the same answer
+    {"json": {"query": "X = '" + "a" * 70_000 + "'"}},
 ]
 
 
@@ -59,6 +79,46 @@ def reply(response: httpx.Response) -> tuple[int, object, str]:
 async def test_run_query_answers_as_the_route(clients, case) -> None:
     fast, plain = clients
     assert reply(await fast.post("/query", **case)) == reply(await plain.post("/query", **case))
+
+
+async def test_a_body_without_a_length_takes_the_application_path(clients) -> None:
+    async def chunks() -> AsyncIterator[bytes]:
+        yield b'{"query": '
+        yield b'"X is 6*7"}'
+
+    headers = {"content-type": "application/json"}  # chunked: no content-length
+    answers = [reply(await c.post("/query", content=chunks(), headers=headers)) for c in clients]
+    assert (
+        answers[0]
+        == answers[1]
+        == (200, {"solutions": [{"X": 42}], "more": False}, "application/json")
+    )
+
+
+async def test_on_a_log_store_the_hot_paths_report_the_position(tmp_path) -> None:
+    settings = Settings(store="sqlite", store_path=tmp_path / "kb.sqlite3", query_time_limit=1.0)
+    services = build_services(settings)
+    apps = [
+        create_app(settings, services),
+        create_app(settings.model_copy(update={"hot_paths": False}), services),
+    ]
+    try:
+        for app in apps:
+            transport = httpx.ASGITransport(app=app)
+            async with httpx.AsyncClient(transport=transport, base_url="http://t") as c:
+                for answer in (
+                    await c.get("/health"),
+                    await c.post("/query", json={"query": "true"}),
+                ):
+                    assert answer.status_code == 200
+                    assert int(answer.headers["ARTProF-Log-Position"]) == services.kb.store.position
+                wait = {"ARTProF-Read-After": "soon"}
+                refused = await c.post("/query", json={"query": "true"}, headers=wait)
+                assert refused.status_code == 400 and refused.json()["details"] == {
+                    "header": "ARTProF-Read-After"
+                }
+    finally:
+        services.close()
 
 
 async def test_big_integers_survive_the_encoder(clients) -> None:
@@ -119,3 +179,15 @@ async def test_with_a_token_the_guard_still_decides() -> None:
             assert answer.status_code == 200 and answer.json()["solutions"] == [{"X": 2}]
         assert (await c.get("/health")).status_code == 200
     app.state.services.close()
+
+
+def test_slow_bounded_queries_leave_health_answering(live_server_factory) -> None:
+    """Bounded goals that outrun the event loop's budget (~0.3 s of steps each on a
+    quiet machine) move to a worker: /health, probed beside them, keeps answering."""
+    from adversary import health_probed
+
+    server = live_server_factory(Settings(query_time_limit=30.0))
+    goal = {"query": "between(1, 100000, X), X >= 100000"}
+    with health_probed(server.url):
+        replies = [httpx.post(server.url + "/query", json=goal, timeout=60) for _ in range(3)]
+    assert [r.json() for r in replies] == [{"solutions": [{"X": 100000}], "more": False}] * 3
