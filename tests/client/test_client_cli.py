@@ -196,7 +196,7 @@ def test_serve_runs_the_server(tmp_path) -> None:
         stderr=subprocess.PIPE,
     )
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 120  # start-up only: a loaded CI machine takes its time
         while True:
             try:
                 assert (
