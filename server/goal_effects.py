@@ -6,7 +6,8 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 from artprof_server.access import Role
-from artprof_server.query import Atom, Struct, Term, deref
+from artprof_server.query import Term
+from artprof_server.query.cost import possible_calls
 
 # ------------------------------------------------------ side effects of goals
 
@@ -48,15 +49,6 @@ class Effect:
 READ_ONLY = Effect(Role.READ)
 
 
-def _callable_key(term: Term) -> tuple[str, int] | None:
-    t = type(term)
-    if t is Struct:
-        return (term.name, len(term.args))  # type: ignore[union-attr]
-    if t is Atom:
-        return (term.name, 0)  # type: ignore[union-attr]
-    return None
-
-
 class GoalAccess:
     """Finds the role a goal needs before it runs.
 
@@ -77,28 +69,10 @@ class GoalAccess:
 
     def required_role(self, goal: Term) -> Effect:
         strongest_found = READ_ONLY
-        seen_preds: set[tuple[str, int]] = set()
-        stack: list[Term] = [goal]
-        seen_terms: set[int] = set()
-        while stack:
-            term = deref(stack.pop())
-            key = _callable_key(term)
-            if key is None:
-                continue
-            if type(term) is Struct:
-                if id(term) in seen_terms:
-                    continue
-                seen_terms.add(id(term))
-                stack.extend(term.args)  # type: ignore[union-attr]
+        for key, _term in possible_calls(goal, self._clauses_of):
             role = self._roles.get(key)
-            if role is not None:
-                if role.rank > strongest_found.role.rank:
-                    strongest_found = Effect(role, f"{key[0]}/{key[1]}")
-                    if role is Role.ADMIN:
-                        return strongest_found
-                continue
-            if key in seen_preds:
-                continue
-            seen_preds.add(key)
-            stack.extend(self._clauses_of(key))
+            if role is not None and role.rank > strongest_found.role.rank:
+                strongest_found = Effect(role, f"{key[0]}/{key[1]}")
+                if role is Role.ADMIN:
+                    return strongest_found
         return strongest_found
