@@ -18,7 +18,7 @@ ROOT = Path(query_package.__file__).parent
 # and never itself in a circle
 LAYERS: list[set[str]] = [
     {"terms"},
-    {"writer", "order", "hints"},
+    {"writer", "order", "hints", "cost"},
     {"iso"},
     {"arith", "parser", "rdf_terms", "encoding"},
     {"compile", "flags"},
