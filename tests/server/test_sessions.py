@@ -117,7 +117,7 @@ def test_run_bounded_past_its_budget_changes_nothing_and_run_answers(engine) -> 
     manager = QueryManager(engine)
     goal = "between(1, 200000, X), X >= 200000"
     assert manager.run_bounded(goal, None, ANONYMOUS, 0.002) is None
-    assert manager.run(goal) == ([{"X": 200000}], False)
+    assert manager.run(goal)[:2] == ([{"X": 200000}], False)
     assert len(manager) == 0
 
 
@@ -153,4 +153,4 @@ def test_run_bounded_never_waits_for_a_write(engine) -> None:
     finally:
         release.set()
         thread.join()
-    assert manager.run_bounded("X is 1+1", None, ANONYMOUS, 0.5) == ([{"X": 2}], False)
+    assert manager.run_bounded("X is 1+1", None, ANONYMOUS, 0.5) == ([{"X": 2}], False, [])

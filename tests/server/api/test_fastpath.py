@@ -50,6 +50,8 @@ QUERY_CASES = [
         "content": b'{"query" : "X = \\"q\\"" , "limit":1}',
         "headers": {"content-type": "application/json"},
     },
+    # bounded, answered on the event loop with its warning (an IRI nobody mentions)
+    {"json": {"query": "rdfs_individual_of(X, artprof:'Aple')"}},
     # bounded, but past the event loop's budget: run again in a worker, the same answer
     {"json": {"query": "between(1, 30000, X), X >= 30000"}},
     {"json": {"query": "between(1, 30000, X), X >= 30000", "limit": 1}},
