@@ -12,13 +12,19 @@ as the tests start it) on 127.0.0.1; the SQLite store uses ``synchronous=FULL``.
   (500/s); replica B (another store in the same process, following through
   LISTEN/NOTIFY) records when it has applied each; p50/p99 of acknowledgement → applied;
 * **reopen**: an SQLite (and PostgreSQL) store holding N triples in a snapshot, time to
-  open it again (load + index), median of runs.
+  open it again (load + index), median of runs;
+* **kills**: a writer process SIGKILLed at a random moment, again and again, on each
+  store; every batch it acknowledged (printed after ``apply`` returned) must be there
+  after the reopen, whole (4 triples each), and nothing half-applied.
 """
 
 from __future__ import annotations
 
 import argparse
+import random
+import signal
 import statistics
+import subprocess
 import sys
 import tempfile
 import threading
@@ -146,9 +152,10 @@ def main(argv: list[str]) -> int:
     parser.add_argument(
         "--parts",
         nargs="+",
-        choices=["throughput", "convergence", "reopen"],
-        default=["throughput", "convergence", "reopen"],
+        choices=["throughput", "convergence", "reopen", "kills"],
+        default=["throughput", "convergence", "reopen", "kills"],
     )
+    parser.add_argument("--kills", type=int, default=5, help="SIGKILLs per store")
     args = parser.parse_args(argv)
     bindir = postgres_bindir()
     if bindir is None:
@@ -169,6 +176,8 @@ def main(argv: list[str]) -> int:
             )
         if "reopen" in args.parts:
             reopen(folder, cluster, args)
+        if "kills" in args.parts:
+            kills(folder, cluster, args)
     finally:
         cluster.stop()
         import shutil
@@ -224,6 +233,67 @@ def reopen(folder: Path, cluster: PostgresCluster, args: argparse.Namespace) -> 
     print_table(
         "Reopen a store (snapshot load + indexes)",
         ["store", "objects", "triples", "median wall s", "median CPU s"],
+        rows,
+    )
+
+
+KILLED_WRITER = """
+import sys
+from rdflib import Literal, URIRef
+from artprof_server.kb import KnowledgeBase, open_store
+from artprof_server.config import Settings
+store, where, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
+target = {"store_url": where} if store == "postgres" else {"store_path": where}
+settings = Settings(store=store, ontology=[], **target)
+kb = KnowledgeBase(open_store(store, settings))
+while True:
+    kb.add([(URIRef(f"{NS}k{n}"), URIRef(f"{NS}part{k}"), Literal(n)) for k in range(4)])
+    print(n, flush=True)  # acknowledged: apply returned
+    n += 1
+""".replace("{NS}", NS)
+
+
+def kills(folder: Path, cluster: PostgresCluster, args: argparse.Namespace) -> None:
+    from artprof_server.config import Settings
+    from artprof_server.kb import open_store
+
+    rows = []
+    for name, where in (
+        ("sqlite", str(folder / "kills.sqlite3")),
+        ("postgres", cluster.create_database()),
+    ):
+        target = {"store_url": where} if name == "postgres" else {"store_path": where}
+        settings = Settings(store=name, ontology=[], **target)
+        acknowledged: list[int] = []
+        for _ in range(args.kills):
+            first = acknowledged[-1] + 1 if acknowledged else 0
+            writer = subprocess.Popen(
+                [sys.executable, "-c", KILLED_WRITER, name, where, str(first)],
+                stdout=subprocess.PIPE,
+                text=True,
+            )
+            deadline = time.monotonic() + random.uniform(1.0, 3.0)
+            assert writer.stdout is not None
+            for line in writer.stdout:
+                acknowledged.append(int(line))
+                if time.monotonic() > deadline:
+                    break
+            writer.send_signal(signal.SIGKILL)
+            writer.wait()
+            # what it printed before the signal was also acknowledged
+            acknowledged += [int(line) for line in writer.stdout.read().split()]
+        kb = KnowledgeBase(open_store(settings.store, settings))
+        parts: dict[int, int] = {}
+        for _, _, o in kb.triples(None, None, None):
+            if isinstance(o, Literal) and isinstance(o.value, int):
+                parts[o.value] = parts.get(o.value, 0) + 1
+        kb.store.close()
+        lost = sorted(set(acknowledged) - set(parts))
+        half = sorted(n for n, count in parts.items() if count != 4)
+        rows.append([name, args.kills, len(acknowledged), len(lost), len(half)])
+    print_table(
+        "SIGKILL of a writer at random moments (batches of 4 triples)",
+        ["store", "kills", "acknowledged batches", "lost", "half-applied"],
         rows,
     )
 
