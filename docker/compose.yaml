@@ -79,7 +79,8 @@ services:
         read_only: true
         bind:
           create_host_path: false
-      # The disk store's journal and snapshots (ARTPROF_STORE_PATH above).
+      # The disk store: the SQLite file /data/artprof.sqlite3 (ARTPROF_STORE_PATH above;
+      # a journal folder of an earlier version is migrated into it at the first start).
       - type: volume
         source: artprof-data
         target: /data

@@ -260,7 +260,6 @@ def test_writes_alternated_over_three_replicas_read_back_anywhere(
     for n, replica in enumerate((replicas[1], replicas[2], replicas[1])):
         current = httpx.get(f"{replica.url}/plans/{plan_id}/next", headers=after).json()
         assert not current["done"] and current["step"] == n + 1, current
-        # Reporting on a stale step number is refused wherever it is sent.
         stepped = httpx.post(
             f"{replica.url}/plans/{plan_id}/actions/{n + 1}/result",
             json={"status": "failed", "reason": f"failed on {replica.name}"},
@@ -268,10 +267,12 @@ def test_writes_alternated_over_three_replicas_read_back_anywhere(
         )
         assert stepped.status_code == 200, stepped.text
         after = {"ARTProF-Read-After": stepped.headers["ARTProF-Log-Position"]}
+        # Reporting on a step number no longer current is refused wherever it is sent.
+        # Sent at once without Read-After: r1 may not have applied the step yet; its
+        # write transaction catches up first and finds the plan stepped elsewhere.
         stale = httpx.post(
             f"{replicas[0].url}/plans/{plan_id}/actions/{n + 1}/result",
             json={"status": "failed"},
-            headers=after,
         )
         assert stale.status_code == 409, stale.text
     detail = httpx.get(f"{replicas[0].url}/plans/{plan_id}", headers=after).json()
