@@ -186,3 +186,24 @@ def test_a_row_without_notification_is_picked_up_by_polling(replica: Open) -> No
     waited = eventually(lambda: a.contains(u("silent"), P, u("o")), timeout=3.0)
     assert waited < 0.3 + 0.5  # one poll interval, plus slack for a loaded machine
     assert a.store.position == head + 1
+
+
+def test_the_expiry_schedule_is_shared_and_survives_a_replica_restart(replica: Open) -> None:
+    """A fact given a lifespan on A: B's log holds its expiry, and a replica started
+    later schedules it; when A expires it, the schedule entry goes on every replica."""
+    from artprof_server.kb.lifespans import Lifespans
+
+    a, b = replica("a"), replica("b")
+    spans_a = Lifespans(a, start=False)
+    a.add([(u("brief"), P, u("o"))], lifespan=0.5)
+    a.add([(u("long"), P, u("o"))], lifespan=600.0)
+    eventually(lambda: len(b.store.expiries) == 2)
+    late = replica("late")
+    spans_late = Lifespans(late, start=False)
+    assert len(spans_late) == 2
+    time.sleep(0.6)
+    assert spans_a.expire_due() == 1
+    eventually(lambda: not b.contains(u("brief"), P, u("o")) and len(b.store.expiries) == 1)
+    assert late.contains(u("long"), P, u("o"))
+    spans_a.close()
+    spans_late.close()
