@@ -183,6 +183,10 @@ def _run_assert(args: argparse.Namespace, ctx: Context) -> int:
 def _run_retract(args: argparse.Namespace, ctx: Context) -> int:
     reply = ctx.prolog.retract_triples([_triple_from(args)])
     print(f"removed {_count(reply, 'removed')}", file=ctx.out)
+    if isinstance(reply, dict) and reply.get("removed") == 0:
+        # asked to remove a triple that is not there: like rm of a missing file, a failure
+        print("error: no such triple in the knowledge base; nothing was removed", file=ctx.err)
+        return EXIT_ERROR
     return EXIT_OK
 
 

@@ -17,9 +17,9 @@ from typing import Any
 from rdflib import OWL, RDF, RDFS, Literal, URIRef
 from rdflib.term import Node
 
-from artprof_server.errors import NotFound
 from artprof_server.kb import KnowledgeBase
 from artprof_server.namespaces import ARTPROF
+from artprof_server.query import hints
 
 _SCHEMA_NAMESPACES = (str(OWL), str(RDF), str(RDFS))
 _CACHES: weakref.WeakKeyDictionary[KnowledgeBase, list[tuple[int, dict[Any, Any]]]] = (
@@ -72,7 +72,7 @@ def require_known(kb: KnowledgeBase, node: Node, what: str) -> None:
     """Raise NotFound unless the KB says something about ``node`` (it is the subject of at
     least one triple)."""
     if kb.value(node, None) is None:  # type: ignore[arg-type]
-        raise NotFound(f"unknown {what} {show(node)}", iri=str(node))
+        raise hints.unknown_iri(kb, node, what)
 
 
 def is_class(kb: KnowledgeBase, node: Node) -> bool:

@@ -50,6 +50,7 @@ from artprof_server.planning import state
 from artprof_server.planning.algorithm import Outcome, PlanResult, PlanRun, Step, plan
 from artprof_server.planning.knowledge import KnowledgeDomain, PlanAction, Rules, local_name
 from artprof_server.planning.tasks import read_task, step_roles
+from artprof_server.query import hints
 
 PlanStatus = Literal["running", "succeeded", "failed"]
 # What the planner asks the rules (ontology/rules/planning.pl).
@@ -646,7 +647,7 @@ class Planner:
     def _known(self, text: str, what: str) -> URIRef:
         node = self._iri(text, what)
         if not self.kb.triples(node, None, None):
-            raise NotFound(f"unknown {what} {node}", iri=str(node))
+            raise hints.unknown_iri(self.kb, node, what)
         return node
 
     def _action_json(self, action: PlanAction) -> dict[str, Any]:

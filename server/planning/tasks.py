@@ -26,9 +26,10 @@ from dataclasses import dataclass, field
 from rdflib import OWL, RDF, RDFS, BNode, URIRef
 from rdflib.term import Node
 
-from artprof_server.errors import InvalidInput, NotFound
+from artprof_server.errors import InvalidInput
 from artprof_server.kb import KnowledgeBase
 from artprof_server.namespaces import ARTPROF
+from artprof_server.query import hints
 
 ROLES: tuple[URIRef, ...] = (ARTPROF.objectActedOn, ARTPROF.toLocation, ARTPROF.fromLocation)
 PLAN_NS = "http://artprof.org/kb/plan/"
@@ -106,7 +107,7 @@ def read_task(kb: KnowledgeBase, task: URIRef) -> TaskShape:
     """The :class:`TaskShape` of a task class; NotFound when the knowledge base knows
     nothing of ``task``, InvalidInput when it is not an action class with steps."""
     if not kb.triples(task, None, None):
-        raise NotFound(f"unknown task {task}", iri=str(task))
+        raise hints.unknown_iri(kb, task, "task")
     if not kb.is_subclass_of(task, ARTPROF.Task):
         raise InvalidInput(
             f"{task} is not a task class (rdfs:subClassOf artprof:Task)", iri=str(task)

@@ -17,10 +17,18 @@ from rapidfuzz import fuzz, process
 from rdflib import OWL, RDF, RDFS, SKOS, XSD, URIRef
 from rdflib.term import Node
 
+from artprof_server.errors import NotFound
 from artprof_server.namespaces import PrefixMap
 from artprof_server.query.terms import Atom, Struct, Term, deref
 
-__all__ = ["MAX_SUGGESTIONS", "iri_warnings", "nearest", "predicate_suggestions"]
+__all__ = [
+    "MAX_SUGGESTIONS",
+    "iri_warnings",
+    "nearest",
+    "nearest_iris",
+    "predicate_suggestions",
+    "unknown_iri",
+]
 
 # at most this many candidates in a hint
 MAX_SUGGESTIONS = 3
@@ -124,6 +132,24 @@ class _LocalNames:
 _LOCAL_NAMES = _LocalNames()
 
 
+def nearest_iris(iri: str, kb: Any, prefixes: PrefixMap) -> list[str]:
+    """The IRIs the knowledge base mentions whose local names are nearest to ``iri``'s,
+    in its namespace (W3C vocabulary terms too), shown as ``prefix:local``."""
+    namespace, local = _namespace_of(iri)
+    table = prefixes.items()
+    return [
+        _shown(namespace + name, table) for name in nearest(local, _LOCAL_NAMES.of(kb, namespace))
+    ]
+
+
+def unknown_iri(kb: Any, node: Node, what: str) -> NotFound:
+    """The NotFound for an IRI the knowledge base knows nothing of, naming the nearest
+    ones it does (``details.suggestions`` and "did you mean ...?" in the message)."""
+    near = nearest_iris(str(node), kb, kb.prefixes)
+    hint = f"; did you mean {' or '.join(near)}?" if near else ""
+    return NotFound(f"unknown {what} {node}{hint}", iri=str(node), suggestions=near or None)
+
+
 def iri_warnings(goal: Term, kb: Any, prefixes: PrefixMap) -> list[str]:
     """A warning for each IRI ``goal`` names that no triple of ``kb`` mentions (and that
     is no term of the RDF, RDFS, OWL, XSD or SKOS vocabularies), with the nearest
@@ -136,9 +162,7 @@ def iri_warnings(goal: Term, kb: Any, prefixes: PrefixMap) -> list[str]:
         node: Node = URIRef(iri)
         if iri in _VOCABULARY_TERMS or kb.mentions(node):
             continue
-        namespace, local = _namespace_of(iri)
-        locals_known = _LOCAL_NAMES.of(kb, namespace)
-        near = [_shown(namespace + name, table) for name in nearest(local, locals_known)]
+        near = nearest_iris(iri, kb, prefixes)
         hint = f"; did you mean {' or '.join(near)}?" if near else ""
         warnings.append(f"{_shown(iri, table)} is not mentioned anywhere{hint}")
     return warnings

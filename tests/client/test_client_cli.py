@@ -102,6 +102,10 @@ def test_assert_and_retract(server_url: str) -> None:
     assert (result.returncode, result.stdout.strip()) == (0, "added 1"), result.stderr
     result = artprof_cli(server_url, "retract", *triple, *literal)
     assert (result.returncode, result.stdout.strip()) == (0, "removed 1"), result.stderr
+    # the same again: the triple is gone, so what was asked cannot be done
+    result = artprof_cli(server_url, "retract", *triple, *literal)
+    assert (result.returncode, result.stdout.strip()) == (1, "removed 0")
+    assert "no such triple" in result.stderr
     result = artprof_cli(server_url, "assert", triple[0], "rdf:type", "http://example.org/cli#Cup")
     assert (result.returncode, result.stdout.strip()) == (0, "added 1"), result.stderr
 

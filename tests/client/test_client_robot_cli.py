@@ -111,6 +111,24 @@ def test_detections_and_plan(url: str, tmp_path: Path) -> None:
     assert usage.returncode == 2
 
 
+@pytest.mark.parametrize(
+    ("args", "meant"),
+    [
+        (["similarity", "artprof:Aple", "artprof:Orange"], "artprof:Apple"),
+        (["operators", "artprof:PickingUpAnObjec", "artprof:Apple"], "artprof:PickingUpAnObject"),
+        (["plan", "artprof:TakeAnAppleToPlat"], "artprof:TakeAnAppleToPlate"),
+    ],
+)
+def test_a_misspelled_iri_fails_and_says_what_was_meant(
+    url: str, args: list[str], meant: str
+) -> None:
+    result = artprof_cli(url, *args)
+    assert result.returncode == 1
+    first = result.stderr.splitlines()[0]
+    assert first.startswith("error: not_found: unknown "), result.stderr
+    assert f"did you mean {meant}" in first, result.stderr
+
+
 def test_the_sample_detection_file_ships_and_is_accepted(url: str) -> None:
     sample = Path(__file__).resolve().parents[2] / "client" / "examples" / "detections.json"
     result = artprof_cli(url, "detections", str(sample))
