@@ -555,3 +555,111 @@ def test_compose_fleet_profile(compose_cli: str) -> None:
         assert proxy["depends_on"][name]["condition"] == "service_healthy"
     assert services["postgres"]["healthcheck"]["test"][1] == "pg_isready"
     assert "artprof-postgres" in result.config["volumes"]
+
+
+# --- the READMEs' compose commands, as written ------------------------------------------
+
+READMES = [ROOT / "README.md", DOCKER / "README.md", ROOT / "client" / "examples" / "README.md"]
+# compose's global options that take a value (kept when the command becomes `config`)
+_GLOBAL_WITH_VALUE = {"-f", "--file", "--profile", "-p", "--project-name", "--env-file"}
+# what a reader puts in place of a placeholder path before running a command
+_PLACEHOLDER_PATHS = {"/path/to/my-ontology"}
+
+
+def readme_compose_commands() -> list[tuple[str, str]]:
+    """(where, command) for every ``docker compose ...`` command of the READMEs: each line
+    of a fenced block that has one (comments too), and each inline code span that starts
+    with one (spans may break across lines). ``docker compose`` alone names the tool."""
+    found: list[tuple[str, str]] = []
+    for readme in READMES:
+        text = readme.read_text(encoding="utf-8")
+        where = readme.relative_to(ROOT)
+        fenced = re.findall(r"^```[^\n]*\n(.*?)^```", text, flags=re.S | re.M)
+        for block in fenced:
+            for line in block.splitlines():
+                match = re.search(r"((?:\w+=\S+\s+)*docker compose\b[^#]*)", line)
+                if match:
+                    found.append((str(where), match.group(1).strip()))
+        prose = re.sub(r"^```[^\n]*\n.*?^```", "", text, flags=re.S | re.M)
+        for span in re.findall(r"`([^`]+)`", prose):
+            command = " ".join(span.split())
+            if re.match(r"(\w+=\S+\s+)*docker compose \S", command):
+                found.append((str(where), command))
+    return found
+
+
+def test_the_readmes_have_compose_commands() -> None:
+    commands = [c for _, c in readme_compose_commands()]
+    # the ones a newcomer is told to type (issue 16: "work as written")
+    assert "docker compose -f docker/compose.yaml up" in commands
+    assert "docker compose -f docker/compose.yaml run --rm bridge --scene scene2" in commands
+    assert len(commands) >= 8
+
+
+@pytest.mark.parametrize(
+    ("where", "command"), readme_compose_commands(), ids=lambda value: str(value)[:60]
+)
+def test_every_readme_compose_command_works_as_written(
+    compose_cli: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, where: str, command: str
+) -> None:
+    """Run from the repository root (where the READMEs say to), each command's compose
+    file, profiles and variables give a valid model (``config``), and every service it
+    names is in it; a ``run`` of the bridge passes arguments the bridge accepts."""
+    import shlex
+
+    words = shlex.split(command)
+    env: dict[str, str] = {}
+    while "=" in words[0]:
+        name, _, value = words.pop(0).partition("=")
+        if value in _PLACEHOLDER_PATHS:
+            value = str(tmp_path)
+        env[name] = value
+    assert words[:2] == ["docker", "compose"], command
+    words = words[2:]
+    global_options: list[str] = []
+    while words and words[0].startswith("-"):
+        option = words.pop(0)
+        global_options.append(option)
+        if option in _GLOBAL_WITH_VALUE:
+            global_options.append(words.pop(0))
+    assert words, f"{where}: no subcommand in {command!r}"
+    subcommand, rest = words[0], words[1:]
+    environ = {k: v for k, v in os.environ.items() if not k.startswith(("COMPOSE_", "DOCKER_"))}
+    environ.pop("ONTOLOGY_DIR", None)
+    environ.update(env)
+    proc = subprocess.run(
+        [compose_cli, *global_options, "config", "--format", "json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
+        env=environ,
+    )
+    try:
+        model = json.loads(proc.stdout)
+    except json.JSONDecodeError:
+        model = None
+    assert isinstance(model, dict) and "services" in model, (
+        f"{where}: {command!r} does not work from the repository root:\n{proc.stderr}"
+    )
+    assert "error" not in proc.stderr.lower(), proc.stderr
+    services = set(model["services"])
+    named: list[str] = []
+    if subcommand in ("up", "stop", "start", "build", "logs", "ps"):
+        named = [w for w in rest if not w.startswith("-")]
+    elif subcommand == "run":
+        while rest and rest[0] in ("--rm", "--build"):  # run's own options
+            rest = rest[1:]
+        service, *arguments = rest
+        named = [service]
+        if service == "bridge":
+            from artprof_bridge.main import build_parser
+
+            # with the environment compose gives the container (run keeps it)
+            for name, value in model["services"]["bridge"].get("environment", {}).items():
+                monkeypatch.setenv(name, str(value))
+            build_parser().parse_args(arguments)  # exits (SystemExit) on a bad argument
+    else:
+        assert subcommand in ("down", "config"), f"{where}: unexpected {command!r}"
+    missing = [name for name in named if name not in services]
+    assert not missing, f"{where}: {command!r} names services compose does not have: {missing}"
