@@ -278,10 +278,15 @@ def _pick(world: World, request: dict[str, Any], mode: str) -> Outcome:
     world.step(120)  # let the dropped object come to rest before anyone looks at it
     return _fail_and_home(
         world,
-        f"{entity.id} is not in the gripper after the lift: it rose {rise * 100:.1f} cm and is "
-        f"{drift * 100:.1f} cm from where it was held",
+        f"{entity.id} is not in the gripper after the lift: it rose {_cm(rise)} cm and is "
+        f"{_cm(drift)} cm from where it was held",
         **details,
     )
+
+
+def _cm(metres: float) -> str:
+    """Centimetres with one decimal, never "-0.0" (a drop of a tenth of a millimetre)."""
+    return f"{round(metres * 100, 1) + 0.0:.1f}"
 
 
 @register("pick_top")

@@ -207,3 +207,10 @@ def test_close_drawer_on_a_box_is_refused(make_robot) -> None:
     robot = make_robot("scene3")
     refused = robot.execute("close_drawer", {"object": "box_1"})
     assert not refused.succeeded and "has no drawer to close" in refused.reason
+
+
+def test_failure_reasons_never_say_minus_zero_centimetres() -> None:
+    # "it rose -0.0 cm" read in a failed grasp's caption (an apple that sank 0.1 mm)
+    from artprof_bridge.sim.primitives import _cm
+
+    assert [_cm(-0.0001), _cm(0.0), _cm(0.15), _cm(-0.02)] == ["0.0", "0.0", "15.0", "-2.0"]
