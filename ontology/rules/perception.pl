@@ -9,6 +9,22 @@
 latest_detection(Obj, D) :-
     rdf(Obj, artprof:latestDetection, D).
 
+% absent(?Obj): negative evidence — a camera frame that declared its view saw where the
+% object was last seen, with nothing in front of it, after its latest detection, and did
+% not detect it (artprof:unseenAt, written by ingest). An absent object is no longer
+% located where it was seen; the planner neither counts it as perceived nor takes its
+% position from that sighting. A newer sighting (anywhere) ends the absence.
+absent(Obj) :-
+    rdf(Obj, artprof:unseenAt, literal(type(_, Missed))),
+    latest_detection(Obj, D),
+    rdf(D, artprof:timestamp, literal(type(_, Seen))),
+    Missed > Seen.
+
+% located_detection(?Obj, ?D): the latest detection, when it still says where Obj is.
+located_detection(Obj, D) :-
+    latest_detection(Obj, D),
+    \+ absent(Obj).
+
 % perception_pose(+D, ?Pose): the pose a Perception saw its object in.
 perception_pose(D, pose(X, Y, Z, QX, QY, QZ, QW)) :-
     rdf(D, artprof:positionX, literal(type(_, X))),

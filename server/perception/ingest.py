@@ -52,6 +52,7 @@ from artprof_server.kb import Batch, KnowledgeBase
 from artprof_server.perception import vocabulary as v
 from artprof_server.perception.labels import LabelIndex, local_name, normalize
 from artprof_server.perception.messages import Detection3D, Detection3DArray, parse_message
+from artprof_server.perception.views import ViewGeometry
 from artprof_server.perception.vocabulary import float_value as _float
 
 # Detections planned between voluntary releases of the GIL (see _plan).
@@ -402,6 +403,8 @@ class Perception:
                     perception=perception,
                 )
             )
+        if message.view is not None:
+            self._record_misses(message, {o.object for o in outcomes}, batch)
         if dropped:
             # A perception planned in this very batch and evicted by a later sighting of
             # the same object (one tracking id repeated in a message): never write it.
@@ -412,6 +415,39 @@ class Perception:
                 o if o.perception not in dropped else _without_perception(o) for o in outcomes
             ]
         return batch, outcomes, len(planned) - len(dropped)
+
+    def _record_misses(self, message: Detection3DArray, seen: set[URIRef], batch: Batch) -> None:
+        """Negative evidence (:mod:`.views`): each known object the message's view should
+        have seen but did not gets ``artprof:unseenAt`` = the message's stamp (its one
+        value; a later sighting is newer, which the rules compare)."""
+        view = message.view
+        assert view is not None
+        geometry = ViewGeometry.of(view)
+        frame = view.frame_id or message.header.frame_id
+        stamp = message.header.stamp.seconds
+        stamp_literal = v.double(stamp)
+        for iri in list(self._objects):
+            if iri in seen:
+                continue
+            state = self._alive(iri)
+            if state is None or state.frame != frame or state.latest_ts >= stamp:
+                continue
+            if not geometry.should_see(state.x, state.y, state.z, self._radius_of(state)):
+                continue
+            for old in self.kb.objects(iri, v.UNSEEN_AT):
+                batch.remove(iri, v.UNSEEN_AT, old)
+            batch.add(iri, v.UNSEEN_AT, stamp_literal)
+
+    @staticmethod
+    def _radius_of(state: _Tracked) -> float:
+        """Half the object's largest measured extent (0 when no size is known)."""
+        sizes = [
+            node.value
+            for predicate in v.SIZE_PREDICATES
+            for node in state.props.get(predicate, [])
+            if isinstance(node, RdfLiteral) and isinstance(node.value, float)
+        ]
+        return max(sizes, default=0.0) / 2
 
     def _associate(self, items: list[_Item]) -> None:
         """Set ``item.target`` to the known object each detection is a sighting of."""

@@ -191,6 +191,59 @@ _EXAMPLE: dict[str, Any] = {
 }
 
 
+class ViewDepth(_RosModel):
+    """A coarse depth image of a view: the nearest surface (metres along the optical axis)
+    in each cell of a ``rows`` x ``cols`` grid over the image, row-major from the top
+    left. It tells an object that is hidden behind something nearer from one that is
+    gone: only the second is absent."""
+
+    rows: Annotated[int, Field(ge=1, le=256)]
+    cols: Annotated[int, Field(ge=1, le=256)]
+    ranges: Annotated[list[Annotated[float, Field(gt=0)]], Field(min_length=1, max_length=65536)]
+
+    @model_validator(mode="after")
+    def _grid_size(self) -> ViewDepth:
+        if len(self.ranges) != self.rows * self.cols:
+            raise ValueError(
+                f"ranges must hold rows x cols = {self.rows * self.cols} values, "
+                f"not {len(self.ranges)}"
+            )
+        return self
+
+
+class CameraView(_RosModel):
+    """Not in ROS: the part of the world this frame covers — a pinhole camera's frustum
+    (eye, optical axis, up, vertical field of view, aspect, the range within which the
+    detector is reliable) and optionally a coarse depth grid. An object known to be
+    inside it, not hidden by something nearer and not among the detections is recorded
+    as not seen (``artprof:unseenAt``); the rules decide what that means."""
+
+    frame_id: str = Field(default="", description="Defaults to the message header's.")
+    origin: Point
+    forward: Point = Field(description="The optical axis (any length > 0).")
+    up: Point = Field(description="Image up (any length > 0, not along forward).")
+    fov_deg: Annotated[float, Field(gt=0, lt=180)] = Field(description="Vertical field of view.")
+    aspect: Annotated[float, Field(gt=0)] = Field(description="Image width / height.")
+    near: Annotated[float, Field(ge=0)] = 0.0
+    far: Annotated[float, Field(gt=0)] = Field(
+        description="Beyond this distance along the axis the detector is not trusted to "
+        "see an object: nothing there is taken as not seen."
+    )
+    depth: ViewDepth | None = None
+
+    @model_validator(mode="after")
+    def _axes(self) -> CameraView:
+        f, u = self.forward, self.up
+        if math.hypot(f.x, f.y, f.z) < 1e-9:
+            raise ValueError("forward must not be the zero vector")
+        cross = math.hypot(f.y * u.z - f.z * u.y, f.z * u.x - f.x * u.z, f.x * u.y - f.y * u.x)
+        if cross < 1e-9:
+            raise ValueError("up must not be zero or along forward")
+        if self.far <= self.near:
+            raise ValueError("far must be greater than near")
+        return self
+
+
 class Detection3DArray(_RosModel):
     """``vision_msgs/Detection3DArray``: one camera frame's detections."""
 
@@ -202,6 +255,11 @@ class Detection3DArray(_RosModel):
         description="Not in ROS: seconds until what this message says expires (the "
         "sightings, and the objects' types and sizes unless seen again meanwhile); "
         "without it the ontology's artprof:lifespan defaults apply.",
+    )
+    view: CameraView | None = Field(
+        default=None,
+        description="Not in ROS: the region this frame covers, so that an object known "
+        "to be there and not detected is recorded as not seen (negative evidence).",
     )
 
     model_config = ConfigDict(
