@@ -30,6 +30,8 @@ import pybullet as p
 if TYPE_CHECKING:
     from .world import World
 
+DETECTION_RANGE = 3.0  # metres: farther, a small object may show fewer than MIN_PIXELS
+DEPTH_GRID = (24, 32)  # rows, cols of the view's depth grid (10 x 10 pixels at 320 x 240)
 MIN_PIXELS = 12  # fewer pixels than this are not a detection (too little to measure)
 FULL_CONFIDENCE_PIXELS = 60  # blobs at least this large are not penalised for size
 POSITION_SIGMA_MIN = 0.005  # m; floor of the reported position standard deviation
@@ -152,9 +154,34 @@ class RobotCamera:
             det["header"] = dict(header)
             detections.append(det)
         detections.sort(key=lambda d: d["id"])
+        view = self._view(linear)
         t2 = time.perf_counter()
         self.last_timing = FrameTiming(render_s=t1 - t0, convert_s=t2 - t1)
-        return {"header": header, "detections": detections}
+        return {"header": header, "detections": detections, "view": view}
+
+    def _view(self, linear: np.ndarray) -> dict[str, Any]:
+        """The frame's view (negative evidence for the server): the frustum, trusted to
+        :data:`DETECTION_RANGE`, and the nearest surface in each cell of a coarse grid."""
+        eye, fwd = self.pose()
+        rows, cols = DEPTH_GRID
+        h, w = linear.shape
+        cells = linear[: h - h % rows, : w - w % cols].reshape(rows, h // rows, cols, w // cols)
+        nearest = cells.min(axis=(1, 3))
+        return {
+            "frame_id": "map",
+            "origin": {"x": float(eye[0]), "y": float(eye[1]), "z": float(eye[2])},
+            "forward": {"x": float(fwd[0]), "y": float(fwd[1]), "z": float(fwd[2])},
+            "up": {"x": 0.0, "y": 0.0, "z": 1.0},
+            "fov_deg": self.fov,
+            "aspect": self.width / self.height,
+            "near": self.near,
+            "far": min(self.far, DETECTION_RANGE),
+            "depth": {
+                "rows": rows,
+                "cols": cols,
+                "ranges": [round(float(r), 3) for r in nearest.ravel()],
+            },
+        }
 
     def _entity_map(self, seg: np.ndarray) -> tuple[np.ndarray, list[str]]:
         """Per-pixel index into the returned list of *labelled* entity ids (-1: none).

@@ -505,11 +505,15 @@ def _nav_reference(world: World, entity: Entity) -> np.ndarray:
 
 
 def _goal_candidates(
-    world: World, footprint: Footprint, entity: Entity, ref: np.ndarray, standoff: float
+    world: World,
+    footprint: Footprint,
+    fixed_dir: np.ndarray | None,
+    ref: np.ndarray,
+    standoff: float,
 ) -> list[tuple[float, float, float]]:
-    """Free base poses facing ``ref`` with the shoulder at ``standoff`` (or a bit more)."""
+    """Free base poses facing ``ref`` with the shoulder at ``standoff`` (or a bit more);
+    ``fixed_dir``: the direction articulated furniture must be worked from."""
     robot = world.robot
-    fixed_dir = _approach_direction(world, entity)
     sx, sy = robot.shoulder_xy()
     base_dir = (
         fixed_dir if fixed_dir is not None else _horizontal_unit(ref - np.array([sx, sy, ref[2]]))
@@ -541,20 +545,30 @@ def navigate(world: World, request: dict[str, Any]) -> Outcome:
     ``request["standoff"]`` (m, shoulder to target) overrides the scene's/default 0.5 m.
     """
     robot = world.robot
-    entity = _entity(world, request)
     reach = robot.arm_reach
-    standoff = float(request.get("standoff", entity.spec.get("standoff", DEFAULT_STANDOFF)))
+    target = request.get("object")
+    if isinstance(target, str) and target not in world.entities and target in world.departed:
+        # Taken away by someone else: the robot drives to where it believed it was (its
+        # camera then shows the place without it).
+        name = f"where {target} was"
+        ref, fixed_dir, exclude = world.departed[target], None, set()
+        standoff = float(request.get("standoff", DEFAULT_STANDOFF))
+    else:
+        entity = _entity(world, request)
+        name = entity.id
+        standoff = float(request.get("standoff", entity.spec.get("standoff", DEFAULT_STANDOFF)))
+        ref = _nav_reference(world, entity)
+        fixed_dir = _approach_direction(world, entity)
+        exclude = {entity.id} if entity.link >= 0 else set()
     standoff = min(standoff, reach - 0.04)
-    ref = _nav_reference(world, entity)
-    exclude = {entity.id} if entity.link >= 0 else set()
     if robot.held:
         exclude.add(robot.held)
     start = (robot.x, robot.y, robot.yaw)
     footprint = Footprint(robot.base_size[0], robot.base_size[1], _obstacles(world, exclude))
     footprint = footprint.drop_overlapping(start)
-    candidates = _goal_candidates(world, footprint, entity, ref, standoff)
+    candidates = _goal_candidates(world, footprint, fixed_dir, ref, standoff)
     if not candidates:
-        raise _Refused(f"no free place to stand within reach of {entity.id}")
+        raise _Refused(f"no free place to stand within reach of {name}")
     path = None
     for detour in (False, True):  # direct routes to every goal first: they are cheap
         for goal in candidates[:MAX_GOALS_TRIED]:
@@ -564,7 +578,7 @@ def navigate(world: World, request: dict[str, Any]) -> Outcome:
         if path:
             break
     if path is None:
-        raise _Refused(f"no collision-free path to {entity.id}", goal=candidates[0])
+        raise _Refused(f"no collision-free path to {name}", goal=candidates[0])
     if robot.held:
         _carry_posture(world)
     else:
@@ -581,8 +595,8 @@ def navigate(world: World, request: dict[str, Any]) -> Outcome:
         "waypoints": len(path),
     }
     if dist <= reach and facing < 10.0:
-        return Outcome(True, f"at {entity.id}: {dist:.2f} m away, reach {reach:.2f} m", details)
-    return Outcome(False, f"stopped {dist:.2f} m from {entity.id} (reach {reach:.2f} m)", details)
+        return Outcome(True, f"at {name}: {dist:.2f} m away, reach {reach:.2f} m", details)
+    return Outcome(False, f"stopped {dist:.2f} m from {name} (reach {reach:.2f} m)", details)
 
 
 def _carry_posture(world: World) -> None:

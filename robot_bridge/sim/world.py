@@ -73,6 +73,8 @@ class World:
         # World events (someone else changes the world): pending ones, what happened.
         self.pending_events = list(self.scene["events"])
         self.event_log: list[dict[str, Any]] = []
+        # bodies a world event took away → the top centre of where they were
+        self.departed: dict[str, np.ndarray] = {}
         self.primitives_run = 0
         self._event_counts: dict[tuple[str, str | None], int] = {}
         self._applying = False
@@ -352,6 +354,10 @@ class World:
             elif kind == "remove":
                 if self.robot.held == entity.id:
                     self.robot.release()
+                lo, hi = self.aabb(entity.id)
+                self.departed[entity.id] = np.array(
+                    [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]], dtype=float
+                )
                 p.removeBody(entity.uid, physicsClientId=self.client)
                 for key in [k for k, v in self.owner.items() if v == entity.id]:
                     del self.owner[key]

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from artprof_server.perception.messages import parse_message
+from artprof_server.perception.views import ViewGeometry
+
 EXPERIMENT1 = {
     # id: (label, true size x, y, z in metres)
     "orange_1": ("orange", 0.08, 0.08, 0.08),
@@ -32,6 +35,13 @@ def test_detection3darray_shape(make_robot) -> None:
     assert set(result["pose"]["pose"]["orientation"]) == {"x", "y", "z", "w"}
     assert set(det["bbox"]["center"]["position"]) == {"x", "y", "z"}
     assert set(det["bbox"]["size"]) == {"x", "y", "z"}
+    # the view the frame covers (negative evidence): valid for the server, and the
+    # detected apple is in plain sight of it
+    view = parse_message(msg).view
+    assert view is not None and view.depth is not None
+    assert len(view.depth.ranges) == view.depth.rows * view.depth.cols
+    centre = det["bbox"]["center"]["position"]
+    assert ViewGeometry.of(view).should_see(centre["x"], centre["y"], centre["z"], 0.04)
 
 
 def test_experiment1_detects_all_six_with_sizes_within_1cm(make_robot, capsys) -> None:

@@ -20,6 +20,9 @@ SCENES = [
     "tidy_drawer",
     "cupboard",
     "plate_moved",
+    "apple_relocated",
+    "plate_removed",
+    "plate_gone",
 ]
 
 

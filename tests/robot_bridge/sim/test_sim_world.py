@@ -11,6 +11,8 @@ import pybullet as p
 import pytest
 
 from artprof_bridge.sim import SCENES_DIR, SceneError, SimRobot, World, load_scene
+from artprof_server.perception.messages import parse_message
+from artprof_server.perception.views import ViewGeometry
 
 
 def _run_scene1(robot: SimRobot) -> dict[str, tuple[tuple[float, ...], tuple[float, ...]]]:
@@ -122,7 +124,15 @@ def test_world_events_move_remove_open_and_close_at_their_time() -> None:
         assert [e["kind"] for e in gone.details["world_events"]] == ["remove"]
         assert "plate_1" not in world.entities
         assert "plate_1" not in {d["id"] for d in robot.perceive()["detections"]}
-        assert not robot.execute("navigate", {"object": "plate_1"}).succeeded
+        # the robot stands where the plate was: its camera shows the place empty, in plain
+        # sight of the frame's declared view (the server's negative evidence); a later
+        # navigate to plate_1 drives to that place (tests/robot_bridge/test_beyond_e2e.py)
+        frame = robot.perceive()
+        assert "plate_1" not in {d["id"] for d in frame["detections"]}
+        x, y, z = world.departed["plate_1"]
+        view = ViewGeometry.of(parse_message(frame).view)  # type: ignore[arg-type]
+        assert view.should_see(x, y, z - 0.01, 0.11)
+        assert not robot.execute("put_down", {"object": "apple_1", "target": "plate_1"}).succeeded
         assert world.pending_events == []
 
 
