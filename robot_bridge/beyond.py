@@ -38,8 +38,8 @@ def beyond_scenes() -> list[str]:
 
 
 def beyond_scene(name: str) -> dict[str, Any]:
-    """``title``, ``task``, ``expected`` and (optional) ``knowledge`` and ``facts`` of
-    one scene."""
+    """``title``, ``task``, ``expected`` and (optional) ``knowledge``, ``facts`` and
+    ``status`` (the plan's expected end, default ``succeeded``) of one scene."""
     spec: dict[str, Any] = beyond_results()["scenes"][name]
     return spec
 
@@ -52,10 +52,11 @@ class BeyondRun:
     expected: list[str]
     trace: list[str]  # why each executed step and each dropped pre-action was there
     seconds: float
+    expected_status: str = "succeeded"  # a scene may show a plan that fails, saying why
 
     @property
     def as_expected(self) -> bool:
-        return self.result.succeeded and self.result.sequence == self.expected
+        return self.result.status == self.expected_status and self.result.sequence == self.expected
 
 
 def post_knowledge(client: Prolog, files: list[str]) -> None:
@@ -114,6 +115,7 @@ def run_beyond_scene(
         list(spec["expected"]),
         trace,
         time.perf_counter() - t0,
+        str(spec.get("status", "succeeded")),
     )
 
 

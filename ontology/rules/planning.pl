@@ -35,7 +35,8 @@
 %
 % CONDITIONS DEFINED HERE:
 %
-%   perceived(X)     X (or, X a class, some instance of it) has a latestDetection
+%   perceived(X)     X (or, X a class, some instance of it) has a latestDetection and
+%                    is not absent/1 (a later view saw its place without it)
 %   within_reach(X)  planar distance robot–X ≤ the robot's armReach (X a class: some
 %                    perceived instance of it)
 %   gripper_free     the robot holds nothing
@@ -229,7 +230,7 @@ object_choice(C, O, chosen(O, Cost, over(Others))) :-
 choice_candidate(C, O) :- perceived_instance(C, O).
 choice_candidate(C, O) :-
     rdfs_individual_of(O, C),
-    \+ rdf(O, artprof:latestDetection, _),
+    \+ located_detection(O, _),
     rdf(O, artprof:in, _).
 
 choice_cost(O, [R, D, N]) :-
@@ -247,7 +248,7 @@ containers_to_open(O, N) :-
 % ------------------------------------------------------------------ conditions
 
 satisfied(perceived(X)) :- is_class(X), !, perceived_instance(X, _), !.
-satisfied(perceived(X)) :- rdf(X, artprof:latestDetection, _), !.
+satisfied(perceived(X)) :- located_detection(X, _), !.
 satisfied(within_reach(X)) :-
     robot_pose(RX, RY, Reach),
     reach_target(X, O),
@@ -261,6 +262,26 @@ satisfied(held(X)) :-
 satisfied(closed(X)) :- resolve_object(X, O), \+ is_open(O).
 satisfied(known(X)) :- resolve_object(X, O), object_position(O, _, _), !.
 satisfied(unobstructed(X)) :- resolve_object(X, K), \+ (hidden_by(K, O, _), O \== K).
+
+% ------------------------------------------------------------ evidence
+%
+% condition_evidence(+Cond, -Why)   (EXTENSION POINT)
+%   what the knowledge says about why Cond does not hold, for the trace: shown after
+%   the condition in every reason that names it, and after a class-valued role's
+%   choice. Shipped: an object (or an instance of a class) that was seen but is absent
+%   now — a later camera view covered where it was and did not see it (absent/1).
+
+condition_evidence(Cond, absent(O, unseen_at(T))) :-
+    evidence_subject(Cond, X),
+    absent_instance(X, O),
+    rdf(O, artprof:unseenAt, literal(type(_, T))).
+
+evidence_subject(perceived(X), X).
+evidence_subject(known(X), X).
+evidence_subject(within_reach(X), X).
+
+absent_instance(X, O) :- is_class(X), !, rdfs_individual_of(O, X), absent(O).
+absent_instance(X, X) :- absent(X).
 
 % ------------------------------------------------------------ what hides what
 
@@ -312,7 +333,7 @@ is_open(K) :- rdf(K, artprof:isOpen, literal(type(_, true))).
 
 perceived_instance(C, O) :-
     rdfs_individual_of(O, C),
-    rdf(O, artprof:latestDetection, _).
+    located_detection(O, _).
 
 held_instance(C, O) :-
     planning_robot(R),
@@ -331,10 +352,11 @@ robot_pose(RX, RY, Reach) :-
     rdf(R, artprof:positionY, literal(type(_, RY))),
     rdf(R, artprof:armReach, literal(type(_, Reach))), !.
 
-% object_position(+X, -PX, -PY): where X is: its latest detection, else its own
-% positionX/Y (a mapped location, or the robot).
+% object_position(+X, -PX, -PY): where X is: its latest detection (unless X is absent
+% since: a later view saw the place without it), else its own positionX/Y (a mapped
+% location, or the robot).
 object_position(X, PX, PY) :-
-    rdf(X, artprof:latestDetection, P), !,
+    located_detection(X, P), !,
     rdf(P, artprof:positionX, literal(type(_, PX))),
     rdf(P, artprof:positionY, literal(type(_, PY))).
 object_position(X, PX, PY) :-

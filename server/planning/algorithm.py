@@ -102,9 +102,12 @@ class Condition:
 
     text: str
     term: object = None
+    evidence: str = ""
+    """What the knowledge says about why it is unmet (``absent(plate_1, ...)``), shown
+    after the text; not part of the condition's identity."""
 
     def __str__(self) -> str:
-        return self.text
+        return f"{self.text} [{self.evidence}]" if self.evidence else self.text
 
 
 @dataclass(frozen=True)
@@ -256,7 +259,13 @@ class _Planner(Generic[A]):
                 if ok:
                     return None
                 condition = domain.unmet(action)
-            return self._failure(action, condition, attempts, still=True)
+            failure = self._failure(action, condition, attempts, still=True)
+            if (
+                condition is not None
+                and next(iter(domain.pre_actions(action, condition)), None) is None
+            ):
+                failure.note = f"no pre-action candidate for {condition}"
+            return failure
         condition = domain.unmet(action)
         if condition is None:
             attempts, ok = yield from self.execute(action, depth, reason)

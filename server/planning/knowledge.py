@@ -198,12 +198,20 @@ class KnowledgeDomain:
         trace = self.trace
         if trace.replaying:
             entry = trace.take("u")
-            return None if entry[1] is None else Condition(entry[1], parse_term(entry[2]))
+            if entry[1] is None:
+                return None
+            evidence = str(entry[3]) if len(entry) > 3 else ""  # traces stored before it
+            return Condition(entry[1], parse_term(entry[2]), evidence)
         condition = self._unmet(action)
         trace.record(
             ["u", None]
             if condition is None
-            else ["u", condition.text, term_to_text(condition.term, quoted=True)]
+            else [
+                "u",
+                condition.text,
+                term_to_text(condition.term, quoted=True),
+                condition.evidence,
+            ]
         )
         return condition
 
@@ -216,11 +224,21 @@ class KnowledgeDomain:
         if key in self._unmet_memo:
             return self._unmet_memo[key]
         found = self.rules.first("unmet_precondition", action.iri, None)
-        condition = None if found is None else Condition(self.show.term(found[0]), found[0])
+        condition = (
+            None
+            if found is None
+            else Condition(self.show.term(found[0]), found[0], self.evidence(found[0]))
+        )
         if len(self._unmet_memo) > 256:
             self._unmet_memo.clear()
         self._unmet_memo[key] = condition
         return condition
+
+    def evidence(self, condition: object) -> str:
+        """Every ``condition_evidence(Cond, Why)`` of a condition term, as text ("" for
+        none): why the knowledge says it does not hold (an object no longer seen)."""
+        found = self.rules.solve("condition_evidence", condition, None)
+        return "; ".join(dict.fromkeys(self.show.term(why) for (why,) in found))
 
     def forget(self) -> None:
         """Drop memoised answers (before a decision)."""
@@ -365,6 +383,13 @@ class KnowledgeDomain:
             if found is None:
                 continue
             choice = self._choice_text(found[1])
+            # Instances that no longer count (absent: seen missing), so the trace says why
+            # the one taken is not the one the plan went for before.
+            evidence = self.evidence(terms.Struct("perceived", (self.rules.to_term(value),)))
+            if evidence:
+                choice = (
+                    f"{choice}; not counted: {evidence}" if choice else f"(not counted: {evidence})"
+                )
             if choice:
                 choices.append(f"{local_name(prop)} {self.show.term(found[0])} {choice}")
             node = self.rules.to_node(found[0])

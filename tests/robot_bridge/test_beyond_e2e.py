@@ -20,7 +20,17 @@ def history(client: Prolog, plan_id: str) -> list[dict]:
 
 
 def test_every_new_scene_has_its_own_test_here() -> None:
-    tested = {"lower_drawer", "apple_moved", "plate_moved", "two_apples", "tidy_drawer", "cupboard"}
+    tested = {
+        "lower_drawer",
+        "apple_moved",
+        "apple_relocated",
+        "plate_moved",
+        "plate_removed",
+        "plate_gone",
+        "two_apples",
+        "tidy_drawer",
+        "cupboard",
+    }
     assert set(beyond_scenes()) == tested
 
 
@@ -117,3 +127,55 @@ def test_plate_moved_during_the_pick_the_next_decision_uses_what_is_seen(
     assert done.result.steps[0].details["world_events"][0]["object"] == "plate_1"
     plan = client.get_plan(done.result.plans[-1])
     assert plan["inserted"] == []  # no NavigatingTo(plate_1) was ever needed
+
+
+def test_apple_moved_elsewhere_during_navigation_the_robot_drives_to_its_new_place(
+    client: Prolog,
+) -> None:
+    """The apple is moved across the table while the robot drives to it: the frame after
+    the drive shows it at its new place (out of reach again), and the next decision
+    drives there, saying the world changed."""
+    done = run(client, "apple_relocated")
+    assert done.result.succeeded, done.result.reason
+    assert done.result.sequence == beyond_scene("apple_relocated")["expected"]
+    first, second = done.result.steps[0], done.result.steps[1]
+    moved = first.details["world_events"][0]
+    assert moved["kind"] == "move" and moved["object"] == "apple_1"
+    steps = history(client, done.result.plans[-1])
+    assert (
+        "the world changed: within_reach(artprof:Apple) is unmet again after" in steps[1]["reason"]
+    ), steps[1]["reason"]
+    # the second drive went to where the apple was put, not where it had been
+    new_x, new_y = moved["position"][:2]
+    base = second.details["base"]
+    assert ((base["x"] - new_x) ** 2 + (base["y"] - new_y) ** 2) ** 0.5 < 1.0
+    assert second.details["distance"] <= 0.75
+
+
+def test_plate_taken_away_during_the_pick_the_apple_goes_on_the_other_plate(
+    client: Prolog,
+) -> None:
+    """plate_1 is removed from the simulation during the pick. The robot drives to where
+    it was; the frame it reports there declares its view, which covers plate_1's place:
+    plate_1 is recorded as not seen (artprof:unseenAt), so it no longer counts as
+    perceived or located, and the put-down takes plate_2, saying why."""
+    done = run(client, "plate_removed")
+    assert done.result.succeeded, done.result.reason
+    assert done.result.sequence == beyond_scene("plate_removed")["expected"]
+    removed = done.result.steps[0].details["world_events"][0]
+    assert removed["kind"] == "remove" and removed["object"] == "plate_1"
+    put = history(client, done.result.plans[-1])[-1]
+    assert put["action"]["toLocation"].endswith("/plate_2")
+    assert "not counted: absent(plate_1, unseen_at(" in put["reason"], put["reason"]
+    absent = client.all_solutions("rdf(P, artprof:trackingId, literal(plate_1)), absent(P)")
+    assert len(absent) == 1
+
+
+def test_the_only_plate_taken_away_the_plan_fails_saying_why(client: Prolog) -> None:
+    done = run(client, "plate_gone")
+    assert done.result.status == "failed"
+    assert done.result.sequence == beyond_scene("plate_gone")["expected"]
+    assert done.as_expected
+    reason = done.result.reason
+    assert "known(artprof:Plate) [absent(plate_1, unseen_at(" in reason, reason
+    assert "no pre-action candidate for known(artprof:Plate)" in reason, reason
