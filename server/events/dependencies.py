@@ -15,6 +15,13 @@ affected by a write exactly when the two sets meet::
     (_, _, o)             ("o", o)          ("o", o)
     (_, _, _)             ANY               -
 
+The clause database is the other thing a goal reads: every user predicate an evaluation
+calls is recorded too (:meth:`Database.recording_calls`), with the key
+``("pred", name, arity)``, and ``assertz``/``asserta``/``retract``/``retractall``/
+``abolish`` of a predicate yield that key (:func:`predicate_key`): a query that asserts
+``seen(apple_1)`` re-evaluates the subscriptions whose goal called ``seen/1``, and no
+other.
+
 So a detection of a cup (``rdf:type artprof:Cup``, its pose ...) does not meet a goal
 about apples (``rdfs_individual_of(X, artprof:'Apple')`` read ``(_, rdf:type, Apple)``
 and the poses of the apples it found). Reads answered from a cache are not recorded;
@@ -66,3 +73,8 @@ def change_keys(triples: Iterable[Triple]) -> set[Key]:
         add(("s", s))
         add(("o", o))
     return keys
+
+
+def predicate_key(key: tuple[str, int]) -> Key:
+    """The key of a call to, and of a change to the clauses of, predicate name/arity."""
+    return ("pred", key[0], key[1])

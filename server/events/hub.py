@@ -1,7 +1,10 @@
 """Live subscriptions: a goal's solutions pushed to subscribers when a write changes them.
 
 No HTTP here. The :class:`EventHub` listens to every batch the knowledge base applies
-(:meth:`KnowledgeBase.add_listener`); the listener, running under the write lock, only
+(:meth:`KnowledgeBase.add_listener`) — whoever wrote it, a query's ``rdf_assert`` and
+``rdf_retract`` included — and to every change of the clause database
+(``assertz``/``retract``/... of a dynamic predicate, :attr:`Database.listeners`); the
+listener, running under the write lock, only
 finds the subscriptions the batch can affect (through the index of
 :mod:`artprof_server.events.dependencies`) and marks them dirty. One dispatcher thread
 re-evaluates the dirty subscriptions, compares the new solution set with the last one
@@ -24,6 +27,7 @@ Guarantees:
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import logging
@@ -37,7 +41,13 @@ from typing import Any, Literal
 
 from artprof_server.access import Role, acting_as
 from artprof_server.errors import ArtprofError, NotFound, ResourceLimitExceeded
-from artprof_server.events.dependencies import ANY, Key, change_keys, read_keys
+from artprof_server.events.dependencies import (
+    ANY,
+    Key,
+    change_keys,
+    predicate_key,
+    read_keys,
+)
 from artprof_server.kb import ChangeSummary, KnowledgeBase
 from artprof_server.query import Engine, encode_solution
 
@@ -190,6 +200,7 @@ class EventHub:
         self._evaluating = 0  # subscribe() calls evaluating their goal now
         self.evaluations = 0
         kb.add_listener(self._on_change)
+        engine.database.listeners.append(self._on_predicate_change)
         self._thread = threading.Thread(target=self._run, name="artprof-events", daemon=True)
         self._thread.start()
 
@@ -316,6 +327,8 @@ class EventHub:
                 self._forget(sub, "closed")
             self._wakeup.notify()
         self.kb.remove_listener(self._on_change)
+        with contextlib.suppress(ValueError):
+            self.engine.database.listeners.remove(self._on_predicate_change)
         self._thread.join(timeout=5)
 
     def wait_idle(self, timeout: float = 10.0) -> bool:
@@ -353,6 +366,23 @@ class EventHub:
                     hit = index.get(key)
                     if hit:
                         dirty.update(hit)
+            if len(self._dirty) != before:
+                self._wakeup.notify()
+
+    def _on_predicate_change(self, predicate: tuple[str, int]) -> None:
+        """Runs under the clause database's lock after ``assertz``/``retract``/... of
+        ``predicate``: mark the subscriptions whose goal called it."""
+        key = predicate_key(predicate)
+        with self._lock:
+            if not self._subscriptions and not self._evaluating:
+                return
+            self._seq += 1
+            self._recent.append((self._seq, frozenset((key,))))
+            before = len(self._dirty)
+            self._dirty.update(self._any)
+            hit = self._index.get(key)
+            if hit:
+                self._dirty.update(hit)
             if len(self._dirty) != before:
                 self._wakeup.notify()
 
@@ -458,6 +488,7 @@ class EventHub:
         with (
             acting_as(Role.READ),
             self.kb.recording_reads() as patterns,
+            self.engine.database.recording_calls() as calls,
             self.engine.query(query, time_limit=self.time_limit) as q,
         ):
             for solution in q:
@@ -470,7 +501,7 @@ class EventHub:
                         limit=self.max_solutions,
                     )
         self.evaluations += 1
-        return found, read_keys(patterns)
+        return found, read_keys(patterns) | {predicate_key(key) for key in calls}
 
     # -------------------------------------------------------------- helpers
 

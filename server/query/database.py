@@ -12,7 +12,9 @@ the clause database even through a goal built at run time.
 from __future__ import annotations
 
 import threading
-from collections.abc import Container
+from collections.abc import Callable, Container, Iterator
+from contextlib import contextmanager
+from threading import get_ident
 from typing import Any
 
 from artprof_server.access import Role, demand
@@ -103,7 +105,7 @@ class Database:
     cannot be redefined); ``lock`` serialises writers across an engine's databases.
     """
 
-    __slots__ = ("builtin_keys", "lock", "preds")
+    __slots__ = ("builtin_keys", "listeners", "lock", "preds", "recorders")
 
     def __init__(
         self,
@@ -114,6 +116,33 @@ class Database:
         self.preds = preds
         self.builtin_keys = builtin_keys
         self.lock = lock if lock is not None else threading.RLock()
+        # Live subscriptions: who hears of a change to a predicate's clauses (called
+        # under ``lock`` after the change, with the predicate's key), and per thread the
+        # keys of the predicates a recording evaluation called (``recording_calls``).
+        self.listeners: list[Callable[[tuple[str, int]], None]] = []
+        self.recorders: dict[int, set[tuple[str, int]]] = {}
+
+    @contextmanager
+    def recording_calls(self) -> Iterator[set[tuple[str, int]]]:
+        """Record the key of every user predicate the calling thread calls inside the
+        block (the machine calls :meth:`record`): a goal's answer can change with the
+        clauses of those predicates (``assertz``/``retract`` on a dynamic one)."""
+        keys: set[tuple[str, int]] = set()
+        thread = get_ident()
+        self.recorders[thread] = keys
+        try:
+            yield keys
+        finally:
+            del self.recorders[thread]
+
+    def record(self, key: tuple[str, int]) -> None:
+        keys = self.recorders.get(get_ident())
+        if keys is not None:
+            keys.add(key)
+
+    def _changed(self, key: tuple[str, int]) -> None:
+        for listener in self.listeners:
+            listener(key)
 
     def fork(self, preds: dict[tuple[str, int], Pred]) -> Database:
         """A private database over ``preds`` sharing this one's built-ins and lock (a
@@ -159,7 +188,8 @@ class Database:
         """``abolish/1``: forget every clause of ``key`` (a built-in may not be)."""
         with self.lock:
             self.check_definable(key)
-            self.preds.pop(key, None)
+            if self.preds.pop(key, None) is not None:
+                self._changed(key)
 
     def check_modifiable(self, key: tuple[str, int]) -> None:
         """Raise PermissionDenied unless ``key`` is dynamic or not defined at all (what
@@ -197,6 +227,7 @@ class Database:
             else:
                 clauses = (clause, *pred.clauses) if front else (*pred.clauses, clause)
                 preds[key] = pred.with_clauses(clauses, dynamic=True)
+            self._changed(key)
 
     def declare_dynamic(self, key: tuple[str, int], source: str = "<dynamic>") -> None:
         """``dynamic/1``: ``key`` exists (possibly without clauses) and may be changed.
@@ -225,4 +256,5 @@ class Database:
                 return False
             kept = tuple(c for c in pred.clauses if c is not clause)
             preds[key] = Pred(key, kept, True, sources=pred.sources)
+            self._changed(key)
             return True

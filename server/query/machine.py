@@ -656,6 +656,8 @@ class Machine:
                         else:
                             cont = self._control(op, goal, args, cb, nxt)
                         continue
+                    if database.recorders:  # a live subscription's evaluation
+                        database.record(key)
                     pred = database.preds.get(key)
                     if pred is None:
                         if self.flags.unknown == "fail":

@@ -393,3 +393,84 @@ def test_a_detection_with_a_ttl_is_forgotten_unless_seen_again(
     assert receive(socket, timeout=10) == {"subscription": sid, "holds": False}
     remaining = http.post("/query", json={"query": "rdfs_individual_of(X, artprof:'Perception')"})
     assert remaining.json()["solutions"] == []
+
+
+def query(http: httpx.Client, goal: str) -> dict[str, Any]:
+    r = http.post("/query", json={"query": goal})
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
+def test_assertz_and_retract_in_a_query_notify_the_goals_that_call_the_predicate(
+    server: LiveServer, socket: ClientConnection, http: httpx.Client
+) -> None:
+    """Writes to the clause database made by POST /query goals: a subscription whose goal
+    calls the dynamic predicate (directly, or through a rule) hears of them; one whose
+    goal does not is not even re-evaluated (the dependency index by predicate)."""
+    query(http, "dynamic(noticed/1), dynamic(ignored/1)")
+    http.post(
+        "/rules",
+        params={"source": "live_writes"},
+        content=b"worth_a_look(X) :- noticed(X), X \\== dust.",
+        headers={"Content-Type": "text/plain"},
+    ).raise_for_status()
+    direct = subscribe(socket, "noticed(X)")["subscribed"]
+    indirect = subscribe(socket, "worth_a_look(X)")["subscribed"]
+    unrelated = subscribe(socket, "ignored(X)")["subscribed"]
+    hub = server.services.events
+    assert hub.wait_idle()
+
+    query(http, "assertz(noticed(apple_1))")
+    got = {e["subscription"]: e for e in (receive(socket), receive(socket))}
+    assert got[direct] == {"subscription": direct, "added": [{"X": "apple_1"}], "removed": []}
+    assert got[indirect] == {"subscription": indirect, "added": [{"X": "apple_1"}], "removed": []}
+    assert unrelated not in got
+
+    query(http, "assertz(noticed(dust))")  # the rule filters it out: only the direct one
+    assert receive(socket) == {"subscription": direct, "added": [{"X": "dust"}], "removed": []}
+    assert nothing_arrives(socket, 0.3)
+
+    assert hub.wait_idle()
+    before = hub.evaluations
+    # two writes to ignored/1: only its subscription is re-evaluated (once or twice, as
+    # the two coalesce or not), and its set ends empty again: no event
+    query(http, "assertz(ignored(cup_1)), retract(ignored(cup_1))")
+    assert hub.wait_idle()
+    assert before < hub.evaluations <= before + 2
+    assert nothing_arrives(socket, 0.3)
+
+    query(http, "retract(noticed(apple_1))")
+    got = {e["subscription"]: e for e in (receive(socket), receive(socket))}
+    assert got[direct] == {"subscription": direct, "added": [], "removed": [{"X": "apple_1"}]}
+    assert got[indirect]["removed"] == [{"X": "apple_1"}]
+    query(http, "retractall(noticed(_))")
+    assert receive(socket) == {"subscription": direct, "added": [], "removed": [{"X": "dust"}]}
+    assert nothing_arrives(socket, 0.3)
+
+
+def test_rdf_assert_and_rdf_retract_in_a_query_notify_subscribers(
+    server: LiveServer, socket: ClientConnection, http: httpx.Client
+) -> None:
+    # artprof:on is an observed property: its writes are no schema change (which would
+    # re-evaluate every subscription)
+    sid = subscribe(socket, "rdf(X, artprof:on, Y)")["subscribed"]
+    cups = subscribe(socket, "rdfs_individual_of(X, artprof:'Cup')")["subscribed"]
+    hub = server.services.events
+    assert hub.wait_idle()
+    before = hub.evaluations
+    query(http, "rdf_assert('http://example.org/pie', artprof:on, 'http://example.org/plate')")
+    assert receive(socket) == {
+        "subscription": sid,
+        "added": [{"X": "http://example.org/pie", "Y": "http://example.org/plate"}],
+        "removed": [],
+    }
+    assert hub.wait_idle()
+    assert hub.evaluations == before + 1  # the cup subscription was not re-evaluated
+    query(http, "rdf_retract('http://example.org/pie', artprof:on, _)")
+    assert receive(socket) == {
+        "subscription": sid,
+        "added": [],
+        "removed": [{"X": "http://example.org/pie", "Y": "http://example.org/plate"}],
+    }
+    assert nothing_arrives(socket, 0.3)
+    assert ask(socket, {"unsubscribe": cups})["unsubscribed"] == cups
