@@ -474,3 +474,69 @@ def test_rdf_assert_and_rdf_retract_in_a_query_notify_subscribers(
     }
     assert nothing_arrives(socket, 0.3)
     assert ask(socket, {"unsubscribe": cups})["unsubscribed"] == cups
+
+
+def test_sparql_update_plans_and_rules_notify_subscribers(
+    socket: ClientConnection, http: httpx.Client
+) -> None:
+    """Every write path counts: a SPARQL Update, a plan's creation (its task instance
+    and steps in the plans graph) and a rule change."""
+    on = subscribe(socket, "rdf(X, artprof:on, Y)")["subscribed"]
+    plans = subscribe(socket, "rdfs_individual_of(T, artprof:'TakeAnAppleToPlate')")[
+        "subscribed"
+    ]
+    update = (
+        "PREFIX artprof: <http://artprof.org/ontology#> "
+        "INSERT DATA { <http://example.org/cake> artprof:on <http://example.org/tray> }"
+    )
+    r = http.post("/sparql", content=update, headers={"Content-Type": "application/sparql-update"})
+    assert r.status_code in (200, 204), r.text
+    assert receive(socket) == {
+        "subscription": on,
+        "added": [{"X": "http://example.org/cake", "Y": "http://example.org/tray"}],
+        "removed": [],
+    }
+    created = http.post("/plans", json={"task": "artprof:TakeAnAppleToPlate"})
+    assert created.status_code == 201, created.text
+    event = receive(socket)
+    assert event["subscription"] == plans and len(event["added"]) == 1
+    rule = http.post(
+        "/rules",
+        params={"source": "live_rule"},
+        content=b"cake_place(Y) :- rdf('http://example.org/cake', artprof:on, Y).",
+        headers={"Content-Type": "text/plain"},
+    )
+    assert rule.status_code == 200, rule.text
+    placed = subscribe(socket, "cake_place(Y)")
+    assert placed["solutions"] == [{"Y": "http://example.org/tray"}]
+    # the same source posted again replaces its clauses: the goal's answer changes
+    http.post(
+        "/rules",
+        params={"source": "live_rule"},
+        content=b"cake_place(nowhere).",
+        headers={"Content-Type": "text/plain"},
+    ).raise_for_status()
+    assert receive(socket) == {
+        "subscription": placed["subscribed"],
+        "added": [{"Y": "nowhere"}],
+        "removed": [{"Y": "http://example.org/tray"}],
+    }
+    http.delete(f"/plans/{created.json()['id']}").raise_for_status()
+    assert receive(socket) == {"subscription": plans, "added": [], "removed": event["added"]}
+
+
+def test_another_replicas_write_reaches_a_subscriber(
+    postgres_url: str, live_server_factory: Any
+) -> None:
+    """Two servers on one PostgreSQL log: a detection posted to one is an event on the
+    other's socket."""
+    settings = {"store": "postgres", "store_url": postgres_url, "store_poll_interval": 0.2}
+    writer = live_server_factory(Settings(**settings, store_replica="a"))
+    reader = live_server_factory(Settings(**settings, store_replica="b"))
+    with connect(ws_url(reader)) as ws:
+        sid = subscribe(ws)["subscribed"]
+        r = httpx.post(f"{writer.url}/detections", json=message([detection("apple", 1.0)], 1.0))
+        assert r.status_code == 200, r.text
+        apple = r.json()["objects"][0]["object"]
+        event = receive(ws, timeout=10.0)
+        assert event == {"subscription": sid, "added": [{"X": apple}], "removed": []}
