@@ -1,9 +1,13 @@
 """An in-memory triple index that is also an rdflib ``Store``.
 
 Three nested-dict indexes (subject→predicate→object, predicate→object→subject,
-object→subject→predicate) answer every triple pattern with dictionary lookups. The
-innermost level is a dict, not a set, so iteration follows insertion order and a
-query's solutions come in the same order on every run (Python randomises str hashes).
+object→subject→predicate) answer every pattern with one unbound position by dictionary
+lookups. The innermost level is a dict, not a set, so iteration follows insertion order
+and a query's solutions come in the same order on every run (Python randomises str
+hashes). Patterns with two or three unbound positions are answered from flat
+insertion-ordered maps (subject→triples, predicate→triples, object→triples, all
+triples), so every pattern enumerates its triples in the order they were added, as
+SWI-Prolog's semweb ``rdf_db`` does (issue 12), and without building a tuple per triple.
 
 The knowledge base calls the direct methods (:meth:`match`, :meth:`add_triple`, ...):
 they skip rdflib's per-triple event dispatch and generator layers, about 5x cheaper
@@ -14,6 +18,7 @@ serialisation) sees an ordinary context-unaware store through the ``Store`` API.
 from __future__ import annotations
 
 import contextlib
+import itertools
 from collections.abc import Iterator
 from typing import Any
 
@@ -22,6 +27,11 @@ from rdflib.term import Node, URIRef
 
 Triple = tuple[Node, Node, Node]
 _Level = dict[Node, dict[Node, dict[Node, None]]]
+_Flat = dict[Node, dict[Triple, None]]
+
+# one counter for every index, so that triples of several graphs can be put in the
+# order they were added (rdf_has/3 over a property and its subproperties)
+_insertions = itertools.count()
 
 
 class TripleIndex(RdflibStore):
@@ -36,7 +46,11 @@ class TripleIndex(RdflibStore):
         self._spo: _Level = {}
         self._pos: _Level = {}
         self._osp: _Level = {}
-        self._size = 0
+        # insertion order for patterns with several unbound positions
+        self._by_s: _Flat = {}
+        self._by_p: _Flat = {}
+        self._by_o: _Flat = {}
+        self._all: dict[Triple, int] = {}  # triple -> when it was added
         # The owner's lock, taken by the rdflib-facing reads below so that SPARQL can run
         # beside writers; the direct methods leave locking to the caller.
         self.lock: Any = contextlib.nullcontext()
@@ -65,7 +79,11 @@ class TripleIndex(RdflibStore):
         objects[o] = None
         self._pos.setdefault(p, {}).setdefault(o, {})[s] = None
         self._osp.setdefault(o, {}).setdefault(s, {})[p] = None
-        self._size += 1
+        triple = (s, p, o)
+        self._all[triple] = next(_insertions)
+        _flat_add(self._by_s, s, triple)
+        _flat_add(self._by_p, p, triple)
+        _flat_add(self._by_o, o, triple)
         return True
 
     def remove_triple(self, s: Node, p: Node, o: Node) -> bool:
@@ -75,7 +93,11 @@ class TripleIndex(RdflibStore):
         _drop(self._spo, s, p, o)
         _drop(self._pos, p, o, s)
         _drop(self._osp, o, s, p)
-        self._size -= 1
+        triple = (s, p, o)
+        del self._all[triple]
+        _flat_drop(self._by_s, s, triple)
+        _flat_drop(self._by_p, p, triple)
+        _flat_drop(self._by_o, o, triple)
         return True
 
     def match(self, s: Node | None, p: Node | None, o: Node | None) -> list[Triple]:
@@ -93,17 +115,20 @@ class TripleIndex(RdflibStore):
                 return [(s, p, x) for x in objects]
             if o is not None:
                 return [(s, x, o) for x in self._osp.get(o, {}).get(s, ())]
-            return [(s, x, y) for x, ys in ps.items() for y in ys]
+            return list(self._by_s[s])
         if p is not None:
-            by_object = self._pos.get(p)
-            if not by_object:
-                return []
             if o is not None:
-                return [(x, p, o) for x in by_object.get(o, ())]
-            return [(x, p, y) for y, xs in by_object.items() for x in xs]
+                by_object = self._pos.get(p)
+                return [(x, p, o) for x in by_object.get(o, ())] if by_object else []
+            return list(self._by_p.get(p, ()))
         if o is not None:
-            return [(x, y, o) for x, ys in self._osp.get(o, {}).items() for y in ys]
-        return [(x, y, z) for x, ys in self._spo.items() for y, zs in ys.items() for z in zs]
+            return list(self._by_o.get(o, ()))
+        return list(self._all)
+
+    def added_at(self, triple: Triple) -> int | None:
+        """When the triple was added (a number that grows with every addition to any
+        index), or None when the index does not hold it."""
+        return self._all.get(triple)
 
     def mentions(self, node: Node) -> bool:
         """True when some triple has ``node`` as its subject, predicate or object."""
@@ -139,7 +164,7 @@ class TripleIndex(RdflibStore):
             yield triple, iter(())
 
     def __len__(self, context: Any = None) -> int:
-        return self._size
+        return len(self._all)
 
     def contexts(self, triple: Any = None) -> Iterator[Any]:
         return iter(())
@@ -162,6 +187,21 @@ class TripleIndex(RdflibStore):
 
     def namespaces(self) -> Iterator[tuple[str, URIRef]]:
         yield from list(self._namespaces.items())
+
+
+def _flat_add(flat: _Flat, key: Node, triple: Triple) -> None:
+    triples = flat.get(key)
+    if triples is None:
+        flat[key] = {triple: None}
+    else:
+        triples[triple] = None
+
+
+def _flat_drop(flat: _Flat, key: Node, triple: Triple) -> None:
+    triples = flat[key]
+    del triples[triple]
+    if not triples:
+        del flat[key]
 
 
 def _drop(level: _Level, a: Node, b: Node, c: Node) -> None:

@@ -305,6 +305,23 @@ class KnowledgeBase:
                     parts += 1
             return list(dict.fromkeys(found)) if parts > 1 else found
 
+    def triples_of_properties(
+        self, s: Node | None, properties: Iterable[Node], o: Node | None
+    ) -> list[Triple]:
+        """The triples matching ``(s, P, o)`` for each ``P`` of ``properties``, in the order
+        they were added (semweb's rdf_has/3 over a property's subproperty cloud)."""
+        found = [t for prop in properties for t in self.triples(s, prop, o)]
+        with self.lock:
+            found.sort(key=self._added_at)
+        return found
+
+    def _added_at(self, triple: Triple) -> int:
+        for index in self._index_list:
+            when = index.added_at(triple)
+            if when is not None:
+                return when
+        return -1  # removed since it was read: anywhere will do
+
     def contains(self, s: Node, p: Node, o: Node) -> bool:
         if self._recorders:
             self._record(s, p, o)
@@ -866,7 +883,9 @@ class KnowledgeBase:
         raising OntologyLoadError with the parser's message; nothing is added to the
         knowledge base."""
         refuse_unsafe_document(data, rdf_format, source)
-        parsed = Graph()
+        # an insertion-ordered store: the document's triples keep the parser's (file)
+        # order, so rdf/3 enumerates them as SWI-Prolog's rdf_load does, on every start
+        parsed = Graph(store=TripleIndex())
         try:
             parsed.parse(data=data, format=rdf_format, publicID=base)
         except Exception as exc:  # rdflib raises many unrelated types for bad input
@@ -977,12 +996,15 @@ class AtomicWrite:
 
 
 def _canonical(graph: Graph) -> Graph:
-    from rdflib.compare import to_canonical_graph
+    # rdflib's public to_canonical_graph collects into a hash-ordered graph; its
+    # canonicaliser relabels the blank nodes of our (ordered) graph triple by triple,
+    # in the graph's order, which keeps the document's order
+    from rdflib.compare import _TripleCanonicalizer
 
-    canonical = Graph()
+    canonical = Graph(store=TripleIndex())
     for prefix, namespace in graph.namespaces():
         canonical.bind(prefix, namespace)
-    for triple in to_canonical_graph(graph):
+    for triple in _TripleCanonicalizer(graph).canonical_triples():
         canonical.add(triple)
     return canonical
 

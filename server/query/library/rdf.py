@@ -131,19 +131,46 @@ def _rdf_has(ctx: CallContext, s: Term, p: Term, o: Term) -> Gen:
     if type(p) is Var:
         yield from _rdf(ctx, s, p, o)
         return
+    seen: set[tuple[Term, Term]] = set()
+    for _ in _cloud_triples(ctx, s, p, o, None):
+        key = (_key(deref(s)), _key(deref(o)))
+        if key in seen:
+            continue
+        seen.add(key)
+        yield
+
+
+def _cloud_triples(ctx: CallContext, s: Term, p: Term, o: Term, real: Term | None) -> Gen:
+    """The triples of ``p`` and its subproperties matching ``s`` and ``o``, in the order
+    they were added (as semweb's rdf_db, which indexes a subproperty cloud as one
+    predicate); ``real`` (rdf_has/4) unifies with each triple's own predicate."""
     if type(p) is not Atom:
         raise InvalidTerm(f"rdf_has/3: predicate must be an IRI, found {term_to_text(p, True)}")
-    seen: set[tuple[Term, Term]] = set()
-    props = sorted(
-        ctx.kb.subproperties_of(URIRef(p.name)), key=lambda n: (n != URIRef(p.name), str(n))
-    )
-    for prop in props:
-        for _ in _rdf(ctx, s, from_node(prop), o):
-            key = (_key(deref(s)), _key(deref(o)))
-            if key in seen:
-                continue
-            seen.add(key)
+    props = ctx.kb.ordered_closure(URIRef(p.name), "subproperties")
+    if len(props) == 1:
+        # a property without subproperties: rdf/3's own order, no sort
+        if real is None:
+            yield from _rdf(ctx, s, p, o)
+        else:
+            for _ in _rdf(ctx, s, p, o):
+                if ctx.unify(real, p):
+                    yield
+        return
+    o = normalize_literal(o)
+    sn, s_open = _pattern_node(s)
+    on, o_open = _pattern_node(o)
+    if _NO_MATCH in (sn, on):
+        return
+    unify = ctx.unify_unguarded
+    for ts, tp, to in ctx.kb.triples_of_properties(sn, props, on):
+        if (
+            (not s_open or unify(s, from_node(ts)))
+            and (not o_open or unify(o, from_node(to)))
+            and (real is None or unify(real, from_node(tp)))
+        ):
             yield
+        else:
+            ctx.undo()
 
 
 def _key(term: Term) -> object:
@@ -199,11 +226,7 @@ def _rdf_has4(ctx: CallContext, s: Term, p: Term, o: Term, real: Term) -> Gen:
             if ctx.unify(real, p):
                 yield
         return
-    for prop in ctx.kb.ordered_closure(URIRef(p.name), "subproperties"):
-        prop_term = from_node(prop)
-        for _ in _rdf(ctx, s, prop_term, o):
-            if ctx.unify(real, prop_term):
-                yield
+    yield from _cloud_triples(ctx, s, p, o, real)
 
 
 def _hierarchy(ctx: CallContext, sub: Term, sup: Term, down: str, up: str) -> Gen:

@@ -1,0 +1,114 @@
+"""TripleIndex enumerates every pattern in insertion order (issue 12: SWI-Prolog's rdf_db
+does), and a loaded document keeps its order whatever the process's hash seed."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+from rdflib import URIRef
+
+from artprof_server.kb.index import TripleIndex
+from artprof_server.kb.knowledge_base import KnowledgeBase
+
+
+def _n(name: str) -> URIRef:
+    return URIRef(f"http://example.org/{name}")
+
+
+# interleaved on purpose: grouping by subject, predicate or object would reorder them
+TRIPLES = [
+    (_n("b"), _n("p"), _n("x")),
+    (_n("a"), _n("q"), _n("y")),
+    (_n("a"), _n("p"), _n("x")),
+    (_n("b"), _n("q"), _n("x")),
+    (_n("a"), _n("p"), _n("z")),
+    (_n("c"), _n("p"), _n("y")),
+]
+
+
+def _filled() -> TripleIndex:
+    index = TripleIndex()
+    for triple in TRIPLES:
+        assert index.add_triple(*triple)
+    return index
+
+
+def test_every_pattern_enumerates_in_insertion_order() -> None:
+    index = _filled()
+    for s in (None, _n("a"), _n("b")):
+        for p in (None, _n("p"), _n("q")):
+            for o in (None, _n("x"), _n("y")):
+                expected = [
+                    t
+                    for t in TRIPLES
+                    if (s is None or t[0] == s)
+                    and (p is None or t[1] == p)
+                    and (o is None or t[2] == o)
+                ]
+                assert index.match(s, p, o) == expected, (s, p, o)
+
+
+def test_removal_keeps_the_order_of_the_rest_and_a_re_added_triple_goes_last() -> None:
+    index = _filled()
+    assert index.remove_triple(*TRIPLES[0])
+    assert index.match(None, None, None) == TRIPLES[1:]
+    assert index.add_triple(*TRIPLES[0])
+    assert index.match(None, None, None) == TRIPLES[1:] + TRIPLES[:1]
+    assert index.match(None, _n("p"), None) == [TRIPLES[2], TRIPLES[4], TRIPLES[5], TRIPLES[0]]
+    assert len(index) == len(TRIPLES)
+    for triple in TRIPLES:
+        assert index.remove_triple(*triple)
+    assert index.match(None, None, None) == [] and len(index) == 0
+    assert index.added_at(TRIPLES[0]) is None
+
+
+def test_triples_of_properties_merges_in_insertion_order() -> None:
+    kb = KnowledgeBase()
+    kb.add(TRIPLES)
+    assert kb.triples_of_properties(None, [_n("q"), _n("p")], None) == TRIPLES
+    assert kb.triples_of_properties(_n("a"), [_n("q"), _n("p")], None) == [
+        TRIPLES[1],
+        TRIPLES[2],
+        TRIPLES[4],
+    ]
+
+
+DOCUMENT = """@prefix : <http://example.org/> .
+:s3 :p :o1 .
+:s1 :q :o2 ; :p :o1 .
+:s2 :p [ :r :o3 ] .
+:s1 :p :o4 .
+"""
+
+PRINT_ORDER = f"""
+from artprof_server.kb.knowledge_base import KnowledgeBase
+kb = KnowledgeBase()
+kb.load({DOCUMENT!r}, rdf_format="turtle")
+for s, p, o in kb.triples(None, None, None):
+    print(s.split("/")[-1] if not s.startswith("cb") else "_", p.split("/")[-1],
+          o.split("/")[-1] if not o.startswith("cb") else "_")
+"""
+
+
+def test_a_loaded_document_keeps_its_order_under_any_hash_seed() -> None:
+    orders = set()
+    for seed in ("1", "2", "3"):
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        done = subprocess.run(
+            [sys.executable, "-c", PRINT_ORDER], env=env, capture_output=True, text=True, check=True
+        )
+        orders.add(done.stdout)
+    assert len(orders) == 1
+    (order,) = orders
+    # the parser's order, which is SWI-Prolog's rdf_load order too (a nested blank
+    # node's triples come before the triple that names it)
+    assert order.splitlines() == [
+        "s3 p o1",
+        "s1 q o2",
+        "s1 p o1",
+        "_ r o3",
+        "s2 p _",
+        "s1 p o4",
+    ]
