@@ -187,6 +187,7 @@ class Solver(Protocol):
     database: Database
     flags: PrologFlags
     source: str | None
+    global_variables: dict[str, Term]
 
     def unify(self, a: Term, b: Term) -> bool: ...
     def unify_atomic(self, a: Term, b: Term) -> bool: ...
@@ -292,6 +293,11 @@ class CallContext:
     def flags(self) -> PrologFlags:
         """The engine's Prolog flags."""
         return self._solver.flags
+
+    @property
+    def global_variables(self) -> dict[str, Term]:
+        """nb_setval/2's variables: the running query's own, gone when it ends."""
+        return self._solver.global_variables
 
     @property
     def consult_source(self) -> str | None:

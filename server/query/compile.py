@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from artprof_server.errors import InstantiationError, QueryTypeError
+from artprof_server.query import iso
 from artprof_server.query.terms import (
     Atom,
     Struct,
@@ -15,7 +15,6 @@ from artprof_server.query.terms import (
     deref,
     resolve,
 )
-from artprof_server.query.writer import term_to_text
 
 _TRUE_ATOM = Atom("true")
 _CALL = "call"
@@ -225,11 +224,10 @@ def compile_clause(term: Term, source: str, line: int | None = None) -> Clause:
     """Compile ``Head :- Body`` or a fact; raises InvalidInput for a non-callable head."""
     head, body = clause_parts(term)
     if type(head) is Var:
-        raise InstantiationError("Arguments are not sufficiently instantiated (clause head)")
+        raise iso.instantiation_error("clause head")
     if type(head) is not Atom and type(head) is not Struct:
-        raise QueryTypeError(
-            f"Type error: `callable' expected, found `{term_to_text(head, True)}' (clause head)"
-        )
+        raise iso.type_error("callable", resolve(head))
+
     slots: dict[Var, Slot] = {}
     head_args = tuple(compile_term(a, slots) for a in head.args) if type(head) is Struct else ()
     goals: list[Term] = []
@@ -241,9 +239,8 @@ def compile_clause(term: Term, source: str, line: int | None = None) -> Clause:
         if type(goal) is Var:
             goal = Struct(_CALL, (goal,))
         elif type(goal) not in (Atom, Struct):
-            raise QueryTypeError(
-                f"Type error: `callable' expected, found `{term_to_text(goal, True)}' (clause body)"
-            )
+            # as SWI-Prolog: the culprit is the whole body, (a, 1) for foo :- a, 1
+            raise iso.type_error("callable", resolve(body))
         body_templates.append(compile_term(goal, slots))
     if body is _TRUE_ATOM:
         stored = resolve(term)

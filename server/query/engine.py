@@ -57,8 +57,10 @@ _META_ARGS: dict[tuple[str, int], tuple[tuple[int, ...], int]] = {
     ("->", 2): ((0, 1), 0), ("*->", 2): ((0, 1), 0), ("\\+", 1): ((0,), 0),
     ("not", 1): ((0,), 0), ("findall", 3): ((1,), 0), ("findall", 4): ((1,), 0),
     ("forall", 2): ((0, 1), 0), ("aggregate_all", 3): ((1,), 0), ("once", 1): ((0,), 0),
-    ("ignore", 1): ((0,), 0), ("catch", 3): ((0, 2), 0), ("call", 1): ((0,), 0),
+    ("ignore", 1): ((0,), 0), ("catch", 3): ((2,), 0), ("call", 1): ((0,), 0),
 }  # fmt: skip
+# catch/3's goal is not checked: the existence error it raises may be the one it catches
+# (SWI raises it when the call is reached); the recovery is checked
 
 _gensym = _count()
 
@@ -373,6 +375,8 @@ class Engine:
             meta = _META_ARGS.get(key)
             if meta is not None:
                 for i in meta[0]:
+                    if key == ("call", 1) and not _callable_body(args[i]):
+                        continue  # call/1 raises type_error(callable, Goal) first
                     stack.append((args[i], 0))
             elif key in _LIST_META:
                 stack.append((args[0], _LIST_META[key]))
@@ -543,6 +547,14 @@ def _asserted_keys(goal: Term) -> set[tuple[str, int]]:
             continue
         stack.extend(g.args)
     return found
+
+
+def _callable_body(goal: Term) -> bool:
+    try:
+        check_callable_body(goal)
+    except QueryError:
+        return False
+    return True
 
 
 def _sets_flags(goal: Term) -> bool:

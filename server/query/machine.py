@@ -185,6 +185,10 @@ class Machine:
         self.ground: dict[int, Term] = parent.ground if parent is not None else {}
         # the consult source a directive runs for (dynamic/1 records it), else None
         self.source: str | None = parent.source if parent is not None else None
+        # nb_setval/2 values: the running query's own (never shared between queries)
+        self.global_variables: dict[str, Term] = (
+            parent.global_variables if parent is not None else {}
+        )
 
     # ----------------------------------------------------------- public
 

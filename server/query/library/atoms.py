@@ -13,7 +13,6 @@ from artprof_server.query.library.common import (
     inst_error,
     need_bound,
     need_int,
-    need_list,
     parse_number,
     text_of,
     text_of_list,
@@ -23,6 +22,7 @@ from artprof_server.query.library.output import format_text
 from artprof_server.query.library.registry import (
     define,
     deterministic,
+    nondeterministic,
 )
 from artprof_server.query.terms import (
     NIL,
@@ -30,21 +30,33 @@ from artprof_server.query.terms import (
     Struct,
     Term,
     Var,
+    deref,
     list_to_python,
     make_list,
 )
 from artprof_server.query.writer import term_to_text
 
 
+def _text(term: Term, what: str = "atomic", empty_list: bool = False) -> str:
+    """:func:`text_of` with the type SWI-Prolog names in its error (``text``, ``atom``,
+    ``string``, ...). ``[]`` is not an atom in SWI 7+: where SWI reads it as the empty
+    code list (``empty_list``) its text is empty, elsewhere it is a type error."""
+    if term is NIL:
+        if empty_list:
+            return ""
+        raise type_error("atom" if what in ("atomic", "atom") else what, term)
+    return text_of(term, what)
+
+
 def _concat(make: Callable[[str], Term]) -> Callable[..., Gen]:
     def fn(ctx: CallContext, a: Term, c: Term, whole: Term) -> Gen:
         if type(a) is not Var and type(c) is not Var:
-            if ctx.unify(whole, make(text_of(a) + text_of(c))):
+            if ctx.unify(whole, make(_text(a) + _text(c))):
                 yield
             return
         if type(whole) is Var:
             raise inst_error()
-        text = text_of(whole)
+        text = _text(whole)
         for i in range(len(text) + 1):
             if ctx.unify(a, make(text[:i])) and ctx.unify(c, make(text[i:])):
                 yield
@@ -55,7 +67,7 @@ def _concat(make: Callable[[str], Term]) -> Callable[..., Gen]:
 
 def _case(fn: Callable[[str], str], make: Callable[[str], Term]) -> Callable[..., bool]:
     def builtin(ctx: CallContext, a: Term, out: Term) -> bool:
-        return ctx.unify(out, make(fn(text_of(a))))
+        return ctx.unify(out, make(fn(_text(a))))
 
     return builtin
 
@@ -67,8 +79,8 @@ define("string_concat", 3, _concat(str), nondeterministic=True)
 @deterministic("atom_string", 2)
 def _atom_string(ctx: CallContext, a: Term, s: Term) -> bool:
     if type(a) is not Var:
-        return ctx.unify(s, text_of(a))
-    return ctx.unify(a, Atom(text_of(s)))
+        return ctx.unify(s, _text(a, "atom", empty_list=True))
+    return ctx.unify(a, Atom(_text(s, "string", empty_list=True)))
 
 
 @deterministic("atom_number", 2)
@@ -79,19 +91,28 @@ def _atom_number(ctx: CallContext, a: Term, n: Term) -> bool:
         if type(n) not in (int, float):
             raise type_error("number", n)
         return ctx.unify(a, Atom(text_of(n)))
-    if type(a) is not Atom:
+    if type(a) is not Atom or a is NIL:
         raise type_error("atom", a)
-    value = parse_number(a.name)
+    value = _strict_number(a.name)
     return value is not None and ctx.unify(n, value)
+
+
+def _strict_number(text: str) -> int | float | None:
+    """The number the whole text spells, without white space around it (atom_number/2,
+    number_string/2 in SWI-Prolog fail on ``' 12'`` and ``'12 '``)."""
+    if not text or text != text.strip():
+        return None
+    return parse_number(text)
 
 
 @deterministic("number_string", 2)
 def _number_string(ctx: CallContext, n: Term, s: Term) -> bool:
     if type(s) is not Var:
-        value = parse_number(text_of(s))
-        if value is None:
-            raise iso.syntax_error("illegal_number")
-        return ctx.unify(n, value)
+        if type(s) is Struct and s.name != ".":
+            raise type_error("list", s)
+        # SWI: number_string/2 fails (no syntax error) on text that is not a number
+        value = _strict_number(_text(s, "string", empty_list=True))
+        return value is not None and ctx.unify(n, value)
     if type(n) not in (int, float):
         need_bound(n)
         raise type_error("number", n)
@@ -106,7 +127,10 @@ def _number_text(to_item: Callable[[str], Term]) -> Callable[..., bool]:
             if type(n) not in (int, float):
                 raise type_error("number", n)
             return ctx.unify(items, make_list([to_item(c) for c in text_of(n)]))
-        value = parse_number(text_of(items))
+        text = _text(items, "list", empty_list=True)
+        # as SWI: leading layout is skipped, anything after the number is an error
+        stripped = text.lstrip()
+        value = _strict_number(stripped) if "/*" not in stripped else None
         if value is None:
             raise iso.syntax_error("illegal_number")
         return ctx.unify(n, value)
@@ -122,18 +146,23 @@ define("number_chars", 2, _number_text(Atom))
 def _atom_length(ctx: CallContext, a: Term, n: Term) -> bool:
     if type(n) is not Var and type(n) is not int:
         raise type_error("integer", n)
-    return ctx.unify(n, len(text_of(a)))
+    return ctx.unify(n, len(_text(a, "text", empty_list=True)))
 
 
 define("string_length", 2, _atom_length)
 
 
-def _chars(make: Callable[[str], Term], to_item: Callable[[str], Term]) -> Callable[..., bool]:
+def _chars(
+    make: Callable[[str], Term], to_item: Callable[[str], Term], what: str
+) -> Callable[..., bool]:
     def fn(ctx: CallContext, a: Term, items: Term) -> bool:
         if type(a) is not Var:
-            return ctx.unify(items, make_list([to_item(c) for c in text_of(a)]))
+            text = _text(a, what, empty_list=what == "text")
+            return ctx.unify(items, make_list([to_item(c) for c in text]))
         if items is NIL:
             return ctx.unify(a, make(""))
+        if type(items) is str:
+            return ctx.unify(a, make(items))
         if type(items) is not Struct:
             if type(items) is Var:
                 raise inst_error()
@@ -143,10 +172,10 @@ def _chars(make: Callable[[str], Term], to_item: Callable[[str], Term]) -> Calla
     return fn
 
 
-define("atom_chars", 2, _chars(Atom, Atom))
-define("atom_codes", 2, _chars(Atom, ord))
-define("string_chars", 2, _chars(str, Atom))
-define("string_codes", 2, _chars(str, ord))
+define("atom_chars", 2, _chars(Atom, Atom, "atom"))
+define("atom_codes", 2, _chars(Atom, ord, "atom"))
+define("string_chars", 2, _chars(str, Atom, "text"))
+define("string_codes", 2, _chars(str, ord, "text"))
 
 
 @deterministic("char_code", 2)
@@ -166,8 +195,8 @@ def _char_code(ctx: CallContext, c: Term, code: Term) -> bool:
 @deterministic("string_to_atom", 2)
 def _string_to_atom(ctx: CallContext, s: Term, a: Term) -> bool:
     if type(s) is not Var:
-        return ctx.unify(a, Atom(text_of(s)))
-    return ctx.unify(s, text_of(a))
+        return ctx.unify(a, Atom(_text(s, "string", empty_list=True)))
+    return ctx.unify(s, _text(a))
 
 
 @deterministic("string", 1)
@@ -178,32 +207,41 @@ def _is_string(ctx: CallContext, s: Term) -> bool:
 @deterministic("term_to_atom", 2)
 def _term_to_atom(ctx: CallContext, t: Term, a: Term) -> bool:
     if type(a) is not Var:
-        parsed = _parser.parse_term(text_of(a), ctx.kb.prefixes, ctx.flags.double_quotes)
-        return ctx.unify(t, parsed)
+        return ctx.unify(t, _read_text(ctx, _text(a, "text", empty_list=True)))
     return ctx.unify(a, Atom(term_to_text(t, quoted=True)))
 
 
 @deterministic("term_string", 2)
 def _term_string(ctx: CallContext, t: Term, s: Term) -> bool:
     if type(s) is not Var:
-        return ctx.unify(
-            t, _parser.parse_term(text_of(s), ctx.kb.prefixes, ctx.flags.double_quotes)
-        )
+        return ctx.unify(t, _read_text(ctx, _text(s, "text", empty_list=True)))
     return ctx.unify(s, term_to_text(t, quoted=True))
 
 
 @deterministic("atom_to_term", 3)
 def _atom_to_term(ctx: CallContext, a: Term, t: Term, bindings: Term) -> bool:
-    term, variables = _parser.parse_query(
-        text_of(a), ctx.kb.prefixes, None, ctx.flags.double_quotes
-    )
+    text = _text(a, "text", empty_list=True)
+    if not text.strip():
+        return ctx.unify(t, END_OF_FILE) and ctx.unify(bindings, NIL)
+    term, variables = _parser.parse_query(text, ctx.kb.prefixes, None, ctx.flags.double_quotes)
     pairs = [Struct("=", (Atom(n), v)) for n, v in variables.items()]
     return ctx.unify(t, term) and ctx.unify(bindings, make_list(pairs))
 
 
 @deterministic("read_term_from_atom", 3)
 def _read_term_from_atom(ctx: CallContext, a: Term, t: Term, options: Term) -> bool:
-    return ctx.unify(t, _parser.parse_term(text_of(a), ctx.kb.prefixes, ctx.flags.double_quotes))
+    return ctx.unify(t, _read_text(ctx, _text(a, "text", empty_list=True)))
+
+
+END_OF_FILE = Atom("end_of_file")
+
+
+def _read_text(ctx: CallContext, text: str) -> Term:
+    """The term the text spells; empty text (or only layout) reads as ``end_of_file``,
+    as SWI-Prolog's term_to_atom/2 and friends."""
+    if not text.strip():
+        return END_OF_FILE
+    return _parser.parse_term(text, ctx.kb.prefixes, ctx.flags.double_quotes)
 
 
 for name, fn in (("upcase_atom", str.upper), ("downcase_atom", str.lower)):
@@ -212,14 +250,20 @@ for name, fn in (("string_upper", str.upper), ("string_lower", str.lower)):
     define(name, 2, _case(fn, str))
 
 
-def _sub(make: Callable[[str], Term]) -> Callable[..., Gen]:
+def _sub(make: Callable[[str], Term], what: str) -> Callable[..., Gen]:
     def fn(
         ctx: CallContext, whole: Term, before: Term, length: Term, after: Term, sub: Term
     ) -> Gen:
-        text = text_of(whole)
+        text = _text(whole, what)
         n = len(text)
+        for bound in (before, length, after):
+            if type(bound) is not Var:
+                if type(bound) is not int:
+                    raise type_error("integer", bound)
+                if bound < 0:
+                    raise iso.domain_error("not_less_than_zero", bound)
         if type(sub) is not Var:
-            part = text_of(sub)
+            part = _text(sub, what)
             m = len(part)
             start = text.find(part)
             while start != -1:
@@ -260,15 +304,15 @@ def _sub(make: Callable[[str], Term]) -> Callable[..., Gen]:
     return fn
 
 
-define("sub_atom", 5, _sub(Atom), nondeterministic=True)
-define("sub_string", 5, _sub(str), nondeterministic=True)
+define("sub_atom", 5, _sub(Atom, "atom"), nondeterministic=True)
+define("sub_string", 5, _sub(str, "string"), nondeterministic=True)
 
 
 @deterministic("split_string", 4)
 def _split_string(ctx: CallContext, s: Term, seps: Term, pad: Term, out: Term) -> bool:
-    text = text_of(s)
-    sep_chars = set(text_of(seps))
-    pad_chars = text_of(pad)
+    text = _text(s, "text", empty_list=True)
+    sep_chars = set(_text(seps, "text", empty_list=True))
+    pad_chars = _text(pad, "text", empty_list=True)
     parts: list[str] = []
     if sep_chars:
         current: list[str] = []
@@ -286,15 +330,30 @@ def _split_string(ctx: CallContext, s: Term, seps: Term, pad: Term, out: Term) -
 
 @deterministic("atomic_list_concat", 2)
 def _alc2(ctx: CallContext, lst: Term, out: Term) -> bool:
-    return ctx.unify(out, Atom("".join(text_of(x) for x in need_list(lst))))
+    return ctx.unify(out, Atom("".join(_text(x, "text") for x in _bound_items(lst))))
+
+
+def _bound_items(lst: Term) -> list[Term]:
+    items = list_to_python(lst)
+    if items is None or any(type(x) is Var for x in items):
+        if items is None and type(lst) is not Var and not _partial_list(lst):
+            raise type_error("list", lst)
+        raise inst_error()
+    return items
+
+
+def _partial_list(term: Term) -> bool:
+    while type(term) is Struct and term.name == "." and len(term.args) == 2:
+        term = deref(term.args[1])
+    return type(term) is Var
 
 
 @deterministic("atomic_list_concat", 3)
 def _alc3(ctx: CallContext, lst: Term, sep: Term, out: Term) -> bool:
-    separator = text_of(sep)
+    separator = _text(sep, "text")
     items = list_to_python(lst)
     if items is not None and all(type(x) is not Var for x in items):
-        return ctx.unify(out, Atom(separator.join(text_of(x) for x in items)))
+        return ctx.unify(out, Atom(separator.join(_text(x, "text") for x in items)))
     if type(out) is Var:
         raise inst_error()
     if not separator:
@@ -316,3 +375,21 @@ def _sformat(ctx: CallContext, s: Term, fmt: Term, args: Term) -> bool:
 def _text_concat(ctx: CallContext, a: Term, c: Term, whole: Term) -> bool:
     joined = text_of(a) + text_of(c)
     return ctx.unify(whole, joined if type(a) is str or type(c) is str else Atom(joined))
+
+
+@nondeterministic("string_code", 3)
+def _string_code(ctx: CallContext, index: Term, s: Term, code: Term) -> Gen:
+    """The code at 1-based ``index`` of the text; an unbound index enumerates them."""
+    text = _text(s, "text", empty_list=True)
+    if type(index) is Var:
+        for i, ch in enumerate(text, 1):
+            if ctx.unify(index, i) and ctx.unify(code, ord(ch)):
+                yield
+            ctx.undo()
+        return
+    if type(index) is not int:
+        raise type_error("integer", index)
+    if index < 0:
+        raise iso.domain_error("not_less_than_zero", index)
+    if 1 <= index <= len(text) and ctx.unify(code, ord(text[index - 1])):
+        yield

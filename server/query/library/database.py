@@ -26,6 +26,7 @@ from artprof_server.query.terms import (
     deref,
     list_to_python,
     resolve,
+    term_variables,
 )
 
 
@@ -63,8 +64,17 @@ def _accept(ctx: CallContext, *args: Term) -> bool:
 
 @deterministic("assertz", 1)
 def _assertz(ctx: CallContext, clause: Term) -> bool:
+    _check_asserted(clause)
     ctx.database.assert_clause(clause)
     return True
+
+
+def _check_asserted(clause: Term) -> None:
+    # SWI-Prolog: assertz((foo :- X)) is an instantiation error, assertz((foo(X) :- X))
+    # is call(X) (so is a consulted ``foo :- X.``)
+    head, body = clause_parts(clause)
+    if type(body) is Var and body not in term_variables(head):
+        raise inst_error()
 
 
 define("assert", 1, _assertz)
@@ -72,6 +82,7 @@ define("assert", 1, _assertz)
 
 @deterministic("asserta", 1)
 def _asserta(ctx: CallContext, clause: Term) -> bool:
+    _check_asserted(clause)
     ctx.database.assert_clause(clause, front=True)
     return True
 

@@ -34,7 +34,9 @@ from artprof_server.query.writer import term_to_text
 
 def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
     """SWI ``format/2`` directives ~w ~p ~q ~a ~d ~D ~s ~e ~f ~g ~n ~c ~r ~e ~i ~* ~~
-    (column directives ~t ~| ~+ are accepted and ignored)."""
+    and the column directives: ``~N|`` (column N), ``~N+`` (N past the previous column
+    stop, default 8) pad the text since the previous stop, at its ``~t`` fill points
+    (shared out evenly) or, without one, after it."""
     text = text_of(fmt, "text")
     items = list_to_python(args)
     if items is None:
@@ -43,6 +45,30 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
     i = 0
     n = len(text)
     pos = 0
+    stop_at = 0  # offset in the output of the previous column stop
+    fills: list[tuple[int, str]] = []  # fill points since then: (index in out, char)
+
+    def column_stop(target: int | None, relative: bool) -> None:
+        nonlocal stop_at
+        done = "".join(out)
+        line_start = done.rfind("\n") + 1
+        column = len(done) - line_start
+        stop_column = max(stop_at - line_start, 0)
+        if relative:
+            target = stop_column + (8 if target is None else target)
+        elif target is None:
+            target = column
+        pad = target - column
+        if pad > 0:
+            if not fills:
+                out.append(" " * pad)
+            else:
+                share, extra = divmod(pad, len(fills))
+                for k, (index, char) in reversed(list(enumerate(fills))):
+                    out.insert(index, char * (share + (k >= len(fills) - extra)))
+        out[:] = ["".join(out)]
+        stop_at = len(out[0])
+        fills.clear()
 
     def next_arg() -> Term:
         nonlocal pos
@@ -118,8 +144,10 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
             next_arg()
         elif d == "~":
             out.append("~")
-        elif d in ("t", "|", "+"):
-            pass
+        elif d == "t":
+            fills.append((len(out), chr(numeric) if numeric else " "))
+        elif d in ("|", "+"):
+            column_stop(numeric, relative=d == "+")
         else:
             raise iso.existence_error("format_character", Atom(d))
     return "".join(out)
@@ -150,23 +178,51 @@ def _format2(ctx: CallContext, fmt: Term, args: Term) -> bool:
     return True
 
 
+_SINKS = ("atom", "string", "codes", "chars")
+
+
+def _sink_text(ctx: CallContext, sink: Term, text: str) -> bool:
+    """Unify an ``atom(A)``, ``string(S)``, ``codes(Cs)`` or ``chars(Cs)`` sink with the
+    text written to it."""
+    assert type(sink) is Struct
+    target = sink.args[0]
+    if sink.name == "atom":
+        return ctx.unify(target, Atom(text))
+    if sink.name == "string":
+        return ctx.unify(target, text)
+    if sink.name == "codes":
+        return ctx.unify(target, make_list([ord(c) for c in text]))
+    return ctx.unify(target, make_list([Atom(c) for c in text]))
+
+
+def _is_sink(sink: Term) -> bool:
+    return type(sink) is Struct and len(sink.args) == 1 and sink.name in _SINKS
+
+
 @deterministic("format", 3)
 def _format3(ctx: CallContext, sink: Term, fmt: Term, args: Term) -> bool:
     text = format_text(ctx, fmt, args)
-    if type(sink) is Struct and len(sink.args) == 1:
-        target = sink.args[0]
-        kind = sink.name
-        if kind == "atom":
-            return ctx.unify(target, Atom(text))
-        if kind == "string":
-            return ctx.unify(target, text)
-        if kind == "codes":
-            return ctx.unify(target, make_list([ord(c) for c in text]))
-        if kind == "chars":
-            return ctx.unify(target, make_list([Atom(c) for c in text]))
+    if _is_sink(sink):
+        return _sink_text(ctx, sink, text)
     need_bound(sink)
     ctx.output.append(text)
     return True
+
+
+@deterministic("with_output_to", 2)
+def _with_output_to(ctx: CallContext, sink: Term, goal: Term) -> bool:
+    """Run ``goal`` once; what it writes goes to the sink instead of the output."""
+    need_bound(sink)
+    if not _is_sink(sink):
+        raise type_error("output", sink)
+    output = ctx.output
+    start = len(output)
+    try:
+        found = next(iter(ctx.solve(goal)), False) is None
+        text = "".join(output[start:])
+    finally:
+        del output[start:]
+    return found and _sink_text(ctx, sink, text)
 
 
 def _writer(quoted: bool, newline: bool) -> Callable[[CallContext, Term], bool]:

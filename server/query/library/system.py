@@ -15,7 +15,9 @@ from artprof_server.query.library.registry import (
 from artprof_server.query.terms import (
     Atom,
     Term,
+    Var,
     make_list,
+    resolve,
 )
 
 
@@ -34,3 +36,28 @@ def _statistics(ctx: CallContext, key: Term, value: Term) -> bool:
         ms = int((time.process_time() if name == "runtime" else time.time()) * 1000)
         return ctx.unify(value, make_list([ms, 0]))
     raise iso.domain_error("statistics_key", key)
+
+
+def _global_key(key: Term) -> str:
+    if type(key) is Var:
+        raise iso.instantiation_error()
+    if type(key) is not Atom:
+        raise iso.type_error("atom", key)
+    return key.name
+
+
+@deterministic("nb_setval", 2)
+def _nb_setval(ctx: CallContext, key: Term, value: Term) -> bool:
+    """A global variable of the running query (SWI's are the thread's: here one query's
+    never reaches another client's)."""
+    ctx.global_variables[_global_key(key)] = resolve(value)
+    return True
+
+
+@deterministic("nb_getval", 2)
+def _nb_getval(ctx: CallContext, key: Term, value: Term) -> bool:
+    name = _global_key(key)
+    found = ctx.global_variables.get(name)
+    if found is None:
+        raise iso.existence_error("variable", key)
+    return ctx.unify(value, found)
