@@ -60,7 +60,11 @@ def format_atom(name: str, quoted: bool) -> str:
     """An atom's text; quoted (with escapes) when ``quoted`` and it needs quotes."""
     if not quoted:
         return name
-    if _PLAIN_ATOM.match(name) or (_SYMBOL_ATOM.match(name) and name != ".") or name in _SOLO:
+    if (
+        _PLAIN_ATOM.match(name)
+        or (_SYMBOL_ATOM.match(name) and name != "." and not name.startswith("/*"))
+        or name in _SOLO
+    ):
         if name == ",":
             return "','"
         return name
@@ -156,42 +160,40 @@ def _write(
         if open_paren:
             out.append("(")
         _write(args[0], quoted, left, out, max_depth, depth + 1)
-        if name == ",":
-            out.append(",")
-        elif _ALPHA_OP.match(name) or name in ("->", ":-", "*->", "-->"):
-            out.append(f" {format_atom(name, quoted)} ")
+        op_text = "," if name == "," else format_atom(name, quoted)
+        if _ALPHA_OP.match(name):
+            out.append(f" {op_text} ")
         else:
-            op_text = format_atom(name, quoted)
-            # keep ``1- -1`` and ``a- (-)`` readable
-            nxt = deref(args[1])
-            if (
-                (type(nxt) in (int, float) and nxt < 0)
-                or (type(nxt) is Atom and _SYMBOL_ATOM.match(nxt.name))
-                or (type(nxt) is Struct and nxt.name in PREFIX_OPS and len(nxt.args) == 1)
-            ):
-                op_text += " "
+            _glue(out, op_text)
             out.append(op_text)
-        _write(args[1], quoted, right, out, max_depth, depth + 1)
+        right_out: list[str] = []
+        _write(args[1], quoted, right, right_out, max_depth, depth + 1)
+        _glue(out, "".join(right_out))
+        out.extend(right_out)
         if open_paren:
             out.append(")")
         return
-    if (len(args) == 1 and name in PREFIX_OPS and name not in ("-", "+")) or (
-        len(args) == 1 and name in ("-", "+")
-    ):
+    if len(args) == 1 and name in PREFIX_OPS:
         op_priority, arg_max = PREFIX_OPS[name]
         open_paren = op_priority > priority
         if open_paren:
             out.append("(")
         out.append(format_atom(name, quoted))
         arg = deref(args[0])
+        arg_out: list[str] = []
+        if type(arg) is Atom and (arg.name in INFIX_OPS or arg.name in PREFIX_OPS):
+            arg_out.append("(" + format_atom(arg.name, quoted) + ")")
+        else:
+            _write(arg, quoted, arg_max, arg_out, max_depth, depth + 1)
+        arg_text = "".join(arg_out)
         if (
-            type(arg) in (int, float)
+            type(arg) in (int, float)  # - 1 is -(1), -1 the number
             or _ALPHA_OP.match(name)
-            or (type(arg) is Atom and (arg.name in INFIX_OPS or arg.name in PREFIX_OPS))
-            or (type(arg) is Struct and (arg.name in PREFIX_OPS or arg.name in INFIX_OPS))
+            or arg_text[:1] in ("(", "{")  # -(a) would read as a compound
+            or _glues(out[-1], arg_text)
         ):
             out.append(" ")
-        _write(arg, quoted, arg_max, out, max_depth, depth + 1)
+        out.append(arg_text)
         if open_paren:
             out.append(")")
         return
@@ -200,8 +202,38 @@ def _write(
     for i, arg in enumerate(args):
         if i:
             out.append(",")
-        _write(arg, quoted, 999, out, max_depth, depth + 1)
+        _write_argument(arg, quoted, out, max_depth, depth + 1)
     out.append(")")
+
+
+def _write_argument(
+    term: Term, quoted: bool, out: list[str], max_depth: int, depth: int
+) -> None:
+    # an operator atom alone as an argument or list element needs no parentheses in
+    # SWI-Prolog's output (f(;), f(-), [:-]), except the comma, which is quoted
+    term = deref(term)
+    if type(term) is Atom:
+        out.append(format_atom(term.name, quoted))
+    else:
+        _write(term, quoted, 999, out, max_depth, depth)
+
+
+_SYMBOL_CHARS = frozenset("+-*/\\^<>=~:.?@#&$")
+
+
+def _glues(before: str, after: str) -> bool:
+    """Whether two tokens written side by side would read as one (``- -``, ``a- -1``)."""
+    if not before or not after:
+        return False
+    a, b = before[-1], after[0]
+    if a in _SYMBOL_CHARS and b in _SYMBOL_CHARS:
+        return True
+    return (a.isalnum() or a == "_") and (b.isalnum() or b == "_")
+
+
+def _glue(out: list[str], after: str) -> None:
+    if out and _glues(out[-1], after):
+        out.append(" ")
 
 
 def _write_list(term: Struct, quoted: bool, out: list[str], max_depth: int, depth: int) -> None:
@@ -217,7 +249,7 @@ def _write_list(term: Struct, quoted: bool, out: list[str], max_depth: int, dept
             if max_depth and count >= max_depth * 4:
                 out.append("...")
                 break
-            _write(cur.args[0], quoted, 999, out, max_depth, depth + 1)
+            _write_argument(cur.args[0], quoted, out, max_depth, depth + 1)
             first = False
             count += 1
             cur = cur.args[1]
@@ -230,7 +262,10 @@ def _write_list(term: Struct, quoted: bool, out: list[str], max_depth: int, dept
 
 
 def _var_name(var: Var) -> str:
+    # SWI-Prolog 7+ writes an unbound variable as _ and a number (_G123 before)
     name = var.name
-    if name.startswith("_G"):
-        return name
-    return f"_G{id(var) % 100000}"
+    if name.startswith("_G") and name[2:].isdigit():
+        return "_" + name[2:]
+    if name[:1] == "_" and name[1:].isdigit():
+        return name  # read back from our own output: the same name again
+    return f"_{id(var) % 100000}"

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from artprof_server.errors import QuerySyntaxError, UnknownPrefix
@@ -176,7 +178,7 @@ def test_syntax_error_line_and_column() -> None:
         ("foo(a b)", 1, 7),
         ("X = 'unterminated", 1, 5),
         ("\n\n  a :- :- b", 3, 8),
-        ("f(a :- b)", 1, 5),
+        ("f(a :- b :- c)", 1, 10),  # one :- in an argument reads (as SWI), two do not
     ],
 )
 def test_syntax_errors_never_leak_lark(text: str, line: int, column: int) -> None:
@@ -205,3 +207,47 @@ def test_writer_round_trips() -> None:
         term = parse_term(text)
         again = parse_term(term_to_text(term, quoted=True))
         assert term_to_text(again, quoted=True) == term_to_text(term, quoted=True)
+
+
+@pytest.mark.parametrize(
+    ("text", "written"),
+    [
+        # what SWI-Prolog 9's writeq/1 writes for the same terms (issue 12)
+        ("f(;)", "f(;)"),
+        ("f(',')", "f(',')"),
+        ("f(:-)", "f(:-)"),
+        ("[-]", "[-]"),
+        ("a-(-)", "a-(-)"),
+        ("(a:-b,c)", "a:-b,c"),
+        ("(a->b;c)", "a->b;c"),
+        ("(p :- \\+ q)", "p:- \\+q"),
+        ("a=(\\+b)", "a=(\\+b)"),
+        ("\\+ (a,b)", "\\+ (a,b)"),
+        ("- {a}", "- {a}"),
+        ("\\+ (\\+)", "\\+ (\\+)"),
+        ("1-(-1)", "1- -1"),
+        ("-(-(a))", "- -a"),
+        ("-(1)", "- 1"),
+        ("X is 1 mod 2", "_ is 1 mod 2"),
+        ("'/*'", "'/*'"),
+        ("f((a:-b))", "f((a:-b))"),
+        ("(a:-b):-c", "(a:-b):-c"),
+    ],
+)
+def test_writer_spacing_and_quoting_as_swi(text: str, written: str) -> None:
+    out = term_to_text(parse_term(text), quoted=True)
+    assert re.sub(r"_\d+", "_", out) == written
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("assertz(foo :- 1)", "assertz((foo:-1))"),
+        ("f(a :- b, c)", "f((a:-b),c)"),
+        ("f(a ; b)", "f((a;b))"),
+        ("[a -> b ; c, d]", "[(a->b;c),d]"),
+    ],
+)
+def test_an_argument_above_999_reads_without_parentheses(text: str, expected: str) -> None:
+    # SWI-Prolog reads these; the comma still separates arguments
+    assert term_to_text(parse_term(text), quoted=True) == expected

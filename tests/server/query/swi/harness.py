@@ -13,6 +13,10 @@ Both give, per goal, one outcome in the same JSON shape:
   ``error(Formal, Context)`` (contexts are wording, not compared);
 * ``{"syntax": true}`` (the goal text does not parse) or ``{"timeout": true}``.
 
+A variable written into text (``term_to_atom(f(X), A)``) is ``_`` and a number whose
+digits depend on memory addresses in both systems: both sides' atoms and strings have
+such names replaced by ``_`` before comparing.
+
 Values: ``{"a": name}`` atom, ``{"s": text}`` string, ``{"i": "digits"}`` integer,
 ``{"f": text}`` float, ``{"c": name, "args": [...]}`` compound (lists as ``'.'/2``).
 """
@@ -21,6 +25,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -72,7 +77,22 @@ def run_swi(swipl: str, goals: list[Goal], workdir: Path) -> list[Any]:
     )
     lines = results_file.read_text(encoding="utf-8").splitlines()
     assert len(lines) == len(goals), f"swipl answered {len(lines)} of {len(goals)} goals"
-    return [_normalise_swi(json.loads(line)) for line in lines]
+    return [_written_variables(_normalise_swi(json.loads(line))) for line in lines]
+
+
+_WRITTEN_VARIABLE = re.compile(r"(?<![A-Za-z0-9_])_G?\d+(?![A-Za-z0-9_])")
+
+
+def _written_variables(value: Any) -> Any:
+    """The outcome with variable names inside atoms and strings written as ``_``."""
+    if isinstance(value, dict):
+        return {
+            k: _WRITTEN_VARIABLE.sub("_", v) if k in ("a", "s") else _written_variables(v)
+            for k, v in value.items()
+        }
+    if isinstance(value, list):
+        return [_written_variables(v) for v in value]
+    return value
 
 
 def _normalise_swi(value: Any) -> Any:
@@ -122,7 +142,7 @@ def run_engine(engine: Engine, goals: list[Goal]) -> list[Any]:
         saved_preds = dict(engine.database.preds)
         saved_flags = engine.flags.snapshot()
         try:
-            outcomes.append(_run_one(engine, goal.text))
+            outcomes.append(_written_variables(_run_one(engine, goal.text)))
         finally:
             engine.database.preds = saved_preds
             engine.flags.restore(saved_flags)
