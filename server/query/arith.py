@@ -125,6 +125,8 @@ def _div(a: Number, b: Number) -> Number:
         q, r = divmod(a, b)
         return q if r == 0 else a / b
     if b == 0:
+        if a == 0 or a != a:
+            raise _undefined()  # 0.0 / 0.0 (SWI: undefined, 1 / 0.0: zero_divisor)
         raise _zero()
     return a / b
 
@@ -175,6 +177,8 @@ def _int_power(a: int, b: int) -> int:
 
 
 def _power_star(a: Number, b: Number) -> Number:
+    if b == 0 and type(b) is int:
+        return 1  # SWI-Prolog: 0.0 ** 0 is the integer 1
     if type(a) is int and type(b) is int:
         if b < 0:
             if a == 0:
@@ -186,6 +190,8 @@ def _power_star(a: Number, b: Number) -> Number:
 
 
 def _power_caret(a: Number, b: Number) -> Number:
+    if b == 0 and type(b) is int:
+        return 1
     if type(a) is int and type(b) is int:
         if b < 0:
             if a in (1, -1):
@@ -222,32 +228,30 @@ def _checked(fn: Callable[[float], float]) -> Callable[[Number], float]:
     return wrapped
 
 
-def _log(x: Number, base: Number | None = None) -> float:
-    if x <= 0:  # NaN compares false and flows through as NaN
+def _log(x: Number) -> float:
+    if x == 0:
+        raise iso.evaluation_error("float_overflow")  # log(0) is -inf (SWI's error)
+    if x < 0:  # NaN compares false and flows through as NaN
         raise _undefined()
-    if base is None:
-        return math.log(x)
-    if base <= 0 or base == 1:
-        raise _undefined()
-    return math.log(x) / math.log(base)
+    return math.log(x)
 
 
-def _to_int(fn: Callable[[float], float]) -> Callable[[Number], int]:
-    def wrapped(x: Number) -> int:
+def _to_int(fn: Callable[[float], float]) -> Callable[[Number], Number]:
+    def wrapped(x: Number) -> Number:
         if type(x) is int:
             return x
         if math.isinf(x) or math.isnan(x):
-            raise _undefined()
+            return x  # SWI-Prolog 9.0.4: truncate(inf) is inf
         return int(fn(x))
 
     return wrapped
 
 
-def _round(x: Number) -> int:
+def _round(x: Number) -> Number:
     if type(x) is int:
         return x
     if math.isinf(x) or math.isnan(x):
-        raise _undefined()
+        return x
     # SWI rounds half away from zero (Python's round() is banker's rounding)
     return math.floor(abs(x) + 0.5) * (1 if x >= 0 else -1)
 
@@ -269,13 +273,16 @@ def _max(a: Number, b: Number) -> Number:
 
 def _shift_left(a: Number, b: Number) -> int:
     a, b = _need_int(a), _need_int(b)
+    if b < 0:
+        return a >> -b
     if a and b > 0 and a.bit_length() + b > limits.max_bits:
         raise limits.too_large(a.bit_length() + b)
     return a << b
 
 
 def _shift_right(a: Number, b: Number) -> int:
-    return _need_int(a) >> _need_int(b)
+    a, b = _need_int(a), _need_int(b)
+    return _shift_left(a, -b) if b < 0 else a >> b
 
 
 def _gcd(a: Number, b: Number) -> int:
@@ -283,18 +290,28 @@ def _gcd(a: Number, b: Number) -> int:
 
 
 def _msb(a: Number) -> int:
-    return _need_int(a).bit_length() - 1
+    if _need_int(a) < 1:
+        raise iso.domain_error("not_less_than_one", a)
+    return a.bit_length() - 1
+
+
+def _lsb(a: Number) -> int:
+    if _need_int(a) < 1:
+        raise iso.domain_error("not_less_than_one", a)
+    return (a & -a).bit_length() - 1
+
+
+def _popcount(a: Number) -> int:
+    return bin(_need_int(a)).count("1")
+
+
+def _copysign(a: Number, b: Number) -> Number:
+    value = math.copysign(a, b)
+    return int(value) if type(a) is int else value  # SWI: copysign(1, -0.0) is -1
 
 
 def _random(n: Number) -> int:
     return random.randrange(_need_int(n))
-
-
-def _cot(x: Number) -> float:
-    t = math.tan(x)
-    if t == 0:
-        raise _undefined()
-    return 1.0 / t
 
 
 _BINARY: dict[str, Callable[[Number, Number], Number]] = {
@@ -318,15 +335,16 @@ _BINARY: dict[str, Callable[[Number, Number], Number]] = {
     "\\/": lambda a, b: _need_int(a) | _need_int(b),
     "xor": lambda a, b: _need_int(a) ^ _need_int(b),
     "gcd": _gcd,
-    "copysign": lambda a, b: math.copysign(a, b),
-    "log": lambda a, b: _log(b, a),
+    "copysign": _copysign,
+    "nexttoward": lambda a, b: math.nextafter(float(a), float(b)),
 }
+# Not evaluable in SWI-Prolog 9.0.4 (the oracle), so not here either: log/2, log2/1,
+# cot/1, acot/1, divmod/2, succ/1, plus/2, max_integer, min_integer and the tagged
+# integer limits (those are Prolog flags).
 
 
 def _atan2(a: Number, b: Number) -> float:
-    if a == 0 and b == 0:
-        raise _undefined()
-    return math.atan2(a, b)
+    return math.atan2(a, b)  # atan2(0, 0) is 0.0 (SWI-Prolog, C's atan2)
 
 
 _UNARY: dict[str, Callable[[Number], Number]] = {
@@ -347,10 +365,8 @@ _UNARY: dict[str, Callable[[Number], Number]] = {
     "asinh": _checked(math.asinh),
     "acosh": _checked(math.acosh),
     "atanh": _checked(math.atanh),
-    "cot": _cot,
     "exp": _checked(math.exp),
-    "log": lambda a: _log(a),
-    "log2": lambda a: _log(a, 2),
+    "log": _log,
     "float": float,
     "integer": _round,
     "float_integer_part": lambda a: float(math.trunc(a)),
@@ -361,9 +377,10 @@ _UNARY: dict[str, Callable[[Number], Number]] = {
     "floor": _to_int(math.floor),
     "\\": lambda a: ~_need_int(a),
     "msb": _msb,
+    "lsb": _lsb,
+    "popcount": _popcount,
     "random": _random,
     "random_float": lambda a: random.random(),
-    "succ": lambda a: _need_int(a) + 1,
 }
 
 _CONSTANTS: dict[str, Callable[[], Number]] = {
@@ -373,14 +390,10 @@ _CONSTANTS: dict[str, Callable[[], Number]] = {
     "infinite": lambda: math.inf,
     "nan": lambda: math.nan,
     "epsilon": lambda: 2.220446049250313e-16,
-    "max_tagged_integer": lambda: (1 << 60) - 1,
-    "min_tagged_integer": lambda: -(1 << 60),
     "random": lambda: random.random(),
     "random_float": lambda: random.random(),
     "cputime": time.process_time,
     "realtime": lambda: int(time.time()),
-    "max_integer": lambda: 9223372036854775807,
-    "min_integer": lambda: -9223372036854775808,
 }
 
 
@@ -390,6 +403,12 @@ def _check_float(value: float) -> None:
     if math.isnan(value):
         raise iso.evaluation_error("undefined")
     raise iso.evaluation_error("float_overflow")
+
+
+def _check_binary_float(value: float, a: Number, b: Number) -> None:
+    # SWI-Prolog: inf + 1 is a float_overflow, inf - inf undefined, nan + 1 is nan
+    if not (math.isnan(value) and (math.isnan(a) or math.isnan(b))):
+        _check_float(value)
 
 
 def evaluate(term: Term) -> Number:
@@ -418,22 +437,29 @@ def evaluate(term: Term) -> Number:
                 if type(value) is int and value.bit_length() > limits.max_bits:
                     raise limits.too_large(value.bit_length())
                 if type(value) is float and not math.isfinite(value):
-                    _check_float(value)
+                    _check_binary_float(value, a, b)
                 return value
         elif len(args) == 1:
             fn1 = _UNARY.get(name)
             if fn1 is not None:
+                operand = evaluate(args[0])
                 try:
-                    value = fn1(evaluate(args[0]))
+                    value = fn1(operand)
                 except OverflowError:
                     raise iso.evaluation_error("float_overflow") from None
                 if type(value) is int and value.bit_length() > limits.max_bits:
                     raise limits.too_large(value.bit_length())  # integer(1.0e308), succ
-                if type(value) is float and not math.isfinite(value):
-                    _check_float(value)
+                if type(value) is float and not math.isfinite(value) and math.isfinite(operand):
+                    _check_float(value)  # truncate(inf) is inf, -inf is -inf
                 return value
-        if name == "." and len(args) == 2 and deref(args[1]) == Atom("[]"):
-            return evaluate(args[0])  # "[X]" evaluates X, as in SWI
+        if name == "." and len(args) == 2:
+            if deref(args[1]) != Atom("[]"):
+                raise iso.type_error("[]", term)  # SWI-Prolog's error for [a, b]
+            # "[X]" evaluates X, as in SWI; [x] is the character's code
+            item = deref(args[0])
+            if type(item) is Atom and len(item.name) == 1:
+                return ord(item.name)
+            return evaluate(item)
         raise iso.type_error("evaluable", Struct("/", (Atom(name), len(args))))
     if t is Var:
         raise iso.instantiation_error()
@@ -444,8 +470,10 @@ def evaluate(term: Term) -> Number:
         if term.name == "[]":
             raise iso.type_error("evaluable", term)
         raise iso.type_error("evaluable", Struct("/", (term, 0)))
-    if t is str and len(term) == 1:
-        return ord(term)
+    if t is str:
+        if len(term) == 1:
+            return ord(term)
+        raise iso.type_error("[]", term)  # SWI-Prolog's error for "ab"
     raise iso.type_error("evaluable", term)
 
 

@@ -10,6 +10,7 @@ from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
+    domain_error,
     inst_error,
     need_bound,
     need_int,
@@ -57,24 +58,28 @@ for name, test in (
 def _succ(ctx: CallContext, x: Term, y: Term) -> bool:
     if type(x) is int:
         if x < 0:
-            raise type_error("not_less_than_zero", x)
+            raise domain_error("not_less_than_zero", x)
         return ctx.unify(y, x + 1)
     if type(x) is not Var:
         raise type_error("integer", x)
     n = need_int(y)
     if n < 0:
-        raise type_error("not_less_than_zero", y)
+        raise domain_error("not_less_than_zero", y)
     return n > 0 and ctx.unify(x, n - 1)
 
 
 @deterministic("plus", 3)
 def _plus(ctx: CallContext, x: Term, y: Term, z: Term) -> bool:
+    # SWI-Prolog: integers only (type_error(integer, a), also for 1.5), no evaluation
+    for given in (x, y, z):
+        if type(given) is not Var and type(given) is not int:
+            raise type_error("integer", given)
     if type(x) is not Var and type(y) is not Var:
-        return ctx.unify(z, evaluate(x) + evaluate(y))
+        return ctx.unify(z, x + y)
     if type(x) is not Var and type(z) is not Var:
-        return ctx.unify(y, evaluate(z) - evaluate(x))
+        return ctx.unify(y, z - x)
     if type(y) is not Var and type(z) is not Var:
-        return ctx.unify(x, evaluate(z) - evaluate(y))
+        return ctx.unify(x, z - y)
     raise inst_error()
 
 
