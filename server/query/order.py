@@ -28,9 +28,10 @@ def _rank(t: type) -> int:
     return 5
 
 
-def compare(a: Term, b: Term) -> int:
+def compare(a: Term, b: Term, var_rank: dict[Var, int] | None = None) -> int:
     """-1, 0 or 1 by the standard order. Iterative over the last argument, so long lists
-    need no Python stack."""
+    need no Python stack. ``var_rank`` orders the variables it holds by their number
+    (their age, where the caller knows it) instead of their identity."""
     stack = [(a, b)]
     while stack:
         x, y = stack.pop()
@@ -59,6 +60,8 @@ def compare(a: Term, b: Term) -> int:
                 return -1 if x < y else 1
             continue
         if rx == 0:
+            if var_rank is not None and x in var_rank and y in var_rank:
+                return -1 if var_rank[x] < var_rank[y] else 1
             return -1 if id(x) < id(y) else 1
         if len(x.args) != len(y.args):
             return -1 if len(x.args) < len(y.args) else 1

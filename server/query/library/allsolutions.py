@@ -79,8 +79,13 @@ def _bags(ctx: CallContext, template: Term, goal: Term, result: Term, as_set: bo
     witness = Struct("v", tuple(free))
     pair = Struct("-", (witness, template))
     answers: list[Struct] = [resolve(pair) for _ in ctx.solve(inner)]  # type: ignore[misc]
-    # group by witness in standard order (a stable sort keeps each group's order)
-    answers.sort(key=cmp_to_key(lambda p, q: compare(p.args[0], q.args[0])))
+    # group by witness in standard order (a stable sort keeps each group's order); the
+    # answers' fresh variables are ordered by age, as SWI's keysort sees them
+    ages: dict[Var, int] = {}
+    for answer in answers:
+        for var in term_variables(answer.args[0]):
+            ages.setdefault(var, len(ages))
+    answers.sort(key=cmp_to_key(lambda p, q: compare(p.args[0], q.args[0], ages)))
     while answers:
         key = answers[0].args[0]
         group = [p for p in answers if is_variant(p.args[0], key)]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import pytest
 from query_support import ask, col, one
@@ -49,7 +50,9 @@ from artprof_server.query import Engine
         ("e", math.e),
         ("exp(0)", 1.0),
         ("log(e)", 1.0),
-        ("log2(8)", 3.0),
+        ("copysign(2, -0.0)", -2),  # an integer, as in SWI-Prolog
+        ("msb(8)", 3),
+        ("1 << -1", 0),
         ("atan2(1, 1)", math.pi / 4),
         ("atan(1)", math.pi / 4),
         ("sin(0)", 0.0),
@@ -81,12 +84,13 @@ def test_arithmetic_special_floats(engine: Engine) -> None:
         ("1 // 0", EvaluationError, "zero_divisor"),
         ("1 mod 0", EvaluationError, "zero_divisor"),
         ("sqrt(-1)", EvaluationError, "undefined"),
-        ("log(0)", EvaluationError, "undefined"),
+        ("log(0)", EvaluationError, "float_overflow"),  # SWI-Prolog 9's error
+        ("log(-1)", EvaluationError, "undefined"),
         ("foo + 1", QueryTypeError, "foo/0"),
         ("bar(1)", QueryTypeError, "bar/1"),
         ("1.5 mod 2", QueryTypeError, "integer"),
         ("_ + 1", InstantiationError, "not sufficiently instantiated"),
-        ('"ab" + 1', QueryTypeError, "evaluable"),
+        ('"ab" + 1', QueryTypeError, "`\\[\\]' expected"),  # SWI: type_error([], "ab")
     ],
 )
 def test_arithmetic_errors(engine: Engine, expr: str, error: type, message: str) -> None:
@@ -215,7 +219,9 @@ def test_atom_builtins(engine: Engine) -> None:
     assert len(ask(engine, "sub_atom(abc, B, L, A, S)")) == 10
     assert one(engine, "upcase_atom('hello World', X)")["X"] == "HELLO WORLD"
     assert one(engine, "downcase_atom('ABC', X)")["X"] == "abc"
-    assert one(engine, "term_to_atom(f(X, 'A b', \"s\"), A)")["A"].startswith("f(_G")
+    # written as SWI-Prolog 7+ writes it: _<digits> for the variable
+    written = one(engine, "term_to_atom(f(X, 'A b', \"s\"), A)")["A"]
+    assert re.fullmatch(r"f\(_\d+,'A b',\"s\"\)", written), written
     assert one(engine, "term_to_atom(T, 'foo(bar, [1])')")["T"] == {"term": ["foo", "bar", [1]]}
     assert one(engine, "term_to_atom(T, 'artprof:x')")["T"] == "http://artprof.org/ontology#x"
 
@@ -235,7 +241,9 @@ def test_string_builtins(engine: Engine) -> None:
         "home",
         "",
     ]
-    assert one(engine, 'number_string(N, " 42 ")')["N"] == 42
+    # as SWI-Prolog: the whole text is the number, no layout around it
+    assert ask(engine, 'number_string(N, " 42 ")') == []
+    assert one(engine, 'number_string(N, "42")')["N"] == 42
     assert one(engine, 'string_upper("ab", U)')["U"] == "AB"
     assert one(engine, 'sub_string("hello", 0, 2, _, S)')["S"] == "he"
 
