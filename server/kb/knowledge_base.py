@@ -884,8 +884,9 @@ class KnowledgeBase:
         knowledge base."""
         refuse_unsafe_document(data, rdf_format, source)
         # an insertion-ordered store: the document's triples keep the parser's (file)
-        # order, so rdf/3 enumerates them as SWI-Prolog's rdf_load does, on every start
-        parsed = Graph(store=TripleIndex())
+        # order, so rdf/3 enumerates them as SWI-Prolog's rdf_load does, on every start;
+        # the parsers of quad formats need rdflib's context-aware store (see load())
+        parsed = Graph() if rdf_format in _QUAD_PARSERS else Graph(store=TripleIndex())
         try:
             parsed.parse(data=data, format=rdf_format, publicID=base)
         except Exception as exc:  # rdflib raises many unrelated types for bad input
@@ -919,6 +920,10 @@ class KnowledgeBase:
             if prefix and self.prefixes.get(prefix) is None:
                 self.prefixes.register(prefix, str(namespace))
         additions = list(parsed)
+        if rdf_format in _QUAD_PARSERS:
+            # a hash-ordered store (quad formats): a fixed order at least, the same on
+            # every start
+            additions.sort(key=lambda t: (t[0].n3(), t[1].n3(), t[2].n3()))
         with self.lock:
             create = [] if self.has_graph(graph) else [graph]
             removals: list[tuple[GraphName, Triple]] = []
@@ -993,6 +998,10 @@ class AtomicWrite:
             [change for change, new in state.items() if new],
             [change for change, new in state.items() if not new],
         )
+
+
+# formats whose rdflib parser needs a context-aware store (ConjunctiveGraph)
+_QUAD_PARSERS = frozenset({"json-ld", "jsonld", "trig", "nquads", "trix"})
 
 
 def _canonical(graph: Graph) -> Graph:
