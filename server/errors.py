@@ -173,8 +173,8 @@ class EvaluationError(QueryError):
 
 
 class PermissionDenied(QueryError):
-    """ISO ``permission_error(Action, Type, Culprit)``: ``details["error"]`` holds the
-    formal term, e.g. ``permission_error(modify,static_procedure,precondition/3)``."""
+    """ISO ``permission_error(Action, Type, Culprit)``, e.g. changing a static procedure
+    (over HTTP ``details["error"]`` is its error term, as for every Prolog error)."""
 
     code = "permission_error"
 

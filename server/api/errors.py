@@ -29,6 +29,7 @@ from artprof_server.errors import (
     UnsupportedMediaType,
     WrongQueryId,
 )
+from artprof_server.query import with_error
 
 log = logging.getLogger("artprof.api")
 
@@ -89,7 +90,11 @@ def status_word(exc: ArtprofError) -> str | None:
 
 
 def error_payload(exc: ArtprofError) -> tuple[int, dict[str, object]]:
-    """The HTTP status and body of a core error (the app's handler and the fast path)."""
+    """The HTTP status and body of a core error (the app's handler and the fast path).
+    A Prolog error's ``details.error`` is its error term in json_prolog's encoding,
+    whichever path raised it (a query, a consult, a rule upload)."""
+    if exc.ball is not None:
+        with_error(exc)
     body = error_body(exc.code, exc.message, exc.details, status_word(exc))
     return status_for(exc), body
 

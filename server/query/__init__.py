@@ -16,7 +16,7 @@ Built-ins are added through ``engine.builtins`` (:class:`Builtins`, see
 
 from artprof_server.query.builtins import Builtins, CallContext
 from artprof_server.query.encoding import encode_solution, encode_term
-from artprof_server.query.engine import Engine, Query, Solution
+from artprof_server.query.engine import Engine, Query, Solution, with_error
 from artprof_server.query.parser import parse_program, parse_query, parse_term
 from artprof_server.query.terms import (
     NIL,
@@ -50,4 +50,5 @@ __all__ = [
     "parse_query",
     "parse_term",
     "term_to_text",
+    "with_error",
 ]

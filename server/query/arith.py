@@ -54,11 +54,13 @@ class IntegerLimits:
         sys.set_int_max_str_digits(max(4300, digits))
 
     def too_large(self, bits: int) -> ResourceLimitExceeded:
-        return ResourceLimitExceeded(
-            f"Resource error: an integer of {bits} bits is larger than max_integer_size "
-            f"({self.max_bytes} bytes, ARTPROF_MAX_INTEGER_SIZE)",
-            error="resource_error(max_integer_size)",
-            limit=self.max_bytes,
+        return iso.with_ball(
+            ResourceLimitExceeded(
+                f"Resource error: an integer of {bits} bits is larger than max_integer_size "
+                f"({self.max_bytes} bytes, ARTPROF_MAX_INTEGER_SIZE)",
+                limit=self.max_bytes,
+            ),
+            Struct("resource_error", (Atom("max_integer_size"),)),
         )
 
     def check(self, value: int) -> int:

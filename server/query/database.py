@@ -202,9 +202,7 @@ class Database:
             name = indicator(key)
             raise iso.with_ball(
                 PermissionDenied(
-                    f"No permission to modify static procedure `{name}'",
-                    error=f"permission_error(modify,static_procedure,{name})",
-                    predicate=name,
+                    f"No permission to modify static procedure `{name}'", predicate=name
                 ),
                 Struct(
                     "permission_error",

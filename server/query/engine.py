@@ -77,9 +77,10 @@ def _unbound_as_underscore(term: Term) -> Term:
 
 
 def with_error(exc: ArtprofError) -> ArtprofError:
-    """``exc`` with its Prolog error term in ``details["error"]`` (json_prolog's term
-    encoding), the form the HTTP error body reports."""
-    if "error" not in exc.details:  # PermissionDenied already names its formal term
+    """``exc`` with its Prolog error term in ``details["error"]`` in json_prolog's term
+    encoding: the one form the HTTP error body reports for every Prolog error (issue 12;
+    the API's error mapping applies it to a query error that did not pass here)."""
+    if "error" not in exc.details:
         with contextlib.suppress(TypeError, RecursionError):
             exc.details["error"] = encode_term(_unbound_as_underscore(iso.error_term(exc)))
     return exc
@@ -449,10 +450,13 @@ class Engine:
                 try:
                     clause = compile_clause(term, source, parsed.line)
                 except ArtprofError as exc:
-                    raise InvalidInput(
-                        f"{exc.message} in {source} at line {parsed.line}",
-                        source=source,
-                        line=parsed.line,
+                    raise _keeping_ball(
+                        InvalidInput(
+                            f"{exc.message} in {source} at line {parsed.line}",
+                            source=source,
+                            line=parsed.line,
+                        ),
+                        exc,
                     ) from None
                 head, _ = clause_parts(term)
                 key = (head.name, len(head.args) if type(head) is Struct else 0)
@@ -460,7 +464,7 @@ class Engine:
                     private.check_definable(key, source, parsed.line)
                 except ArtprofError as exc:
                     # a rule text that redefines a built-in is bad input (400, with line)
-                    raise InvalidInput(exc.message, **exc.details) from None
+                    raise _keeping_ball(InvalidInput(exc.message, **exc.details), exc) from None
                 pred = new.get(key)
                 if pred is None:
                     new[key] = Pred(key, (clause,), sources=frozenset({source}))
@@ -504,8 +508,13 @@ class Engine:
                 f"directive at line {line} of {source}: {exc.message}", source=source, line=line
             ) from None
         except ArtprofError as exc:
-            raise type(exc)(
-                f"directive at line {line} of {source}: {exc.message}", source=source, line=line
+            raise _keeping_ball(
+                type(exc)(
+                    f"directive at line {line} of {source}: {exc.message}",
+                    source=source,
+                    line=line,
+                ),
+                exc,
             ) from None
         if not ok:
             raise InvalidInput(
@@ -547,6 +556,13 @@ def _asserted_keys(goal: Term) -> set[tuple[str, int]]:
             continue
         stack.extend(g.args)
     return found
+
+
+def _keeping_ball(wrapped: ArtprofError, original: ArtprofError) -> ArtprofError:
+    """``wrapped`` (a consult's 400 naming source and line) with the Prolog error term of
+    the error it reports, so that its ``details.error`` is that term's encoding."""
+    wrapped.ball = original.ball
+    return wrapped
 
 
 def _callable_body(goal: Term) -> bool:

@@ -21,7 +21,8 @@ class ErrorBody(BaseModel):
     details: dict[str, Any] = Field(
         default_factory=dict,
         description="Structured context: line and column of a syntax error, the predicate, "
-        "the offending field or index, ...",
+        "the offending field or index, ...; for every Prolog error `error` is its ISO "
+        "error term error(Formal, Context) in json_prolog's term encoding.",
     )
     status: str | None = Field(
         default=None,

@@ -298,5 +298,7 @@ def test_huge_arithmetic_is_refused_in_milliseconds(server: LiveServer, goal: st
     assert reply.status_code == 400
     body = reply.json()
     assert body["error"] == "resource_limit_exceeded"
-    assert body["details"]["error"] == "resource_error(max_integer_size)"
+    assert body["details"]["error"] == {
+        "term": ["error", {"term": ["resource_error", "max_integer_size"]}, "_"]
+    }
     assert took < 1.0, f"{goal} took {took:.2f} s"

@@ -20,3 +20,34 @@ def test_prolog_errors_carry_their_iso_term_over_http(live_server: LiveServer) -
         reply = http.post("/query", json={"query": "catch(atom_length(1, a), error(E, _), true)"})
         assert reply.status_code == 200
         assert reply.json()["solutions"][0]["E"] == {"term": ["type_error", "integer", "a"]}
+
+
+def test_every_prolog_error_has_one_shape_of_details_error(live_server: LiveServer) -> None:
+    # issue 12: details.error is the error term in json_prolog's encoding for every
+    # Prolog error, whichever built-in or path raised it (no text forms beside it)
+    goals = {
+        "assertz(append(a, b, c))": [
+            "permission_error",
+            "modify",
+            "static_procedure",
+            {"term": ["/", "append", 3]},
+        ],
+        "X is 2 ** (2 ** 40)": ["resource_error", "max_integer_size"],
+        "nothere_at_all(1)": ["existence_error", "procedure", {"term": ["/", "nothere_at_all", 1]}],
+        "atom_length(f(x), N)": ["type_error", "text", {"term": ["f", "x"]}],
+        "sub_atom(abc, -1, _, _, _)": ["domain_error", "not_less_than_zero", -1],
+    }
+    with httpx.Client(base_url=live_server.url, timeout=30) as http:
+        for goal, formal in goals.items():
+            reply = http.post("/query", json={"query": goal})
+            assert reply.status_code == 400, (goal, reply.text)
+            error = reply.json()["details"]["error"]
+            assert error == {"term": ["error", {"term": formal}, "_"]}, goal
+        # a consult (POST /rules) that would redefine a built-in: the same encoding
+        reply = http.post(
+            "/rules", content="atom_length(a, 1).\n", headers={"Content-Type": "text/plain"}
+        )
+        assert reply.status_code == 400, reply.text
+        error = reply.json()["details"]["error"]
+        assert isinstance(error, dict) and error["term"][0] == "error", error
+        assert error["term"][1]["term"][0] == "permission_error", error

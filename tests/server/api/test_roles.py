@@ -317,7 +317,20 @@ def test_the_shipped_rules_survive_every_role(server: LiveServer) -> None:
         assert reply.status_code == 400, reply.text
         body = reply.json()
         assert body["error"] == "permission_error"
-        assert body["details"]["error"] == "permission_error(modify,static_procedure,precondition/3)"
+        assert body["details"]["error"] == {
+            "term": [
+                "error",
+                {
+                    "term": [
+                        "permission_error",
+                        "modify",
+                        "static_procedure",
+                        {"term": ["/", "precondition", 3]},
+                    ]
+                },
+                "_",
+            ]
+        }
     after = [p for p in server.services.engine.predicates() if p["name"] == "precondition"]
     assert after == before and before[0]["clauses"] > 0
 
@@ -333,9 +346,7 @@ def test_a_route_without_a_role_stops_the_server_from_starting(monkeypatch) -> N
     def forgotten_route() -> dict:
         return {}
 
-    monkeypatch.setattr(
-        app_module, "PROTECTED_ROUTERS", (*app_module.PROTECTED_ROUTERS, forgotten)
-    )
+    monkeypatch.setattr(app_module, "PROTECTED_ROUTERS", (*app_module.PROTECTED_ROUTERS, forgotten))
     with pytest.raises(RuntimeError, match="/forgotten declares no role"):
         app_module.create_app(Settings())
 

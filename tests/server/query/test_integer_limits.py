@@ -38,7 +38,9 @@ def test_too_large_integers_are_refused_at_once(engine: Engine, goal: str) -> No
     with pytest.raises(ResourceLimitExceeded) as info:
         engine.run(goal)
     assert time.perf_counter() - start < 0.5  # milliseconds, not the minutes it would take
-    assert info.value.details["error"] == "resource_error(max_integer_size)"
+    assert info.value.details["error"] == {
+        "term": ["error", {"term": ["resource_error", "max_integer_size"]}, "_"]
+    }
     assert "max_integer_size" in info.value.message
 
 

@@ -287,7 +287,20 @@ def test_assert_and_retract(engine: Engine) -> None:
     assert one(engine, "clause(double(A, B), Body)")["Body"]["term"][0] == "is"
     with pytest.raises(PermissionDenied, match="append/3") as info:  # as SWI: static
         engine.solutions("assertz(append(a, b, c))")
-    assert info.value.details["error"] == "permission_error(modify,static_procedure,append/3)"
+    assert info.value.details["error"] == {
+        "term": [
+            "error",
+            {
+                "term": [
+                    "permission_error",
+                    "modify",
+                    "static_procedure",
+                    {"term": ["/", "append", 3]},
+                ]
+            },
+            "_",
+        ]
+    }
 
 
 def test_asserted_clauses_visible_to_later_goals_of_the_same_query(engine: Engine) -> None:
