@@ -41,7 +41,9 @@ def engine() -> Engine:
 def test_static_procedures_cannot_be_modified(engine: Engine, goal: str) -> None:
     with pytest.raises(PermissionDenied) as info:
         engine.run(goal)
-    assert info.value.details["error"].startswith("permission_error(modify,static_procedure,")
+    # the ISO term, json_prolog-encoded, as every Prolog error's details.error
+    formal = info.value.details["error"]["term"][1]["term"]
+    assert formal[:3] == ["permission_error", "modify", "static_procedure"], formal
     assert sorted(s["X"] for s in engine.run("member(X, [1, 11, 2]), shipped(X)")) == [1, 11]
 
 
