@@ -1,8 +1,10 @@
 """The ``artprof`` command line: talk to an ARTProF server from a shell.
 
-Each subcommand is one :class:`Subcommand` in :data:`SUBCOMMANDS`: a name, help, an
-epilog with an example, a function adding its arguments and a function running it.
-To add one, write those two functions and append an entry; :func:`main` does the rest
+Each subcommand is one :class:`Subcommand`: a name, help, an epilog with an example, a
+function adding its arguments and a function running it. The client's own are in
+:data:`SUBCOMMANDS`; another package adds one by naming a :class:`Subcommand` in the
+``artprof.commands`` entry-point group (the server adds ``serve`` and ``openapi``, the
+robot bridge ``demo``), so this module never imports them. :func:`main` does the rest
 (global options, the client, error reporting and exit status).
 
 Exit status: 0 on success, 1 when what was asked failed — the server reports an error
@@ -18,6 +20,7 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -449,98 +452,6 @@ def _action_text(action: dict[str, Any], prefixes: dict[str, str]) -> str:
     return f"{_short(action['type'], prefixes)}({args})"
 
 
-# --- demo --------------------------------------------------------------------------
-
-
-def _demo_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--out",
-        type=Path,
-        metavar="DIR",
-        default=Path("artprof-demo"),
-        help="where the PNGs go (default: ./artprof-demo)",
-    )
-    parser.add_argument(
-        "--scenes", nargs="+", metavar="SCENE", help="Experiment 2 scenes (default: scene1..4)"
-    )
-
-
-def _run_demo(args: argparse.Namespace, ctx: Context) -> int:
-    try:
-        # The bridge needs pybullet; the client package must import without it.
-        from artprof_bridge.demo import main_demo
-    except ImportError as exc:
-        print(
-            f"error: the demo needs the robot bridge ({exc}); pip install 'artprof[sim]'",
-            file=ctx.err,
-        )
-        return EXIT_ERROR
-    return main_demo(
-        args.server if ctx.server_given else None,
-        args.out,
-        args.scenes,
-        token=args.token,
-        timeout=args.timeout,
-        stream=ctx.out,
-    )
-
-
-def _openapi_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--out",
-        type=Path,
-        metavar="FILE",
-        default=Path(__file__).resolve().parent / "openapi.json",
-        help="where to write the spec (default: the client package's openapi.json)",
-    )
-    parser.add_argument(
-        "--from-server",
-        action="store_true",
-        help="fetch the live spec from --server instead of building it from the installed "
-        "server package",
-    )
-
-
-def _run_openapi(args: argparse.Namespace, ctx: Context) -> int:
-    if args.from_server:
-        spec = ctx.prolog.request("GET", "/openapi.json")
-        args.out.write_text(json.dumps(spec, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    else:
-        try:
-            # Only this subcommand needs the server package, and only when it runs.
-            from artprof_server.api.openapi import write_openapi
-        except ImportError as exc:
-            print(f"error: no server package here ({exc}); use --from-server", file=ctx.err)
-            return EXIT_ERROR
-        write_openapi(args.out)
-    print(f"wrote {args.out}", file=ctx.out)
-    return EXIT_OK
-
-
-def _serve_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--host", help="interface to listen on (default 127.0.0.1)")
-    parser.add_argument("--port", type=int, help="port (default 8000)")
-    parser.add_argument("--ontology", nargs="+", metavar="PATH", help="ontology files/folders")
-    parser.add_argument("--rules", nargs="+", metavar="FILE", help="extra rule files")
-    parser.add_argument("--log-level", default="info")
-
-
-def _run_serve(args: argparse.Namespace, ctx: Context) -> int:
-    try:
-        from artprof_server.main import main as serve_main
-    except ImportError as exc:
-        print(f"error: no server package here ({exc})", file=ctx.err)
-        return EXIT_ERROR
-    argv = ["--log-level", args.log_level]
-    for flag, value in (("--host", args.host), ("--port", args.port)):
-        if value is not None:
-            argv += [flag, str(value)]
-    for flag, values in (("--ontology", args.ontology), ("--rules", args.rules)):
-        if values:
-            argv += [flag, *values]
-    return serve_main(argv)
-
-
 # --- helpers of the knowledge subcommands ---------------------------------------------
 
 
@@ -660,32 +571,6 @@ SUBCOMMANDS: list[Subcommand] = [
         _plan_arguments,
         _run_plan,
     ),
-    Subcommand(
-        "demo",
-        "run the paper's experiments in simulation (starts a server unless --server)",
-        "examples:\n"
-        "  artprof demo\n"
-        "  artprof demo --out /tmp/demo --scenes scene1 scene3\n"
-        "  artprof --server http://127.0.0.1:8000 demo",
-        _demo_arguments,
-        _run_demo,
-    ),
-    Subcommand(
-        "openapi",
-        "write the server's OpenAPI spec (client/openapi.json by default)",
-        "examples:\n  artprof openapi\n"
-        "  artprof --server http://robot:8000 openapi --from-server --out api.json",
-        _openapi_arguments,
-        _run_openapi,
-    ),
-    Subcommand(
-        "serve",
-        "run the knowledge server here (same as artprof-server)",
-        "examples:\n  artprof serve --port 8000\n"
-        "  artprof serve --ontology ontology my_kitchen.ttl",
-        _serve_arguments,
-        _run_serve,
-    ),
 ]
 
 
@@ -741,8 +626,60 @@ def _global_options(parser: argparse.ArgumentParser, *, suppress: bool) -> None:
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand of :data:`SUBCOMMANDS`."""
+PLUGIN_GROUP = "artprof.commands"
+
+# Subcommands the distribution's other packages add, to say what is missing when a
+# client-only install is asked for one.
+_PROVIDED_ELSEWHERE = {
+    "demo": "the robot bridge: pip install 'artprof[sim]'",
+    "serve": "the server package",
+    "openapi": "the server package",
+}
+
+
+def plugin_subcommands() -> tuple[list[Subcommand], dict[str, str]]:
+    """The subcommands of the :data:`PLUGIN_GROUP` entry points, and why each one that
+    could not be loaded failed, by name."""
+    found: list[Subcommand] = []
+    broken: dict[str, str] = {}
+    for point in entry_points(group=PLUGIN_GROUP):
+        try:
+            command = point.load()
+        except Exception as exc:  # a broken plugin must not take the other commands down
+            broken[point.name] = f"{type(exc).__name__}: {exc}"
+            continue
+        if isinstance(command, Subcommand) and command.name == point.name:
+            found.append(command)
+        else:
+            broken[point.name] = f"{point.value} is no Subcommand named {point.name!r}"
+    return found, broken
+
+
+def _missing_command(argv: Sequence[str], broken: dict[str, str], err: TextIO) -> int | None:
+    """Exit status 1 with the reason when ``argv`` asks for a plugin subcommand that is
+    not installed or failed to load; None otherwise (argparse answers the rest)."""
+    words = [w for w in argv if not w.startswith("-")]
+    for name in words[:2]:  # the command is the first word after global options' values
+        if name in broken:
+            print(f"error: artprof {name} could not be loaded: {broken[name]}", file=err)
+            return EXIT_ERROR
+        if name in _PROVIDED_ELSEWHERE and not any(
+            p.name == name for p in entry_points(group=PLUGIN_GROUP)
+        ):
+            print(
+                f"error: artprof {name} comes with {_PROVIDED_ELSEWHERE[name]}, "
+                "which is not installed here",
+                file=err,
+            )
+            return EXIT_ERROR
+    return None
+
+
+def build_parser(
+    extra: Sequence[Subcommand] | None = None,
+) -> argparse.ArgumentParser:
+    """The argument parser with every subcommand of :data:`SUBCOMMANDS` and ``extra``
+    (default: the installed plugins')."""
     parser = argparse.ArgumentParser(
         prog="artprof",
         description="Query and update an ARTProF knowledge server.",
@@ -752,7 +689,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     _global_options(parser, suppress=False)
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for command in SUBCOMMANDS:
+    plugins = plugin_subcommands()[0] if extra is None else list(extra)
+    for command in [*SUBCOMMANDS, *sorted(plugins, key=lambda c: c.name)]:
         sub = subparsers.add_parser(
             command.name,
             help=command.help,
@@ -794,8 +732,13 @@ def _print_warnings(reply: Any, err: TextIO) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 server error, 2 usage)."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    arguments = sys.argv[1:] if argv is None else list(argv)
+    plugins, broken = plugin_subcommands()
+    missing = _missing_command(arguments, broken, sys.stderr)
+    if missing is not None:
+        return missing
+    parser = build_parser(plugins)
+    args = parser.parse_args(arguments)
     out, err = sys.stdout, sys.stderr
     server_given = args.server is not None
     server = args.server or os.environ.get(SERVER_ENV) or DEFAULT_SERVER
@@ -818,4 +761,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Run as artprof.cli, not as __main__: plugins build their Subcommand from artprof.cli.
+    from artprof.cli import main as cli_main
+
+    sys.exit(cli_main())

@@ -6,7 +6,8 @@
 
 Prints each executed step as it happens and the executed sequence at the end. Exit
 status 0 iff the plan succeeded (1: it failed; 2: usage or the server stayed
-unreachable).
+unreachable). ``artprof-bridge demo [...]`` is ``artprof demo [...]`` (the paper's
+experiments; the bridge provides that command: :mod:`artprof_bridge.commands`).
 """
 
 from __future__ import annotations
@@ -90,7 +91,12 @@ def _camera_address(listen: str, url: str | None) -> tuple[str, int, str | None]
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    arguments = sys.argv[1:] if argv is None else argv
+    if arguments[:1] == ["demo"]:
+        from artprof.cli import main as artprof_main
+
+        return artprof_main(arguments)
+    args = build_parser().parse_args(arguments)
     log = None if args.quiet else (lambda line: print(line, flush=True))
     try:
         robot = SimRobot(args.scene, seed=args.seed)

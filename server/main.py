@@ -16,6 +16,8 @@ OPERATIONS = ("backup", "restore", "check", "migrate")
 
 def main(argv: list[str] | None = None) -> int:
     arguments = sys.argv[1:] if argv is None else argv
+    if arguments[:1] == ["openapi"]:
+        return write_spec(arguments[1:])
     if any(word in OPERATIONS for word in arguments):  # a subcommand: operate a store
         from artprof_server.operations import main as operate
 
@@ -24,7 +26,8 @@ def main(argv: list[str] | None = None) -> int:
         prog="artprof-server",
         description="Run the ARTProF knowledge server. Every option is also an ARTPROF_* "
         "environment variable (ARTPROF_HOST, ARTPROF_PORT, ARTPROF_ONTOLOGY='[\"a.ttl\"]'). "
-        "'artprof-server backup|restore|check --help' operate a durable store.",
+        "'artprof-server backup|restore|check --help' operate a durable store; "
+        "'artprof-server openapi --out FILE' writes the OpenAPI spec.",
     )
     parser.add_argument("--host", help="interface to listen on (default 127.0.0.1)")
     parser.add_argument("--port", type=int, help="port (default 8000)")
@@ -70,6 +73,25 @@ def main(argv: list[str] | None = None) -> int:
         log_level=args.log_level,
         access_log=settings.access_log,
     )
+    return 0
+
+
+def write_spec(argv: list[str]) -> int:
+    """``artprof-server openapi [--out FILE]``: the spec this server package serves."""
+    parser = argparse.ArgumentParser(
+        prog="artprof-server openapi", description="Write the server's OpenAPI spec."
+    )
+    parser.add_argument(
+        "--out", type=Path, metavar="FILE", help="where to write it (default: standard output)"
+    )
+    args = parser.parse_args(argv)
+    from artprof_server.api.openapi import openapi_document, render_openapi, write_openapi
+
+    if args.out is None:
+        sys.stdout.write(render_openapi(openapi_document()))
+    else:
+        write_openapi(args.out)
+        print(f"wrote {args.out}")
     return 0
 
 
