@@ -265,11 +265,15 @@ def _sign(x: Number) -> Number:
 
 
 def _min(a: Number, b: Number) -> Number:
-    # as SWI-Prolog: on equal values (1 and 1.0) the second argument
+    # as SWI-Prolog: of an equal integer and float (1 and 1.0) the float
+    if a == b:
+        return a if type(a) is float else b
     return a if a < b else b
 
 
 def _max(a: Number, b: Number) -> Number:
+    if a == b:
+        return a if type(a) is float else b
     return a if a > b else b
 
 

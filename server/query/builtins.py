@@ -56,12 +56,14 @@ from artprof_server.query.terms import (
     NIL,
     TRUE,
     Atom,
+    CyclicTermError,
     Struct,
     Term,
     Var,
     deref,
     list_to_python,
     make_list,
+    resolve,
 )
 
 if TYPE_CHECKING:
@@ -232,6 +234,18 @@ class CallContext:
     # unify_unguarded(a, b): unify without undoing partial bindings when it fails; for a
     # built-in whose failure makes the engine backtrack anyway (it undoes them then).
     # can_unify(a, b): whether two terms unify, leaving no bindings.
+
+    def unify_occurs_checked(self, a: Term, b: Term) -> bool:
+        """Unify as unify_with_occurs_check/2: fails (its bindings left for the engine to
+        undo, as unify_unguarded) when a variable would be bound to a term holding it,
+        that is when the unified term is cyclic."""
+        if not self._solver.unify(a, b):
+            return False
+        try:
+            resolve(a)
+        except (CyclicTermError, RecursionError):
+            return False
+        return True
 
     def undo(self) -> None:
         """In a nondeterministic built-in: undo the bindings made since the call (or the

@@ -284,3 +284,4 @@ def term_variables(t: Term) -> list[Var]:
         elif type(x) is Struct:
             stack.extend(reversed(x.args))
     return list(seen)
+

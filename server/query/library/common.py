@@ -46,9 +46,14 @@ def need_int(term: Term) -> int:
 
 
 def need_list(term: Term) -> list[Term]:
+    """The items of a proper list; a partial list (``[a|_]``) is an instantiation error,
+    anything else a type error, as in SWI-Prolog."""
     items = list_to_python(term)
     if items is None:
-        if type(deref(term)) is Var:
+        tail = deref(term)
+        while type(tail) is Struct and tail.name == "." and len(tail.args) == 2:
+            tail = deref(tail.args[1])
+        if type(tail) is Var:
             raise inst_error()
         raise type_error("list", term)
     return items

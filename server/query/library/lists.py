@@ -98,6 +98,14 @@ def _nth(base: int) -> Callable[[CallContext, Term, Term, Term], Gen]:
             while i > 0 and type(t) is Struct and t.name == LIST_FUNCTOR:
                 t = deref(t.args[1])
                 i -= 1
+            if type(t) is Var:
+                # a partial list grows to hold the index (SWI: nth0(0, L, x) gives [x|_])
+                cells: Term = Struct(LIST_FUNCTOR, (elem, Var()))
+                for _ in range(i):
+                    cells = Struct(LIST_FUNCTOR, (Var(), cells))
+                if ctx.unify(t, cells):
+                    yield
+                return
             found = i == 0 and type(t) is Struct and t.name == LIST_FUNCTOR
             if found and ctx.unify(elem, t.args[0]):
                 yield
@@ -290,8 +298,9 @@ def _pkv(ctx: CallContext, pairs: Term, keys: Term, values: Term) -> bool:
 
 
 def _extreme(values: list[int | float], largest: bool) -> int | float:
+    # as SWI's max/min arithmetic: of an equal integer and float (1, 1.0) the float
     best = values[0]
     for v in values[1:]:
-        if (v > best) if largest else (v < best):
+        if ((v > best) if largest else (v < best)) or (v == best and type(v) is float):
             best = v
     return best

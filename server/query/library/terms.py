@@ -74,7 +74,7 @@ def _unify(ctx: CallContext, a: Term, c: Term) -> bool:
 
 @deterministic("unify_with_occurs_check", 2)
 def _unify_oc(ctx: CallContext, a: Term, c: Term) -> bool:
-    return ctx.unify_unguarded(a, c)
+    return ctx.unify_occurs_checked(a, c)
 
 
 @deterministic("\\=", 2)
@@ -140,6 +140,8 @@ def _arg(ctx: CallContext, n: Term, t: Term, a: Term) -> Gen:
         need_bound(t)
         raise type_error("compound", t)
     if type(n) is int:
+        if n < 0:
+            raise iso.domain_error("not_less_than_zero", n)
         if 1 <= n <= len(t.args) and ctx.unify(a, t.args[n - 1]):
             yield
         return
