@@ -73,6 +73,9 @@ def page(browser, server: LiveServer, request: pytest.FixtureRequest) -> Iterato
     opened = context.new_page()
     seen: list[str] = []
     opened.on("request", lambda r: seen.append(r.url))
+    # requests the page's Content-Security-Policy stopped in the browser: never sent
+    stopped: list[str] = []
+    opened.on("requestfailed", lambda r: stopped.append(r.url) if r.failure == "csp" else None)
     errors: list[str] = []
     opened.on("pageerror", lambda exc: errors.append(str(exc)))
     yield opened
@@ -82,7 +85,7 @@ def page(browser, server: LiveServer, request: pytest.FixtureRequest) -> Iterato
     own = urlsplit(server.url).netloc
     foreign = [
         u for u in seen if urlsplit(u).scheme in ("http", "https", "ws", "wss")
-        and urlsplit(u).netloc != own
+        and urlsplit(u).netloc != own and u not in stopped
     ]
     assert not foreign, f"the page asked another host: {foreign}"
     assert not errors, f"JavaScript errors: {errors}"
@@ -310,3 +313,25 @@ def test_the_console_asks_for_a_token(browser) -> None:
         page.click("#token-form button")
         page.wait_for_function("document.querySelector('#query-results td')?.innerText === 'ok'")
         context.close()
+
+
+@pytest.mark.parametrize(
+    ("path", "rendered"),
+    [
+        # Swagger UI draws one block per operation; ReDoc a menu entry per operation
+        ("/docs", ".swagger-ui .opblock"),
+        ("/redoc", "[role=menuitem], li[data-item-id]"),
+    ],
+)
+def test_the_api_docs_render_without_another_host(
+    page, server: LiveServer, path: str, rendered: str
+) -> None:
+    """Issue 16: /docs was a blank page on a machine without internet (a CDN's assets).
+    The page fixture fails the test when any request left this server."""
+    page.goto(server.url + path)
+    page.wait_for_selector(rendered)
+    assert page.locator(rendered).count() > 10
+    assert "runQuery" in page.content() or "Run Query" in page.content()
+    # ReDoc's footer asks Redocly's CDN for its logo: the docs' policy keeps it in
+    policy = httpx.get(server.url + path).headers["content-security-policy"]
+    assert "default-src 'self'" in policy and "img-src 'self' data:" in policy
