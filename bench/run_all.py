@@ -23,6 +23,7 @@ ORDER = [
     "operators",
     "planning",
     "events",
+    "hints",
     "demo",
     "ros",
 ]

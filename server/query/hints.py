@@ -10,6 +10,8 @@ on predicate names and on IRIs' local names within their namespace.
 from __future__ import annotations
 
 import threading
+import time
+import weakref
 from collections.abc import Iterable
 from typing import Any
 
@@ -41,6 +43,9 @@ _VOCABULARY_TERMS: frozenset[str] = frozenset(
     for ns in _VOCABULARIES
     for name in (*ns.__annotations__, *getattr(ns, "_extras", ()))
 )
+_VOCABULARY_BY_NAMESPACE: dict[str, list[str]] = {
+    str(ns._NS): [*ns.__annotations__, *getattr(ns, "_extras", ())] for ns in _VOCABULARIES
+}
 # the arguments of these goals are not resources the query looks for
 _NOT_RESOURCES = frozenset({("literal", 1), ("rdf_register_prefix", 2), ("rdf_register_prefix", 3)})
 
@@ -73,14 +78,16 @@ def _namespace_of(iri: str) -> tuple[str, str]:
     return (iri[: cut + 1], iri[cut + 1 :]) if cut >= 0 else ("", iri)
 
 
-def _looks_like_iri(name: str, namespaces: tuple[str, ...]) -> bool:
-    if name.startswith(namespaces):
-        return name not in namespaces  # a namespace itself is no resource
+def _looks_like_iri(name: str) -> bool:
+    """An absolute IRI with a local name: ``scheme://...`` or ``urn:...`` (a prefixed
+    name in a query is already the full IRI), not a bare namespace."""
     scheme, sep, rest = name.partition(":")
-    return bool(sep) and scheme.isalpha() and (rest.startswith("//") or scheme == "urn")
+    if not sep or not (rest.startswith("//") or scheme == "urn") or not scheme.isalpha():
+        return False
+    return not name.endswith(("#", "/"))
 
 
-def _named_iris(goal: Term, namespaces: tuple[str, ...]) -> list[str]:
+def _named_iris(goal: Term) -> list[str]:
     """The IRIs a goal names, in order of appearance, once each."""
     found: dict[str, None] = {}
     stack: list[Term] = [goal]
@@ -88,7 +95,7 @@ def _named_iris(goal: Term, namespaces: tuple[str, ...]) -> list[str]:
         term = deref(stack.pop())
         kind = type(term)
         if kind is Atom:
-            if _looks_like_iri(term.name, namespaces):
+            if ":" in term.name and _looks_like_iri(term.name):
                 found[term.name] = None
         elif kind is Struct and (term.name, len(term.args)) not in _NOT_RESOURCES:
             stack.extend(reversed(term.args))
@@ -102,44 +109,67 @@ def _shown(iri: str, prefixes: list[tuple[str, str]]) -> str:
     return f"{best[0]}:{iri[len(best[1]) :]}" if best is not None else iri
 
 
-class _LocalNames:
-    """The local names of every IRI the knowledge base mentions, by namespace, rebuilt
-    when the knowledge base has changed since (only a missing IRI asks for them)."""
+# How stale the suggestions may be after ABox-only writes (perception, robot state):
+# rebuilding the names is a walk over every node, too much for each query after each
+# detection; a schema-level write (a new class, property, ...) rebuilds at once. Whether
+# an IRI is mentioned is always checked against the knowledge base as it is.
+NAMES_REFRESH_SECONDS = 2.0
+
+
+class _Names:
+    """The local names of every IRI one knowledge base mentions, by namespace, and the
+    suggestions already worked out from them (only a missing IRI asks for either)."""
 
     def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._generation: int | None = None
-        self._kb_id: int | None = None
-        self._by_namespace: dict[str, list[str]] = {}
+        self.generation = -1
+        self.schema_generation = -1
+        self.built = 0.0
+        self.by_namespace: dict[str, list[str]] = {}
+        self.near: dict[str, list[str]] = {}
 
-    def of(self, kb: Any, namespace: str) -> list[str]:
-        with self._lock:
-            if self._kb_id != id(kb) or self._generation != kb.generation:
-                by_namespace: dict[str, list[str]] = {}
-                for node in kb.mentioned_nodes():
-                    if type(node) is URIRef:
-                        space, local = _namespace_of(str(node))
-                        by_namespace.setdefault(space, []).append(local)
-                self._by_namespace = by_namespace
-                self._kb_id, self._generation = id(kb), kb.generation
-            names = list(self._by_namespace.get(namespace, ()))
-        names.extend(
-            _namespace_of(term)[1] for term in _VOCABULARY_TERMS if term.startswith(namespace)
+    def stale(self, kb: Any) -> bool:
+        if self.schema_generation != kb.schema_generation:
+            return True
+        return (
+            self.generation != kb.generation
+            and time.monotonic() - self.built > NAMES_REFRESH_SECONDS
         )
-        return names
+
+    def rebuild(self, kb: Any) -> None:
+        self.generation, self.schema_generation = kb.generation, kb.schema_generation
+        by_namespace: dict[str, list[str]] = {}
+        for node in kb.mentioned_nodes():
+            if type(node) is URIRef:
+                space, local = _namespace_of(str(node))
+                by_namespace.setdefault(space, []).append(local)
+        for space, names in _VOCABULARY_BY_NAMESPACE.items():
+            by_namespace[space] = [*by_namespace.get(space, ()), *names]
+        self.by_namespace = by_namespace
+        self.near = {}
+        self.built = time.monotonic()
 
 
-_LOCAL_NAMES = _LocalNames()
+_NAMES: weakref.WeakKeyDictionary[Any, _Names] = weakref.WeakKeyDictionary()
+_NAMES_LOCK = threading.Lock()
 
 
 def nearest_iris(iri: str, kb: Any, prefixes: PrefixMap) -> list[str]:
     """The IRIs the knowledge base mentions whose local names are nearest to ``iri``'s,
     in its namespace (W3C vocabulary terms too), shown as ``prefix:local``."""
-    namespace, local = _namespace_of(iri)
-    table = prefixes.items()
-    return [
-        _shown(namespace + name, table) for name in nearest(local, _LOCAL_NAMES.of(kb, namespace))
-    ]
+    with _NAMES_LOCK:
+        names = _NAMES.get(kb)
+        if names is None:
+            names = _NAMES[kb] = _Names()
+        if names.stale(kb):
+            names.rebuild(kb)
+        found = names.near.get(iri)
+        if found is None:
+            namespace, local = _namespace_of(iri)
+            table = prefixes.items()
+            candidates = names.by_namespace.get(namespace, ())
+            found = [_shown(namespace + name, table) for name in nearest(local, candidates)]
+            names.near[iri] = found
+    return list(found)
 
 
 def unknown_iri(kb: Any, node: Node, what: str) -> NotFound:
@@ -155,14 +185,11 @@ def iri_warnings(goal: Term, kb: Any, prefixes: PrefixMap) -> list[str]:
     is no term of the RDF, RDFS, OWL, XSD or SKOS vocabularies), with the nearest
     mentioned IRIs of its namespace: ``artprof:Aple is not mentioned anywhere; did you
     mean artprof:Apple?``."""
-    table = prefixes.items()
-    namespaces = tuple(iri for _prefix, iri in table)
     warnings: list[str] = []
-    for iri in _named_iris(goal, namespaces):
-        node: Node = URIRef(iri)
-        if iri in _VOCABULARY_TERMS or kb.mentions(node):
+    for iri in _named_iris(goal):
+        if iri in _VOCABULARY_TERMS or kb.mentions(URIRef(iri)):
             continue
         near = nearest_iris(iri, kb, prefixes)
         hint = f"; did you mean {' or '.join(near)}?" if near else ""
-        warnings.append(f"{_shown(iri, table)} is not mentioned anywhere{hint}")
+        warnings.append(f"{_shown(iri, prefixes.items())} is not mentioned anywhere{hint}")
     return warnings
