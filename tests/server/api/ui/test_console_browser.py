@@ -80,7 +80,9 @@ def page(browser, server: LiveServer, request: pytest.FixtureRequest) -> Iterato
     opened.on("pageerror", lambda exc: errors.append(str(exc)))
     yield opened
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
-    opened.screenshot(path=str(SCREENSHOTS / f"{request.node.name}.png"), full_page=True)
+    # a parametrised test's id may hold "/" or spaces: one flat file name per test
+    name = re.sub(r"[^A-Za-z0-9_.-]+", "_", request.node.name)
+    opened.screenshot(path=str(SCREENSHOTS / f"{name}.png"), full_page=True)
     context.close()
     own = urlsplit(server.url).netloc
     foreign = [
@@ -322,6 +324,7 @@ def test_the_console_asks_for_a_token(browser) -> None:
         ("/docs", ".swagger-ui .opblock"),
         ("/redoc", "[role=menuitem], li[data-item-id]"),
     ],
+    ids=["docs", "redoc"],
 )
 def test_the_api_docs_render_without_another_host(
     page, server: LiveServer, path: str, rendered: str
