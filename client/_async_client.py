@@ -33,7 +33,13 @@ from ._base import (
     Trigger,
     TripleLike,
 )
-from ._exceptions import ConnectionFailed, PrologException, RequestTimeout, TransportError
+from ._exceptions import (
+    ConnectionFailed,
+    PrologException,
+    RequestTimeout,
+    TransportError,
+    error_from_response,
+)
 
 T = TypeVar("T")
 
@@ -120,9 +126,9 @@ class AsyncProlog:
     ) -> AsyncPrologSubscription:
         """:meth:`Prolog.subscribe <artprof.Prolog.subscribe>` for asyncio::
 
-            async with await prolog.subscribe(goal) as apples:
-                async for event in apples:
-                    ...
+        async with await prolog.subscribe(goal) as apples:
+            async for event in apples:
+                ...
         """
         subscription = AsyncPrologSubscription(
             self, SubscriptionState(goal, on, once), reconnect, reconnect_timeout
@@ -473,7 +479,7 @@ class AsyncPrologSubscription:
                 user_agent_header=None,
             )
         except InvalidStatus as exc:
-            raise _base.error_from_response(exc.response.status_code, None) from exc
+            raise error_from_response(exc.response.status_code, None) from exc
         except TimeoutError as exc:
             raise RequestTimeout(f"no answer from {url} in time: {exc}") from exc
         except (OSError, InvalidHandshake) as exc:

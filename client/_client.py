@@ -28,7 +28,13 @@ from ._base import (
     Trigger,
     TripleLike,
 )
-from ._exceptions import ConnectionFailed, PrologException, RequestTimeout, TransportError
+from ._exceptions import (
+    ConnectionFailed,
+    PrologException,
+    RequestTimeout,
+    TransportError,
+    error_from_response,
+)
 
 T = TypeVar("T")
 
@@ -498,7 +504,7 @@ class PrologSubscription:
                 user_agent_header=None,
             ).__enter__()
         except InvalidStatus as exc:
-            raise _base.error_from_response(exc.response.status_code, None) from exc
+            raise error_from_response(exc.response.status_code, None) from exc
         except TimeoutError as exc:
             raise RequestTimeout(f"no answer from {url} in time: {exc}") from exc
         except (OSError, InvalidHandshake) as exc:
