@@ -78,3 +78,20 @@ def change_keys(triples: Iterable[Triple]) -> set[Key]:
 def predicate_key(key: tuple[str, int]) -> Key:
     """The key of a call to, and of a change to the clauses of, predicate name/arity."""
     return ("pred", key[0], key[1])
+
+
+def meets(keys: frozenset[Key], triples: Iterable[Triple]) -> bool:
+    """Whether one of the triples matches a read whose key is in ``keys`` (the same
+    relation as ``change_keys(triples) & keys``, stopping at the first match)."""
+    if ANY in keys:
+        return True
+    for s, p, o in triples:
+        if (
+            ("sp", s, p) in keys
+            or ("p", p) in keys
+            or ("s", s) in keys
+            or ("po", p, o) in keys
+            or ("o", o) in keys
+        ):
+            return True
+    return False

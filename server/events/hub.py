@@ -44,11 +44,11 @@ from artprof_server.errors import ArtprofError, NotFound, ResourceLimitExceeded
 from artprof_server.events.dependencies import (
     ANY,
     Key,
-    change_keys,
+    meets,
     predicate_key,
     read_keys,
 )
-from artprof_server.kb import ChangeSummary, KnowledgeBase
+from artprof_server.kb import ChangeSummary, KnowledgeBase, Triple
 from artprof_server.query import Engine, encode_solution
 
 log = logging.getLogger("artprof.events")
@@ -62,6 +62,10 @@ Wake = Callable[[], None]
 # How many recent batches' keys the hub remembers to check an evaluation that ran while
 # they were applied; past that, the evaluation is simply repeated.
 RECENT_BATCHES = 4096
+
+
+Change = frozenset[Key] | tuple[tuple[Triple, ...], tuple[Triple, ...]] | None
+_NONE: frozenset[Key] = frozenset()  # a batch no evaluation in flight has to check
 
 
 def _nothing() -> None:
@@ -190,7 +194,14 @@ class EventHub:
         self._index: dict[Key, set[str]] = {}
         self._any: set[str] = set()
         self._dirty: set[str] = set()
-        self._recent: deque[tuple[int, frozenset[Key] | None]] = deque(maxlen=RECENT_BATCHES)
+        # (batch number, what it changed): None for "anything" (schema, rules), a key set
+        # (a predicate's clauses), or the batch's (additions, removals) — kept only while
+        # some evaluation is in flight, the only time they are looked at
+        self._recent: deque[tuple[int, Change]] = deque(maxlen=RECENT_BATCHES)
+        # which predicates have ("po", p, o) keys and how many ("o", o) keys the index
+        # holds: a changed triple's literal object is hashed only when one may match
+        self._po_predicates: dict[object, int] = {}
+        self._o_keys = 0
         self._seq = 0
         self._lock = threading.Lock()
         self._wakeup = threading.Condition(self._lock)
@@ -236,12 +247,16 @@ class EventHub:
             seq = self._seq
         try:
             solutions, keys = self._evaluate(query)
-        finally:
+        except BaseException:
             with self._lock:
                 self._evaluating -= 1
+            raise
         sub.solutions = solutions
         sub.initial = list(solutions.values())  # events report changes from this state
         with self._lock:
+            # Still counted as evaluating until it is indexed: the writes applied
+            # meanwhile are recorded in full for the check below.
+            self._evaluating -= 1
             self._check_room(owner)
             self._subscriptions[sub.id] = sub
             if owner is not None:
@@ -349,25 +364,53 @@ class EventHub:
         with self._lock:
             if not self._subscriptions and not self._evaluating:
                 return  # nobody can be affected, nor is anyone evaluating a goal
-            if summary.schema:
-                keys: frozenset[Key] | None = None
-            else:
-                keys = frozenset(change_keys(itertools.chain(summary.additions, summary.removals)))
             self._seq += 1
-            self._recent.append((self._seq, keys))
+            in_flight = self._busy or self._evaluating
+            if summary.schema:
+                self._recent.append((self._seq, None))
+            else:
+                self._recent.append(
+                    (self._seq, (summary.additions, summary.removals) if in_flight else _NONE)
+                )
             before = len(self._dirty)
-            if keys is None:
+            if summary.schema:
                 self._dirty.update(self._subscriptions)
             else:
                 dirty = self._dirty
                 dirty.update(self._any)
-                index = self._index
-                for key in keys:
-                    hit = index.get(key)
-                    if hit:
-                        dirty.update(hit)
+                self._mark(summary.additions, dirty)
+                self._mark(summary.removals, dirty)
             if len(self._dirty) != before:
                 self._wakeup.notify()
+
+    def _mark(self, triples: tuple[Triple, ...], dirty: set[str]) -> None:
+        """Add to ``dirty`` every subscription a read of which one of ``triples`` matches
+        (the caller holds the lock): the keys of :func:`change_keys`, looked up one by
+        one, the literal-bearing ones only when the index may hold them."""
+        index = self._index
+        if not index:
+            return
+        get = index.get
+        po = self._po_predicates
+        o_keys = self._o_keys
+        for s, p, o in triples:
+            hit = get(("sp", s, p))
+            if hit:
+                dirty.update(hit)
+            hit = get(("p", p))
+            if hit:
+                dirty.update(hit)
+            hit = get(("s", s))
+            if hit:
+                dirty.update(hit)
+            if p in po:
+                hit = get(("po", p, o))
+                if hit:
+                    dirty.update(hit)
+            if o_keys:
+                hit = get(("o", o))
+                if hit:
+                    dirty.update(hit)
 
     def _on_predicate_change(self, predicate: tuple[str, int]) -> None:
         """Runs under the clause database's lock after ``assertz``/``retract``/... of
@@ -397,7 +440,12 @@ class EventHub:
         for number, changed in reversed(recent):
             if number <= seq:
                 break
-            if changed is None or ANY in keys or not changed.isdisjoint(keys):
+            if changed is None or ANY in keys:
+                return True
+            if isinstance(changed, frozenset):
+                if not changed.isdisjoint(keys):
+                    return True
+            elif meets(keys, itertools.chain(*changed)):
                 return True
         return False
 
@@ -414,36 +462,53 @@ class EventHub:
                 self._dirty.clear()
                 self._busy = True
             try:
+                # Subscriptions to the same goal (many clients asking "tell me about
+                # apples") share one evaluation.
+                by_goal: dict[str, list[Subscription]] = {}
                 for sid in batch:
                     sub = self._subscriptions.get(sid)
                     if sub is not None and sub.ended is None:
-                        self._refresh(sub)
+                        by_goal.setdefault(sub.query, []).append(sub)
+                for goal, subs in by_goal.items():
+                    self._refresh(goal, subs)
             except Exception:  # never let the dispatcher die
                 log.exception("live subscription dispatcher failed")
             finally:
                 with self._lock:
                     self._busy = False
 
-    def _refresh(self, sub: Subscription) -> None:
+    def _refresh(self, goal: str, subs: list[Subscription]) -> None:
+        """Evaluate ``goal`` once and bring each of its dirty subscriptions up to date."""
         seq = self._seq
         try:
-            solutions, keys = self._evaluate(sub.query)
+            solutions, keys = self._evaluate(goal)
         except ArtprofError as exc:
-            with self._lock:
-                if sub.ended is None:
-                    self._forget(sub, "error")
-            with sub.lock:
-                sub.outbox.put(
-                    {
-                        "subscription": sub.id,
-                        "ended": True,
-                        "error": exc.code,
-                        "message": exc.message,
-                    }
-                )
-                wake = sub.wake
-            wake()
+            for sub in subs:
+                with self._lock:
+                    if sub.ended is None:
+                        self._forget(sub, "error")
+                with sub.lock:
+                    sub.outbox.put(
+                        {
+                            "subscription": sub.id,
+                            "ended": True,
+                            "error": exc.code,
+                            "message": exc.message,
+                        }
+                    )
+                    wake = sub.wake
+                wake()
             return
+        for sub in subs:
+            self._update(sub, seq, solutions, keys)
+
+    def _update(
+        self,
+        sub: Subscription,
+        seq: int,
+        solutions: dict[str, EncodedSolution],
+        keys: frozenset[Key],
+    ) -> None:
         with self._lock:
             if sub.ended is not None:
                 return
@@ -517,13 +582,30 @@ class EventHub:
                 members.discard(sub.id)
                 if not members:
                     del index[key]
+                    self._count_key(key, -1)
         for key in keys - old:
-            index.setdefault(key, set()).add(sub.id)
+            members = index.get(key)
+            if members is None:
+                index[key] = {sub.id}
+                self._count_key(key, +1)
+            else:
+                members.add(sub.id)
         if ANY in keys:
             self._any.add(sub.id)
         else:
             self._any.discard(sub.id)
         sub.keys = keys
+
+    def _count_key(self, key: Key, step: int) -> None:
+        """Keep :attr:`_po_predicates` and :attr:`_o_keys` in step with the index's keys."""
+        if key[0] == "po":
+            count = self._po_predicates.get(key[1], 0) + step
+            if count:
+                self._po_predicates[key[1]] = count
+            else:
+                del self._po_predicates[key[1]]
+        elif key[0] == "o":
+            self._o_keys += step
 
     def _forget(self, sub: Subscription, reason: str) -> None:
         """Drop a subscription from every index (the caller holds the lock)."""

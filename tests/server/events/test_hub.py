@@ -217,3 +217,60 @@ def test_the_last_state_matches_the_knowledge_after_concurrent_writes(
         if int(p) > 5
     }
     assert seen == truth
+
+
+def test_reads_keyed_by_an_object_are_woken_by_exactly_that_object(
+    hub: EventHub, kb: KnowledgeBase
+) -> None:
+    """("o", literal) and ("po", p, o) keys: the listener looks a changed triple's object
+    up only when the index holds such keys (for that predicate) — and then finds it."""
+    kb.mark_volatile([A.detectedLabel, A.trackingId])  # observed: no schema writes
+    pears = hub.subscribe("rdf(X, _, literal(pear))")  # ("o", "pear") keys
+    cups = hub.subscribe("rdfs_individual_of(X, artprof:'Cup')")  # ("po", rdf:type, Cup)
+    assert hub._o_keys > 0 and RDF.type in hub._po_predicates
+    hub.wait_idle()
+    before = hub.evaluations
+    kb.add([(ind("c1"), A.detectedLabel, Literal("cup")), (ind("a1"), RDF.type, A.Apple)])
+    assert events(hub, pears) == [] and events(hub, cups) == []
+    assert hub.evaluations == before
+    kb.add([(ind("p1"), A.trackingId, Literal("pear")), (ind("c1"), RDF.type, A.Cup)])
+    assert events(hub, pears) == [
+        {"subscription": pears.id, "added": [{"X": "http://x/p1"}], "removed": []}
+    ]
+    assert events(hub, cups) == [
+        {"subscription": cups.id, "added": [{"X": "http://x/c1"}], "removed": []}
+    ]
+    assert hub.evaluations == before + 2
+    hub.unsubscribe(pears.id)
+    hub.unsubscribe(cups.id)
+    assert hub._po_predicates == {} and hub._o_keys == 0  # the counts follow the index
+
+
+def test_meets_is_change_keys_meeting_the_read_keys() -> None:
+    from artprof_server.events.dependencies import ANY, change_keys, meets
+
+    triples = [(ind("a"), A.detectedLabel, Literal("apple")), (ind("b"), RDF.type, A.Cup)]
+    for keys in (
+        frozenset({("po", A.detectedLabel, Literal("apple"))}),
+        frozenset({("o", Literal("pear"))}),
+        frozenset({("sp", ind("b"), RDF.type)}),
+        frozenset({("s", ind("z"))}),
+        frozenset({ANY}),
+    ):
+        assert meets(keys, triples) == (ANY in keys or bool(change_keys(triples) & keys))
+
+
+def test_subscriptions_to_the_same_goal_share_one_evaluation(
+    hub: EventHub, kb: KnowledgeBase
+) -> None:
+    subs = [hub.subscribe(APPLES) for _ in range(4)]
+    other = hub.subscribe(f"{APPLES}, X \\== nothing")
+    hub.wait_idle()
+    before = hub.evaluations
+    kb.add([(ind("a1"), RDF.type, A.Apple)])
+    for sub in subs:
+        assert events(hub, sub) == [
+            {"subscription": sub.id, "added": [{"X": "http://x/a1"}], "removed": []}
+        ]
+    assert events(hub, other)[0]["added"] == [{"X": "http://x/a1"}]
+    assert hub.evaluations == before + 2  # one per distinct goal, not one per subscription
