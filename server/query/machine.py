@@ -545,7 +545,13 @@ class Machine:
             parent=self,
         )
         machine.deadline = self.deadline
+        found = 0
         while machine.next():
+            found += 1
+            if not found & 15:
+                # a solution may take fewer steps than the machine's own check interval
+                # (bagof(X, G^member(X, G), L) never would reach it): check here too
+                machine.check_limits()
             yield None
 
     # ---------------------------------------------------------------- run

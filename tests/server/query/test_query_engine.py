@@ -354,3 +354,17 @@ def test_cyclic_terms_do_not_hang(engine: Engine) -> None:
     with pytest.raises((QueryTimeout, ResourceLimitExceeded)):
         engine.solutions("X = f(X), Y = f(Y), X = Y", time_limit=0.5)
     assert engine.solutions("true") == [{}]
+
+
+@pytest.mark.parametrize(
+    "goal",
+    ["bagof(X, G^member(X, G), L)", "aggregate_all(count, member(x, G), N)"],
+)
+def test_a_built_in_collecting_cheap_solutions_keeps_the_time_limit(goal: str) -> None:
+    # regression (issue 12 held-out run): each solution took fewer steps than the
+    # machine's check interval, so a collecting built-in never saw the deadline
+    engine = Engine(KnowledgeBase(), time_limit=0.5)
+    started = time.monotonic()
+    with pytest.raises(QueryTimeout):
+        engine.run(goal)
+    assert time.monotonic() - started < 30  # the limit, not forever
