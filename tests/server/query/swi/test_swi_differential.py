@@ -1,10 +1,12 @@
 """The engine against SWI-Prolog (issue 12): the same goals, solutions in order, errors
 by their ISO error term.
 
-``corpus/`` is the project's corpus (by built-in family and error class); ``heldout/``
-was written after the fixes, from a different angle, and is not tuned against. Both run
-in one ``swipl`` process. The floors below are the figures reached; a change that makes
-the engine disagree more fails here, and the report names every disagreement.
+``corpus/`` is the project's corpus (by built-in family and error class; ``mixed.txt``
+is the first held-out set, used while fixing and so no longer held out); ``heldout/`` is
+the second held-out set, written after the fixes and committed before it was run (see
+docs/prolog.md for which set gave which figure). Both run in one ``swipl`` process. The
+floors below are the figures reached; a change that makes the engine disagree more fails
+here, and the report names every disagreement.
 """
 
 from __future__ import annotations
@@ -13,10 +15,11 @@ import pytest
 from harness import HERE, Comparison, engine_for_corpus, load_corpus, run_engine, run_swi
 from system_requirements import require_program
 
-# reached: corpus 87.1-87.9 %, held-out 89.6-90.3 % (a few goals run near the 2 s limit
-# and come out differently on a loaded machine, hence the margin)
-CORPUS_FLOOR = 0.85
-HELDOUT_FLOOR = 0.87
+# reached: corpus 95.8 % (1,359 goals), held-out 97.2 % (540 goals, its one run); a few
+# goals run near the 2 s limit and come out differently on a loaded machine, hence the
+# margin
+CORPUS_FLOOR = 0.94
+HELDOUT_FLOOR = 0.955
 
 
 @pytest.fixture(scope="module")
