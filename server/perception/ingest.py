@@ -33,6 +33,7 @@ forgotten and a sighting creates a new one instead of resurrecting it.
 from __future__ import annotations
 
 import bisect
+import heapq
 import logging
 import math
 import re
@@ -152,9 +153,18 @@ class _Grid:
         self.cell_size = radius
         self._cells: dict[GroupKey, dict[Cell, set[URIRef]]] = {}
 
+    # Cell coordinates are clamped to this: a position like 1e308 m divided by the cell
+    # size is infinite, which has no integer cell (OverflowError). Objects that far out
+    # share the edge cells, where the distance check still tells them apart.
+    _CELL_BOUND = 1e15
+
     def cell_of(self, x: float, y: float, z: float) -> Cell:
-        size = self.cell_size
-        return (math.floor(x / size), math.floor(y / size), math.floor(z / size))
+        size, bound = self.cell_size, self._CELL_BOUND
+        return (
+            math.floor(min(max(x / size, -bound), bound)),
+            math.floor(min(max(y / size, -bound), bound)),
+            math.floor(min(max(z / size, -bound), bound)),
+        )
 
     def insert(self, group: GroupKey, cell: Cell, iri: URIRef) -> None:
         self._cells.setdefault(group, {}).setdefault(cell, set()).add(iri)
@@ -461,21 +471,32 @@ class Perception:
                 item.target = target
                 claimed.add(target.iri)
         radius2 = self.radius * self.radius
+        # An item can lose at most len(items) - 1 of its candidates to the message's other
+        # items, so its len(items) nearest are all it may need: keeping only those bounds
+        # the pairs by len(items)**2 however many objects crowd one spot (a client that
+        # piled 10,000 sightings on one point made 10**8 pairs and 10 GB before).
+        keep = len(items)
         pairs: list[tuple[float, int, URIRef]] = []
         for position, item in enumerate(items):
             if item.tracking_id is not None:
                 continue
             group = (item.cls, item.frame, item.unknown_key)
             cell = self._grid.cell_of(item.x, item.y, item.z)
+            candidates: list[tuple[float, int, URIRef]] = []
             for iri in self._grid.near(group, cell):
                 if iri in claimed:
                     continue
                 known = self._objects.get(iri)
                 if known is None:
                     continue
-                d2 = (known.x - item.x) ** 2 + (known.y - item.y) ** 2 + (known.z - item.z) ** 2
+                dx, dy, dz = known.x - item.x, known.y - item.y, known.z - item.z
+                # products, not ** 2: a float power overflows with an error, a product to inf
+                d2 = dx * dx + dy * dy + dz * dz
                 if d2 <= radius2:
-                    pairs.append((d2, position, iri))
+                    candidates.append((d2, position, iri))
+            if len(candidates) > keep:
+                candidates = heapq.nsmallest(keep, candidates, key=lambda pair: pair[0])
+            pairs.extend(candidates)
         if not pairs:
             return
         pairs.sort(key=lambda pair: (pair[0], pair[1]))

@@ -28,6 +28,12 @@ from artprof_server.errors import InvalidInput
 QUATERNION_TOLERANCE = 1e-3
 
 
+# Detections one message may carry. A camera frame has tens; the association's work grows
+# with the square of a message's length when its sightings crowd one spot (see
+# Perception._associate), so the bound keeps one message to well under a second.
+MAX_DETECTIONS_PER_MESSAGE = 1000
+
+
 class _RosModel(BaseModel):
     """Strict (no coercion from strings), no unknown fields, no NaN or infinity."""
 
@@ -248,7 +254,7 @@ class Detection3DArray(_RosModel):
     """``vision_msgs/Detection3DArray``: one camera frame's detections."""
 
     header: Header
-    detections: list[Detection3D] = Field(max_length=10_000)
+    detections: list[Detection3D] = Field(max_length=MAX_DETECTIONS_PER_MESSAGE)
     ttl: float | None = Field(
         default=None,
         gt=0,

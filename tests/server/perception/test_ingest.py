@@ -246,10 +246,14 @@ def test_association_finds_the_nearest_among_many_known_objects(
 ) -> None:
     # Speed with many objects known is measured in bench/bench_perception.py.
     grid = [detection("apple", 0.5 * (i % 100), 0.5 * (i // 100)) for i in range(5000)]
-    first = perception.ingest(message(grid))
+    known = [  # in messages of 1000, the longest a message may be
+        o.object
+        for start in range(0, len(grid), 1000)
+        for o in perception.ingest(message(grid[start : start + 1000])).objects
+    ]
     out = perception.ingest(message([detection("apple", 10.01, 10.0)], 1001)).objects[0]
     assert out.status == "updated"
-    assert out.object == first.objects[20 * 100 + 20].object
+    assert out.object == known[20 * 100 + 20]
 
 
 def test_one_new_tracking_id_twice_in_a_message_is_one_object(
@@ -287,3 +291,52 @@ def test_only_a_write_outside_the_plans_graph_fails_the_optimistic_check(
     assert perception.replans == replans
     [out] = result.objects
     assert out.status == "new" and kb.contains(out.object, RDF.type, A.Apple)
+
+
+def test_sightings_crowding_one_spot_stay_bounded(perception: Perception) -> None:
+    """Regression (found by schemathesis): two messages of the longest length, every
+    sighting on one point, paired each sighting with every object there (10**8 pairs and
+    10 GB for 10,000 of them). Each sighting now keeps only its message-length nearest."""
+    import time
+
+    import psutil
+
+    from artprof_server.perception.messages import MAX_DETECTIONS_PER_MESSAGE
+
+    crowd = [detection("thing-0", 0.0, 0.0, 0.0)] * MAX_DETECTIONS_PER_MESSAGE
+    first = perception.ingest(message(crowd, 1000.0))
+    assert {o.status for o in first.objects} == {"new"}
+    rss_before = psutil.Process().memory_info().rss
+    started = time.perf_counter()
+    second = perception.ingest(message(crowd, 1001.0))
+    took = time.perf_counter() - started
+    grown = psutil.Process().memory_info().rss - rss_before
+    # every sighting found one of the first message's objects, each object once
+    assert {o.status for o in second.objects} == {"updated"}
+    assert len({o.object for o in second.objects}) == MAX_DETECTIONS_PER_MESSAGE
+    assert {o.object for o in second.objects} == {o.object for o in first.objects}
+    assert grown < 400 * 1024 * 1024, f"RSS grew {grown / 2**20:.0f} MiB"
+    assert took < 60, f"{took:.1f} s"
+
+
+def test_a_message_longer_than_the_bound_is_refused(perception: Perception) -> None:
+    from artprof_server.perception.messages import (
+        MAX_DETECTIONS_PER_MESSAGE,
+        InvalidDetectionMessage,
+    )
+
+    crowd = [detection("apple", 0.0, 0.0, 0.0)] * (MAX_DETECTIONS_PER_MESSAGE + 1)
+    with pytest.raises(InvalidDetectionMessage) as raised:
+        perception.ingest(message(crowd))
+    assert raised.value.details["errors"][0]["loc"] == ["detections"]
+
+
+@pytest.mark.parametrize("coordinate", [1e308, -1e308, 5e-324])
+def test_extreme_coordinates_are_recorded_or_refused_cleanly(
+    perception: Perception, coordinate: float
+) -> None:
+    """A position far out must not overflow the association grid (float → int)."""
+    result = perception.ingest(message([detection("apple", coordinate, 0.0, 0.0)]))
+    assert [o.status for o in result.objects] == ["new"]
+    again = perception.ingest(message([detection("apple", coordinate, 0.0, 0.0)], 1001.0))
+    assert [o.status for o in again.objects] == ["updated"]
