@@ -30,8 +30,9 @@ QUATERNION_TOLERANCE = 1e-3
 
 # Detections one message may carry. A camera frame has tens; the association's work grows
 # with the square of a message's length when its sightings crowd one spot (see
-# Perception._associate), so the bound keeps one message to well under a second.
-MAX_DETECTIONS_PER_MESSAGE = 1000
+# Perception._associate): 256 sightings on one point take ~0.3 s on a quiet machine, 1000
+# took 10-20 s (holding the interpreter), 10,000 ran out of memory.
+MAX_DETECTIONS_PER_MESSAGE = 256
 
 
 class _RosModel(BaseModel):

@@ -9,13 +9,21 @@ from starlette.concurrency import run_in_threadpool
 
 from artprof_server.access import Role
 from artprof_server.api.deps import ServicesDep, role
-from artprof_server.api.schemas.common import body_example, error_responses, model_example
+from artprof_server.api.schemas.common import (
+    JSON_LD_SCHEMA,
+    RDF_TEXT_SCHEMA,
+    body_example,
+    error_responses,
+    model_example,
+    rdf_body_schemas,
+)
 from artprof_server.api.schemas.knowledge import (
     ChangeResult,
     Prefix,
     PrefixTable,
     RulesResult,
     TripleBatch,
+    TripleRemoval,
 )
 from artprof_server.errors import InvalidInput, UnsupportedMediaType
 from artprof_server.kb import nodes
@@ -47,7 +55,7 @@ JSONLD_EXAMPLE = {
 }
 
 
-def _triples(batch: TripleBatch, services: ServicesDep) -> list:
+def _triples(batch: TripleRemoval, services: ServicesDep) -> list:
     prefixes = services.kb.prefixes
     return [
         nodes.triple(
@@ -82,12 +90,10 @@ def assert_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
     operation_id="retractTriples",
     response_model=ChangeResult,
     responses=error_responses(400, 422),
-    openapi_extra=role(Role.WRITE) | body_example(model_example(TripleBatch)),
+    openapi_extra=role(Role.WRITE) | body_example(model_example(TripleRemoval)),
 )
-def retract_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
+def retract_triples(batch: TripleRemoval, services: ServicesDep) -> ChangeResult:
     """Remove exactly these triples from the named graph, all together."""
-    if batch.ttl is not None:
-        raise InvalidInput("ttl applies to asserted triples, not to a removal", field="ttl")
     summary = services.kb.remove(_triples(batch, services), graph=batch.graph)
     return ChangeResult(removed=summary.removed)
 
@@ -115,10 +121,10 @@ def clear_graph(graph: Literal["abox", "tbox"], services: ServicesDep) -> Change
     | {
         "requestBody": {
             "required": True,
-            "content": {ct: {"schema": {"type": "string"}} for ct in RDF_CONTENT_TYPES}
+            "content": rdf_body_schemas(RDF_CONTENT_TYPES)
             | {
-                "text/turtle": {"schema": {"type": "string"}, "example": TURTLE_EXAMPLE},
-                "application/ld+json": {"schema": {"type": "string"}, "example": JSONLD_EXAMPLE},
+                "text/turtle": {"schema": RDF_TEXT_SCHEMA, "example": TURTLE_EXAMPLE},
+                "application/ld+json": {"schema": JSON_LD_SCHEMA, "example": JSONLD_EXAMPLE},
             },
         }
     },
@@ -168,7 +174,7 @@ async def load_ontology(
             "required": True,
             "content": {
                 "text/plain": {
-                    "schema": {"type": "string"},
+                    "schema": {"type": "string", "minLength": 1},
                     "example": "reachable(X) :- rdf_has(X, artprof:latestDetection, _).\n",
                 }
             },

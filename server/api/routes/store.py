@@ -12,7 +12,7 @@ from starlette.concurrency import run_in_threadpool
 
 from artprof_server.access import Role
 from artprof_server.api.deps import ServicesDep, role
-from artprof_server.api.schemas.common import error_responses
+from artprof_server.api.schemas.common import JSON_LD_SCHEMA, error_responses, rdf_body_schemas
 from artprof_server.api.schemas.knowledge import ChangeResult
 from artprof_server.errors import InvalidInput, UnsupportedMediaType
 from artprof_server.kb.store import GraphName, graph_iri, graph_reference
@@ -26,7 +26,7 @@ _TARGET_PARAMETERS = [
         "name": "graph",
         "in": "query",
         "required": False,
-        "schema": {"type": "string"},
+        "schema": {"type": "string", "minLength": 1},
         "description": "The graph's IRI (e.g. urn:artprof:graph:abox or a client graph's).",
     },
     {
@@ -40,10 +40,10 @@ _TARGET_PARAMETERS = [
 ]
 _GRAPH_BODY = {
     "required": True,
-    "content": {media: {"schema": {"type": "string"}} for media in graph_store.READ_FORMATS}
+    "content": rdf_body_schemas(graph_store.READ_FORMATS)
     | {
         "application/ld+json": {
-            "schema": {"type": "string"},
+            "schema": JSON_LD_SCHEMA,
             "example": {
                 "@id": "http://example.org/cup1",
                 "@type": "http://artprof.org/ontology#Cup",
@@ -84,6 +84,10 @@ def _target(request: Request, required: bool) -> GraphName | None:
         raise InvalidInput("name one graph: 'graph' given more than once")
     if graphs and default:
         raise InvalidInput("give 'graph' or 'default', not both")
+    if default and any(value for value in params.getlist("default")):
+        # The Graph Store Protocol's ?default takes no value; one given is a mistake
+        # (?default=tbox does not select the TBox), not a wish to be ignored.
+        raise InvalidInput("'default' takes no value: ?default names the default graph")
     if graphs:
         return graph_reference(graphs[0])
     if default:

@@ -2,15 +2,31 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
 
 class StrictModel(BaseModel):
     """Request models reject unknown fields and never coerce types."""
 
     model_config = ConfigDict(strict=True, extra="forbid")
+
+
+def _whole_float_as_int(value: Any) -> Any:
+    """JSON has one number type: 63.0 is the integer 63 (JSON Schema's ``integer`` says so,
+    and so do clients that serialise every number as a float). Other values are left to the
+    strict check, which refuses 63.5 and "63"."""
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
+# Metadata of an integer field of a request body, after its bounds (``Annotated[int,
+# Field(ge=1), WHOLE_FLOAT]``, so that the bounds stay in the JSON Schema): strict, but
+# 63.0 is 63.
+WHOLE_FLOAT = BeforeValidator(_whole_float_as_int)
 
 
 class ErrorBody(BaseModel):
@@ -80,3 +96,17 @@ def body_example(
     if required is not None:
         body["required"] = required
     return {"requestBody": body}
+
+
+# An RDF document's text: never empty or blank (such a body is refused, 400). A JSON-LD
+# document is JSON: an object or an array, not a string.
+RDF_TEXT_SCHEMA: dict[str, Any] = {"type": "string", "minLength": 1, "pattern": r"\S"}
+JSON_LD_SCHEMA: dict[str, Any] = {"type": ["object", "array"]}
+
+
+def rdf_body_schemas(media_types: Iterable[str]) -> dict[str, dict[str, Any]]:
+    """A request body's ``content`` for a route reading an RDF document by media type."""
+    return {
+        media: {"schema": JSON_LD_SCHEMA if media == "application/ld+json" else RDF_TEXT_SCHEMA}
+        for media in media_types
+    }

@@ -33,11 +33,22 @@ _EXAMPLE = {
 }
 
 
-class TripleBatch(StrictModel):
+class TripleRemoval(StrictModel):
+    """Triples to remove (no ``ttl``: a removal does not expire)."""
+
     triples: list[TripleIn] = Field(min_length=1, max_length=100_000)
     graph: Literal["abox", "tbox"] = Field(
         default="abox", description="Which graph to write (assert) or to remove from."
     )
+
+    model_config = ConfigDict(
+        strict=True, extra="forbid", json_schema_extra={"examples": [_EXAMPLE]}
+    )
+
+
+class TripleBatch(TripleRemoval):
+    """Triples to assert, optionally with a lifespan."""
+
     ttl: float | None = Field(
         default=None,
         gt=0,

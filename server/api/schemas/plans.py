@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from artprof_server.api.schemas.common import StrictModel
+from artprof_server.api.schemas.common import WHOLE_FLOAT, StrictModel
 from artprof_server.api.schemas.knowledge import TripleIn
 from artprof_server.perception.messages import Detection3DArray
 
@@ -19,11 +19,11 @@ class CreatePlan(StrictModel):
     location: str | None = Field(
         default=None, description="Override the task's toLocation (an individual or class)."
     )
-    maxlen: int | None = Field(
-        default=None, ge=0, le=20, description="Algorithm 1's MAXLEN (default: the server's)."
+    maxlen: Annotated[int, Field(ge=0, le=20), WHOLE_FLOAT] | None = Field(
+        default=None, description="Algorithm 1's MAXLEN (default: the server's)."
     )
-    retries: int | None = Field(
-        default=None, ge=0, le=100, description="Retries of a failed, still executable action."
+    retries: Annotated[int, Field(ge=0, le=100), WHOLE_FLOAT] | None = Field(
+        default=None, description="Retries of a failed, still executable action."
     )
 
     model_config = ConfigDict(

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from artprof_server.api.schemas.common import StrictModel
+from artprof_server.api.schemas.common import WHOLE_FLOAT, StrictModel
 
 Solution = dict[str, Any]
 
@@ -24,7 +24,9 @@ WARNINGS: Any = Field(
 
 class RunQuery(StrictModel):
     query: str = Field(description="A Prolog goal, e.g. " + _GOAL, min_length=1)
-    limit: int | None = Field(default=None, ge=1, description="At most this many solutions.")
+    limit: Annotated[int, Field(ge=1), WHOLE_FLOAT] | None = Field(
+        default=None, description="At most this many solutions."
+    )
 
     model_config = ConfigDict(
         strict=True,

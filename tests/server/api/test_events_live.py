@@ -377,8 +377,9 @@ def test_facts_with_a_ttl_expire_in_one_batch_that_subscribers_see(
     assert expired["added"] == []
     bad = http.post("/triples", json={"triples": doors, "ttl": 1.0, "graph": "tbox"})
     assert bad.status_code == 400 and "ttl" in bad.json()["message"]
+    # a removal has no ttl: the field is not in its schema (TripleRemoval), so 422
     bad = http.request("DELETE", "/triples", json={"triples": doors, "ttl": 1.0})
-    assert bad.status_code == 400
+    assert bad.status_code == 422 and "ttl" in bad.json()["message"]
     assert http.post("/triples", json={"triples": doors, "ttl": -1}).status_code == 422
 
 

@@ -10,6 +10,7 @@ from artprof_server.kb import KnowledgeBase
 from artprof_server.namespaces import ARTPROF as A
 from artprof_server.perception import Perception
 from artprof_server.perception import vocabulary as v
+from artprof_server.perception.messages import MAX_DETECTIONS_PER_MESSAGE
 
 XSD_DOUBLE = URIRef("http://www.w3.org/2001/XMLSchema#double")
 
@@ -246,10 +247,11 @@ def test_association_finds_the_nearest_among_many_known_objects(
 ) -> None:
     # Speed with many objects known is measured in bench/bench_perception.py.
     grid = [detection("apple", 0.5 * (i % 100), 0.5 * (i // 100)) for i in range(5000)]
-    known = [  # in messages of 1000, the longest a message may be
+    step = MAX_DETECTIONS_PER_MESSAGE  # the longest a message may be
+    known = [
         o.object
-        for start in range(0, len(grid), 1000)
-        for o in perception.ingest(message(grid[start : start + 1000])).objects
+        for start in range(0, len(grid), step)
+        for o in perception.ingest(message(grid[start : start + step])).objects
     ]
     out = perception.ingest(message([detection("apple", 10.01, 10.0)], 1001)).objects[0]
     assert out.status == "updated"
@@ -296,12 +298,11 @@ def test_only_a_write_outside_the_plans_graph_fails_the_optimistic_check(
 def test_sightings_crowding_one_spot_stay_bounded(perception: Perception) -> None:
     """Regression (found by schemathesis): two messages of the longest length, every
     sighting on one point, paired each sighting with every object there (10**8 pairs and
-    10 GB for 10,000 of them). Each sighting now keeps only its message-length nearest."""
+    10 GB for 10,000 of them). A message is now at most 256 long, and each sighting keeps
+    only its message-length nearest."""
     import time
 
     import psutil
-
-    from artprof_server.perception.messages import MAX_DETECTIONS_PER_MESSAGE
 
     crowd = [detection("thing-0", 0.0, 0.0, 0.0)] * MAX_DETECTIONS_PER_MESSAGE
     first = perception.ingest(message(crowd, 1000.0))
@@ -316,14 +317,11 @@ def test_sightings_crowding_one_spot_stay_bounded(perception: Perception) -> Non
     assert len({o.object for o in second.objects}) == MAX_DETECTIONS_PER_MESSAGE
     assert {o.object for o in second.objects} == {o.object for o in first.objects}
     assert grown < 400 * 1024 * 1024, f"RSS grew {grown / 2**20:.0f} MiB"
-    assert took < 60, f"{took:.1f} s"
+    assert took < 20, f"{took:.1f} s"
 
 
 def test_a_message_longer_than_the_bound_is_refused(perception: Perception) -> None:
-    from artprof_server.perception.messages import (
-        MAX_DETECTIONS_PER_MESSAGE,
-        InvalidDetectionMessage,
-    )
+    from artprof_server.perception.messages import InvalidDetectionMessage
 
     crowd = [detection("apple", 0.0, 0.0, 0.0)] * (MAX_DETECTIONS_PER_MESSAGE + 1)
     with pytest.raises(InvalidDetectionMessage) as raised:
