@@ -80,7 +80,13 @@ def ontology_files(path: Path) -> tuple[list[Path], list[Path]]:
 def build_services(settings: Settings) -> Services:
     arith.limits.set_max_bytes(settings.max_integer_size)
     kb = KnowledgeBase(open_store(settings.store, settings))
-    engine = Engine(kb, time_limit=settings.query_time_limit, max_trail=settings.max_trail)
+    engine = Engine(
+        kb,
+        time_limit=settings.query_time_limit,
+        max_trail=settings.max_trail,
+        max_query_cells=settings.max_query_cells,
+        max_total_query_cells=settings.max_total_query_cells,
+    )
     for module_name in BUILTIN_EXTENSIONS:
         importlib.import_module(module_name).register(engine.builtins)
     rule_files: list[Path] = []

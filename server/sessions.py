@@ -92,7 +92,10 @@ class QuerySession:
                 self.exhausted = True
                 self.query.close()
                 break
-            out.append(encode_solution(solution))
+            encoded = encode_solution(solution)
+            if self.mode == "all":  # kept in the session's buffer (incremental: sent out)
+                self.query.keep(encoded)
+            out.append(encoded)
         return out
 
 
@@ -171,8 +174,11 @@ class QueryManager:
         if mode == "all":
             try:
                 session.buffered = session.take(self.max_solutions)
-            finally:
+            except BaseException:
                 query.close()
+                raise
+            # the buffer stays on the memory books until the session is finished
+            query.close(keep_solutions=True)
             session.exhausted = True
         with self._lock:
             if session.key in self._sessions:  # another request took the id meanwhile
@@ -353,7 +359,9 @@ class QueryManager:
             solution = query.next_solution()
             if solution is None:
                 return solutions, False
-            solutions.append(encode_solution(solution))
+            encoded = encode_solution(solution)
+            query.keep(encoded)
+            solutions.append(encoded)
         return solutions, query.next_solution() is not None
 
 

@@ -34,6 +34,7 @@ from artprof_server.query.machine import (
     Machine,
     check_callable_body,
 )
+from artprof_server.query.memory import MemoryPool
 from artprof_server.query.rdf_terms import from_node
 from artprof_server.query.terms import (
     Atom,
@@ -110,6 +111,8 @@ class Query:
         self.goal = goal
         self.variables = {n: v for n, v in variables.items() if not n.startswith("_")}
         self.time_limit = time_limit
+        trail: list[Var] = []
+        self._account = engine.memory.open(trail)
         self._machine: Machine | None = Machine(
             engine.kb,
             engine.builtins,
@@ -118,6 +121,8 @@ class Query:
             goal,
             time_limit=time_limit,
             max_trail=engine.max_trail,
+            trail=trail,
+            account=self._account,
         )
         self._exhausted = False
         self.solutions_returned = 0
@@ -229,9 +234,27 @@ class Query:
                 return
             yield solution
 
-    def close(self) -> None:
+    def keep(self, solution: object) -> None:
+        """Count an encoded solution the caller keeps against the query's memory bounds
+        (``ResourceLimitExceeded`` when it passes one; the query is closed then)."""
+        try:
+            self._account.keep(solution)
+        except ResourceLimitExceeded:
+            self.close()
+            raise
+
+    def close(self, keep_solutions: bool = False) -> None:
+        """End the query. ``keep_solutions``: the solutions counted by :meth:`keep` stay
+        on the books (an all-solutions session holding them) until ``close()`` again."""
         machine = self._machine
         self._machine = None
+        if keep_solutions:
+            account = self._account
+            account.built = account.fixed = 0
+            account.marks.clear()
+            account.trail = []
+        else:
+            self._account.close()
         if machine is not None:
             for cp in machine.cps:
                 if cp[0] == CP_GEN:
@@ -262,10 +285,14 @@ class Engine:
         *,
         time_limit: float = 5.0,
         max_trail: int = 5_000_000,
+        max_query_cells: int = 2_000_000,
+        max_total_query_cells: int = 8_000_000,
     ) -> None:
         self.kb = kb
         self.time_limit = time_limit
         self.max_trail = max_trail
+        # what each query, and all open queries together, may hold (query/memory.py)
+        self.memory = MemoryPool(max_query_cells, max_total_query_cells)
         self.builtins = Builtins()
         for name, arity, opcode in CONTROL_TABLE:
             self.builtins.add_control(name, arity, opcode)

@@ -37,7 +37,7 @@ from artprof_server.errors import (
     QueryTimeout,
     ResourceLimitExceeded,
 )
-from artprof_server.query import iso
+from artprof_server.query import iso, memory
 from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import DET, NONDET, Builtins, CallContext
 from artprof_server.query.compile import Clause, Slot, Tmpl, build
@@ -162,6 +162,7 @@ class Machine:
         max_trail: int,
         trail: list[Var] | None = None,
         parent: Machine | None = None,
+        account: memory.MemoryAccount | None = None,
     ) -> None:
         self.kb = kb
         self.builtins = builtins
@@ -177,6 +178,9 @@ class Machine:
         self.time_limit = time_limit
         self.deadline: float | None = parent.deadline if parent is not None else None
         self.max_trail = max_trail
+        # the cells this query holds (artprof_server.query.memory); a sub-machine shares
+        # its parent's, as it shares its trail
+        self.account = parent.account if parent is not None else account
         self.ctx = CallContext(self, kb)
         self.output: list[str] = parent.output if parent is not None else []
         self.parent = parent
@@ -201,7 +205,11 @@ class Machine:
             cont = _REDO
         if cont is _FAIL:
             return False
-        return self._run(cont)
+        previous = memory.enter(self.account)
+        try:
+            return self._run(cont)
+        finally:
+            memory.leave(previous)
 
     def check_limits(self) -> None:
         if self.deadline is not None and time.monotonic() > self.deadline:
@@ -215,6 +223,8 @@ class Machine:
                 f"the query holds more than {self.max_trail} bindings (max_trail)",
                 max_trail=self.max_trail,
             )
+        if self.account is not None:
+            self.account.check()
 
     def _limit_for_message(self) -> float:
         machine: Machine | None = self
@@ -731,6 +741,8 @@ class Machine:
             del cps[cb:]
             if not cps and not self.sub:
                 self.trail.clear()
+                if self.account is not None:
+                    self.account.commit()
             return nxt
         if op == OP_OR:
             left = deref(args[0])

@@ -19,6 +19,8 @@ import threading
 from collections.abc import Iterable
 from typing import Union
 
+from artprof_server.query import memory
+
 __all__ = [
     "EMPTY_CURLY",
     "FALSE",
@@ -153,7 +155,8 @@ def _structurally_equal(a: Term, b: Term) -> bool:
 
 def make_list(items: Iterable[Term], tail: Term = NIL) -> Term:
     """A Prolog list of ``items`` ending in ``tail``."""
-    seq = items if isinstance(items, list | tuple) else list(items)
+    seq = items if isinstance(items, list | tuple | range) else list(items)
+    memory.charge(len(seq))  # refused before a cell is built when it passes a bound
     result = tail
     # Long lists (findall over thousands of individuals) are built here: skip the
     # Python-level __init__ call per cell.

@@ -254,7 +254,8 @@ def _min_member(ctx: CallContext, m: Term, lst: Term) -> bool:
 @deterministic("numlist", 3)
 def _numlist(ctx: CallContext, low: Term, high: Term, out: Term) -> bool:
     lo, hi = need_int(low), need_int(high)
-    return lo <= hi and ctx.unify(out, make_list(list(range(lo, hi + 1))))
+    # a range, not a list: make_list charges the query's memory before anything is built
+    return lo <= hi and ctx.unify(out, make_list(range(lo, hi + 1)))
 
 
 @deterministic("flatten", 2)

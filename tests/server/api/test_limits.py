@@ -302,3 +302,80 @@ def test_huge_arithmetic_is_refused_in_milliseconds(server: LiveServer, goal: st
         "term": ["error", {"term": ["resource_error", "max_integer_size"]}, "_"]
     }
     assert took < 1.0, f"{goal} took {took:.2f} s"
+
+
+CELL_BYTES = 140  # what one list cell with its integer costs (server/query/memory.py)
+
+
+def test_memory_per_query_and_in_total_is_bounded() -> None:
+    """Issue 10 item 5: ``numlist(1, 2000000, L), member(X, L)`` held ~285 MB per open
+    query. Now one query may hold ``max_query_cells`` and all open ones together
+    ``max_total_query_cells``; RSS is measured around both bounds, /health beside them."""
+    per_query, total = 500_000, 1_500_000
+    settings = Settings(
+        query_time_limit=20.0, max_query_cells=per_query, max_total_query_cells=total
+    )
+    with running_server(settings) as live, httpx.Client(base_url=live.url, timeout=60) as http:
+        rss_start = rss_bytes()
+        with health_probed(live.url):
+            # one query past its own bound: refused before the list is built
+            opened_big = http.post(
+                "/queries", json={"query": "numlist(1, 2000000, L), member(X, L)"}
+            )
+            assert opened_big.status_code == 201  # opening checks; the step runs it
+            started = time.perf_counter()
+            reply = http.post(f"/queries/{opened_big.json()['id']}/next")
+            took = time.perf_counter() - started
+            assert reply.status_code == 400, reply.text
+            body = reply.json()
+            assert body["error"] == "resource_limit_exceeded"
+            assert body["details"]["bound"] == "max_query_cells"
+            assert "ARTPROF_MAX_QUERY_CELLS" in body["message"]
+            assert took < 2.0, f"refused after {took:.2f} s"
+            assert rss_bytes() - rss_start < 50 * 1024 * 1024
+            # the same through a one-shot query, and a list built by findall/3
+            reply = http.post("/query", json={"query": "numlist(1, 2000000, L)"})
+            assert reply.status_code == 400 and reply.json()["details"]["bound"] == "max_query_cells"
+            reply = http.post("/query", json={"query": "findall(X, between(1, 600000, X), L)"})
+            assert reply.status_code == 400, reply.text
+            # open queries of 400,000 cells each: three fit the total, the fourth does not
+            opened = []
+            for _ in range(3):
+                reply = http.post(
+                    "/queries", json={"query": "numlist(1, 400000, _L), member(X, _L)"}
+                )
+                assert reply.status_code == 201, reply.text
+                opened.append(reply.json()["id"])
+                assert http.post(f"/queries/{opened[-1]}/next").status_code == 200
+            held = rss_bytes() - rss_start
+            reply = http.post("/queries", json={"query": "numlist(1, 400000, _L), member(X, _L)"})
+            assert reply.status_code == 201  # opening is cheap: the work is in the step
+            refused = http.post(f"/queries/{reply.json()['id']}/next")
+            assert refused.status_code == 400, refused.text
+            assert refused.json()["details"]["bound"] == "max_total_query_cells"
+            assert "ARTPROF_MAX_TOTAL_QUERY_CELLS" in refused.json()["message"]
+            grown = rss_bytes() - rss_start
+            # RSS stays within the total bound plus a margin (the bound is the estimate)
+            assert grown < total * CELL_BYTES + 100 * 1024 * 1024, f"RSS grew {grown / 2**20:.0f} MiB"
+            assert grown - held < 50 * 1024 * 1024  # the refused query built nothing
+            # finishing the open ones gives their memory back to the total
+            for query_id in opened:
+                assert http.delete(f"/queries/{query_id}").status_code == 200
+            reply = http.post("/queries", json={"query": "numlist(1, 400000, _L), member(X, _L)"})
+            assert http.post(f"/queries/{reply.json()['id']}/next").status_code == 200
+            http.delete("/queries")
+
+
+def test_a_failure_driven_loop_gives_its_lists_back() -> None:
+    """Backtracking undoes the bindings that held a built list: its cells are released,
+    so a loop building many small lists is not stopped by the memory bound."""
+    settings = Settings(query_time_limit=20.0, max_query_cells=20_000)
+    with running_server(settings) as live:
+        goal = "forall(between(1, 200, _), (numlist(1, 1000, L), length(L, 1000)))"
+        reply = httpx.post(live.url + "/query", json={"query": goal}, timeout=60)
+        assert reply.status_code == 200, reply.text
+        assert len(reply.json()["solutions"]) == 1
+        # 200 lists kept at once are 200,000 cells: refused
+        goal = "findall(L, (between(1, 200, _), numlist(1, 1000, L)), Ls)"
+        reply = httpx.post(live.url + "/query", json={"query": goal}, timeout=60)
+        assert reply.status_code == 400 and reply.json()["error"] == "resource_limit_exceeded"

@@ -17,6 +17,7 @@ ROOT = Path(query_package.__file__).parent
 # lower layers first; a module may import only modules of its own or a lower layer,
 # and never itself in a circle
 LAYERS: list[set[str]] = [
+    {"memory"},  # the cell accounting make_list charges (imports nothing of the package)
     {"terms"},
     {"writer", "order", "hints", "cost"},
     {"iso"},
