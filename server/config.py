@@ -152,6 +152,15 @@ class Settings(BaseSettings):
         "operation runs. Big-number operations hold the interpreter while they run, so a "
         "larger bound lets one query stall the others for longer.",
     )
+    max_atom_length: int = Field(
+        default=1024 * 1024,
+        ge=1024,
+        description="Longest atom or string a query may build at run time, in characters "
+        "(atom_concat/3, atomic_list_concat/2,3, format/2,3, atom_codes/2, tab/1 ...): "
+        "checked from the parts' lengths before the text is built; longer is "
+        "resource_error(max_atom_length), 400. (Atoms in a query's text are bounded by "
+        "max_query_text.)",
+    )
     max_trail: int = Field(
         default=5_000_000, ge=1000, description="Bindings one query may hold (memory bound)."
     )

@@ -24,6 +24,7 @@ from artprof_server.perception import Perception
 from artprof_server.planning import Planner
 from artprof_server.planning.pictures import StepPictures
 from artprof_server.query import Engine, arith
+from artprof_server.query.library.common import text_limit
 from artprof_server.sessions import QueryManager
 from artprof_server.sparql import SparqlEngine
 
@@ -79,6 +80,7 @@ def ontology_files(path: Path) -> tuple[list[Path], list[Path]]:
 
 def build_services(settings: Settings) -> Services:
     arith.limits.set_max_bytes(settings.max_integer_size)
+    text_limit.max_chars = settings.max_atom_length
     kb = KnowledgeBase(open_store(settings.store, settings))
     engine = Engine(
         kb,

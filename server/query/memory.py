@@ -166,8 +166,9 @@ def encoded_cells(value: object) -> int:
 
 
 def _too_much(message: str, bound: str, limit: int) -> ResourceLimitExceeded:
-    # resource_error(memory) is the ISO term catch/3 sees (artprof_server.query.iso)
-    return ResourceLimitExceeded(message, error="resource_error(memory)", limit=limit, bound=bound)
+    # error(resource_error(memory), _) is the term catch/3 sees and details.error reports
+    # (artprof_server.query.iso maps every ResourceLimitExceeded without a ball to it)
+    return ResourceLimitExceeded(message, limit=limit, bound=bound)
 
 
 def charge(cells: int) -> None:

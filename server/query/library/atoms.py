@@ -10,10 +10,12 @@ from artprof_server.query import parser as _parser
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
+    bounded,
     inst_error,
     need_bound,
     need_int,
     parse_number,
+    text_limit,
     text_of,
     text_of_list,
     type_error,
@@ -51,7 +53,9 @@ def _text(term: Term, what: str = "atomic", empty_list: bool = False) -> str:
 def _concat(make: Callable[[str], Term]) -> Callable[..., Gen]:
     def fn(ctx: CallContext, a: Term, c: Term, whole: Term) -> Gen:
         if type(a) is not Var and type(c) is not Var:
-            if ctx.unify(whole, make(_text(a) + _text(c))):
+            left, right = _text(a), _text(c)
+            text_limit.check(len(left) + len(right))
+            if ctx.unify(whole, make(left + right)):
                 yield
             return
         if type(whole) is Var:
@@ -167,7 +171,7 @@ def _chars(
             if type(items) is Var:
                 raise inst_error()
             raise type_error("list", items)
-        return ctx.unify(a, make(text_of_list(items)))
+        return ctx.unify(a, make(bounded(text_of_list(items))))
 
     return fn
 
@@ -208,7 +212,7 @@ def _is_string(ctx: CallContext, s: Term) -> bool:
 def _term_to_atom(ctx: CallContext, t: Term, a: Term) -> bool:
     if type(a) is not Var:
         return ctx.unify(t, _read_text(ctx, _text(a, "text", empty_list=True)))
-    return ctx.unify(a, Atom(term_to_text(t, quoted=True)))
+    return ctx.unify(a, Atom(bounded(term_to_text(t, quoted=True))))
 
 
 @deterministic("term_string", 2)
@@ -330,7 +334,9 @@ def _split_string(ctx: CallContext, s: Term, seps: Term, pad: Term, out: Term) -
 
 @deterministic("atomic_list_concat", 2)
 def _alc2(ctx: CallContext, lst: Term, out: Term) -> bool:
-    return ctx.unify(out, Atom("".join(_text(x, "text") for x in _bound_items(lst))))
+    parts = [_text(x, "text") for x in _bound_items(lst)]
+    text_limit.check(sum(map(len, parts)))
+    return ctx.unify(out, Atom("".join(parts)))
 
 
 def _bound_items(lst: Term) -> list[Term]:
@@ -353,7 +359,9 @@ def _alc3(ctx: CallContext, lst: Term, sep: Term, out: Term) -> bool:
     separator = _text(sep, "text")
     items = list_to_python(lst)
     if items is not None and all(type(x) is not Var for x in items):
-        return ctx.unify(out, Atom(separator.join(_text(x, "text") for x in items)))
+        parts = [_text(x, "text") for x in items]
+        text_limit.check(sum(map(len, parts)) + len(separator) * max(len(parts) - 1, 0))
+        return ctx.unify(out, Atom(separator.join(parts)))
     if type(out) is Var:
         raise inst_error()
     if not separator:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from artprof_server.errors import InstantiationError, QuerySyntaxError
+from artprof_server.errors import InstantiationError, QuerySyntaxError, ResourceLimitExceeded
 from artprof_server.query import iso
 from artprof_server.query import parser as _parser
 from artprof_server.query.terms import (
@@ -122,3 +122,36 @@ def parse_number(text: str) -> int | float | None:
 
 
 # ------------------------------------------------------------ registration
+
+
+class TextLimit:
+    """The longest atom or string a query may build at run time, in characters
+    (``ARTPROF_MAX_ATOM_LENGTH``; one per process, set by the server at start). Atoms in
+    the query text are bounded by the text's own limit; this bounds what atom_concat/3,
+    atomic_list_concat/2,3, format/2,3, atom_codes/2, tab/1 ... make, checked from the
+    parts' lengths *before* the text is built (CPython's string building holds the
+    interpreter)."""
+
+    def __init__(self, max_chars: int = 1024 * 1024) -> None:
+        self.max_chars = max_chars
+
+    def check(self, length: int) -> int:
+        if length > self.max_chars:
+            raise iso.with_ball(
+                ResourceLimitExceeded(
+                    f"Resource error: an atom or string of {length} characters is longer "
+                    f"than max_atom_length ({self.max_chars}, ARTPROF_MAX_ATOM_LENGTH)",
+                    limit=self.max_chars,
+                ),
+                Struct("resource_error", (Atom("max_atom_length"),)),
+            )
+        return length
+
+
+text_limit = TextLimit()
+
+
+def bounded(text: str) -> str:
+    """``text``, if it is within the atom length bound (for texts built already)."""
+    text_limit.check(len(text))
+    return text

@@ -11,6 +11,7 @@ from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     need_bound,
     need_int,
+    text_limit,
     text_of,
     type_error,
 )
@@ -131,12 +132,12 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
             out.append(text_of(next_arg(), "text"))
         elif d in ("e", "f", "g"):
             value = evaluate(next_arg())
-            places = 6 if numeric is None else numeric
+            places = 6 if numeric is None else text_limit.check(numeric)
             out.append(f"{float(value):.{places}{d}}")
         elif d == "n":
-            out.append("\n" * (numeric or 1))
+            out.append("\n" * text_limit.check(numeric or 1))
         elif d == "c":
-            out.append(chr(need_int(next_arg())) * (numeric or 1))
+            out.append(chr(need_int(next_arg())) * text_limit.check(numeric or 1))
         elif d == "r":
             value = need_int(next_arg())
             out.append(_radix(value, numeric or 8))
@@ -150,6 +151,7 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
             column_stop(numeric, relative=d == "+")
         else:
             raise iso.existence_error("format_character", Atom(d))
+    text_limit.check(sum(map(len, out)))  # the parts exist already; their join not yet
     return "".join(out)
 
 
@@ -248,7 +250,7 @@ def _nl(ctx: CallContext) -> bool:
 
 @deterministic("tab", 1)
 def _tab(ctx: CallContext, n: Term) -> bool:
-    ctx.output.append(" " * int(evaluate(n)))
+    ctx.output.append(" " * text_limit.check(int(evaluate(n))))
     return True
 
 

@@ -379,3 +379,19 @@ def test_a_failure_driven_loop_gives_its_lists_back() -> None:
         goal = "findall(L, (between(1, 200, _), numlist(1, 1000, L)), Ls)"
         reply = httpx.post(live.url + "/query", json={"query": goal}, timeout=60)
         assert reply.status_code == 400 and reply.json()["error"] == "resource_limit_exceeded"
+
+
+def test_an_atom_doubled_past_its_bound_stops_at_once(server: LiveServer) -> None:
+    """atom_concat/3 doubling an atom: refused at ARTPROF_MAX_ATOM_LENGTH (1 Mi
+    characters by default), before the 2 Mi one is built; /health answers meanwhile."""
+    goal = "length(L, 40), foldl([_, A0, A1]>>atom_concat(A0, A0, A1), L, ab, _)"
+    with health_probed(server.url):
+        started = time.perf_counter()
+        reply = httpx.post(server.url + "/query", json={"query": goal}, timeout=30)
+        took = time.perf_counter() - started
+    assert reply.status_code == 400, reply.text
+    assert reply.json()["details"]["error"] == {
+        "term": ["error", {"term": ["resource_error", "max_atom_length"]}, "_"]
+    }
+    assert "ARTPROF_MAX_ATOM_LENGTH" in reply.json()["message"]
+    assert took < 2.0, f"{took:.2f} s"
