@@ -395,3 +395,22 @@ def test_an_atom_doubled_past_its_bound_stops_at_once(server: LiveServer) -> Non
     }
     assert "ARTPROF_MAX_ATOM_LENGTH" in reply.json()["message"]
     assert took < 2.0, f"{took:.2f} s"
+
+
+def test_a_catastrophic_sparql_regex_answers_at_once(server: LiveServer) -> None:
+    """`(a+)+b` against a run of a's doubled Python re's time per character; RE2 runs it
+    in linear time, and /health answers meanwhile."""
+    text = "a" * 200 + "c"  # Python re: 2**200 steps
+    query = f"ASK {{ FILTER(REGEX('{text}', '(a+)+b')) }}"
+    with health_probed(server.url):
+        started = time.perf_counter()
+        reply = httpx.get(
+            server.url + "/sparql",
+            params={"query": query},
+            headers={"Accept": "application/sparql-results+json"},
+            timeout=30,
+        )
+        took = time.perf_counter() - started
+    assert reply.status_code == 200, reply.text
+    assert reply.json()["boolean"] is False
+    assert took < 5.0, f"{took:.2f} s"  # Python's re would take 2**200 steps
