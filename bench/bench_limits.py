@@ -63,6 +63,27 @@ CASES: list[tuple[str, dict]] = [
         },
     ),
     (
+        "numlist(1,2000000,L), member(X,L) (memory)",
+        {"method": "POST", "url": "/query", "json": {"query": "numlist(1,2000000,L), member(X,L)"}},
+    ),
+    (
+        "atom_concat doubling (atom length)",
+        {
+            "method": "POST",
+            "url": "/query",
+            "json": {"query": "length(L, 40), foldl([_, A0, A1]>>atom_concat(A0, A0, A1), L, ab, _)"},
+        },
+    ),
+    (
+        "SPARQL REGEX (a+)+b on 200 a's",
+        {
+            "method": "GET",
+            "url": "/sparql",
+            "params": {"query": "ASK { FILTER(REGEX('" + "a" * 200 + "c', '(a+)+b')) }"},
+            "headers": {"Accept": "application/sparql-results+json"},
+        },
+    ),
+    (
         "retract((precondition(A,B,C) :- D))",
         {
             "method": "POST",

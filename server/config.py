@@ -165,7 +165,7 @@ class Settings(BaseSettings):
         default=5_000_000, ge=1000, description="Bindings one query may hold (memory bound)."
     )
     max_query_cells: int = Field(
-        default=2_000_000,
+        default=1_000_000,
         ge=1000,
         description="Memory one query may hold, in cells (~140 bytes each): its bindings, "
         "the list cells built-ins make for it (numlist/3, findall/3, atom_codes/2 ...; "
@@ -173,7 +173,7 @@ class Settings(BaseSettings):
         "resource_error(memory), 400.",
     )
     max_total_query_cells: int = Field(
-        default=8_000_000,
+        default=4_000_000,
         ge=1000,
         description="Memory all open queries may hold together, in cells (see "
         "max_query_cells); the query whose growth would pass it is stopped (400).",

@@ -285,8 +285,8 @@ class Engine:
         *,
         time_limit: float = 5.0,
         max_trail: int = 5_000_000,
-        max_query_cells: int = 2_000_000,
-        max_total_query_cells: int = 8_000_000,
+        max_query_cells: int = 1_000_000,
+        max_total_query_cells: int = 4_000_000,
     ) -> None:
         self.kb = kb
         self.time_limit = time_limit
