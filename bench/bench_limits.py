@@ -71,7 +71,9 @@ CASES: list[tuple[str, dict]] = [
         {
             "method": "POST",
             "url": "/query",
-            "json": {"query": "length(L, 40), foldl([_, A0, A1]>>atom_concat(A0, A0, A1), L, ab, _)"},
+            "json": {
+                "query": "length(L, 40), foldl([_, A0, A1]>>atom_concat(A0, A0, A1), L, ab, _)"
+            },
         },
     ),
     (

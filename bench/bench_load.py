@@ -37,8 +37,10 @@ def main() -> None:
         ["kind", "requests", "statuses", "p50 ms", "p99 ms"],
         rows,
     )
-    print(f"\n5xx: {result.server_errors() or 'none'}; unexpected: {len(result.unexpected)}; "
-          f"consistency: {problems or 'ok'}")
+    print(
+        f"\n5xx: {result.server_errors() or 'none'}; unexpected: {len(result.unexpected)}; "
+        f"consistency: {problems or 'ok'}"
+    )
     print(json.dumps({"requests": result.requests, "problems": len(problems)}))
 
 

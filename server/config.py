@@ -34,6 +34,7 @@ def is_loopback(host: str) -> bool:
     except ValueError:
         return False  # a host name other than localhost: it may resolve to anything
 
+
 ENV_PREFIX = "ARTPROF_"
 
 

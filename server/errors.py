@@ -132,6 +132,8 @@ class PayloadTooLarge(InvalidInput):
     """A request body, query text or other input larger than its limit (``limit``)."""
 
     code = "payload_too_large"
+
+
 class NotAcceptable(InvalidInput):
     """No media type the client accepts can carry the answer (``details.available``)."""
 

@@ -43,9 +43,21 @@ SCENE_DETECTIONS = {
 }
 SCENE_FACTS = [
     {"subject": ROBOT, "predicate": "rdf:type", "object": "artprof:YouBot"},
-    {"subject": ROBOT, "predicate": "artprof:positionX", "object": {"value": 0.0, "datatype": "xsd:double"}},
-    {"subject": ROBOT, "predicate": "artprof:positionY", "object": {"value": 0.0, "datatype": "xsd:double"}},
-    {"subject": ROBOT, "predicate": "artprof:armReach", "object": {"value": 2.0, "datatype": "xsd:double"}},
+    {
+        "subject": ROBOT,
+        "predicate": "artprof:positionX",
+        "object": {"value": 0.0, "datatype": "xsd:double"},
+    },
+    {
+        "subject": ROBOT,
+        "predicate": "artprof:positionY",
+        "object": {"value": 0.0, "datatype": "xsd:double"},
+    },
+    {
+        "subject": ROBOT,
+        "predicate": "artprof:armReach",
+        "object": {"value": 2.0, "datatype": "xsd:double"},
+    },
 ]
 
 KINDS = ("query", "graphs", "write", "retract", "detection", "plan", "sparql", "incremental")
@@ -145,9 +157,7 @@ class _Client:
                 "object": {"value": 0.1, "datatype": "xsd:double"},
             },
         ]
-        reply = self._call(
-            "retract", "DELETE", "/triples", (200,), json={"triples": triples}
-        )
+        reply = self._call("retract", "DELETE", "/triples", (200,), json={"triples": triples})
         if reply is not None:
             assert reply.json()["removed"] == 2, reply.text
             with self.result.lock:
@@ -186,9 +196,7 @@ class _Client:
             return
         plan_id = reply.json()["id"]
         self._call("plan", "GET", f"/plans/{plan_id}/next", (200,))
-        if self.random.random() < 0.5 and self._call(
-            "plan", "DELETE", f"/plans/{plan_id}", (200,)
-        ):
+        if self.random.random() < 0.5 and self._call("plan", "DELETE", f"/plans/{plan_id}", (200,)):
             with self.result.lock:
                 self.result.plans_deleted.add(plan_id)
             return
@@ -271,13 +279,17 @@ def check_consistency(
     with httpx.Client(base_url=url, timeout=60, headers=headers or {}) as http:
         reply = http.post(
             "/query",
-            json={"query": f"findall(S, (rdf(S, rdf:type, artprof:'Cup'), sub_atom(S, 0, _, _, '{LOAD_NS}')), L)"},
+            json={
+                "query": f"findall(S, (rdf(S, rdf:type, artprof:'Cup'), sub_atom(S, 0, _, _, '{LOAD_NS}')), L)"
+            },
         )
         assert reply.status_code == 200, reply.text
         present = set(reply.json()["solutions"][0]["L"])
         missing = result.asserted - present
         if missing:
-            problems.append(f"{len(missing)} acknowledged writes missing, e.g. {sorted(missing)[:3]}")
+            problems.append(
+                f"{len(missing)} acknowledged writes missing, e.g. {sorted(missing)[:3]}"
+            )
         resurrected = result.retracted & present
         if resurrected:
             problems.append(f"{len(resurrected)} acknowledged removals present again")
@@ -287,7 +299,7 @@ def check_consistency(
         # the same count through SPARQL (its own evaluation of the same store)
         query = (
             "SELECT (COUNT(DISTINCT ?c) AS ?n) WHERE { ?c a <http://artprof.org/ontology#Cup> "
-            f"FILTER(STRSTARTS(STR(?c), \"{LOAD_NS}\")) }}"
+            f'FILTER(STRSTARTS(STR(?c), "{LOAD_NS}")) }}'
         )
         reply = http.get(
             "/sparql",

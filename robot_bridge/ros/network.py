@@ -30,9 +30,7 @@ class RosNetworkError(ValueError):
 def master_address(master_uri: str) -> tuple[str, int]:
     parts = urlsplit(master_uri)
     if parts.scheme != "http" or not parts.hostname:
-        raise RosNetworkError(
-            f"ROS_MASTER_URI must look like http://HOST:PORT, not {master_uri!r}"
-        )
+        raise RosNetworkError(f"ROS_MASTER_URI must look like http://HOST:PORT, not {master_uri!r}")
     try:
         port = parts.port or 11311
     except ValueError:

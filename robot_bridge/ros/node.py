@@ -182,8 +182,10 @@ class RosNode:
             return PrologFinishResponse()
 
         self.services = []
-        for namespace, query_name in ((args.json_prolog_ns, "simple_query"),
-                                      (args.rosprolog_ns, "query")):
+        for namespace, query_name in (
+            (args.json_prolog_ns, "simple_query"),
+            (args.rosprolog_ns, "query"),
+        ):
             if not namespace:
                 continue
             self.services += [

@@ -80,9 +80,7 @@ class PlanBridge:
     def __init__(self, prolog: Prolog) -> None:
         self._prolog = prolog
 
-    def create(
-        self, task: str, obj: str, location: str, maxlen: int, retries: int
-    ) -> PlanReply:
+    def create(self, task: str, obj: str, location: str, maxlen: int, retries: int) -> PlanReply:
         """``maxlen``/``retries`` below 0 take the server's defaults; empty
         ``obj``/``location`` keep the task's own."""
         try:

@@ -92,8 +92,7 @@ class RequestLimits:
 
     def _too_large(self) -> PayloadTooLarge:
         return PayloadTooLarge(
-            f"the request body is larger than {self.max_body_bytes} bytes "
-            "(ARTPROF_MAX_BODY_BYTES)",
+            f"the request body is larger than {self.max_body_bytes} bytes (ARTPROF_MAX_BODY_BYTES)",
             limit=self.max_body_bytes,
         )
 

@@ -270,8 +270,7 @@ class EventHub:
     def _check_room(self, owner: str | None) -> None:
         if len(self._subscriptions) >= self.max_subscriptions:
             raise ResourceLimitExceeded(
-                f"the server has {self.max_subscriptions} subscriptions, its limit; "
-                "end some first",
+                f"the server has {self.max_subscriptions} subscriptions, its limit; end some first",
                 limit=self.max_subscriptions,
             )
         if owner is not None and len(self._by_owner.get(owner, ())) >= self.max_per_owner:

@@ -287,4 +287,3 @@ def term_variables(t: Term) -> list[Var]:
         elif type(x) is Struct:
             stack.extend(reversed(x.args))
     return list(seen)
-

@@ -206,9 +206,7 @@ def _write(
     out.append(")")
 
 
-def _write_argument(
-    term: Term, quoted: bool, out: list[str], max_depth: int, depth: int
-) -> None:
+def _write_argument(term: Term, quoted: bool, out: list[str], max_depth: int, depth: int) -> None:
     # an operator atom alone as an argument or list element needs no parentheses in
     # SWI-Prolog's output (f(;), f(-), [:-]), except the comma, which is quoted
     term = deref(term)

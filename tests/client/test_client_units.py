@@ -188,4 +188,3 @@ def test_client_does_not_import_the_server() -> None:
         "sys.exit(1 if bad else 0)"
     )
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
-

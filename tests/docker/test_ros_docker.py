@@ -104,7 +104,9 @@ def test_ros_image_promises() -> None:
     assert "--system-site-packages" in installs[0]
     assert "artprof_bridge.ros.messages" in installs[0]  # types generated at build
     apt = " ".join(a for a in runs if "apt-get install" in a)
-    ros_block = {p for p in system_packages() if p.startswith(("python3-ros", "python3-gen", "ros-"))}
+    ros_block = {
+        p for p in system_packages() if p.startswith(("python3-ros", "python3-gen", "ros-"))
+    }
     assert ros_block and all(package in apt.split() for package in ros_block), ros_block
     users = final.args("USER")
     assert users and users[-1].split(":")[0] == "10001"
@@ -115,5 +117,7 @@ def test_ros_image_promises() -> None:
 
 
 def test_ros_dockerignore_is_the_others() -> None:
-    texts = {(DOCKER / f"{n}.Dockerfile.dockerignore").read_text() for n in ("server", "bridge", "ros")}
+    texts = {
+        (DOCKER / f"{n}.Dockerfile.dockerignore").read_text() for n in ("server", "bridge", "ros")
+    }
     assert len(texts) == 1

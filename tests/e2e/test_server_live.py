@@ -97,7 +97,9 @@ def test_syntax_error_reaches_the_client_with_position(live_server) -> None:
         assert info.value.line == 2
 
 
-def test_disk_store_keeps_what_was_acknowledged_across_a_restart(tmp_path, live_server_factory) -> None:
+def test_disk_store_keeps_what_was_acknowledged_across_a_restart(
+    tmp_path, live_server_factory
+) -> None:
     settings = Settings(store="disk", store_path=tmp_path, query_time_limit=2.0)
     first = live_server_factory(settings)
     with artprof.Prolog(first.url) as prolog:
@@ -105,4 +107,6 @@ def test_disk_store_keeps_what_was_acknowledged_across_a_restart(tmp_path, live_
     first.stop()
     second = live_server_factory(settings)
     with artprof.Prolog(second.url) as prolog:
-        assert prolog.all_solutions(f"rdfs_individual_of('{APPLE_NS}kept', artprof:'Fruit')") == [{}]
+        assert prolog.all_solutions(f"rdfs_individual_of('{APPLE_NS}kept', artprof:'Fruit')") == [
+            {}
+        ]

@@ -50,7 +50,11 @@ def test_server_refuses_to_start_on_bad_settings() -> None:
 @pytest.mark.parametrize(
     ("variable", "value", "expected"),
     [
-        ("ARTPROF_QUERY_TIME_LIMIT", "0", "ARTPROF_QUERY_TIME_LIMIT: Input should be greater than 0"),
+        (
+            "ARTPROF_QUERY_TIME_LIMIT",
+            "0",
+            "ARTPROF_QUERY_TIME_LIMIT: Input should be greater than 0",
+        ),
         ("ARTPROF_ONTOLOGY", '["/no/such"]', "ARTPROF_ONTOLOGY: no such file or folder: /no/such"),
         ("ARTPROF_ONTOLOGY", "not json", "ARTPROF_ONTOLOGY: cannot be parsed"),
         ("ARTPROF_STORE", "disk", "set ARTPROF_STORE_PATH"),

@@ -54,9 +54,7 @@ def test_backup_of_a_running_sqlite_server_restores_and_checks(tmp_path: Path) -
     assert "ok — position 20" in checked.stdout and "abox 20" in checked.stdout
 
     target = tmp_path / "restored" / "artprof.sqlite3"
-    restored = run(
-        "restore", str(backup), ARTPROF_STORE="sqlite", ARTPROF_STORE_PATH=str(target)
-    )
+    restored = run("restore", str(backup), ARTPROF_STORE="sqlite", ARTPROF_STORE_PATH=str(target))
     assert restored.returncode == 0, restored.stderr
     store = SQLiteStore(target)
     assert triples_of(store) == expected and store.position == 20

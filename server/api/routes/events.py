@@ -47,12 +47,11 @@ def _json_errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
     return {
         code: {
             "description": entry["description"],
-            "content": {
-                "application/json": {"schema": {"$ref": "#/components/schemas/ErrorBody"}}
-            },
+            "content": {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorBody"}}},
         }
         for code, entry in error_responses(*statuses).items()
     }
+
 
 socket_router = APIRouter(tags=["events"])
 """The WebSocket route; it checks the bearer token itself, like ``/detections/stream``."""
@@ -210,9 +209,7 @@ def _stream_subscription(hub: EventHub, subscription_id: str, caller: str) -> Su
     another token's, are not reachable here: NotFound)."""
     sub = hub.get(subscription_id)
     if sub.owner is not None or sub.principal != caller:
-        raise NotFound(
-            f"no subscription with id {subscription_id!r}", subscription=subscription_id
-        )
+        raise NotFound(f"no subscription with id {subscription_id!r}", subscription=subscription_id)
     return sub
 
 

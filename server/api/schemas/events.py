@@ -31,9 +31,7 @@ class SubscribeSpec(StrictModel):
         description="change: every change of the solution set (added/removed solutions); "
         "true / false: when the goal starts / stops having solutions; toggle: both.",
     )
-    once: bool = Field(
-        default=False, description="End the subscription after its first event."
-    )
+    once: bool = Field(default=False, description="End the subscription after its first event.")
 
     model_config = ConfigDict(
         strict=True,

@@ -105,9 +105,7 @@ def scenario_prolog(payload: dict[str, Any]) -> dict[str, Any]:
     out["runtime_error_again"] = next_solution(id="fails").status
     finish(id="fails")
     out["runtime_error_after_finish"] = next_solution(id="fails").status
-    out["unknown_mode"] = list(
-        (lambda r: [r.ok, r.message])(query(mode=7, id="m", query="true"))
-    )
+    out["unknown_mode"] = list((lambda r: [r.ok, r.message])(query(mode=7, id="m", query="true")))
     out["never_opened"] = next_solution(id="never-opened").status
     finish(id="never-opened")  # json_prolog's finish of an unknown id is no error
     return out
@@ -151,8 +149,15 @@ def stats(service: str = "/artprof/detection_stats") -> dict[str, int]:
     reply = rospy.ServiceProxy(service, DetectionStats)()
     return {
         name: int(getattr(reply, name))
-        for name in ("received", "forwarded", "dropped", "rejected", "unknown_class_ids",
-                     "batches", "queued")
+        for name in (
+            "received",
+            "forwarded",
+            "dropped",
+            "rejected",
+            "unknown_class_ids",
+            "batches",
+            "queued",
+        )
     }
 
 
@@ -214,8 +219,21 @@ def scenario_publish_unanswered(payload: dict[str, Any]) -> dict[str, Any]:
 def step_fields(step: Any) -> dict[str, Any]:
     return {
         name: getattr(step, name)
-        for name in ("done", "status", "step", "action", "action_type", "object", "location",
-                     "operator", "service_name", "similarity", "reason", "depth", "attempt")
+        for name in (
+            "done",
+            "status",
+            "step",
+            "action",
+            "action_type",
+            "object",
+            "location",
+            "operator",
+            "service_name",
+            "similarity",
+            "reason",
+            "depth",
+            "attempt",
+        )
     }
 
 
@@ -233,11 +251,25 @@ def scenario_plan(payload: dict[str, Any]) -> dict[str, Any]:
     out["first"] = step_fields(created.step)
     plan_id = created.plan_id
     out["next"] = step_fields(next_action(plan_id=plan_id).step)
-    wrong = report(plan_id=plan_id, step=created.step.step + 1, succeeded=True, reason="",
-                   with_detections=False, detections=Detection3DArray(), facts_json="")
+    wrong = report(
+        plan_id=plan_id,
+        step=created.step.step + 1,
+        succeeded=True,
+        reason="",
+        with_detections=False,
+        detections=Detection3DArray(),
+        facts_json="",
+    )
     out["wrong_step"] = [wrong.ok, wrong.message]
-    bad_facts = report(plan_id=plan_id, step=created.step.step, succeeded=True, reason="",
-                       with_detections=False, detections=Detection3DArray(), facts_json="{")
+    bad_facts = report(
+        plan_id=plan_id,
+        step=created.step.step,
+        succeeded=True,
+        reason="",
+        with_detections=False,
+        detections=Detection3DArray(),
+        facts_json="{",
+    )
     out["bad_facts"] = [bad_facts.ok, bad_facts.message]
     done = report(
         plan_id=plan_id,
@@ -250,9 +282,15 @@ def scenario_plan(payload: dict[str, Any]) -> dict[str, Any]:
     )
     out["after_pick"] = [done.ok, done.message]
     out["second"] = step_fields(done.next)
-    failed = report(plan_id=plan_id, step=done.next.step, succeeded=False,
-                    reason="the path was blocked", with_detections=False,
-                    detections=Detection3DArray(), facts_json="")
+    failed = report(
+        plan_id=plan_id,
+        step=done.next.step,
+        succeeded=False,
+        reason="the path was blocked",
+        with_detections=False,
+        detections=Detection3DArray(),
+        facts_json="",
+    )
     out["after_failure"] = [failed.ok, failed.message]
     out["third"] = step_fields(failed.next)
     missing = next_action(plan_id="no-such-plan")

@@ -52,16 +52,15 @@ def ros_venv() -> Path:
     python = venv / "bin" / "python"
     stamp = venv / "artprof-stamp"
     key = hashlib.sha256(
-        (REPO / "pyproject.toml").read_bytes() + (REPO / "setup.py").read_bytes()
+        (REPO / "pyproject.toml").read_bytes()
+        + (REPO / "setup.py").read_bytes()
         + str(REPO).encode()
     ).hexdigest()
     if stamp.exists() and stamp.read_text() == key and python.exists():
         return python
     shutil.rmtree(venv, ignore_errors=True)
     venv.parent.mkdir(parents=True, exist_ok=True)
-    subprocess.run(
-        [str(ROS_PYTHON), "-m", "venv", "--system-site-packages", str(venv)], check=True
-    )
+    subprocess.run([str(ROS_PYTHON), "-m", "venv", "--system-site-packages", str(venv)], check=True)
     pip = [str(python), "-m", "pip", "install", "-q", "--disable-pip-version-check"]
     subprocess.run([*pip, *_client_requirements()], check=True)
     subprocess.run([*pip, "--no-deps", "-e", str(REPO)], check=True)

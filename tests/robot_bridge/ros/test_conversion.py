@@ -20,12 +20,16 @@ def hypothesis(class_id: int, score: float) -> Msg:
     return Msg(id=class_id, score=score, pose=Msg(pose=pose, covariance=(0.0,) * 36))
 
 
-def detection(results: list[Msg], q: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0), **head: object) -> Msg:
+def detection(
+    results: list[Msg], q: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0), **head: object
+) -> Msg:
     return Msg(
         header=header(**head),  # type: ignore[arg-type]
         results=results,
         bbox=Msg(
-            center=Msg(position=Msg(x=0.4, y=0.1, z=0.75), orientation=Msg(x=q[0], y=q[1], z=q[2], w=q[3])),
+            center=Msg(
+                position=Msg(x=0.4, y=0.1, z=0.75), orientation=Msg(x=q[0], y=q[1], z=q[2], w=q[3])
+            ),
             size=Msg(x=0.08, y=0.07, z=0.06),
         ),
         source_cloud=Msg(),
@@ -52,7 +56,10 @@ def test_ids_become_labels_and_unknown_ids_are_left_out_and_reported() -> None:
     converted = detection_array_to_json(message, ["apple", "", "plate"])
     assert converted.unknown_class_ids == [1, 7, 1]
     out = converted.message
-    assert out["header"] == {"stamp": {"sec": 1_700_000_000, "nanosec": 250_000_000}, "frame_id": "map"}
+    assert out["header"] == {
+        "stamp": {"sec": 1_700_000_000, "nanosec": 250_000_000},
+        "frame_id": "map",
+    }
     first, second = out["detections"]
     assert [r["hypothesis"] for r in first["results"]] == [{"class_id": "apple", "score": 0.9}]
     assert len(first["results"][0]["pose"]["covariance"]) == 36
@@ -66,6 +73,8 @@ def test_ids_become_labels_and_unknown_ids_are_left_out_and_reported() -> None:
 
 
 def test_a_non_unit_quaternion_is_passed_on_for_the_server_to_refuse() -> None:
-    message = Msg(header=header(), detections=[detection([hypothesis(0, 0.9)], (0.0, 0.0, 0.0, 2.0))])
+    message = Msg(
+        header=header(), detections=[detection([hypothesis(0, 0.9)], (0.0, 0.0, 0.0, 2.0))]
+    )
     out = detection_array_to_json(message, ["apple"]).message
     assert out["detections"][0]["bbox"]["center"]["orientation"]["w"] == 2.0

@@ -110,7 +110,11 @@ def test_refused_messages_are_counted_and_warned_single_and_batched(
         assert batched.flush(30)
         batched.stop()
     assert (single.stats().rejected, single.stats().forwarded) == (1, 0)
-    assert (batched.stats().rejected, batched.stats().forwarded, batched.stats().batches) == (1, 2, 1)
+    assert (batched.stats().rejected, batched.stats().forwarded, batched.stats().batches) == (
+        1,
+        2,
+        1,
+    )
     assert "the server refused a detection message" in caplog.text
     assert "size" in caplog.text
     assert apples(prolog) == 2

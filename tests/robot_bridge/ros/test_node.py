@@ -30,9 +30,7 @@ def count(server: LiveServer, goal: str) -> int:
         return int(prolog.once(f"aggregate_all(count, {goal}, N)")["N"])
 
 
-def test_the_types_have_the_published_md5sums(
-    ros_python: Path, ros_env: dict[str, str]
-) -> None:
+def test_the_types_have_the_published_md5sums(ros_python: Path, ros_env: dict[str, str]) -> None:
     md5 = run_caller(ros_python, ros_env, "md5")
     assert {name: md5[name] for name in PUBLISHED_MD5} == PUBLISHED_MD5
 
@@ -57,9 +55,7 @@ def test_json_prolog_semantics(
         {"ns": ns, "query_service": query_service, "persistent": persistent},
     )
     assert out["incremental_open"] == [True, ""]
-    assert out["incremental"] == [
-        [OK, {"X": 1}], [OK, {"X": 2}], [OK, {"X": 3}], [NO_SOLUTION, ""]
-    ]
+    assert out["incremental"] == [[OK, {"X": 1}], [OK, {"X": 2}], [OK, {"X": 3}], [NO_SOLUTION, ""]]
     assert out["after_exhausted"] == [NO_SOLUTION, ""]
     assert out["after_finish"] == WRONG_ID
     # ALL_SOLUTIONS ran the goal to its end when opened; INCREMENTAL one step per call.
@@ -89,7 +85,10 @@ def test_finish_star_finishes_this_nodes_queries_only(
 ) -> None:
     with artprof.Prolog(ros_server.url) as prolog, prolog.query("member(Y, [p, q])") as other:
         out = run_caller(
-            ros_python, ros_env, "finish_all", {"ns": "/json_prolog", "query_service": "simple_query"}
+            ros_python,
+            ros_env,
+            "finish_all",
+            {"ns": "/json_prolog", "query_service": "simple_query"},
         )
         assert out["firsts"] == [OK, OK, OK]
         assert out["after"] == [WRONG_ID, WRONG_ID, WRONG_ID]
@@ -117,9 +116,7 @@ def test_a_published_detection_becomes_an_object(
     assert out["stats"]["received"] == 1 and out["stats"]["forwarded"] == 1
     assert out["stats"]["unknown_class_ids"] == 2 and out["stats"]["rejected"] == 0
     with artprof.Prolog(ros_server.url) as prolog:
-        found = prolog.all_solutions(
-            "rdfs_individual_of(O, artprof:'Apple'), object_pose(O, P)"
-        )
+        found = prolog.all_solutions("rdfs_individual_of(O, artprof:'Apple'), object_pose(O, P)")
         assert len(found) == 1
         apple = found[0]["O"]
         stamp = prolog.once(
@@ -136,7 +133,11 @@ def test_a_burst_is_batched_and_nothing_is_lost(
 ) -> None:
     # 300 frames, each one bowl two metres from the previous one: 300 distinct bowls.
     messages = [
-        {"sec": 1_700_001_000 + i, "frame": "burst", "detections": [_detection([[1, 0.9]], [2.0 * i, 0.0, 0.7], 0.2)]}
+        {
+            "sec": 1_700_001_000 + i,
+            "frame": "burst",
+            "detections": [_detection([[1, 0.9]], [2.0 * i, 0.0, 0.7], 0.2)],
+        }
         for i in range(300)
     ]
     before = count(ros_server, "rdfs_individual_of(_, artprof:'Bowl')")

@@ -27,21 +27,33 @@ def late_server_port() -> int:
 
 @pytest.fixture
 def small_queue_node(
-    ros_python: Path, ros_env: dict[str, str], ros_home: Path, labels_file: Path, late_server_port: int
+    ros_python: Path,
+    ros_env: dict[str, str],
+    ros_home: Path,
+    labels_file: Path,
+    late_server_port: int,
 ) -> Iterator[RosNode]:
     with artprof_ros(
         ros_python,
         ros_env,
         f"http://127.0.0.1:{late_server_port}",
         [
-            "--labels", str(labels_file),
-            "--queue-size", "5",
-            "--detections-topic", TOPIC,
-            "--json-prolog-ns", "",
-            "--rosprolog-ns", "",
-            "--plan-ns", NS,
-            "--node-name", "artprof_ros_drop_test",
-            "--timeout", "2",
+            "--labels",
+            str(labels_file),
+            "--queue-size",
+            "5",
+            "--detections-topic",
+            TOPIC,
+            "--json-prolog-ns",
+            "",
+            "--rosprolog-ns",
+            "",
+            "--plan-ns",
+            NS,
+            "--node-name",
+            "artprof_ros_drop_test",
+            "--timeout",
+            "2",
         ],
         log_path=ros_home / "artprof-ros-drop.log",
         services=[STATS],
@@ -53,7 +65,12 @@ def test_a_full_queue_drops_the_oldest_counts_and_warns(
     ros_python: Path, ros_env: dict[str, str], small_queue_node: RosNode, late_server_port: int
 ) -> None:
     messages = [
-        {"sec": 1_700_003_000 + i, "detections": [{"ids": [[0, 0.9]], "pos": [3.0 * i, 5.0, 0.7], "size": [0.08, 0.08, 0.08]}]}
+        {
+            "sec": 1_700_003_000 + i,
+            "detections": [
+                {"ids": [[0, 0.9]], "pos": [3.0 * i, 5.0, 0.7], "size": [0.08, 0.08, 0.08]}
+            ],
+        }
         for i in range(20)
     ]
     seen = run_caller(

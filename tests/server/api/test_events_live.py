@@ -97,7 +97,11 @@ def test_an_apple_detection_reaches_a_subscriber_within_100_ms(
         apple = see_apple(http, x=float(n * 2), stamp=1000.0 + n)  # far apart: new apples
         event = receive(socket)
         delays.append(time.perf_counter() - start)
-        assert event == {"subscription": reply["subscribed"], "added": [{"X": apple}], "removed": []}
+        assert event == {
+            "subscription": reply["subscribed"],
+            "added": [{"X": apple}],
+            "removed": [],
+        }
         seen.append(apple)
     assert len(set(seen)) == 5
     # the median write -> event delay, POST round trip included
@@ -123,7 +127,11 @@ def test_removal_and_the_solutions_of_a_richer_goal(
         json={"triples": [{"subject": apple, "predicate": "rdf:type", "object": f"{A}Apple"}]},
     )
     assert r.json()["removed"] == 1
-    assert receive(socket) == {"subscription": sid, "added": [], "removed": [{"X": apple, "PX": 3.02}]}
+    assert receive(socket) == {
+        "subscription": sid,
+        "added": [],
+        "removed": [{"X": apple, "PX": 3.02}],
+    }
 
 
 def test_once_fires_exactly_once(socket: ClientConnection, http: httpx.Client) -> None:
@@ -483,9 +491,7 @@ def test_sparql_update_plans_and_rules_notify_subscribers(
     """Every write path counts: a SPARQL Update, a plan's creation (its task instance
     and steps in the plans graph) and a rule change."""
     on = subscribe(socket, "rdf(X, artprof:on, Y)")["subscribed"]
-    plans = subscribe(socket, "rdfs_individual_of(T, artprof:'TakeAnAppleToPlate')")[
-        "subscribed"
-    ]
+    plans = subscribe(socket, "rdfs_individual_of(T, artprof:'TakeAnAppleToPlate')")["subscribed"]
     update = (
         "PREFIX artprof: <http://artprof.org/ontology#> "
         "INSERT DATA { <http://example.org/cake> artprof:on <http://example.org/tray> }"

@@ -161,7 +161,9 @@ async def test_clear_abox_keeps_the_tbox(client: httpx.AsyncClient) -> None:
     assert r.status_code == 200 and r.json()["removed"] >= 1
     r = await client.post("/query", json={"query": "rdfs_individual_of(X, artprof:'Apple')"})
     assert r.json()["solutions"] == []
-    r = await client.post("/query", json={"query": "rdfs_subclass_of(artprof:'Apple', artprof:'Fruit')"})
+    r = await client.post(
+        "/query", json={"query": "rdfs_subclass_of(artprof:'Apple', artprof:'Fruit')"}
+    )
     assert r.json()["solutions"] == [{}]
     assert (await client.delete("/graphs/plans")).status_code == 422
 

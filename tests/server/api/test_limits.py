@@ -206,9 +206,7 @@ def test_perception_services_only_where_allowed() -> None:
             "http://[fe80::1]/",
             "http://10.1.2.3/detect",
         ):
-            reply = httpx.post(
-                live.url + "/perception/services", json={"name": "cam", "url": url}
-            )
+            reply = httpx.post(live.url + "/perception/services", json={"name": "cam", "url": url})
             assert reply.status_code == 400, url
             assert "ARTPROF_PERCEPTION_HOSTS" in reply.json()["message"]
         assert httpx.get(live.url + "/perception/services").json() == {"services": []}
@@ -335,7 +333,9 @@ def test_memory_per_query_and_in_total_is_bounded() -> None:
             assert rss_bytes() - rss_start < 50 * 1024 * 1024
             # the same through a one-shot query, and a list built by findall/3
             reply = http.post("/query", json={"query": "numlist(1, 2000000, L)"})
-            assert reply.status_code == 400 and reply.json()["details"]["bound"] == "max_query_cells"
+            assert (
+                reply.status_code == 400 and reply.json()["details"]["bound"] == "max_query_cells"
+            )
             reply = http.post("/query", json={"query": "findall(X, between(1, 600000, X), L)"})
             assert reply.status_code == 400, reply.text
             # open queries of 400,000 cells each: three fit the total, the fourth does not
@@ -356,7 +356,9 @@ def test_memory_per_query_and_in_total_is_bounded() -> None:
             assert "ARTPROF_MAX_TOTAL_QUERY_CELLS" in refused.json()["message"]
             grown = rss_bytes() - rss_start
             # RSS stays within the total bound plus a margin (the bound is the estimate)
-            assert grown < total * CELL_BYTES + 100 * 1024 * 1024, f"RSS grew {grown / 2**20:.0f} MiB"
+            assert grown < total * CELL_BYTES + 100 * 1024 * 1024, (
+                f"RSS grew {grown / 2**20:.0f} MiB"
+            )
             assert grown - held < 50 * 1024 * 1024  # the refused query built nothing
             # finishing the open ones gives their memory back to the total
             for query_id in opened:

@@ -84,7 +84,9 @@ def test_read_after_a_position_never_written_is_refused_in_time(sqlite_server) -
     assert answer.status_code == 503
     body = answer.json()
     assert body["error"] == "store_unavailable"
-    assert f"reached log position {position}, not {position + 1000}, within 0.5 s" in body["message"]
+    assert (
+        f"reached log position {position}, not {position + 1000}, within 0.5 s" in body["message"]
+    )
 
 
 def test_a_malformed_read_after_header_is_a_400_naming_it(sqlite_server) -> None:

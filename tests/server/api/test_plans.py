@@ -455,7 +455,9 @@ async def test_without_the_planning_rules_plans_are_refused() -> None:
         assert "unmet_precondition/2 is undefined" in reply.json()["message"]
 
 
-async def test_the_robots_reason_for_a_failure_is_kept_in_the_history(http: httpx.AsyncClient) -> None:
+async def test_the_robots_reason_for_a_failure_is_kept_in_the_history(
+    http: httpx.AsyncClient,
+) -> None:
     """Regression: the result schema had no field for the robot's own reason."""
     world = scene(1)
     await observe(http, world)

@@ -41,9 +41,7 @@ def test_initial_solutions_and_an_added_then_removed_solution(
     ]
 
 
-def test_a_cup_does_not_re_evaluate_an_apple_subscription(
-    hub: EventHub, kb: KnowledgeBase
-) -> None:
+def test_a_cup_does_not_re_evaluate_an_apple_subscription(hub: EventHub, kb: KnowledgeBase) -> None:
     kb.add([(ind("a1"), RDF.type, A.Apple)])
     sub = hub.subscribe(f"{APPLES}, rdf(X, artprof:positionX, literal(type(_, P)))")
     hub.wait_idle()
@@ -74,9 +72,7 @@ def test_a_write_that_leaves_the_solutions_alone_sends_nothing(
     assert events(hub, sub) == []
 
 
-def test_true_false_and_toggle_send_holds_on_transitions(
-    hub: EventHub, kb: KnowledgeBase
-) -> None:
+def test_true_false_and_toggle_send_holds_on_transitions(hub: EventHub, kb: KnowledgeBase) -> None:
     subs = {on: hub.subscribe(APPLES, on=on) for on in ("true", "false", "toggle")}
     assert all(not s.holds for s in subs.values())
     kb.add([(ind("a1"), RDF.type, A.Apple)])

@@ -150,7 +150,11 @@ def test_expiries_survive_a_restart_of_a_durable_store(tmp_path, snapshot: bool)
     path = tmp_path / "kb.sqlite3"
     kb = KnowledgeBase(SQLiteStore(path))
     spans = Lifespans(kb, clock=clock, wall=wall, start=False)
-    soon, later, kept = (x("soon"), A.p, x("o")), (x("later"), A.p, x("o")), (x("kept"), A.p, x("o"))
+    soon, later, kept = (
+        (x("soon"), A.p, x("o")),
+        (x("later"), A.p, x("o")),
+        (x("kept"), A.p, x("o")),
+    )
     kb.add([soon, kept], lifespan=5.0)
     kb.add([later], lifespan=100.0)
     kb.add([kept])  # asserted again without one: permanent

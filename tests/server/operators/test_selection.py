@@ -280,10 +280,12 @@ def test_ranking_cache_survives_observations_but_not_new_operators(kb) -> None:
     kb.add([(apple, A.positionX, Literal(0.3)), (apple, A.length, Literal(0.2))])
     assert schema_cache(kb) is cached
     op = URIRef("http://artprof.org/ontology#pickingUpApple")
-    kb.add([
-        (op, RDF.type, A.Algorithm),
-        (op, A.operatorAction, A.PickingUpAnObject),
-        (op, A.objectActedOn, A.Apple),
-    ])
+    kb.add(
+        [
+            (op, RDF.type, A.Algorithm),
+            (op, A.operatorAction, A.PickingUpAnObject),
+            (op, A.objectActedOn, A.Apple),
+        ]
+    )
     assert schema_cache(kb) is not cached
     assert rank_operators(kb, A.PickingUpAnObject, apple)[0].operator == op

@@ -125,7 +125,9 @@ async def test_a_step_that_fails_part_way_leaves_nothing_of_itself() -> None:
         world = scene(1)
         plan_id = await begin(http, world)
         before_plans = (
-            await http.post("/query", json={"query": "findall(S-P-O, rdf(S, P, O, plans), L0), msort(L0, L)"})
+            await http.post(
+                "/query", json={"query": "findall(S-P-O, rdf(S, P, O, plans), L0), msort(L0, L)"}
+            )
         ).json()["solutions"][0]["L"]
         state = (await http.get(f"/plans/{plan_id}/next")).json()
         broken = await rules(
@@ -164,7 +166,9 @@ async def test_a_step_that_fails_part_way_leaves_nothing_of_itself() -> None:
         )
         assert battery.json()["solutions"] == []
         after_plans = (
-            await http.post("/query", json={"query": "findall(S-P-O, rdf(S, P, O, plans), L0), msort(L0, L)"})
+            await http.post(
+                "/query", json={"query": "findall(S-P-O, rdf(S, P, O, plans), L0), msort(L0, L)"}
+            )
         ).json()["solutions"][0]["L"]
         assert after_plans == before_plans
         assert (await http.get(f"/plans/{plan_id}/next")).json() == state

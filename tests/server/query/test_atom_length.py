@@ -39,7 +39,7 @@ def engine() -> Iterator[Engine]:
         "format(atom(_), '~30000f', [1.0])",
         "format(atom(_), '~a~a', [" + "'" + "x" * 6000 + "', '" + "y" * 6000 + "'])",
         "tab(20000)",
-        "string_concat(\"" + "s" * 6000 + "\", \"" + "t" * 6000 + "\", _)",
+        'string_concat("' + "s" * 6000 + '", "' + "t" * 6000 + '", _)',
         "numlist(1, 12000, L), maplist([_, 0'z]>>true, L, Cs), atom_codes(_, Cs)",
     ],
 )

@@ -302,8 +302,7 @@ def test_rdf_assert_with_a_lifespan_option(engine: Engine, kb: KnowledgeBase) ->
     ask(engine, "rdf_assert(artprof:door1, artprof:isOpen, literal(true), lifespan(2))")
     ask(
         engine,
-        "rdf_assert(artprof:door2, artprof:isOpen, literal(true), "
-        "[graph(abox), lifespan(5)])",
+        "rdf_assert(artprof:door2, artprof:isOpen, literal(true), [graph(abox), lifespan(5)])",
     )
     ask(engine, "rdf_assert(artprof:door3, artprof:isOpen, literal(true), [graph(user)])")
     now[0] += 3

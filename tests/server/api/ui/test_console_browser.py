@@ -86,8 +86,11 @@ def page(browser, server: LiveServer, request: pytest.FixtureRequest) -> Iterato
     context.close()
     own = urlsplit(server.url).netloc
     foreign = [
-        u for u in seen if urlsplit(u).scheme in ("http", "https", "ws", "wss")
-        and urlsplit(u).netloc != own and u not in stopped
+        u
+        for u in seen
+        if urlsplit(u).scheme in ("http", "https", "ws", "wss")
+        and urlsplit(u).netloc != own
+        and u not in stopped
     ]
     assert not foreign, f"the page asked another host: {foreign}"
     assert not errors, f"JavaScript errors: {errors}"
@@ -253,7 +256,10 @@ def test_open_a_plans_trace_after_a_scene_ran(
 
     robot = SimRobot("scene1")
     try:
-        with Prolog(robot_server.url, timeout=30) as client, Bridge(client, robot, out_dir=tmp_path) as bridge:
+        with (
+            Prolog(robot_server.url, timeout=30) as client,
+            Bridge(client, robot, out_dir=tmp_path) as bridge,
+        ):
             result = bridge.run()
     finally:
         robot.close()
@@ -276,7 +282,9 @@ def test_open_a_plans_trace_after_a_scene_ran(
     trace.first.locator("button").click()
     image = trace.first.locator("img.step")
     image.wait_for()
-    page.wait_for_function("img => img.complete && img.naturalWidth > 0", arg=image.element_handle())
+    page.wait_for_function(
+        "img => img.complete && img.naturalWidth > 0", arg=image.element_handle()
+    )
     assert page.locator(f"#plan-list a:has-text('{plan_id}')").count() == 1
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(SCREENSHOTS / "plan_trace.png"), full_page=True)
