@@ -8,6 +8,11 @@ repos:
         entry: ruff check
         language: system
         types: [python]
+      - id: ruff-format
+        name: ruff format --check
+        entry: ruff format --check
+        language: system
+        types: [python]
       - id: mypy
         name: mypy (strict, pyproject.toml [tool.mypy])
         entry: mypy
