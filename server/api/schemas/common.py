@@ -99,9 +99,10 @@ def body_example(
 
 
 # An RDF document's text: never empty or blank (such a body is refused, 400). A JSON-LD
-# document is JSON: an object or an array, not a string.
+# document is JSON: an object or an array, not a string (said with oneOf: given as a type
+# list, openapi-python-client leaves the whole operation out of the generated client).
 RDF_TEXT_SCHEMA: dict[str, Any] = {"type": "string", "minLength": 1, "pattern": r"\S"}
-JSON_LD_SCHEMA: dict[str, Any] = {"type": ["object", "array"]}
+JSON_LD_SCHEMA: dict[str, Any] = {"oneOf": [{"type": "object"}, {"type": "array", "items": {}}]}
 
 
 def rdf_body_schemas(media_types: Iterable[str]) -> dict[str, dict[str, Any]]:
