@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import gc
 import socket
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -13,6 +15,27 @@ import uvicorn
 
 from artprof_server.api.app import create_app
 from artprof_server.config import Settings
+
+
+@contextmanager
+def server_runtime() -> Iterator[None]:
+    """Run the block with the process settings ``artprof-server`` applies at start
+    (:func:`artprof_server.main.tune_runtime`: frozen start-up heap, larger young
+    generation, short GIL switch interval), then restore the test process's own. For
+    tests that measure how a server in this process answers while it builds large terms:
+    with Python's default collector thresholds, full collections over a million live
+    cells hold the GIL for a while (/health waited 0.44 s beside four 400,000-cell
+    lists; 0.03 s with the server's settings)."""
+    from artprof_server.main import tune_runtime
+
+    thresholds, interval = gc.get_threshold(), sys.getswitchinterval()
+    tune_runtime()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+        gc.set_threshold(*thresholds)
+        sys.setswitchinterval(interval)
 
 
 def free_port() -> int:

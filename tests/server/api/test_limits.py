@@ -11,7 +11,7 @@ from collections.abc import Iterator
 import httpx
 import pytest
 from adversary import health_probed, rss_bytes, tripwire
-from live_server import LiveServer, running_server
+from live_server import LiveServer, running_server, server_runtime
 
 from artprof_server.config import Settings
 
@@ -313,7 +313,11 @@ def test_memory_per_query_and_in_total_is_bounded() -> None:
     settings = Settings(
         query_time_limit=20.0, max_query_cells=per_query, max_total_query_cells=total
     )
-    with running_server(settings) as live, httpx.Client(base_url=live.url, timeout=60) as http:
+    with (
+        server_runtime(),
+        running_server(settings) as live,
+        httpx.Client(base_url=live.url, timeout=60) as http,
+    ):
         rss_start = rss_bytes()
         with health_probed(live.url):
             # one query past its own bound: refused before the list is built
