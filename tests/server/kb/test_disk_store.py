@@ -13,61 +13,22 @@ from pathlib import Path
 
 import pytest
 from pydantic import ValidationError
-from rdflib import RDF, RDFS, BNode, Literal, URIRef
-from rdflib import namespace as rdfns
+from rdflib import RDF, RDFS, BNode, Literal
+from store_support import NASTY, P, X, fill, state, u
 
 from artprof_server.config import Settings
 from artprof_server.errors import StoreError
-from artprof_server.kb import GRAPH_NAMES, Batch, KnowledgeBase
+from artprof_server.kb import Batch, KnowledgeBase
 from artprof_server.kb.disk import DiskStore, term_from_nt, term_to_nt
 from artprof_server.services import build_services
-
-X = "http://example.org/x#"
-P = URIRef(X + "p")
-NASTY = [
-    Literal("plain"),
-    Literal(""),
-    Literal("two\nlines\r\nand a tab\t"),
-    Literal('quotes " and """ and \\ backslash \\n'),
-    Literal('a\n"""b'),
-    Literal("héllo ☃ \u2028 sep", lang="de-AT"),
-    Literal("5", datatype=rdfns.XSD.integer),
-    Literal(2.5),
-    Literal(True),
-    Literal("2020-01-01T10:00:00+00:00", datatype=rdfns.XSD.dateTime),
-    Literal("odd", datatype=URIRef(X + "myType")),
-    Literal("not a number", datatype=rdfns.XSD.integer),
-]
-
-
-def u(local: str) -> URIRef:
-    return URIRef(X + local)
 
 
 def open_kb(path: Path, **kwargs: object) -> KnowledgeBase:
     return KnowledgeBase(DiskStore(path, **kwargs))  # type: ignore[arg-type]
 
 
-def state(kb: KnowledgeBase) -> dict[str, set]:
-    return {g: set(kb.graph_triples(g)) for g in GRAPH_NAMES}
-
-
 def journal_lines(path: Path) -> list[str]:
     return (path / "journal.log").read_text(encoding="utf-8").splitlines()
-
-
-def fill(kb: KnowledgeBase) -> BNode:
-    shared = BNode()
-    kb.add([(u("Apple"), RDFS.subClassOf, u("Fruit")), (u("Apple"), RDFS.label, NASTY[5])], "tbox")
-    kb.add([(u("a1"), RDF.type, u("Apple"))] + [(u("a1"), P, lit) for lit in NASTY])
-    kb.add([(shared, P, u("a1")), (u("a1"), u("q"), shared)])
-    kb.add([(u("plan1"), u("step"), shared)], "plans")
-    kb.remove([(u("a1"), P, Literal("plain"))])
-    with kb.transaction() as batch:  # removal and re-addition in one batch
-        batch.remove(u("a1"), P, Literal(""))
-        batch.add(u("a1"), P, Literal(""))
-        batch.add(u("a2"), RDF.type, u("Apple"))
-    return shared
 
 
 def test_terms_round_trip_through_n_triples() -> None:
