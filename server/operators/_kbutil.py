@@ -14,14 +14,14 @@ import weakref
 from collections.abc import Iterable
 from typing import Any
 
-from rdflib import OWL, RDF, RDFS, Literal, URIRef
+from rdflib import RDFS, Literal, URIRef
 from rdflib.term import Node
 
 from artprof_server.kb import KnowledgeBase
+from artprof_server.kb.ontology import is_schema_term
 from artprof_server.namespaces import ARTPROF
 from artprof_server.query import hints
 
-_SCHEMA_NAMESPACES = (str(OWL), str(RDF), str(RDFS))
 _CACHES: weakref.WeakKeyDictionary[KnowledgeBase, list[tuple[int, dict[Any, Any]]]] = (
     weakref.WeakKeyDictionary()
 )
@@ -73,30 +73,6 @@ def require_known(kb: KnowledgeBase, node: Node, what: str) -> None:
     least one triple)."""
     if kb.value(node, None) is None:  # type: ignore[arg-type]
         raise hints.unknown_iri(kb, node, what)
-
-
-def is_class(kb: KnowledgeBase, node: Node) -> bool:
-    """True when ``node`` is declared a class (owl:Class / rdfs:Class) or has a
-    superclass; an individual otherwise."""
-    types = kb.direct_types(node)
-    if OWL.Class in types or RDFS.Class in types:
-        return True
-    return kb.value(node, RDFS.subClassOf) is not None
-
-
-def is_schema_term(node: Node) -> bool:
-    """True for owl:/rdf:/rdfs: terms (owl:NamedIndividual, owl:Thing, ...), which are not
-    domain classes."""
-    return str(node).startswith(_SCHEMA_NAMESPACES)
-
-
-def named_types(kb: KnowledgeBase, individual: Node) -> list[Node]:
-    """The individual's direct domain classes (no owl:NamedIndividual and the like),
-    sorted by IRI."""
-    return sorted(
-        (t for t in kb.direct_types(individual) if isinstance(t, URIRef) and not is_schema_term(t)),
-        key=str,
-    )
 
 
 def direct_superclasses(kb: KnowledgeBase, cls: Node) -> list[Node]:

@@ -28,12 +28,11 @@ from rdflib.term import Node
 
 from artprof_server.errors import NotFound
 from artprof_server.kb import KnowledgeBase
+from artprof_server.kb.ontology import is_class_or_has_superclass, named_types
 from artprof_server.namespaces import ARTPROF
 from artprof_server.operators._kbutil import (
     class_distances,
-    is_class,
     kb_cache,
-    named_types,
     require_known,
     schema_cache,
     show,
@@ -132,7 +131,7 @@ def operators_for(kb: KnowledgeBase, action: Node) -> list[Node]:
 def _object_classes(kb: KnowledgeBase, obj: Node) -> dict[Node, int]:
     """The object's classes with their distance from it (its own class or direct types
     at 0), cached per schema generation for a class, per generation for an individual."""
-    obj_is_class = is_class(kb, obj)
+    obj_is_class = is_class_or_has_superclass(kb, obj)
     cache = schema_cache(kb) if obj_is_class else kb_cache(kb)
     key = ("object-classes", obj)
     found = cache.get(key)

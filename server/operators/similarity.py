@@ -42,11 +42,15 @@ from rdflib.term import Node
 
 from artprof_server.errors import InvalidInput
 from artprof_server.kb import KnowledgeBase
+from artprof_server.kb.ontology import (
+    is_class_or_has_superclass,
+    local_name,
+    most_specific_class,
+    named_types,
+)
 from artprof_server.namespaces import ARTPROF
 from artprof_server.operators._kbutil import (
-    is_class,
     kb_cache,
-    named_types,
     nearest_value,
     number,
     require_known,
@@ -229,11 +233,6 @@ def _one_number(
     return found
 
 
-def _local_name(node: Node) -> str:
-    text = str(node)
-    return text.rsplit("#", 1)[-1].rsplit("/", 1)[-1]
-
-
 def _read_dimension(kb: KnowledgeBase, node: Node) -> SizeDimension:
     measured = _one(kb, node, ARTPROF.measuredProperty, "the measured-size property")
     typical = _one(kb, node, ARTPROF.typicalProperty, "the typical-size property")
@@ -244,7 +243,7 @@ def _read_dimension(kb: KnowledgeBase, node: Node) -> SizeDimension:
 def _read_feature(kb: KnowledgeBase, node: Node) -> Feature:
     types = kb.types_of(node)
     name_node = _one(kb, node, ARTPROF.featureName, "the feature name", required=False)
-    name = string(name_node) or _local_name(node)
+    name = string(name_node) or local_name(node)
     order_value = _one_number(kb, node, ARTPROF.featureOrder, "the order", required=False)
     order = int(order_value) if order_value is not None else 1_000_000
     unknown = _one_number(kb, node, ARTPROF.scoreUnknown, "the score for an unknown value")
@@ -373,7 +372,7 @@ class ObjectFeatures:
 
 
 def _extract(kb: KnowledgeBase, node: Node, model: SimilarityModel) -> ObjectFeatures:
-    node_is_class = is_class(kb, node)
+    node_is_class = is_class_or_has_superclass(kb, node)
     start = [node] if node_is_class else named_types(kb, node)
     dims: dict[Node, float | None] = {}
     for dim in model.dimensions:
@@ -389,7 +388,7 @@ def _extract(kb: KnowledgeBase, node: Node, model: SimilarityModel) -> ObjectFea
             if value is None:
                 value = nearest_value(kb, start, feature.prop)
             if value is None and feature.defaults_to_class:
-                value = _most_specific(kb, start)
+                value = most_specific_class(kb, start)
             values.append(value)
         else:
             product: float | None = 1.0
@@ -403,14 +402,6 @@ def _extract(kb: KnowledgeBase, node: Node, model: SimilarityModel) -> ObjectFea
     return ObjectFeatures(node=node, is_class=node_is_class, values=tuple(values))
 
 
-def _most_specific(kb: KnowledgeBase, classes: list[Node]) -> Node | None:
-    """The first (by IRI) of ``classes`` that is not a superclass of another of them."""
-    for cls in classes:
-        if not any(other != cls and kb.is_subclass_of(other, cls) for other in classes):
-            return cls
-    return None
-
-
 def object_features(
     kb: KnowledgeBase, obj: Node, model: Node = DEFAULT_MODEL, *, check: bool = True
 ) -> ObjectFeatures:
@@ -419,7 +410,7 @@ def object_features(
     With ``check`` (the default) an IRI the KB knows nothing about raises NotFound.
     """
     loaded = load_model(kb, model)
-    cache = schema_cache(kb) if is_class(kb, obj) else kb_cache(kb)
+    cache = schema_cache(kb) if is_class_or_has_superclass(kb, obj) else kb_cache(kb)
     key = ("features", model, obj)
     found = cache.get(key)
     if found is None:

@@ -27,6 +27,7 @@ from rdflib.term import Node
 
 from artprof_server.errors import InstantiationError, PerceptionUnavailable, QueryTypeError
 from artprof_server.kb import KnowledgeBase
+from artprof_server.kb.ontology import most_specific_classes
 from artprof_server.perception import vocabulary as v
 from artprof_server.perception.ingest import Perception
 from artprof_server.perception.vocabulary import float_value as _float
@@ -51,16 +52,6 @@ def pose_at(kb: KnowledgeBase, obj: Node, time: float) -> Node | None:
         if ts == ts and best_ts <= ts <= time:
             best, best_ts = perception, ts
     return best
-
-
-def most_specific_classes(kb: KnowledgeBase, obj: Node) -> list[Node]:
-    """The object's direct types that no other direct type of it is below."""
-    types = [t for t in kb.direct_types(obj) if isinstance(t, URIRef)]
-    return [
-        cls
-        for cls in types
-        if not any(other != cls and kb.is_subclass_of(other, cls) for other in types)
-    ]
 
 
 def register(builtins: Builtins) -> None:
@@ -88,7 +79,9 @@ def register(builtins: Builtins) -> None:
         kb = ctx.kb
         objects = kb.individuals_of(v.OBJECT) if isinstance(target, Var) else [ctx.to_node(target)]
         for node in objects:
-            for found in most_specific_classes(kb, node):
+            for found in most_specific_classes(
+                kb, [t for t in kb.direct_types(node) if isinstance(t, URIRef)]
+            ):
                 if ctx.unify(obj, ctx.from_node(node)) and ctx.unify(cls, ctx.from_node(found)):
                     yield
                 ctx.undo()

@@ -50,8 +50,9 @@ from rdflib.term import Node
 
 from artprof_server.config import Settings
 from artprof_server.kb import Batch, KnowledgeBase
+from artprof_server.kb.ontology import local_name, most_specific_class
 from artprof_server.perception import vocabulary as v
-from artprof_server.perception.labels import LabelIndex, local_name, normalize
+from artprof_server.perception.labels import LabelIndex, normalize
 from artprof_server.perception.messages import Detection3D, Detection3DArray, parse_message
 from artprof_server.perception.views import ViewGeometry
 from artprof_server.perception.vocabulary import float_value as _float
@@ -536,9 +537,9 @@ class Perception:
 
     def _most_specific(self, types: list[Node]) -> URIRef:
         uris = [t for t in types if isinstance(t, URIRef)]
-        for cls in uris:
-            if not any(o != cls and self.kb.is_subclass_of(o, cls) for o in uris):
-                return cls
+        found = most_specific_class(self.kb, uris)
+        if isinstance(found, URIRef):
+            return found
         return uris[0] if uris else v.OBJECT
 
     def _adopt_latest(self, state: _Tracked, perception: Node) -> None:

@@ -17,9 +17,9 @@ from __future__ import annotations
 import re
 
 from rdflib import RDFS, SKOS, URIRef
-from rdflib.term import Node
 
 from artprof_server.kb import KnowledgeBase
+from artprof_server.kb.ontology import local_name
 from artprof_server.perception.vocabulary import OBJECT
 
 _IGNORED = re.compile(r"[\s_\-]+")
@@ -31,12 +31,6 @@ _LOCAL, _LABEL, _ALT = 0, 1, 2
 def normalize(label: str) -> str:
     """The comparison key of a label: case-folded, without spaces, underscores, hyphens."""
     return _IGNORED.sub("", label).casefold()
-
-
-def local_name(iri: Node) -> str:
-    text = str(iri)
-    cut = max(text.rfind("#"), text.rfind("/"))
-    return text[cut + 1 :] if cut >= 0 else text
 
 
 class LabelIndex:

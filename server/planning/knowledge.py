@@ -28,11 +28,12 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from rdflib import OWL, RDF, RDFS, Literal, URIRef
+from rdflib import RDF, Literal, URIRef
 from rdflib.term import Node
 
 from artprof_server.errors import ArtprofError, InvalidInput
 from artprof_server.kb import Batch, KnowledgeBase
+from artprof_server.kb.ontology import is_declared_class, local_name
 from artprof_server.namespaces import ARTPROF
 from artprof_server.planning.algorithm import Candidate, Condition
 from artprof_server.planning.state import Trace, nodes_from_json, nodes_to_json
@@ -68,12 +69,6 @@ class PlanAction:
     @property
     def location(self) -> Node | None:
         return self.roles.get(ARTPROF.toLocation)
-
-
-def local_name(node: object) -> str:
-    text = str(node)
-    cut = max(text.rfind("#"), text.rfind("/"))
-    return text[cut + 1 :] if cut >= 0 else text
 
 
 class Rules:
@@ -365,11 +360,6 @@ class KnowledgeDomain:
             batch.add(iri, ARTPROF.actionStatus, Literal(status))
         action.status = status
 
-    def is_class(self, node: Node) -> bool:
-        return self.kb.contains(node, RDF.type, OWL.Class) or self.kb.contains(
-            node, RDF.type, RDFS.Class
-        )
-
     def resolve_roles(self, action: PlanAction, batch: Batch) -> list[str]:
         """Replace every class-valued role by the individual ``resolve_choice/3`` gives
         (the held one, else the candidate of least ``choice_cost/2``); leave it when
@@ -377,7 +367,7 @@ class KnowledgeDomain:
         choices: list[str] = []
         for prop in ROLES:
             value = action.roles.get(prop)
-            if value is None or not self.is_class(value):
+            if value is None or not is_declared_class(self.kb, value):
                 continue
             found = self.rules.first("resolve_choice", value, None, None)
             if found is None:

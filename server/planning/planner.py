@@ -45,10 +45,11 @@ from rdflib.term import Node
 
 from artprof_server.errors import Conflict, InvalidInput, NotFound
 from artprof_server.kb import Batch, KnowledgeBase, nodes
+from artprof_server.kb.ontology import local_name
 from artprof_server.namespaces import ARTPROF
 from artprof_server.planning import state
 from artprof_server.planning.algorithm import Outcome, PlanResult, PlanRun, Step, plan
-from artprof_server.planning.knowledge import KnowledgeDomain, PlanAction, Rules, local_name
+from artprof_server.planning.knowledge import KnowledgeDomain, PlanAction, Rules
 from artprof_server.planning.tasks import read_task, step_roles
 from artprof_server.query import hints
 
