@@ -23,20 +23,19 @@ __all__ = ["encode_solution", "encode_term"]
 def encode_term(term: Term) -> Any:
     """The JSON value (dict/list/str/number) for a term."""
     term = deref(term)
-    t = type(term)
-    if t is Atom:
+    if type(term) is Atom:
         return [] if term is NIL else term.name
-    if t is int:
+    if type(term) is int:
         return term
-    if t is float:
+    if type(term) is float:
         if math.isfinite(term):
             return term
         return "nan" if math.isnan(term) else ("inf" if term > 0 else "-inf")
-    if t is str:
+    if type(term) is str:
         return term
-    if t is Var:
+    if type(term) is Var:
         return _var_name(term)
-    if t is Struct:
+    if type(term) is Struct:
         if term.name == LIST_FUNCTOR and len(term.args) == 2:
             items: list[Any] = []
             cur: Term = term

@@ -180,7 +180,9 @@ class Machine:
         self.max_trail = max_trail
         # the cells this query holds (artprof_server.query.memory); a sub-machine shares
         # its parent's, as it shares its trail
-        self.account = parent.account if parent is not None else account
+        self.account: memory.MemoryAccount | None = (
+            parent.account if parent is not None else account
+        )
         self.ctx = CallContext(self, kb)
         self.output: list[str] = parent.output if parent is not None else []
         self.parent = parent
@@ -258,8 +260,9 @@ class Machine:
                     break
                 b = r
             if a is not b:
-                ta = type(a)
-                if ta is Var:
+                # type(...) inline, not a saved type: the checker narrows on it (and 3.11
+                # specialises the call away)
+                if type(a) is Var:
                     a.ref = b
                     if trail is not None:
                         trail.append(a)
@@ -267,7 +270,7 @@ class Machine:
                     b.ref = a
                     if trail is not None:
                         trail.append(b)
-                elif ta is Struct:
+                elif type(a) is Struct:
                     if type(b) is not Struct:
                         return False
                     aa = a.args
@@ -283,8 +286,10 @@ class Machine:
                     a = aa[n]
                     b = ba[n]
                     continue
-                elif ta is not type(b) or ta is Atom or a != b:
-                    return False
+                else:
+                    ta = type(a)
+                    if ta is not type(b) or ta is Atom or a != b:
+                        return False
             if not stack:
                 return True
             a, b = stack.pop()
@@ -470,9 +475,10 @@ class Machine:
 
     def _finish_collect(self, cp: list[Any]) -> Term | None:
         kind = cp[3]
-        acc = cp[6]
         if kind == COL_COUNT:
-            return acc
+            count: int = cp[6]
+            return count
+        acc: list[Any] = cp[6]
         if kind in (COL_FINDALL, COL_BAG):
             result = make_list(acc, cp[7])
             if cp[7] is NIL and len(acc) > 64 and _ATOMIC_TYPES.issuperset(map(type, acc)):
@@ -488,7 +494,7 @@ class Machine:
         if not acc:
             return None
         if kind in (COL_MAX, COL_MIN):
-            best = acc[0]
+            best: int | float = acc[0]
             for v in acc[1:]:
                 if (v > best) if kind == COL_MAX else (v < best):
                     best = v
@@ -852,7 +858,7 @@ def check_callable_body(goal: Term) -> None:
     while stack:
         g = deref(stack.pop())
         t = type(g)
-        if t is Struct:
+        if type(g) is Struct:
             if (g.name, len(g.args)) in _BODY_CONTROL:
                 stack.extend(g.args)
         elif t is not Atom and t is not Var:

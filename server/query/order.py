@@ -16,22 +16,16 @@ from artprof_server.query.terms import Atom, Struct, Term, Var, deref
 __all__ = ["compare", "sort_key", "sort_unique", "term_equal"]
 
 
-def _rank(t: type) -> int:
-    if t is Var:
-        return 0
-    if t is int or t is float:
-        return 1
-    if t is str:
-        return 3  # SWI-Prolog 9 puts strings before atoms (measured against swipl)
-    if t is Atom:
-        return 4
-    return 5
+# The rank of each kind of term in the standard order; anything else (a compound) is 5.
+_RANK: dict[type, int] = {Var: 0, int: 1, float: 1, str: 3, Atom: 4}
+_COMPOUND_RANK = 5
 
 
 def compare(a: Term, b: Term, var_rank: dict[Var, int] | None = None) -> int:
     """-1, 0 or 1 by the standard order. Iterative over the last argument, so long lists
     need no Python stack. ``var_rank`` orders the variables it holds by their number
     (their age, where the caller knows it) instead of their identity."""
+    rank = _RANK.get
     stack = [(a, b)]
     while stack:
         x, y = stack.pop()
@@ -41,28 +35,31 @@ def compare(a: Term, b: Term, var_rank: dict[Var, int] | None = None) -> int:
             continue
         tx = type(x)
         ty = type(y)
-        rx = _rank(tx)
-        ry = _rank(ty)
+        rx = rank(tx, _COMPOUND_RANK)
+        ry = rank(ty, _COMPOUND_RANK)
         if rx != ry:
             return -1 if rx < ry else 1
-        if rx == 1:
+        # Equal ranks: the type tests below only tell the checker what the rank said.
+        if type(x) is Atom and type(y) is Atom:
+            if x.name != y.name:
+                return -1 if x.name < y.name else 1
+            continue
+        if (type(x) is int or type(x) is float) and (type(y) is int or type(y) is float):
             if x != y:
                 return -1 if x < y else 1
             if tx is not ty:
                 return -1 if tx is float else 1
             continue
-        if rx == 4:  # atoms
-            if x.name != y.name:
-                return -1 if x.name < y.name else 1
-            continue
-        if rx == 3:  # strings
+        if type(x) is str and type(y) is str:
             if x != y:
                 return -1 if x < y else 1
             continue
-        if rx == 0:
+        if type(x) is Var and type(y) is Var:
             if var_rank is not None and x in var_rank and y in var_rank:
                 return -1 if var_rank[x] < var_rank[y] else 1
             return -1 if id(x) < id(y) else 1
+        if type(x) is not Struct or type(y) is not Struct:
+            raise TypeError(f"not a term: {x!r}, {y!r}")
         if len(x.args) != len(y.args):
             return -1 if len(x.args) < len(y.args) else 1
         if x.name != y.name:
@@ -77,10 +74,6 @@ def term_equal(a: Term, b: Term) -> bool:
 
 
 sort_key = cmp_to_key(compare)
-
-
-def is_struct(t: Term) -> bool:
-    return type(t) is Struct
 
 
 def sort_unique(items: list[Term]) -> list[Term]:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Iterable
-from typing import Union
+from typing import TypeGuard, Union, overload
 
 from artprof_server.query import memory
 
@@ -32,7 +32,10 @@ __all__ = [
     "Term",
     "Var",
     "deref",
+    "is_atom",
     "is_callable",
+    "is_number",
+    "is_struct",
     "list_to_python",
     "make_list",
     "resolve",
@@ -144,7 +147,7 @@ def _structurally_equal(a: Term, b: Term) -> bool:
         tx = type(x)
         if tx is not type(y):
             return False
-        if tx is Struct:
+        if type(x) is Struct and type(y) is Struct:
             if x.name != y.name or len(x.args) != len(y.args):
                 return False
             stack.extend(zip(x.args, y.args, strict=True))
@@ -182,8 +185,25 @@ def list_to_python(term: Term) -> list[Term] | None:
         term = deref(term.args[1])
 
 
-def is_callable(term: Term) -> bool:
+def is_callable(term: Term) -> TypeGuard[Atom | Struct]:
     return type(term) is Atom or type(term) is Struct
+
+
+# Narrowing helpers for code that tests a term's kind through a call anyway (a helper
+# costs a Python call: the machine's loops test ``type(t) is ...`` inline instead, which
+# the checker narrows just the same).
+def is_atom(term: Term) -> TypeGuard[Atom]:
+    return type(term) is Atom
+
+
+def is_struct(term: Term) -> TypeGuard[Struct]:
+    return type(term) is Struct
+
+
+def is_number(term: Term) -> TypeGuard[int | float]:
+    """``number/1``: a Python int or float (``bool`` is never a term)."""
+    t = type(term)
+    return t is int or t is float
 
 
 _ATOMIC = (Atom, int, str, float)
@@ -198,6 +218,14 @@ def known_ground(term: Term, ground: dict[int, Term] | None) -> bool:
     return ground is not None and ground.get(id(term)) is term
 
 
+@overload
+def resolve(
+    term: Struct, fresh: dict[Var, Var] | None = None, ground: dict[int, Term] | None = None
+) -> Struct: ...
+@overload
+def resolve(
+    term: Term, fresh: dict[Var, Var] | None = None, ground: dict[int, Term] | None = None
+) -> Term: ...
 def resolve(
     term: Term, fresh: dict[Var, Var] | None = None, ground: dict[int, Term] | None = None
 ) -> Term:
@@ -211,18 +239,17 @@ def resolve(
     if fresh is None:
         fresh = {}
     term = deref(term)
-    t = type(term)
-    if t is Var:
+    if type(term) is Var:
         copy = fresh.get(term)
         if copy is None:
             copy = fresh[term] = Var(term.name)
         return copy
-    if t is not Struct:
+    if type(term) is not Struct:
         return term
     if ground is not None and ground.get(id(term)) is term:
         return term  # built ground by the engine (a collected list of atoms)
     spine: list[tuple[Struct, list[Term] | None]] = []
-    cur = term
+    cur: Struct = term
     tortoise: Term = term
     steps = 0
     power = 2

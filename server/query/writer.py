@@ -116,11 +116,10 @@ def _write(
     term: Term, quoted: bool, priority: int, out: list[str], max_depth: int, depth: int
 ) -> None:
     term = deref(term)
-    t = type(term)
     if max_depth and depth > max_depth:
         out.append("...")
         return
-    if t is Atom:
+    if type(term) is Atom:
         name = term.name
         text = format_atom(name, quoted)
         if (name in INFIX_OPS or name in PREFIX_OPS) and priority < 1200:
@@ -129,19 +128,19 @@ def _write(
                 text = f"({text})"
         out.append(text)
         return
-    if t is int:
+    if type(term) is int:
         out.append(str(term))
         return
-    if t is float:
+    if type(term) is float:
         out.append(format_float(term))
         return
-    if t is str:
+    if type(term) is str:
         out.append('"' + _escape(term, '"') + '"' if quoted else term)
         return
-    if t is Var:
+    if type(term) is Var:
         out.append(_var_name(term))
         return
-    if t is not Struct:
+    if type(term) is not Struct:
         out.append(repr(term))
         return
     name = term.name
