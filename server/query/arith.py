@@ -175,7 +175,8 @@ def _check_bits(bits: int) -> None:
 def _int_power(a: int, b: int) -> int:
     if a not in (0, 1, -1):
         _check_bits(a.bit_length() * b)
-    return a**b
+    power: int = a**b  # b >= 0 here (typeshed types int ** int as Any: b may be negative)
+    return power
 
 
 def _power_star(a: Number, b: Number) -> Number:
@@ -185,9 +186,11 @@ def _power_star(a: Number, b: Number) -> Number:
         if b < 0:
             if a == 0:
                 raise _zero()
-            return a ** float(b)
+            negative_power: float = a ** float(b)
+            return negative_power
         _check_power(a, b)
-        return a**b
+        power: int = a**b  # b >= 0 here
+        return power
     return _float_pow(a, b)
 
 
@@ -197,18 +200,24 @@ def _power_caret(a: Number, b: Number) -> Number:
     if type(a) is int and type(b) is int:
         if b < 0:
             if a in (1, -1):
-                return a**b if a == 1 else (1 if b % 2 == 0 else -1)
+                if a == 1:
+                    one: float = a**b  # Python's 1 ** -n is the float 1.0
+                    return one
+                return 1 if b % 2 == 0 else -1
             if a == 0:
                 raise _zero()
-            return a ** float(b)  # SWI-Prolog (prefer_rationals false): 2^ -1 =:= 0.5
+            # SWI-Prolog (prefer_rationals false): 2^ -1 =:= 0.5
+            negative_power: float = a ** float(b)
+            return negative_power
         _check_power(a, b)
-        return a**b
+        power: int = a**b  # b >= 0 here
+        return power
     return _float_pow(a, b)
 
 
 def _float_pow(a: Number, b: Number) -> float:
     try:
-        result = float(a) ** float(b)
+        result: float | complex = float(a) ** float(b)
     except ZeroDivisionError:
         raise _zero() from None
     except OverflowError:
@@ -296,15 +305,17 @@ def _gcd(a: Number, b: Number) -> int:
 
 
 def _msb(a: Number) -> int:
-    if _need_int(a) < 1:
+    n = _need_int(a)
+    if n < 1:
         raise iso.domain_error("not_less_than_one", a)
-    return a.bit_length() - 1
+    return n.bit_length() - 1
 
 
 def _lsb(a: Number) -> int:
-    if _need_int(a) < 1:
+    n = _need_int(a)
+    if n < 1:
         raise iso.domain_error("not_less_than_one", a)
-    return (a & -a).bit_length() - 1
+    return (n & -n).bit_length() - 1
 
 
 def _popcount(a: Number) -> int:
@@ -420,14 +431,12 @@ def _check_binary_float(value: float, a: Number, b: Number) -> None:
 def evaluate(term: Term) -> Number:
     """The value of an arithmetic expression; raises InstantiationError, QueryTypeError or
     EvaluationError like SWI-Prolog."""
-    t = type(term)
-    if t is int or t is float:
+    if type(term) is int or type(term) is float:
         return term
     term = deref(term)
-    t = type(term)
-    if t is int or t is float:
+    if type(term) is int or type(term) is float:
         return term
-    if t is Struct:
+    if type(term) is Struct:
         args = term.args
         name = term.name
         if len(args) == 2:
@@ -467,16 +476,16 @@ def evaluate(term: Term) -> Number:
                 return ord(item.name)
             return evaluate(item)
         raise iso.type_error("evaluable", Struct("/", (Atom(name), len(args))))
-    if t is Var:
+    if type(term) is Var:
         raise iso.instantiation_error()
-    if t is Atom:
+    if type(term) is Atom:
         const = _CONSTANTS.get(term.name)
         if const is not None:
             return const()
         if term.name == "[]":
             raise iso.type_error("evaluable", term)
         raise iso.type_error("evaluable", Struct("/", (term, 0)))
-    if t is str:
+    if type(term) is str:
         if len(term) == 1:
             return ord(term)
         raise iso.type_error("[]", term)  # SWI-Prolog's error for "ab"

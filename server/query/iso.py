@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+from typing import TypeVar
+
 from artprof_server.errors import (
     ArtprofError,
     EvaluationError,
@@ -40,7 +42,7 @@ __all__ = [
     "with_ball",
 ]
 
-E = ArtprofError
+E = TypeVar("E", bound=ArtprofError)
 
 
 def error_ball(formal: Term, context: Term | None = None) -> Term:
@@ -58,16 +60,15 @@ def _text(term: Term) -> str:
 
 
 def describe(term: Term) -> str:
-    t = type(term)
-    if t is Atom:
+    if type(term) is Atom:
         return "an empty_list" if term.name == "[]" else "an atom"
-    if t is int:
+    if type(term) is int:
         return "an integer"
-    if t is float:
+    if type(term) is float:
         return "a float"
-    if t is str:
+    if type(term) is str:
         return "a string"
-    if t is Struct:
+    if type(term) is Struct:
         return "a compound"
     return "a variable"
 
@@ -163,10 +164,14 @@ class Thrown(QueryError):
 def error_term(exc: ArtprofError) -> Term:
     """The ball a Prolog ``catch/3`` sees for a core error: the ISO ``error(Formal,
     Context)`` term the raiser attached, else one made from the error's class."""
+    # The error tree keeps balls untyped (it does not know terms); what this package
+    # stores there is always a term.
     if isinstance(exc, Thrown):
-        return exc.details["ball"]
-    if exc.ball is not None:
-        return exc.ball
+        thrown: Term = exc.details["ball"]
+        return thrown
+    ball: Term | None = exc.ball
+    if ball is not None:
+        return ball
     formal: Term
     if isinstance(exc, InstantiationError):
         formal = Atom("instantiation_error")

@@ -149,6 +149,7 @@ class Machine:
     bottom choicepoint so that every binding they make is trailed."""
 
     CHECK_EVERY = 512
+    account: memory.MemoryAccount | None
 
     def __init__(
         self,
@@ -180,9 +181,7 @@ class Machine:
         self.max_trail = max_trail
         # the cells this query holds (artprof_server.query.memory); a sub-machine shares
         # its parent's, as it shares its trail
-        self.account: memory.MemoryAccount | None = (
-            parent.account if parent is not None else account
-        )
+        self.account = account if parent is None else parent.account
         self.ctx = CallContext(self, kb)
         self.output: list[str] = parent.output if parent is not None else []
         self.parent = parent
@@ -260,9 +259,7 @@ class Machine:
                     break
                 b = r
             if a is not b:
-                # type(...) inline, not a saved type: the checker narrows on it (and 3.11
-                # specialises the call away)
-                if type(a) is Var:
+                if type(a) is Var:  # type() inline: the checker narrows on it, 3.11 inlines it
                     a.ref = b
                     if trail is not None:
                         trail.append(a)
@@ -286,10 +283,8 @@ class Machine:
                     a = aa[n]
                     b = ba[n]
                     continue
-                else:
-                    ta = type(a)
-                    if ta is not type(b) or ta is Atom or a != b:
-                        return False
+                elif type(a) is not type(b) or type(a) is Atom or a != b:
+                    return False
             if not stack:
                 return True
             a, b = stack.pop()
@@ -857,11 +852,10 @@ def check_callable_body(goal: Term) -> None:
     stack = [goal]
     while stack:
         g = deref(stack.pop())
-        t = type(g)
         if type(g) is Struct:
             if (g.name, len(g.args)) in _BODY_CONTROL:
                 stack.extend(g.args)
-        elif t is not Atom and t is not Var:
+        elif type(g) is not Atom and type(g) is not Var:
             raise iso.type_error("callable", resolve(goal))
 
 

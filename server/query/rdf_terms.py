@@ -110,20 +110,19 @@ def _iri(term: Term, what: str, strict: bool) -> URIRef:
 
 
 def _lexical(value: Term) -> str:
-    t = type(value)
-    if t is int:
+    if type(value) is int:
         return str(value)
-    if t is float:
+    if type(value) is float:
         if math.isnan(value):
             return "NaN"
         if math.isinf(value):
             return "INF" if value > 0 else "-INF"
         return repr(value)
-    if t is Atom:
+    if type(value) is Atom:
         return value.name
-    if t is str:
+    if type(value) is str:
         return value
-    if t is Var:
+    if type(value) is Var:
         raise InstantiationError("Arguments are not sufficiently instantiated (literal value)")
     raise InvalidTerm(f"invalid literal value {term_to_text(value, True)}")
 
@@ -136,23 +135,22 @@ def to_node(term: Term, strict: bool = True) -> Node:
     matches nothing. Unbound parts raise InstantiationError.
     """
     term = deref(term)
-    t = type(term)
-    if t is Atom:
+    if type(term) is Atom:
         name = term.name
         if name.startswith("_:"):
             return BNode(name[2:])
         if strict and not is_valid_iri(name):
             raise InvalidTerm(f"invalid IRI {name!r}", iri=name)
         return URIRef(name)
-    if t is Var:
+    if type(term) is Var:
         raise InstantiationError("Arguments are not sufficiently instantiated")
-    if t is Struct and term.name == LITERAL and len(term.args) == 1:
+    if type(term) is Struct and term.name == LITERAL and len(term.args) == 1:
         return _literal_node(deref(term.args[0]), strict)
-    if t is int:
+    if type(term) is int:
         return Literal(term)
-    if t is float:
+    if type(term) is float:
         return Literal(term, datatype=XSD.double)
-    if t is str:
+    if type(term) is str:
         return Literal(term)
     raise InvalidTerm(
         f"not an RDF resource or literal: {term_to_text(term, quoted=True, max_depth=5)}"
@@ -160,16 +158,15 @@ def to_node(term: Term, strict: bool = True) -> Node:
 
 
 def _literal_node(value: Term, strict: bool) -> Literal:
-    t = type(value)
-    if t is Atom or t is str:
-        return Literal(value.name if t is Atom else value)
-    if t is int:
+    if type(value) is Atom or type(value) is str:
+        return Literal(value.name if type(value) is Atom else value)
+    if type(value) is int:
         return Literal(value)
-    if t is float:
+    if type(value) is float:
         return Literal(_lexical(value), datatype=XSD.double)
-    if t is Var:
+    if type(value) is Var:
         raise InstantiationError("Arguments are not sufficiently instantiated (literal)")
-    if t is Struct and len(value.args) == 2:
+    if type(value) is Struct and len(value.args) == 2:
         first = deref(value.args[0])
         second = deref(value.args[1])
         if value.name == "lang":
@@ -214,7 +211,7 @@ def is_literal_term(term: Term) -> bool:
 def literal_value_term(term: Term) -> Term | None:
     """The value inside ``literal(...)``: the text, the typed value, or None."""
     term = deref(term)
-    if not is_literal_term(term):
+    if type(term) is not Struct or term.name != LITERAL or len(term.args) != 1:
         return None
     inner = deref(term.args[0])
     if type(inner) is Struct and len(inner.args) == 2 and inner.name in ("lang", "type"):
