@@ -79,7 +79,10 @@ NONDET = 2
 
 DeterministicFn = Callable[..., bool]
 NondeterministicFn = Callable[..., Iterator[Any]]
-EnumeratorFn = Callable[..., "tuple[int, list[Any], Callable[[Any], Term] | None] | None"]
+# An enumerator's answer: the open argument's position, its values, and the conversion
+# of each value to a term (None: the values are terms already).
+Enumeration = tuple[int, list[Any], Callable[[Any], Term] | None]
+EnumeratorFn = Callable[..., Enumeration | None]
 
 
 class Builtins:
@@ -328,7 +331,8 @@ def to_term(value: Any) -> Term:
     """See :meth:`CallContext.to_term`."""
     t = type(value)
     if t is Atom or t is Var or t is Struct or t is int or t is float or t is str:
-        return value
+        term: Term = value
+        return term
     if t is bool:
         return TRUE if value else FALSE
     if isinstance(value, Node):
@@ -351,14 +355,13 @@ def to_term(value: Any) -> Term:
 def to_python(term: Term) -> Any:
     """See :meth:`CallContext.to_python`."""
     term = deref(term)
-    t = type(term)
-    if t is Atom:
+    if type(term) is Atom:
         return "[]" if term is NIL else term.name
-    if t is int or t is float or t is str:
+    if type(term) is int or type(term) is float or type(term) is str:
         return term
-    if t is Var:
+    if type(term) is Var:
         return None
-    if t is Struct:
+    if type(term) is Struct:
         items = list_to_python(term)
         if items is not None:
             return [to_python(x) for x in items]

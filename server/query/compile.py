@@ -50,13 +50,12 @@ def compile_term(term: Term, slots: dict[Var, Slot]) -> Any:
     cells: list[tuple[str, list[Any]]] = []
     while True:
         term = deref(term)
-        t = type(term)
-        if t is Struct:
+        if type(term) is Struct:
             args = term.args
             cells.append((term.name, [compile_term(a, slots) for a in args[:-1]]))
             term = args[-1]
             continue
-        if t is Var:
+        if type(term) is Var:
             slot = slots.get(term)
             if slot is None:
                 slot = slots[term] = Slot(len(slots))
@@ -77,13 +76,14 @@ def build(t: Any, env: list[Any]) -> Term:
     """Instantiate a template with the per-call environment (creating fresh variables)."""
     c = t.__class__
     if c is Slot:
-        v = env[t.index]
+        v: Term | None = env[t.index]
         if v is None:
             v = env[t.index] = Var()
         return v
     if c is Tmpl:
         return Struct(t.name, tuple([build(a, env) for a in t.args]))
-    return t
+    ground: Term = t  # neither slot nor template: a term kept as it is
+    return ground
 
 
 def _index_key(t: Any) -> Any:
@@ -166,7 +166,8 @@ def compile_body(
     code.append(f"    return {conts}")
     namespace = dict(consts)
     exec("\n".join(code), namespace)
-    return namespace["body"]
+    body_fn: Callable[[list[Any], int, Any], Any] = namespace["body"]
+    return body_fn
 
 
 class Clause:
@@ -218,6 +219,16 @@ def clause_parts(term: Term) -> tuple[Term, Term]:
     if type(term) is Struct and term.name == ":-" and len(term.args) == 2:
         return deref(term.args[0]), deref(term.args[1])
     return term, _TRUE_ATOM
+
+
+def head_key(head: Term) -> tuple[str, int]:
+    """The ``(name, arity)`` a clause head is stored under (``clause_parts``' head of a
+    clause :func:`compile_clause` accepted)."""
+    if type(head) is Struct:
+        return head.name, len(head.args)
+    if type(head) is Atom:
+        return head.name, 0
+    raise iso.type_error("callable", resolve(head))
 
 
 def compile_clause(term: Term, source: str, line: int | None = None) -> Clause:

@@ -164,7 +164,7 @@ def possible_calls(
             if id(term) in seen_terms:
                 continue
             seen_terms.add(id(term))
-            stack.extend(term.args)  # type: ignore[union-attr]
+            stack.extend(term.args)
         yield key, term
         if key not in seen_predicates:
             seen_predicates.add(key)
@@ -197,7 +197,7 @@ class CostBound:
             if self._is_builtin(key) and key not in self._bounded:
                 return False
             if type(term) is Struct:
-                args = [deref(a) for a in term.args]  # type: ignore[union-attr]
+                args = [deref(a) for a in term.args]
                 if any(type(args[i]) is Var for i in _GOAL_ARGUMENTS.get(key, ())):
                     return False  # a goal built at run time
                 if key in _NEED_A_BOUND_ARGUMENT and all(type(a) is Var for a in args):

@@ -20,7 +20,7 @@ from typing import Any
 from artprof_server.access import Role, demand
 from artprof_server.errors import PermissionDenied
 from artprof_server.query import iso
-from artprof_server.query.compile import Clause, clause_parts, compile_clause
+from artprof_server.query.compile import Clause, clause_parts, compile_clause, head_key
 from artprof_server.query.terms import Atom, Struct, Term, Var
 
 __all__ = ["Database", "Pred", "indicator", "indicator_term"]
@@ -81,8 +81,7 @@ class Pred:
         index = self._index
         if index is None:
             index = self._build_index()
-        t = type(first)
-        found = index.get((first.name, len(first.args)) if t is Struct else first)
+        found = index.get((first.name, len(first.args)) if type(first) is Struct else first)
         return found if found is not None else self._var_clauses
 
     def _build_index(self) -> dict[Any, tuple[Clause, ...]]:
@@ -213,8 +212,7 @@ class Database:
     def assert_clause(self, term: Term, front: bool = False) -> None:
         """``assertz/1`` (``front=True``: ``asserta/1``)."""
         clause = compile_clause(term, "<assert>")
-        head, _ = clause_parts(term)
-        key = (head.name, len(head.args) if type(head) is Struct else 0)
+        key = head_key(clause_parts(term)[0])
         demand(Role.WRITE, "changing the clause database")
         with self.lock:
             preds = self.preds

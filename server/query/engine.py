@@ -23,7 +23,7 @@ from artprof_server.errors import (
 from artprof_server.query import hints, iso, library
 from artprof_server.query import parser as _parser
 from artprof_server.query.builtins import Builtins
-from artprof_server.query.compile import Clause, clause_parts, compile_clause
+from artprof_server.query.compile import Clause, clause_parts, compile_clause, head_key
 from artprof_server.query.cost import CostBound
 from artprof_server.query.database import Database, Pred, indicator
 from artprof_server.query.encoding import encode_term
@@ -380,10 +380,10 @@ class Engine:
         while stack:
             g, extra = stack.pop()
             g = deref(g)
-            t = type(g)
-            if t is Atom:
+            args: tuple[Term, ...]
+            if type(g) is Atom:
                 name, args = g.name, ()
-            elif t is Struct:
+            elif type(g) is Struct:
                 name, args = g.name, g.args
             else:
                 continue
@@ -443,8 +443,7 @@ class Engine:
         preds: dict[tuple[str, int], list[Clause]] = {}
         for parsed in _parser.parse_program(text, None, "<library>"):
             clause = compile_clause(parsed.term, "<library>", parsed.line)
-            head, _ = clause_parts(parsed.term)
-            key = (head.name, len(head.args) if type(head) is Struct else 0)
+            key = head_key(clause_parts(parsed.term)[0])
             preds.setdefault(key, []).append(clause)
         new = dict(self.database.preds)
         for key, clauses in preds.items():
@@ -485,8 +484,7 @@ class Engine:
                         ),
                         exc,
                     ) from None
-                head, _ = clause_parts(term)
-                key = (head.name, len(head.args) if type(head) is Struct else 0)
+                key = head_key(clause_parts(term)[0])
                 try:
                     private.check_definable(key, source, parsed.line)
                 except ArtprofError as exc:

@@ -93,11 +93,10 @@ def _named_iris(goal: Term) -> list[str]:
     stack: list[Term] = [goal]
     while stack:
         term = deref(stack.pop())
-        kind = type(term)
-        if kind is Atom:
+        if type(term) is Atom:
             if ":" in term.name and _looks_like_iri(term.name):
                 found[term.name] = None
-        elif kind is Struct and (term.name, len(term.args)) not in _NOT_RESOURCES:
+        elif type(term) is Struct and (term.name, len(term.args)) not in _NOT_RESOURCES:
             stack.extend(reversed(term.args))
     return list(found)
 

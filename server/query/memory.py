@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import threading
 import weakref
+from typing import Any
 
 from artprof_server.errors import ResourceLimitExceeded
 
@@ -47,7 +48,7 @@ class MemoryPool:
         self._accounts: weakref.WeakSet[MemoryAccount] = weakref.WeakSet()
         self._lock = threading.Lock()
 
-    def open(self, trail: list) -> MemoryAccount:
+    def open(self, trail: list[Any]) -> MemoryAccount:
         account = MemoryAccount(self, trail)
         with self._lock:
             self._accounts.add(account)
@@ -69,7 +70,9 @@ class MemoryAccount:
 
     __slots__ = ("__weakref__", "built", "fixed", "kept", "marks", "pool", "trail")
 
-    def __init__(self, pool: MemoryPool, trail: list) -> None:
+    def __init__(self, pool: MemoryPool, trail: list[Any]) -> None:
+        # the machine's trail of variables, where markers stand in for variables (both
+        # have the ``ref`` that undoing resets): typed as loosely as it is used
         self.pool = pool
         self.trail = trail
         self.built = 0  # cells of the lists in ``marks``

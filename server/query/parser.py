@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
+from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
@@ -46,7 +48,7 @@ _GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
 _lark_lock = threading.Lock()
 _lark: Lark | None = None
 _CACHE_SIZE = 512
-_tree_cache: OrderedDict[str, Tree] = OrderedDict()
+_tree_cache: OrderedDict[str, Tree[Token]] = OrderedDict()
 _cache_lock = threading.Lock()
 
 # Readable names for terminals in "expected ..." messages.
@@ -99,7 +101,7 @@ def _describe_terminal(name: str) -> str:
     return name.lower()
 
 
-def _expected_text(expected: set[str] | frozenset[str] | list[str]) -> str:
+def _expected_text(expected: Collection[str]) -> str:
     names = sorted({_describe_terminal(n) for n in expected})
     if not names:
         return ""
@@ -124,7 +126,9 @@ def _syntax_error(exc: LarkError, text: str, source: str | None) -> QuerySyntaxE
             source=source,
         )
     if isinstance(exc, UnexpectedCharacters):
-        char = text[exc.pos_in_stream] if exc.pos_in_stream < len(text) else ""
+        # lark declares pos_in_stream None on its base class; this subclass always sets it
+        position = cast(int, exc.pos_in_stream)
+        char = text[position] if position < len(text) else ""
         hint = ""
         if char in "'\"`":
             hint = " (unterminated quoted text?)"
@@ -152,7 +156,7 @@ def _end_position(text: str) -> tuple[int, int]:
     return line, column
 
 
-def _parse_tree(text: str, start: str, source: str | None, use_cache: bool) -> Tree:
+def _parse_tree(text: str, start: str, source: str | None, use_cache: bool) -> Tree[Token]:
     if use_cache:
         with _cache_lock:
             tree = _tree_cache.get(text)
@@ -267,7 +271,7 @@ class _Builder:
         self.double_quotes = double_quotes  # the double_quotes flag: codes, chars, atom, string
         self.variables: dict[str, Var] = {}
 
-    def build(self, tree: Tree | Token) -> Term:
+    def build(self, tree: Tree[Token] | Token) -> Term:
         try:
             return self._build(tree)
         except RecursionError:
@@ -275,10 +279,12 @@ class _Builder:
                 "term is nested too deeply to read", source=self.source
             ) from None
 
-    def _build(self, node: Tree | Token) -> Term:
+    def _build(self, node: Tree[Token] | Token) -> Term:
         if isinstance(node, Token):
             return Atom(node.value)
         kind = node.data
+        # grammar.lark fixes what each child of a node of this kind is (a token or a
+        # subtree); the casts below say which, at no check
         ch = node.children
         if kind == "infix":
             left, op, right = ch
@@ -296,15 +302,16 @@ class _Builder:
             operand = self._build(arg)
             return Struct(name, (operand,))
         if kind == "integer":
-            return _read_integer(ch[0].value)
+            return _read_integer(cast(Token, ch[0]).value)
         if kind == "float":
-            return float(ch[0].value)
+            return float(cast(Token, ch[0]).value)
         if kind == "charcode":
-            body = ch[0].value[2:]
-            text = unescape(body, "'", ch[0], self.source) if body != "''" else "'"
+            code = cast(Token, ch[0])
+            body = code.value[2:]
+            text = unescape(body, "'", code, self.source) if body != "''" else "'"
             return ord(text[0])
         if kind == "var":
-            name = ch[0].value
+            name = cast(Token, ch[0]).value
             if name == "_":
                 return Var("_")
             var = self.variables.get(name)
@@ -314,7 +321,7 @@ class _Builder:
         if kind == "atom":
             return self._name(ch[0])
         if kind == "string":
-            tok = ch[0]
+            tok = cast(Token, ch[0])
             text = unescape(tok.value[1:-1], '"', tok, self.source)
             mode = self.double_quotes
             if mode == "codes":
@@ -325,20 +332,20 @@ class _Builder:
                 return Atom(text)
             return text
         if kind == "backquote":
-            tok = ch[0]
+            tok = cast(Token, ch[0])
             return make_list([ord(c) for c in unescape(tok.value[1:-1], "`", tok, self.source)])
         if kind == "compound":
-            functor = self._functor(ch[0])
-            args = tuple(self._build(a) for a in ch[1].children)
+            functor = self._functor(cast(Tree[Token], ch[0]))
+            args = tuple(self._build(a) for a in cast(Tree[Token], ch[1]).children)
             return Struct(functor, args)
         if kind == "paren":
             return self._build(ch[0])
         if kind == "nil":
             return NIL
         if kind == "list":
-            return make_list([self._build(a) for a in ch[0].children])
+            return make_list([self._build(a) for a in cast(Tree[Token], ch[0]).children])
         if kind == "list_tail":
-            items = [self._build(a) for a in ch[0].children]
+            items = [self._build(a) for a in cast(Tree[Token], ch[0]).children]
             return make_list(items, self._build(ch[2]))
         if kind == "curly_atom":
             return EMPTY_CURLY
@@ -350,26 +357,28 @@ class _Builder:
             return Atom(self._op_name(node))
         raise QuerySyntaxError(f"internal parser error: unknown node {kind}", source=self.source)
 
-    def _op_name(self, node: Tree | Token) -> str:
+    def _op_name(self, node: Tree[Token] | Token) -> str:
         while isinstance(node, Tree):
             node = node.children[0]
+        text: str = node.value  # lark types a token's text Any
         if node.type == "QUOTED":
-            return unescape(node.value[1:-1], "'", node, self.source)
-        return node.value
+            return unescape(text[1:-1], "'", node, self.source)
+        return text
 
-    def _name(self, node: Tree | Token) -> Atom:
-        tok = node.children[0] if isinstance(node, Tree) else node
+    def _name(self, node: Tree[Token] | Token) -> Atom:
+        tok = cast(Token, node.children[0]) if isinstance(node, Tree) else node
         if tok.type == "QUOTED":
             return Atom(unescape(tok.value[1:-1], "'", tok, self.source))
         return Atom(tok.value)
 
-    def _functor(self, node: Tree) -> str:
-        tok = node.children[0]
+    def _functor(self, node: Tree[Token]) -> str:
+        tok = cast(Token, node.children[0])
+        text: str = tok.value
         if tok.type == "FUNCT_QUOTED":
-            return unescape(tok.value[1:-1], "'", tok, self.source)
-        return tok.value
+            return unescape(text[1:-1], "'", tok, self.source)
+        return text
 
-    def _prefixed(self, prefix: Atom, local: Atom, op: Token) -> Term:
+    def _prefixed(self, prefix: Atom, local: Atom, op: Tree[Token] | Token) -> Term:
         if self.prefixes is None:
             return Struct(":", (prefix, local))
         base = self.prefixes.get(prefix.name)
@@ -417,7 +426,7 @@ def parse_term(text: str, prefixes: PrefixMap | None = None, double_quotes: str 
     return parse_query(text, prefixes, None, double_quotes)[0]
 
 
-def parse_program_tree(text: str, source: str | None = None) -> list[Tree]:
+def parse_program_tree(text: str, source: str | None = None) -> list[Tree[Token]]:
     """Syntax-check a whole clause text; returns one tree per clause (no terms yet).
 
     Callers that must apply directives between clauses (``rdf_register_prefix`` before
@@ -425,20 +434,24 @@ def parse_program_tree(text: str, source: str | None = None) -> list[Tree]:
     :func:`build_clause`.
     """
     tree = _parse_tree(text, "program", source, use_cache=False)
-    return list(tree.children)
+    return list(cast("list[Tree[Token]]", tree.children))  # a program's children are clauses
 
 
-def build_clause(clause: Tree, prefixes: PrefixMap | None, source: str | None) -> ParsedClause:
+def build_clause(
+    clause: Tree[Token], prefixes: PrefixMap | None, source: str | None
+) -> ParsedClause:
     builder = _Builder(prefixes, source)
-    end: Token = clause.children[1]
+    end = cast(Token, clause.children[1])  # clause: term END
     term = builder.build(clause.children[0])
     return ParsedClause(term, builder.variables, _first_line(clause, end), 1)
 
 
-def _first_line(clause: Tree, end: Token) -> int:
+def _first_line(clause: Tree[Token], end: Token) -> int:
+    # tokens from lark's lexer always carry their position (line is None only for
+    # tokens made by hand)
     for tok in clause.scan_values(lambda v: isinstance(v, Token)):
-        return tok.line
-    return end.line
+        return cast(int, tok.line)
+    return cast(int, end.line)
 
 
 def parse_program(

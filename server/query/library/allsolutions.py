@@ -78,7 +78,7 @@ def _bags(ctx: CallContext, template: Term, goal: Term, result: Term, as_set: bo
         return
     witness = Struct("v", tuple(free))
     pair = Struct("-", (witness, template))
-    answers: list[Struct] = [resolve(pair) for _ in ctx.solve(inner)]  # type: ignore[misc]
+    answers: list[Struct] = [resolve(pair) for _ in ctx.solve(inner)]
     # group by witness in standard order (a stable sort keeps each group's order); the
     # answers' fresh variables are ordered by age, as SWI's keysort sees them
     ages: dict[Var, int] = {}

@@ -74,11 +74,12 @@ def _plus(ctx: CallContext, x: Term, y: Term, z: Term) -> bool:
     for given in (x, y, z):
         if type(given) is not Var and type(given) is not int:
             raise type_error("integer", given)
-    if type(x) is not Var and type(y) is not Var:
+    # each is now a variable or an integer
+    if type(x) is int and type(y) is int:
         return ctx.unify(z, x + y)
-    if type(x) is not Var and type(z) is not Var:
+    if type(x) is int and type(z) is int:
         return ctx.unify(y, z - x)
-    if type(y) is not Var and type(z) is not Var:
+    if type(y) is int and type(z) is int:
         return ctx.unify(x, z - y)
     raise inst_error()
 

@@ -366,8 +366,8 @@ def _alc3(ctx: CallContext, lst: Term, sep: Term, out: Term) -> bool:
         raise inst_error()
     if not separator:
         raise iso.domain_error("non_empty_atom", Atom(""))
-    parts = [Atom(p) for p in text_of(out).split(separator)]
-    return ctx.unify(lst, make_list(parts))
+    pieces = [Atom(p) for p in text_of(out).split(separator)]
+    return ctx.unify(lst, make_list(pieces))
 
 
 define("concat_atom", 2, _alc2)

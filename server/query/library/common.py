@@ -61,18 +61,17 @@ def need_list(term: Term) -> list[Term]:
 
 def text_of(term: Term, what: str = "atomic") -> str:
     """The text of an atomic term (atom, string, number); errors otherwise."""
-    t = type(term)
-    if t is Atom:
+    if type(term) is Atom:
         return term.name
-    if t is str:
+    if type(term) is str:
         return term
-    if t is int:
+    if type(term) is int:
         return str(term)
-    if t is float:
+    if type(term) is float:
         return format_float(term)
-    if t is Var:
+    if type(term) is Var:
         raise inst_error()
-    if t is Struct and term.name == "." and len(term.args) == 2:
+    if type(term) is Struct and term.name == "." and len(term.args) == 2:
         return text_of_list(term)
     raise type_error(what, term)
 
@@ -116,9 +115,9 @@ def parse_number(text: str) -> int | float | None:
         return None
     if type(value) is Struct and value.name in ("-", "+") and len(value.args) == 1:
         inner = deref(value.args[0])
-        if type(inner) in (int, float):
+        if type(inner) is int or type(inner) is float:
             return -inner if value.name == "-" else inner
-    return value if type(value) in (int, float) else None
+    return value if type(value) is int or type(value) is float else None
 
 
 # ------------------------------------------------------------ registration

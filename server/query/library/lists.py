@@ -106,8 +106,12 @@ def _nth(base: int) -> Callable[[CallContext, Term, Term, Term], Gen]:
                 if ctx.unify(t, cells):
                     yield
                 return
-            found = i == 0 and type(t) is Struct and t.name == LIST_FUNCTOR
-            if found and ctx.unify(elem, t.args[0]):
+            if (
+                i == 0
+                and type(t) is Struct
+                and t.name == LIST_FUNCTOR
+                and ctx.unify(elem, t.args[0])
+            ):
                 yield
             return
         if type(index) is not Var:

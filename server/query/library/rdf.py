@@ -12,7 +12,7 @@ nothing; asserting one raises InvalidTerm.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 from rdflib import XSD, BNode, Literal, URIRef
 from rdflib.term import Node
@@ -22,7 +22,7 @@ from artprof_server.kb import Batch
 from artprof_server.kb.store import graph_iri, graph_reference
 from artprof_server.namespaces import is_valid_iri
 from artprof_server.query import iso
-from artprof_server.query.builtins import CallContext
+from artprof_server.query.builtins import CallContext, Enumeration
 from artprof_server.query.library.registry import (
     define,
     deterministic,
@@ -49,13 +49,12 @@ Gen = Iterator[None]
 
 def _pattern_node(term: Term) -> tuple[Node | None, bool]:
     """(node for lookup or None for a wildcard, whether the result must be unified)."""
-    t = type(term)
-    if t is Var:
+    if type(term) is Var:
         return None, True
-    if t is Atom:
+    if type(term) is Atom:
         name = term.name
         return (BNode(name[2:]) if name.startswith("_:") else URIRef(name)), False
-    if t is Struct and term.name == LITERAL and len(term.args) == 1:
+    if type(term) is Struct and term.name == LITERAL and len(term.args) == 1:
         # literals match by value (typed numbers) or as plain/xsd:string: scan and unify
         return None, True
     try:
@@ -131,7 +130,7 @@ def _rdf_has(ctx: CallContext, s: Term, p: Term, o: Term) -> Gen:
     if type(p) is Var:
         yield from _rdf(ctx, s, p, o)
         return
-    seen: set[tuple[Term, Term]] = set()
+    seen: set[tuple[object, object]] = set()
     for _ in _cloud_triples(ctx, s, p, o, None):
         key = (_key(deref(s)), _key(deref(o)))
         if key in seen:
@@ -293,9 +292,9 @@ def _individual_of(ctx: CallContext, ind: Term, cls: Term) -> Gen:
             yield
         return
     if type(ind) is Atom:
-        node = _lookup_node(ind)
-        for cnode in types_in_order(kb, node):
-            if ctx.unify(cls, from_node(cnode)):
+        ind_node = _lookup_node(ind)
+        for type_node in types_in_order(kb, ind_node):
+            if ctx.unify(cls, from_node(type_node)):
                 yield
         return
     if type(ind) is Var and type(cls) is Var:
@@ -303,7 +302,7 @@ def _individual_of(ctx: CallContext, ind: Term, cls: Term) -> Gen:
 
 
 @enumerator("rdfs_individual_of", 2)
-def _individual_of_all(ctx: CallContext, ind: Term, cls: Term):  # type: ignore[no-untyped-def]
+def _individual_of_all(ctx: CallContext, ind: Term, cls: Term) -> Enumeration | None:
     if type(ind) is Var and type(cls) is Atom:
         return 0, ctx.kb.individuals_of(URIRef(cls.name)), from_node
     return None
@@ -508,7 +507,7 @@ def _matching(ctx: CallContext, s: Term, p: Term, o: Term) -> list[tuple[Node, N
     return found
 
 
-def _rdf_enumerator(ctx: CallContext, s: Term, p: Term, o: Term):  # type: ignore[no-untyped-def]
+def _rdf_enumerator(ctx: CallContext, s: Term, p: Term, o: Term) -> Enumeration | None:
     """Bulk path of rdf/3: exactly one argument an unbound variable, the others plain
     resources (no literal patterns, which match by value)."""
     args = (s, p, o)
@@ -520,7 +519,8 @@ def _rdf_enumerator(ctx: CallContext, s: Term, p: Term, o: Term):  # type: ignor
     position = open_positions[0]
     if position != 2 and len({id(a) for a in args}) < 3:
         return None
-    nodes = [None if i == position else _lookup_node(a) for i, a in enumerate(args)]
+    # every argument but the open one is an atom (checked above)
+    nodes = [None if i == position else _lookup_node(cast(Atom, a)) for i, a in enumerate(args)]
     triples = ctx.kb.triples(*nodes)
     return position, [t[position] for t in triples], from_node
 
