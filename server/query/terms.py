@@ -32,10 +32,7 @@ __all__ = [
     "Term",
     "Var",
     "deref",
-    "is_atom",
     "is_callable",
-    "is_number",
-    "is_struct",
     "list_to_python",
     "make_list",
     "resolve",
@@ -187,23 +184,6 @@ def list_to_python(term: Term) -> list[Term] | None:
 
 def is_callable(term: Term) -> TypeGuard[Atom | Struct]:
     return type(term) is Atom or type(term) is Struct
-
-
-# Narrowing helpers for code that tests a term's kind through a call anyway (a helper
-# costs a Python call: the machine's loops test ``type(t) is ...`` inline instead, which
-# the checker narrows just the same).
-def is_atom(term: Term) -> TypeGuard[Atom]:
-    return type(term) is Atom
-
-
-def is_struct(term: Term) -> TypeGuard[Struct]:
-    return type(term) is Struct
-
-
-def is_number(term: Term) -> TypeGuard[int | float]:
-    """``number/1``: a Python int or float (``bool`` is never a term)."""
-    t = type(term)
-    return t is int or t is float
 
 
 _ATOMIC = (Atom, int, str, float)
