@@ -7,11 +7,9 @@ its query built-ins. The HTTP layer holds one :class:`Services` and nothing else
 
 from __future__ import annotations
 
-import importlib
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from artprof_server.access import TokenTable
 from artprof_server.config import Settings
@@ -20,7 +18,9 @@ from artprof_server.kb import KnowledgeBase, open_store
 from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX, RDF_TYPE
 from artprof_server.kb.lifespans import Lifespans
 from artprof_server.namespaces import ARTPROF
+from artprof_server.operators import builtins as operator_builtins
 from artprof_server.perception import Perception
+from artprof_server.perception import builtins as perception_builtins
 from artprof_server.planning import Planner
 from artprof_server.planning.pictures import StepPictures
 from artprof_server.query import Engine, arith
@@ -29,13 +29,6 @@ from artprof_server.sessions import QueryManager
 from artprof_server.sparql import SparqlEngine
 
 log = logging.getLogger("artprof.server")
-
-# Packages that add query built-ins: each has ``register(builtins)`` (docs/contracts.md).
-BUILTIN_EXTENSIONS: tuple[str, ...] = (
-    "artprof_server.operators.builtins",
-    "artprof_server.perception.builtins",
-)
-
 
 @dataclass
 class Services:
@@ -50,7 +43,6 @@ class Services:
     events: EventHub
     lifespans: Lifespans
     tokens: TokenTable = field(default_factory=lambda: TokenTable({}))
-    extras: dict[str, Any] = field(default_factory=dict)
 
     def consult(self, text: str, source: str) -> list[str]:
         """Load rule text (``Engine.consult``) and re-evaluate the live subscriptions: a
@@ -89,8 +81,8 @@ def build_services(settings: Settings) -> Services:
         max_query_cells=settings.max_query_cells,
         max_total_query_cells=settings.max_total_query_cells,
     )
-    for module_name in BUILTIN_EXTENSIONS:
-        importlib.import_module(module_name).register(engine.builtins)
+    # The packages that add query built-ins (docs/contracts.md), each given what it uses.
+    operator_builtins.register(engine.builtins)
     rule_files: list[Path] = []
     for entry in settings.ontology:
         rdf, rules = ontology_files(entry)
@@ -100,6 +92,9 @@ def build_services(settings: Settings) -> Services:
         rule_files.extend(rules)
     rule_files.extend(settings.rules)
     kb.mark_volatile(kb.subjects(RDF_TYPE, ARTPROF.ObservedProperty))
+    # Before the rules: their clauses call the perception built-ins.
+    perception = Perception(kb, settings)
+    perception_builtins.register(engine.builtins, perception)
     for file in rule_files:
         engine.consult(file.read_text(encoding="utf-8"), source=file.name)
         log.info("consulted %s", file)
@@ -111,14 +106,12 @@ def build_services(settings: Settings) -> Services:
         max_text=settings.max_query_text,
         max_solutions=settings.max_solutions_per_request,
     )
-    perception = Perception(kb, settings)
     planner = Planner(
         kb,
         engine,
+        perception,
         max_depth=settings.plan_max_depth,
         retries=settings.plan_retries,
-        perception=perception,
-        settings=settings,
         keep_ended=settings.plans_kept,
     )
     lifespans = Lifespans(kb)

@@ -30,7 +30,7 @@ from artprof_server.api.routes import (
     store,
 )
 from artprof_server.api.ui import install_ui
-from artprof_server.config import Settings, load_settings
+from artprof_server.config import Settings
 from artprof_server.kb.log import LogStore
 from artprof_server.services import Services, build_services
 
@@ -82,10 +82,10 @@ async def _expire_idle_queries(services: Services) -> None:
         services.events.expire_detached(services.settings.query_idle_timeout)
 
 
-def create_app(settings: Settings | None = None, services: Services | None = None) -> ArtprofApp:
-    """Build the app. Services are built from ``settings`` (or the environment) now, so a
-    broken ontology or rule file fails here, loudly, before the server listens."""
-    settings = settings if settings is not None else load_settings()
+def create_app(settings: Settings, services: Services | None = None) -> ArtprofApp:
+    """Build the app. Services are built from ``settings`` now (the entry points read
+    them), so a broken ontology or rule file fails here, loudly, before the server
+    listens."""
     services = services if services is not None else build_services(settings)
 
     @contextlib.asynccontextmanager

@@ -1,4 +1,5 @@
-"""Query built-ins of perception (docs/contracts.md: ``register(builtins)``).
+"""Query built-ins of perception (docs/contracts.md: ``register(builtins, perception)``:
+``build_services`` registers them with the one :class:`Perception` of the server).
 
 Defined here, in Python:
 
@@ -25,7 +26,7 @@ from collections.abc import Iterator
 from rdflib import URIRef
 from rdflib.term import Node
 
-from artprof_server.errors import InstantiationError, PerceptionUnavailable, QueryTypeError
+from artprof_server.errors import InstantiationError, QueryTypeError
 from artprof_server.kb import KnowledgeBase
 from artprof_server.kb.ontology import most_specific_classes
 from artprof_server.perception import vocabulary as v
@@ -54,7 +55,10 @@ def pose_at(kb: KnowledgeBase, obj: Node, time: float) -> Node | None:
     return best
 
 
-def register(builtins: Builtins) -> None:
+def register(builtins: Builtins, perception: Perception) -> None:
+    """Add the perception built-ins to ``builtins``; ``comp_object_detect/2`` calls the
+    services of ``perception`` and ingests their answers into it."""
+
     @builtins.deterministic("object_pose_at", 3)
     def object_pose_at(ctx: CallContext, obj: Term, time: Term, pose: Term) -> bool:
         """object_pose_at(+Obj, +Time, -Pose): the pose seen at or before Time (seconds)."""
@@ -91,11 +95,6 @@ def register(builtins: Builtins) -> None:
         """comp_object_detect(?Class, -Obj): detect now; objects of Class (or below)."""
         wanted = ctx.deref(cls)
         wanted_node = None if isinstance(wanted, Var) else ctx.to_node(wanted)
-        perception = Perception.of(ctx.kb)
-        if perception is None:
-            raise PerceptionUnavailable(
-                "comp_object_detect/2: perception is not set up on this server"
-            )
         results = perception.services.detect()
         seen: set[URIRef] = set()
         for result in results:

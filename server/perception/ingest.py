@@ -39,10 +39,9 @@ import math
 import re
 import threading
 import time
-import weakref
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Literal
+from typing import Any, Literal
 
 from rdflib import Literal as RdfLiteral
 from rdflib import URIRef
@@ -217,13 +216,9 @@ class _Item:
 class Perception:
     """Ingests detections into one knowledge base; thread-safe (one ingest at a time).
 
-    Construct once per knowledge base: ``Perception(kb, settings)``. The instance is
-    also found from the knowledge base by the query built-ins (:meth:`of`).
+    Construct once per knowledge base: ``Perception(kb, settings)``; whoever needs it
+    (the query built-ins, the planner) is given it by ``build_services``.
     """
-
-    # Weak: the registry must not keep a knowledge base (or its Perception) alive.
-    _by_kb: ClassVar[weakref.WeakValueDictionary[int, Perception]] = weakref.WeakValueDictionary()
-    _by_kb_lock: ClassVar[threading.Lock] = threading.Lock()
 
     def __init__(self, kb: KnowledgeBase, settings: Settings) -> None:
         from artprof_server.perception.services import HostAllowList, PerceptionServices
@@ -259,14 +254,6 @@ class Perception:
         with kb.lock:
             self._resync()
             self._seen_generation = self._generation()
-        with Perception._by_kb_lock:
-            Perception._by_kb[id(kb)] = self
-
-    @classmethod
-    def of(cls, kb: KnowledgeBase) -> Perception | None:
-        """The Perception built for ``kb`` (the latest one), or None."""
-        found = cls._by_kb.get(id(kb))
-        return found if found is not None and found.kb is kb else None
 
     # ---------------------------------------------------------------- public
 

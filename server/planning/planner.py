@@ -47,11 +47,13 @@ from artprof_server.errors import Conflict, InvalidInput, NotFound
 from artprof_server.kb import Batch, KnowledgeBase, nodes
 from artprof_server.kb.ontology import local_name
 from artprof_server.namespaces import ARTPROF
+from artprof_server.operators.selection import RankedOperator, rank_operators
+from artprof_server.perception import Perception
 from artprof_server.planning import state
 from artprof_server.planning.algorithm import Outcome, PlanResult, PlanRun, Step, plan
 from artprof_server.planning.knowledge import KnowledgeDomain, PlanAction, Rules
 from artprof_server.planning.tasks import read_task, step_roles
-from artprof_server.query import hints
+from artprof_server.query import Engine, hints
 
 PlanStatus = Literal["running", "succeeded", "failed"]
 # What the planner asks the rules (ontology/rules/planning.pl).
@@ -62,7 +64,7 @@ REQUIRED_RULES = (
     ("resolve_object", 2),
     ("resolve_choice", 3),
 )
-RankOperators = Callable[[KnowledgeBase, Node, Node], list[Any]]
+RankOperators = Callable[[KnowledgeBase, Node, Node], list[RankedOperator]]
 
 
 @dataclass
@@ -102,7 +104,7 @@ class Plan:
         return "succeeded" if self.result.succeeded else "failed"
 
 
-def _ranked_operator(ranked: Any) -> dict[str, Any]:
+def _ranked_operator(ranked: RankedOperator) -> dict[str, Any]:
     return {
         "operator": str(ranked.operator),
         "similarity": float(ranked.similarity),
@@ -130,21 +132,19 @@ def found_name(action: PlanAction) -> str:
 class Planner:
     """Every plan of one server. ``engine`` must have ``rules/planning.pl`` consulted.
 
-    ``perception`` ingests the detections of results (an object with
-    ``ingest(message)``; default: the Perception built for ``kb``, or a new one);
-    ``rank_operators`` is ``artprof_server.operators.selection.rank_operators`` unless
-    given."""
+    ``perception`` (the server's one :class:`Perception`) ingests the detections of
+    results; ``rank_operators`` chooses each step's operator (the similarity model of
+    :mod:`artprof_server.operators.selection` unless given)."""
 
     def __init__(
         self,
         kb: KnowledgeBase,
-        engine: Any,
+        engine: Engine,
+        perception: Perception,
         *,
         max_depth: int = 2,
         retries: int = 3,
-        perception: Any | None = None,
-        settings: Any | None = None,
-        rank_operators: RankOperators | None = None,
+        rank_operators: RankOperators = rank_operators,
         keep_ended: int = 100,
     ) -> None:
         self.kb = kb
@@ -155,8 +155,7 @@ class Planner:
         self.keep_ended = keep_ended
         self.max_depth = max_depth
         self.retries = retries
-        self._perception = perception
-        self._settings = settings
+        self.perception = perception
         self._rank = rank_operators
         self._plans: dict[str, Plan] = {}
         self._lock = threading.Lock()
@@ -300,7 +299,7 @@ class Planner:
     ) -> dict[str, Any]:
         """One reported result as one transaction: detections, effects, facts, the
         decision and its record in the plans graph."""
-        perception = self._perception_for(detections)
+        perception = self.perception if detections is not None else None
         ingesting = perception.lock if perception is not None else contextlib.nullcontext()
         error: BaseException | None = None
         try:
@@ -591,35 +590,12 @@ class Planner:
         domain.dropped.clear()
 
     def _operator(self, action: PlanAction) -> dict[str, Any] | None:
-        rank = self._rank
-        if rank is None:
-            from artprof_server.operators.selection import rank_operators as rank
-
-            self._rank = rank
         target = action.obj if action.obj is not None else action.cls
         try:
-            ranked = rank(self.kb, action.cls, target)
+            ranked = self._rank(self.kb, action.cls, target)
         except NotFound:
             return None  # no operator: the step goes out without one, the robot fails it
         return _ranked_operator(ranked[0]) if ranked else None
-
-    def _perception_for(self, detections: Any | None) -> Any | None:
-        """The Perception that ingests a result's detections (None without any)."""
-        if detections is None:
-            return None
-        perception = self._perception
-        if perception is None:
-            from artprof_server.perception import Perception
-
-            perception = Perception.of(self.kb)
-            if perception is None:
-                if self._settings is None:
-                    from artprof_server.config import Settings
-
-                    self._settings = Settings()
-                perception = Perception(self.kb, self._settings)
-            self._perception = perception
-        return perception
 
     def _facts(self, facts: list[dict[str, Any]]) -> list[tuple[Node, Node, Node]]:
         prefixes = self.kb.prefixes

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
@@ -69,12 +69,22 @@ def detector() -> Iterator[Detector]:
 
 
 @pytest.fixture
-def engine(kb: KnowledgeBase) -> Engine:
-    engine = Engine(kb)
-    perception_builtins.register(engine.builtins)
-    rules = DIRECTORY / "rules" / "perception.pl"
-    engine.consult(rules.read_text(encoding="utf-8"), source=rules.name)
-    return engine
+def make_engine(kb: KnowledgeBase) -> Callable[[Perception], Engine]:
+    """An engine with the perception built-ins registered with ``perception``."""
+
+    def make(perception: Perception) -> Engine:
+        engine = Engine(kb)
+        perception_builtins.register(engine.builtins, perception)
+        rules = DIRECTORY / "rules" / "perception.pl"
+        engine.consult(rules.read_text(encoding="utf-8"), source=rules.name)
+        return engine
+
+    return make
+
+
+@pytest.fixture
+def engine(make_engine: Callable[[Perception], Engine], perception: Perception) -> Engine:
+    return make_engine(perception)
 
 
 def solutions(engine: Engine, goal: str) -> list[dict]:
@@ -107,9 +117,10 @@ def test_fig6_comp_object_detect_yields_the_fruit(engine, perception, detector) 
 
 
 def test_no_service_unreachable_timeout_or_bad_payload_is_a_clear_error(
-    make_perception, engine, detector
+    make_perception, make_engine, detector
 ) -> None:
     perception = make_perception(perception_timeout=0.5)
+    engine = make_engine(perception)
     with pytest.raises(PerceptionUnavailable, match="no perception service"):
         solutions(engine, "comp_object_detect(artprof:'Fruit', X)")
     perception.services.register("gone", "http://127.0.0.1:9/detect")
@@ -128,6 +139,23 @@ def test_no_service_unreachable_timeout_or_bad_payload_is_a_clear_error(
     invalid = r"not a valid Detection3DArray.*detections\.0\.results"
     with pytest.raises(PerceptionUnavailable, match=invalid):
         solutions(engine, "comp_object_detect(artprof:'Fruit', X)")
+
+
+def test_each_engine_detects_through_the_perception_it_was_given(
+    make_perception, make_engine, detector
+) -> None:
+    """Built-ins are registered with their Perception: two over one knowledge base do not
+    find each other (there was a global registry that gave every engine the latest one)."""
+    detector.payload = json.dumps(message([detection("apple", 0.3)])).encode()
+    with_camera = make_perception()
+    with_camera.services.register("camera", detector.url)
+    without_camera = make_perception()  # built later: the registry's "latest"
+    engine_with, engine_without = make_engine(with_camera), make_engine(without_camera)
+    found = solutions(engine_with, "comp_object_detect(artprof:'Fruit', X)")
+    assert [s["X"] for s in found] == [OBJ + "Apple_1"]
+    with pytest.raises(PerceptionUnavailable, match="no perception service"):
+        solutions(engine_without, "comp_object_detect(artprof:'Fruit', X)")
+    assert detector.calls == 1
 
 
 def test_pose_size_class_and_history_queries(engine, perception: Perception) -> None:
