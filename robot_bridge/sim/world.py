@@ -22,6 +22,9 @@ from .robot import MobileManipulator
 from .scene import load_scene
 
 SHAPE_TYPES = {"box": p.GEOM_BOX, "sphere": p.GEOM_SPHERE, "cylinder": p.GEOM_CYLINDER}
+EVENT_JOINT_SPEED = {"prismatic": 0.15, "revolute": 0.8}
+"""m/s or rad/s at which a world event opens or closes a drawer or lid (someone's hand:
+the pace of the robot's own primitives)."""
 
 
 @dataclass
@@ -368,8 +371,10 @@ class World:
                     raise ValueError(f"world event {kind}: {entity.id} has no lid or drawer")
                 index = entity.link if entity.link >= 0 else entity.child_links[0]
                 q = joint["open"] if kind == "open" else joint["initial"]
-                p.resetJointState(entity.uid, index, q, physicsClientId=self.client)
-                self.hold_joint(entity.uid, index, q, joint["hold_force"])
+                # Pushed or pulled by hand, not teleported: what lies in a drawer rides
+                # along with it (a reset would leave the apple hanging where the open
+                # drawer held it, outside the cabinet).
+                self._drive_joint(entity, index, q)
             if kind != "remove":
                 self.step(60)
         finally:
@@ -377,6 +382,24 @@ class World:
         record = {**event, "sim_time": round(self.sim_time, 3)}
         self.event_log.append(record)
         return record
+
+    def _drive_joint(self, entity: Entity, index: int, target: float) -> None:
+        """Move a lid or drawer to ``target`` at a hand's pace with its motor's force,
+        then hold it there (shut: with the latch force, as at the start)."""
+        joint = entity.joint
+        assert joint is not None
+        q0 = self.joint_position(entity.id) or 0.0
+        speed = EVENT_JOINT_SPEED[joint["type"]]
+        n = max(1, math.ceil(abs(target - q0) / (speed * self.dt)))
+        for k in range(1, n + 1):
+            self.hold_joint(entity.uid, index, q0 + (target - q0) * k / n, joint["drive_force"])
+            self.step()
+        self.hold_joint(entity.uid, index, target, joint["drive_force"])
+        self.step(120)
+        shut = target == joint["initial"]
+        self.hold_joint(
+            entity.uid, index, target, joint["hold_force"] if shut else joint["drive_force"]
+        )
 
     # ------------------------------------------------------------ rendering
     def snapshot(self, path: str | Path) -> Path:

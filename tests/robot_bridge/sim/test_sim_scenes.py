@@ -23,6 +23,7 @@ SCENES = [
     "apple_relocated",
     "plate_removed",
     "plate_gone",
+    "drawer_closed",
 ]
 
 

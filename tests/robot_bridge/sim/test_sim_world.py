@@ -136,6 +136,23 @@ def test_world_events_move_remove_open_and_close_at_their_time() -> None:
         assert world.pending_events == []
 
 
+def test_a_drawer_shut_by_a_world_event_carries_what_is_in_it() -> None:
+    """Regression: the event used to reset the joint, leaving the apple where the open
+    drawer had held it — outside the cabinet, falling. Pushed shut by hand, the apple
+    rides back in with the drawer and is out of the camera's sight."""
+    with SimRobot("drawer_closed", epoch=0.0) as robot:
+        world = robot.world
+        assert robot.execute("navigate", {"object": "drawer_1"}).succeeded
+        opened = robot.execute("open_drawer", {"object": "drawer_1"})
+        assert opened.succeeded and opened.details["world_events"][0]["kind"] == "close"
+        assert world.is_open("drawer_1") is False
+        x, y, z = world.pose("apple_1")[0]
+        assert abs(x - 0.4) < 0.01 and abs(y - (-1.85)) < 0.01 and abs(z - 0.68) < 0.01
+        assert "apple_1" not in {d["id"] for d in robot.perceive()["detections"]}
+        assert robot.execute("open_drawer", {"object": "drawer_1"}).succeeded
+        assert "apple_1" in {d["id"] for d in robot.perceive()["detections"]}
+
+
 @pytest.mark.parametrize(
     ("event", "message"),
     [
