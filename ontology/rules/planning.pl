@@ -89,6 +89,22 @@ pre_action_candidate(_, within_reach(X), [action(artprof:'NavigatingTo', O)],
     resolve_object(X, O),
     object_position(O, _, _).
 
+% Not seen, and a container this plan opened to look into is closed again (someone
+% pushed it shut before the robot saw what is inside): open it again, before trying any
+% other container. The reason names the opening the world undid (the plan's first on
+% that container), so the proposal is the same each time: it is tried once, and a
+% container shut once more is re-opened only by the planner's "the world changed"
+% re-try, bounded by its retries. (A container seen empty and shut afterwards is opened
+% once more too: the knowledge does not record what was seen inside it.)
+pre_action_candidate(A, perceived(C), [action(Open, K)], closed_again(K, opened_by(X))) :-
+    is_class(C),
+    plan_task(A, T),
+    prior_for(C, _, _, KC, _),
+    rdfs_individual_of(K, KC),
+    \+ is_open(K),
+    once(opened_by_plan(T, K, X)),
+    opening_action(K, Open).
+
 % Not seen: reveal the known containers whose inside is hidden where the containment
 % priors say such objects may be — by prior rank, then nearest container first. A
 % closed container is opened; an open one that another object hides (an open drawer
@@ -160,12 +176,22 @@ pre_action_candidate(_, nothing_left_open(A), [action(Close, K)], opened_by(X)) 
 % Container, which is open now.
 left_open(A, K, X) :-
     rdf(T, artprof:subAction, A),
+    opened_by_plan(T, K, X),
+    is_open(K).
+
+% opened_by_plan(+Task, ?Container, -Opening): an opening action of the task's plan (a
+% step or a pre-action at any depth) succeeded on Container.
+opened_by_plan(T, K, X) :-
     plan_action(T, X),
     rdf(X, rdf:type, C),
     rdfs_subclass_of(C, artprof:'OpeningAContainer'),
     rdf(X, artprof:actionStatus, literal(succeeded)),
-    action_object(X, K),
-    is_open(K).
+    action_object(X, K).
+
+% plan_task(+Action, -Task): the task instance whose plan Action belongs to (a step, or
+% a pre-action inserted, at any depth, for one).
+plan_task(A, T) :- rdf(A, artprof:preActionFor, B), !, plan_task(B, T).
+plan_task(S, T) :- rdf(T, artprof:subAction, S), !.
 
 % plan_action(+Task, -Action): a step of the task instance, or a pre-action inserted
 % (at any depth) for one.

@@ -512,6 +512,12 @@ class Planner:
             domain.set_status(
                 action, "succeeded" if outcome is Outcome.SUCCEEDED else "failed", batch
             )
+            if replay is None:
+                # The rules deciding the next step read this outcome from the knowledge
+                # (opened_by_plan/3: an opening of this plan that succeeded): write it
+                # first, in the same transaction as the rest of the step.
+                self.kb.apply(batch)
+                batch = Batch(graph="plans", remove_from="plans")
         if replay is not None:
             # A decision that ended in an error is not re-run (its answers stop short).
             stopped = replay.get("error") is not None

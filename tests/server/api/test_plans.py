@@ -504,3 +504,52 @@ async def test_only_the_newest_ended_plans_are_kept() -> None:
         assert (await http.get(f"/plans/{ids[0]}")).status_code == 404
         query = {"query": "aggregate_all(count, rdf(_, rdf:type, artprof:'TakeAnAppleToPlate'), N)"}
         assert (await http.post("/query", json=query)).json()["solutions"] == [{"N": 3}]
+
+
+async def test_a_drawer_shut_by_someone_after_it_was_opened_is_opened_again(
+    http: httpx.AsyncClient,
+) -> None:
+    """Regression: while deciding the step after a report, the rules see that report's
+    outcome as the action's status (the opening succeeded). Someone pushes drawer_1
+    shut right after the robot opened it (its report says isOpen false): the next
+    decision re-opens drawer_1, by ``closed_again/2``, before the untried drawer_2 (with
+    the status still `issued` the rules did not know the plan had opened drawer_1 and
+    went on to drawer_2)."""
+    world = scene(4)
+    world.things["drawer_2"] = Thing("drawer", -1.5, 2.2, z=0.5, size=0.4, is_open=False)
+    await observe(http, world)
+    created = (await http.post("/plans", json={"task": TASK})).json()
+    state = (await http.get(f"/plans/{created['id']}/next")).json()
+    shut = False
+    for _ in range(20):
+        if state["done"]:
+            break
+        ok = world.execute(state)
+        result = world.result(ok)
+        if not shut and world.log[-1] == "OpeningADrawer(drawer_1)":
+            shut = True
+            world.things["drawer_1"].is_open = False
+            result = {**result, "detections": world.detections()}
+            result["facts"].append(
+                {
+                    "subject": OBJECT_NS + "drawer_1",
+                    "predicate": "artprof:isOpen",
+                    "object": {"value": False, "datatype": "xsd:boolean"},
+                }
+            )
+        reply = await http.post(
+            f"/plans/{created['id']}/actions/{state['step']}/result", json=result
+        )
+        assert reply.status_code == 200, reply.text
+        state = reply.json()
+    assert state["status"] == "succeeded", world.log
+    assert world.log == [
+        *SCENES[4][:4],
+        "OpeningADrawer(drawer_1)",
+        *SCENES[4][4:],
+    ]
+    history = (await http.get(f"/plans/{created['id']}")).json()["history"]
+    again = history[4]
+    assert again["reason"].endswith(
+        "perceived(artprof:Apple) unmet; closed_again(drawer_1, opened_by(OpeningADrawer_001))"
+    ), again["reason"]
