@@ -30,6 +30,7 @@ def test_every_new_scene_has_its_own_test_here() -> None:
         "two_apples",
         "tidy_drawer",
         "cupboard",
+        "drawer_closed",
     }
     assert set(beyond_scenes()) == tested
 
@@ -179,3 +180,23 @@ def test_the_only_plate_taken_away_the_plan_fails_saying_why(client: Prolog) -> 
     reason = done.result.reason
     assert "known(artprof:Plate) [absent(plate_1, unseen_at(" in reason, reason
     assert "no pre-action candidate for known(artprof:Plate)" in reason, reason
+
+
+def test_a_drawer_shut_by_someone_is_opened_again_saying_why(client: Prolog) -> None:
+    """Right after the robot opened drawer_1, someone pushes it shut (a world event of
+    the scene, applied in pybullet). The robot's report has drawer_1 closed and its
+    camera frame no apple; the next decision opens drawer_1 again (before the untried
+    lower drawer), naming the opening the world undid."""
+    done = run(client, "drawer_closed")
+    assert done.result.succeeded, done.result.reason
+    assert done.result.sequence == beyond_scene("drawer_closed")["expected"]
+    shut = done.result.steps[1].details["world_events"][0]
+    assert shut["kind"] == "close" and shut["object"] == "drawer_1"
+    steps = history(client, done.result.plans[-1])
+    assert [h["action"]["name"] for h in steps[1:3]] == ["OpeningADrawer_001", "OpeningADrawer_002"]
+    assert steps[2]["reason"].endswith(
+        "perceived(artprof:Apple) unmet; closed_again(drawer_1, opened_by(OpeningADrawer_001))"
+    ), steps[2]["reason"]
+    assert "drawer_2" not in " ".join(done.result.sequence)
+    found = client.all_solutions("rdf(D, artprof:isOpen, literal(type(_, V)))")
+    assert {s["D"].rsplit("/", 1)[-1]: s["V"] for s in found}["drawer_1"] == "true"
