@@ -129,10 +129,10 @@ def run_beyond(
 ) -> list[BeyondRun]:
     """The demo's "beyond the paper" section: every scene on a cleared ABox."""
     runs: list[BeyondRun] = []
-    say()
+    say("")
     say("== Beyond the paper (NEW: not in the paper, nothing to compare with) ==")
     for scene in beyond_scenes():
-        say()
+        say("")
         spec = beyond_scene(scene)
         say(f"== new, {scene}: {spec['title']} ({spec['task']}) ==")
         reset(client)

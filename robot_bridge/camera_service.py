@@ -42,6 +42,8 @@ class CameraService:
         if self._advertise is not None:
             return f"{self._advertise}/detections"
         host, port = self._server.server_address[:2]
+        if isinstance(host, bytes):  # typeshed allows it (other address families); not ours
+            host = host.decode()
         return f"http://{host}:{port}/detections"
 
     def start(self) -> CameraService:

@@ -117,7 +117,8 @@ class RobotCamera:
         gx, gy = np.meshgrid(xs, ys)
         ndc = np.stack([gx, gy, 2.0 * depth - 1.0, np.ones_like(depth)], axis=-1)
         world = ndc.reshape(-1, 4) @ inv.T
-        return (world[:, :3] / world[:, 3:4]).reshape(h, w, 3)
+        points: np.ndarray = (world[:, :3] / world[:, 3:4]).reshape(h, w, 3)
+        return points
 
     def linear_depth(self, depth: np.ndarray) -> np.ndarray:
         """Distance along the optical axis (m) from the non-linear depth buffer."""
@@ -216,7 +217,8 @@ class RobotCamera:
         d = depth[r0:r1, c0:c1]
         ndc = np.stack([gx, gy, 2.0 * d - 1.0, np.ones_like(d)], axis=-1)
         world = ndc.reshape(-1, 4) @ inv.T
-        return (world[:, :3] / world[:, 3:4]).reshape(r1 - r0, c1 - c0, 3)
+        points: np.ndarray = (world[:, :3] / world[:, 3:4]).reshape(r1 - r0, c1 - c0, 3)
+        return points
 
     def _stamp(self) -> dict[str, int]:
         t = self.world.epoch + self.world.sim_time

@@ -9,6 +9,8 @@ import numpy as np
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
+Vector = Sequence[float] | np.ndarray
+"""A point or direction: a plain sequence, or the numpy array the arithmetic gave."""
 
 
 def quat_from_matrix(m: np.ndarray) -> Quat:
@@ -45,7 +47,7 @@ def matrix_from_quat(q: Sequence[float]) -> np.ndarray:
     )
 
 
-def tool_orientation(z_axis: Sequence[float], x_hint: Sequence[float]) -> Quat:
+def tool_orientation(z_axis: Vector, x_hint: Vector) -> Quat:
     """Orientation whose z axis (the tool's approach axis) is ``z_axis``.
 
     ``x_hint`` fixes the roll about it (projected to be orthogonal); the grasp is a rigid
@@ -77,7 +79,8 @@ def rect_corners(cx: float, cy: float, yaw: float, half_l: float, half_w: float)
     c, s = math.cos(yaw), math.sin(yaw)
     local = np.array([[half_l, half_w], [-half_l, half_w], [-half_l, -half_w], [half_l, -half_w]])
     rot = np.array([[c, -s], [s, c]])
-    return local @ rot.T + np.array([cx, cy])
+    corners: np.ndarray = local @ rot.T + np.array([cx, cy])
+    return corners
 
 
 def polygons_overlap(a: np.ndarray, b: np.ndarray) -> bool:

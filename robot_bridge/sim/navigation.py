@@ -28,7 +28,9 @@ MAX_WAYPOINT_CANDIDATES = 150  # shortest detours tried per final approach
 class Footprint:
     """Collision checks of a ``length`` x ``width`` base rectangle against obstacle boxes."""
 
-    def __init__(self, length: float, width: float, obstacles: Sequence[Sequence[float]]) -> None:
+    def __init__(
+        self, length: float, width: float, obstacles: Sequence[Sequence[float]] | np.ndarray
+    ) -> None:
         self.hl, self.hw = length / 2, width / 2
         # (M, 4) as xmin, ymin, xmax, ymax
         self.boxes = np.asarray(obstacles, dtype=float).reshape(-1, 4)
@@ -63,7 +65,8 @@ class Footprint:
         sep_u = (pu.min(axis=2) > self.hl) | (pu.max(axis=2) < -self.hl)
         sep_v = (pv.min(axis=2) > self.hw) | (pv.max(axis=2) < -self.hw)
         collide = ~(sep_x | sep_y | sep_u | sep_v)
-        return ~collide.any(axis=1)
+        free: np.ndarray = ~collide.any(axis=1)
+        return free
 
     def drop_overlapping(self, pose: Pose) -> Footprint:
         """A copy without the obstacles the base already overlaps at ``pose``.
@@ -71,7 +74,8 @@ class Footprint:
         A scene may start the robot close to a table; that must not block every route.
         """
         keep = [
-            Footprint(2 * self.hl, 2 * self.hw, [b]).free(np.array([pose]))[0] for b in self.boxes
+            Footprint(2 * self.hl, 2 * self.hw, b.reshape(1, 4)).free(np.array([pose]))[0]
+            for b in self.boxes
         ]
         return Footprint(2 * self.hl, 2 * self.hw, self.boxes[np.array(keep, dtype=bool)])
 

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import pybullet as p
 
-from .geometry import matrix_from_quat, tool_orientation, wrap_angle
+from .geometry import Quat, matrix_from_quat, tool_orientation, wrap_angle
 from .navigation import Footprint, plan
 from .world import Entity, World
 
@@ -157,7 +157,7 @@ def _check_approach(world: World, entity: Entity, start: np.ndarray, end: np.nda
     )
 
 
-def _tcp_orientation(world: World, mode: str, d: np.ndarray) -> tuple[float, ...]:
+def _tcp_orientation(world: World, mode: str, d: np.ndarray) -> Quat:
     """Tool orientation for a grasp mode, given the horizontal approach direction ``d``."""
     if mode == "top":
         return tool_orientation([0, 0, -1], d)
@@ -168,7 +168,7 @@ def _tcp_orientation(world: World, mode: str, d: np.ndarray) -> tuple[float, ...
     return tool_orientation(d * math.cos(tilt) + np.array([0, 0, -math.sin(tilt)]), [0, 0, -1])
 
 
-def _tool_axis(orn: tuple[float, ...]) -> np.ndarray:
+def _tool_axis(orn: Quat) -> np.ndarray:
     return matrix_from_quat(orn)[:, 2]
 
 

@@ -18,7 +18,7 @@ import numpy as np
 import pybullet as p
 import pybullet_data
 
-from .geometry import Quat, Vec3, matrix_from_quat, slerp, wrap_angle, yaw_quat
+from .geometry import Quat, Vec3, Vector, matrix_from_quat, slerp, wrap_angle, yaw_quat
 
 if TYPE_CHECKING:
     from .world import World
@@ -159,7 +159,7 @@ class MobileManipulator:
 
     def solve_ik(
         self,
-        tcp: Sequence[float],
+        tcp: Vector,
         orn: Quat,
         iterations: int = 6,
         seed: Sequence[float] | None = None,
@@ -243,13 +243,13 @@ class MobileManipulator:
                 return True
         return False
 
-    def reach_seed(self, tcp: Sequence[float]) -> list[float]:
+    def reach_seed(self, tcp: Vector) -> list[float]:
         """The rest posture turned towards ``tcp``: an elbow-up IK start for big moves."""
         sx, sy = self.shoulder_xy()
         bearing = wrap_angle(math.atan2(tcp[1] - sy, tcp[0] - sx) - self.yaw)
         return [bearing, *REST_POSE[1:]]
 
-    def move_tcp(self, tcp: Sequence[float], orn: Quat, max_steps: int = 600) -> float:
+    def move_tcp(self, tcp: Vector, orn: Quat, max_steps: int = 600) -> float:
         """Move (joint-interpolated) to a TCP pose; returns the remaining position error (m).
 
         The IK starts from the rest posture turned towards the goal, not from wherever
@@ -262,7 +262,7 @@ class MobileManipulator:
 
     def move_tcp_linear(
         self,
-        goal: Sequence[float],
+        goal: Vector,
         orn: Quat,
         step: float = 0.01,
         steps_per_waypoint: int = 6,

@@ -71,7 +71,7 @@ class World:
         for body in self.scene["bodies"]:
             self._build_body(body)
         self.robot = MobileManipulator(self, self.scene["robot"])
-        self.faults = list(self.scene["faults"])
+        self.faults: list[dict[str, Any]] = list(self.scene["faults"])
         self.action_counts: dict[tuple[str, str], int] = {}
         # World events (someone else changes the world): pending ones, what happened.
         self.pending_events = list(self.scene["events"])
@@ -272,9 +272,8 @@ class World:
         q = self.joint_position(entity_id)
         if q is None or e.joint is None:
             return None
-        return abs(q - e.joint["initial"]) >= e.joint["open_threshold"] * abs(
-            e.joint["open"] - e.joint["initial"]
-        )
+        initial, opened = float(e.joint["initial"]), float(e.joint["open"])
+        return abs(q - initial) >= float(e.joint["open_threshold"]) * abs(opened - initial)
 
     def contacts(self, a: str, b: str) -> list[Any]:
         ea, eb = self.entity(a), self.entity(b)
