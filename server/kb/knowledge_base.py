@@ -120,6 +120,10 @@ Pattern = tuple[Node | None, Node | None, Node | None]
 
 # rdflib builds a new URIRef on every ``RDF.type`` attribute access: look it up once.
 RDF_TYPE = RDF.type
+# ``p in _IS_RDF_TYPE`` rather than ``p == RDF_TYPE`` on the per-triple paths: rdflib's
+# ``__eq__`` is Python code run on every comparison, a set lookup compares hashes (C) and
+# calls it only when they match; a batch of 1,000 triples made ~4,000 such calls.
+_IS_RDF_TYPE = frozenset({RDF_TYPE})
 
 _META_CLASSES = frozenset(
     {
@@ -261,7 +265,7 @@ class KnowledgeBase:
             self._watched_types.update(classes)
 
     def _is_schema_change(self, p: Node, o: Node) -> bool:
-        if p == RDF_TYPE:
+        if p in _IS_RDF_TYPE:
             if o in _META_CLASSES:
                 return True
             watched = self._watched_types
@@ -647,7 +651,7 @@ class KnowledgeBase:
                         schema = True
                     if p in hierarchy:
                         touched_hierarchy = True
-                    elif p == RDF_TYPE and not self.contains(s, p, o):
+                    elif p in _IS_RDF_TYPE and not self.contains(s, p, o):
                         members = self._instances.get(o)
                         if members is not None:
                             members.pop(s, None)
@@ -662,7 +666,7 @@ class KnowledgeBase:
                 added_to.append((name, (s, p, o)))
                 if not schema and (name == "tbox" or is_schema_change(p, o)):
                     schema = True
-                if p == RDF_TYPE:
+                if p in _IS_RDF_TYPE:
                     members = instances.get(o)
                     if members is None:
                         members = instances[o] = {}

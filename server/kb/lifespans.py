@@ -47,6 +47,9 @@ LIFESPAN = ARTPROF.lifespan
 # What expires: one triple of a graph, or everything about an individual in a graph.
 Entry = tuple[TypingLiteral["triple", "individual"], GraphName, Triple | Node]
 
+# A set lookup compares hashes in C; ``p == RDF_TYPE`` runs rdflib's Python ``__eq__``.
+_IS_RDF_TYPE = frozenset({RDF_TYPE})
+
 
 class Lifespans:
     """The expiry schedule of one knowledge base, and the thread that enforces it."""
@@ -65,6 +68,11 @@ class Lifespans:
         self.clock = clock
         self.wall = wall
         self._due: dict[Entry, float] = {}
+        # How many of _due's entries are single triples: while none is, a batch's
+        # additions cannot renew or make permanent anything, and are not looked up (a
+        # lookup hashes the triple, literals' hashes being Python code: about a third of
+        # this hook's time on a detection stream).
+        self._due_triples = 0
         self._heap: list[tuple[float, int, Entry]] = []
         self._counter = 0
         self._defaults_at = -1
@@ -127,6 +135,8 @@ class Lifespans:
         with self._lock:
             for key, at in stored.items():
                 entry = _entry_from_key(key)
+                if entry[0] == "triple" and entry not in self._due:
+                    self._due_triples += 1
                 self._due[entry] = at + offset
                 self._counter += 1
                 heapq.heappush(self._heap, (at + offset, self._counter, entry))
@@ -135,9 +145,12 @@ class Lifespans:
     def _on_batch(self, batch: Batch) -> list[list[object]]:
         """Runs under the write lock with every applied batch, before the store commits
         it; returns the schedule's changes, committed with the batch."""
+        # Only a durable store keeps the schedule's changes: for the others their keys
+        # (JSON of N-Triples terms, per scheduled fact) are not made.
+        durable = self.kb.store.persistent
         if self._expiring:
             gone, self._expiring = self._expiring, []
-            return [[_key(entry), None] for entry in gone]
+            return [[_key(entry), None] for entry in gone] if durable else []
         if batch.graph == "tbox" or not batch.additions:
             return []
         self._refresh_defaults()
@@ -145,11 +158,15 @@ class Lifespans:
         properties = self._property_defaults
         now = self.clock()
         scheduled: list[tuple[Entry, float | None]] = []
+        # Only this hook adds triple entries (the expiry thread only takes them away), so
+        # while there are none a triple without a lifespan has nothing to make permanent.
+        renewable = self._due_triples > 0
         for triple in batch.additions:
             s, p, o = triple
             span = explicit if explicit is not None else properties.get(p)
-            scheduled.append((("triple", batch.graph, triple), span))
-            if p == RDF_TYPE and self._class_defaults:
+            if span is not None or renewable:
+                scheduled.append((("triple", batch.graph, triple), span))
+            if p in _IS_RDF_TYPE and self._class_defaults:
                 class_span = self._class_default(o)
                 if class_span is not None:
                     scheduled.append((("individual", batch.graph, s), class_span))
@@ -160,13 +177,18 @@ class Lifespans:
             soonest = self._heap[0][0] if self._heap else None
             for entry, span in scheduled:
                 if span is None:
-                    # asserted again without one: permanent
-                    if due and due.pop(entry, None) is not None:
-                        changes.append([_key(entry), None])
+                    # asserted again without one: permanent (only triples come here)
+                    if self._due_triples and due.pop(entry, None) is not None:
+                        self._due_triples -= 1
+                        if durable:
+                            changes.append([_key(entry), None])
                     continue
                 at = now + span
+                if entry[0] == "triple" and entry not in due:
+                    self._due_triples += 1
                 due[entry] = at
-                changes.append([_key(entry), wall + span])
+                if durable:
+                    changes.append([_key(entry), wall + span])
                 self._counter += 1
                 heapq.heappush(self._heap, (at, self._counter, entry))
             if self._heap and (soonest is None or self._heap[0][0] < soonest):
@@ -186,6 +208,8 @@ class Lifespans:
                 at, _, entry = heapq.heappop(heap)
                 if due.get(entry) == at:  # not renewed since
                     del due[entry]
+                    if entry[0] == "triple":
+                        self._due_triples -= 1
                     doomed.setdefault(entry[1], []).append(entry)
         removed = 0
         for graph, entries in doomed.items():

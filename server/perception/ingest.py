@@ -52,6 +52,7 @@ from artprof_server.kb import Batch, KnowledgeBase
 from artprof_server.kb.ontology import local_name, most_specific_class
 from artprof_server.perception import vocabulary as v
 from artprof_server.perception.labels import LabelIndex, normalize
+from artprof_server.perception.literals import hashed, hashed_double
 from artprof_server.perception.messages import Detection3D, Detection3DArray, parse_message
 from artprof_server.perception.views import ViewGeometry
 from artprof_server.perception.vocabulary import float_value as _float
@@ -66,8 +67,8 @@ GroupKey = tuple[URIRef, str, str | None]  # (class, frame, normalised unknown l
 Cell = tuple[int, int, int]
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._~-]+")
-_ZERO = v.double(0.0)
-_NEGATIVE_ZERO = v.double(-0.0)
+_ZERO = hashed_double(0.0)
+_NEGATIVE_ZERO = hashed_double(-0.0)
 _KEEP = object()  # "leave unchanged" for _move's optional arguments
 _SINGLE_VALUED = (v.LATEST_DETECTION, v.LENGTH, v.WIDTH, v.HEIGHT, v.DETECTED_LABEL)
 
@@ -586,9 +587,9 @@ class Perception:
             return _ZERO if math.copysign(1.0, value) > 0 else _NEGATIVE_ZERO
         lit = self._doubles.get(value)
         if lit is None:
-            if len(self._doubles) >= 4096:
+            if len(self._doubles) >= 16384:
                 self._doubles.clear()
-            lit = self._doubles[value] = v.double(value)
+            lit = self._doubles[value] = hashed_double(value)
         return lit
 
     def _frame_literal(self, frame: str) -> RdfLiteral:
@@ -596,7 +597,7 @@ class Perception:
         if lit is None:
             if len(self._frames) > 10_000:
                 self._frames.clear()
-            lit = self._frames[frame] = v.string(frame)
+            lit = self._frames[frame] = hashed(v.string(frame))
         return lit
 
     def _label_literal(self, label: str) -> RdfLiteral:
@@ -604,7 +605,7 @@ class Perception:
         if lit is None:
             if len(self._label_literals) > 10_000:
                 self._label_literals.clear()
-            lit = self._label_literals[label] = v.string(label)
+            lit = self._label_literals[label] = hashed(v.string(label))
         return lit
 
     def _create(self, item: _Item, batch: Batch) -> _Tracked:
@@ -664,17 +665,22 @@ class Perception:
         perception = self._mint_perception()
         planned.add(perception)
         orientation = det.bbox.center.orientation
-        double = v.double
+        # literals that keep their hash: the index, the lifespans and the event hub hash
+        # each of them a dozen times or more (see .literals)
+        double = hashed_double
         add = batch.additions.append
         add((perception, v.TYPE, v.PERCEPTION))
         add((perception, v.DETECTION_OF, state.iri))
         add((perception, v.TIMESTAMP, double(item.stamp)))
-        add((perception, v.POSITION_X, double(item.x)))
-        add((perception, v.POSITION_Y, double(item.y)))
-        add((perception, v.POSITION_Z, double(item.z)))
         # Orientation, score and size repeat often (identity quaternions, fixed-size
-        # boxes): shared literals save their construction and make comparisons cheap.
+        # boxes), and so does the position of an object that stays where it is (a
+        # simulator reports exactly the same one every frame): shared literals save their
+        # construction and make the index's comparisons identity checks, where an equal
+        # but distinct literal runs rdflib's __eq__ (Python) at each of its lookups.
         common = self._common_double
+        add((perception, v.POSITION_X, common(item.x)))
+        add((perception, v.POSITION_Y, common(item.y)))
+        add((perception, v.POSITION_Z, common(item.z)))
         add((perception, v.ORIENTATION_X, common(orientation.x)))
         add((perception, v.ORIENTATION_Y, common(orientation.y)))
         add((perception, v.ORIENTATION_Z, common(orientation.z)))

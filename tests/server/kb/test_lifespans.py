@@ -88,6 +88,24 @@ def test_asserting_again_renews_or_makes_permanent(
     assert not kb.contains(*renewed) and kb.contains(*permanent)
 
 
+def test_a_lifespan_given_again_after_an_expiry_can_still_be_made_permanent(
+    kb: KnowledgeBase, lifespans: Lifespans, clock: Clock
+) -> None:
+    """The hook skips the permanence check while no single triple is scheduled; the
+    count it relies on must follow expiries and new lifespans (regression guard)."""
+    first, second = (x("a"), A.size, Literal(1)), (x("b"), A.size, Literal(2))
+    kb.add([first], lifespan=1.0)
+    clock.now += 1.5
+    assert lifespans.expire_due() == 1  # nothing scheduled now
+    kb.add([first])  # permanent: nothing to check
+    kb.add([second], lifespan=3.0)
+    kb.add([second])  # asserted again without one: permanent
+    clock.now += 5.0
+    assert lifespans.expire_due() == 0
+    assert kb.contains(*first) and kb.contains(*second)
+    assert len(lifespans) == 0
+
+
 def test_ontology_defaults_for_a_property_and_for_a_class(
     kb: KnowledgeBase, lifespans: Lifespans, clock: Clock
 ) -> None:
