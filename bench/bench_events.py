@@ -1,8 +1,9 @@
 """Live subscriptions: write -> event latency under a detection stream, and what idle
 subscriptions cost the ingest.
 
-    python bench/bench_events.py                 # about a minute and a half
-    python bench/bench_events.py --rate 5000     # the issue's target stream rate
+    python bench/bench_events.py                      # about three minutes
+    python bench/bench_events.py --rate 5000 --rate 1500   # latency at each rate
+    python bench/bench_events.py --only idle --rounds 9    # the ratio alone
 
 The server runs in a child process (``artprof-server``, as ``artprof demo`` starts it);
 the client is one asyncio loop here:
@@ -14,8 +15,15 @@ the client is one asyncio loop here:
    the first apple subscription reports it. p50 / p99 of those delays, and the rate the
    server really ingested meanwhile.
 2. **Ingest with idle subscriptions.** Detection messages streamed as fast as the
-   server takes them, with no subscription and then with 1,000 idle ones (rounds
-   alternate; medians of the rates); the ratio should stay within 1.3x.
+   server takes them, with no subscription and with 1,000 idle ones, ``--rounds``
+   times (the order alternates from round to round, so drift falls on both sides);
+   medians, the spread over the rounds, and the median of the per-round ratios, which
+   should stay within 1.3x.
+
+The feeder keeps up to ``--window`` messages in flight on its socket (the server
+answers them in order, one reply each): waiting for each reply before sending the next
+(``--window 1``, what the benchmark did before) leaves the server idle for a round trip
+and the client's encoding of the next message, every message.
 """
 
 from __future__ import annotations
@@ -28,9 +36,12 @@ import time
 from typing import Any
 
 import httpx
+import psutil
 import websockets
-from _common import percentile, print_table, server_process
+from _common import percentile, print_table
 from bench_perception import detection
+
+from artprof_bridge.demo import LocalServer
 
 HEADER = ["from", "stream asked (det/s)", "ingested (det/s)", "probes", "p50", "p90", "p99", "max"]
 IDLE_CLASSES = ["Bowl", "Watermelon", "Football", "Bottle", "Banana", "Orange", "Plate"]
@@ -77,31 +88,70 @@ def idle_goals(n: int) -> list[str]:
     ]
 
 
-async def feed(url: str, rate: float, batch: int, stop: asyncio.Event, counter: list[int]) -> None:
-    """Stream cup detections at ``rate`` per second until ``stop``."""
+class Feeder:
+    """One ``/detections/stream`` socket with up to ``window`` messages in flight."""
+
+    def __init__(self, ws: Any, window: int) -> None:
+        self.ws = ws
+        self.slots = asyncio.Semaphore(window)
+        self.sent = 0
+        self.acked = 0
+        self.reader = asyncio.create_task(self._read())
+
+    async def _read(self) -> None:
+        async for text in self.ws:
+            reply = json.loads(text)
+            if not reply.get("ok"):
+                raise RuntimeError(f"ingest failed: {reply}")
+            self.acked += 1
+            self.slots.release()
+
+    async def send(self, text: str) -> None:
+        await self.slots.acquire()
+        if self.reader.done():
+            self.reader.result()  # raises what the reader met
+            raise RuntimeError("the stream closed")
+        await self.ws.send(text)
+        self.sent += 1
+
+    async def drain(self) -> None:
+        while self.acked < self.sent:
+            if self.reader.done():
+                self.reader.result()
+                raise RuntimeError("the stream closed with messages unanswered")
+            await asyncio.sleep(0.001)
+        self.reader.cancel()
+
+
+async def feed(
+    url: str, rate: float, batch: int, window: int, stop: asyncio.Event, counter: list[int]
+) -> None:
+    """Stream cup detections at ``rate`` per second until ``stop``; ``counter[0]``
+    counts the detections acknowledged."""
     async with websockets.connect(url.replace("http", "ws") + "/detections/stream") as feed_ws:
+        feeder = Feeder(feed_ws, window)
         period = batch / rate
         frame = 0
         start = time.perf_counter()
         while not stop.is_set():
-            await feed_ws.send(message(cups(batch, frame), 1000.0 + frame * 0.01))
-            reply = json.loads(await feed_ws.recv())
-            if not reply.get("ok"):
-                raise RuntimeError(f"ingest failed: {reply}")
-            counter[0] += batch
+            await feeder.send(message(cups(batch, frame), 1000.0 + frame * 0.01))
+            counter[0] = feeder.acked * batch
             frame += 1
             delay = start + frame * period - time.perf_counter()
             if delay > 0:
                 await asyncio.sleep(delay)
+        await feeder.drain()
 
 
-async def latency(url: str, rate: float, batch: int, probes: int, every: float) -> dict[str, Any]:
+async def latency(
+    url: str, rate: float, batch: int, window: int, probes: int, every: float
+) -> dict[str, Any]:
     async with websockets.connect(url.replace("http", "ws") + "/events", max_queue=None) as ws:
         await subscribe_many(ws, idle_goals(990))
         watch = await subscribe_many(ws, [APPLES] * 10)
         stop = asyncio.Event()
         counter = [0]
-        feeder = asyncio.create_task(feed(url, rate, batch, stop, counter))
+        feeder = asyncio.create_task(feed(url, rate, batch, window, stop, counter))
         seen: dict[str, float] = {}
         wanted = watch[0]
 
@@ -141,64 +191,155 @@ async def latency(url: str, rate: float, batch: int, probes: int, every: float) 
     return {"delays": delays, "after_ack": after_ack, "ingest_rate": ingest_rate}
 
 
-async def ingest_rate(url: str, batch: int, messages: int) -> float:
+class ServerCpu:
+    """CPU seconds the server process used (all its threads): per detection, what the
+    ingest costs whatever else the machine runs meanwhile."""
+
+    def __init__(self, pid: int) -> None:
+        self.process = psutil.Process(pid)
+
+    def seconds(self) -> float:
+        times = self.process.cpu_times()
+        return float(times.user + times.system)
+
+
+async def ingest_rate(
+    url: str, batch: int, window: int, messages: int, first: int, cpu: ServerCpu
+) -> tuple[float, float]:
+    """Detections/s of ``messages`` messages streamed as fast as they are taken (the
+    clock stops at the last reply), and the server's CPU µs per detection meanwhile.
+    ``first``: the first frame number (each round goes on from the last: every sighting
+    is newer than the one before)."""
     async with websockets.connect(url.replace("http", "ws") + "/detections/stream") as feed_ws:
-        start = time.perf_counter()
-        for frame in range(messages):
-            await feed_ws.send(message(cups(batch, frame), 2000.0 + frame * 0.01))
-            json.loads(await feed_ws.recv())
-        return batch * messages / (time.perf_counter() - start)
+        feeder = Feeder(feed_ws, window)
+        start, used = time.perf_counter(), cpu.seconds()
+        for frame in range(first, first + messages):
+            await feeder.send(message(cups(batch, frame), 2000.0 + frame * 0.01))
+        await feeder.drain()
+        elapsed, used = time.perf_counter() - start, cpu.seconds() - used
+        return batch * messages / elapsed, used / (batch * messages) * 1e6
 
 
-async def idle_cost(url: str, batch: int, messages: int, rounds: int) -> tuple[float, float]:
-    without, with_idle = [], []
-    for _ in range(rounds):
-        without.append(await ingest_rate(url, batch, messages))
-        async with websockets.connect(url.replace("http", "ws") + "/events") as ws:
-            await subscribe_many(ws, idle_goals(1000))
-            with_idle.append(await ingest_rate(url, batch, messages))
-        await asyncio.sleep(0.5)  # the server drops the socket's subscriptions
-    return statistics.median(without), statistics.median(with_idle)
+Rounds = dict[bool, list[tuple[float, float]]]  # idle subscriptions? -> [(det/s, CPU µs)]
+
+
+async def idle_cost(
+    url: str, batch: int, window: int, messages: int, rounds: int, cpu: ServerCpu
+) -> Rounds:
+    """Per round: (rate, server CPU per detection) with no subscription and with 1,000
+    idle ones."""
+    measured: Rounds = {False: [], True: []}
+    frame = 0
+    await ingest_rate(url, batch, window, messages, frame, cpu)  # warm-up: histories fill
+    frame += messages
+    for round_number in range(rounds):
+        for idle in (False, True) if round_number % 2 == 0 else (True, False):
+            if idle:
+                async with websockets.connect(url.replace("http", "ws") + "/events") as ws:
+                    await subscribe_many(ws, idle_goals(1000))
+                    measured[True].append(
+                        await ingest_rate(url, batch, window, messages, frame, cpu)
+                    )
+                await asyncio.sleep(0.5)  # the server drops the socket's subscriptions
+            else:
+                measured[False].append(await ingest_rate(url, batch, window, messages, frame, cpu))
+            frame += messages
+    return measured
+
+
+def _spread(values: list[float]) -> list[float]:
+    return [statistics.median(values), min(values), max(values)]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rate", type=float, default=5000.0, help="detections/s streamed")
+    parser.add_argument(
+        "--rate",
+        type=float,
+        action="append",
+        help="detections/s streamed in the latency phase (repeat for several; 5000)",
+    )
     parser.add_argument("--batch", type=int, default=100, help="detections per message")
+    parser.add_argument("--window", type=int, default=4, help="stream messages in flight")
     parser.add_argument("--probes", type=int, default=100)
     parser.add_argument("--probe-every", type=float, default=0.05)
     parser.add_argument("--messages", type=int, default=60, help="per ingest round")
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=7, help="ingest rounds per side")
+    parser.add_argument("--only", choices=["latency", "idle"], help="one phase only")
     args = parser.parse_args()
-    with server_process() as url:
+    with LocalServer() as server:
+        url = server.url
+        assert server.process is not None
+        cpu = ServerCpu(server.process.pid)
         httpx.delete(url + "/graphs/abox", timeout=30)
-        measured = asyncio.run(latency(url, args.rate, args.batch, args.probes, args.probe_every))
-        rows = []
-        for what in ("delays", "after_ack"):
-            ms = [d * 1000 for d in measured[what]]
-            rows.append(
-                [
-                    "POST sent -> event" if what == "delays" else "POST answered -> event",
-                    int(args.rate),
-                    int(measured["ingest_rate"]),
-                    len(ms),
-                    percentile(ms, 50),
-                    percentile(ms, 90),
-                    percentile(ms, 99),
-                    max(ms),
-                ]
+        if args.only != "idle":
+            rows = []
+            for rate in args.rate or [5000.0]:
+                measured = asyncio.run(
+                    latency(url, rate, args.batch, args.window, args.probes, args.probe_every)
+                )
+                for what in ("delays", "after_ack"):
+                    ms = [d * 1000 for d in measured[what]]
+                    rows.append(
+                        [
+                            "POST sent -> event" if what == "delays" else "POST answered -> event",
+                            int(rate),
+                            int(measured["ingest_rate"]),
+                            len(ms),
+                            percentile(ms, 50),
+                            percentile(ms, 90),
+                            percentile(ms, 99),
+                            max(ms),
+                        ]
+                    )
+            print_table(
+                "write -> event with 1,000 subscriptions under a detection stream (ms)",
+                HEADER,
+                rows,
             )
-        print_table(
-            "write -> event with 1,000 subscriptions under a detection stream (ms)",
-            HEADER,
-            rows,
-        )
-        without, with_idle = asyncio.run(idle_cost(url, args.batch, args.messages, args.rounds))
-        print_table(
-            "ingest over /detections/stream, no subscription vs 1,000 idle ones",
-            ["subscriptions", "detections/s (median)", "slowdown"],
-            [[0, int(without), 1.0], [1000, int(with_idle), without / with_idle]],
-        )
+        if args.only != "latency":
+            measured_rounds = asyncio.run(
+                idle_cost(url, args.batch, args.window, args.messages, args.rounds, cpu)
+            )
+            rows = []
+            for idle in (False, True):
+                rates = [rate for rate, _ in measured_rounds[idle]]
+                costs = [us for _, us in measured_rounds[idle]]
+                rows.append(
+                    [
+                        1000 if idle else 0,
+                        int(statistics.median(rates)),
+                        int(min(rates)),
+                        int(max(rates)),
+                        statistics.median(costs),
+                        min(costs),
+                        max(costs),
+                    ]
+                )
+            print_table(
+                f"ingest over /detections/stream, no subscription vs 1,000 idle ones "
+                f"({args.rounds} rounds, window {args.window})",
+                [
+                    "subscriptions",
+                    "det/s median",
+                    "det/s min",
+                    "det/s max",
+                    "server CPU µs/det median",
+                    "min",
+                    "max",
+                ],
+                rows,
+            )
+            rate_ratios = [a / b for (a, _), (b, _) in zip(*measured_rounds.values(), strict=True)]
+            cost_ratios = [b / a for (_, a), (_, b) in zip(*measured_rounds.values(), strict=True)]
+            print_table(
+                "slowdown with 1,000 idle subscriptions (per round, paired)",
+                ["measure", "median", "min", "max"],
+                [
+                    ["det/s without / with", *_spread(rate_ratios)],
+                    ["CPU µs/det with / without", *_spread(cost_ratios)],
+                ],
+            )
 
 
 if __name__ == "__main__":

@@ -512,7 +512,7 @@ class Perception:
             return None
         props: dict[URIRef, list[Node]] = {p: [] for p in _SINGLE_VALUED}
         for _, p, o in triples:
-            if p in props:
+            if isinstance(p, URIRef) and p in props:
                 props[p].append(o)
         if state.cls not in types:
             self._move(state, cls=self._most_specific(types))
@@ -566,7 +566,7 @@ class Perception:
         return iri
 
     def _taken(self, iri: URIRef) -> bool:
-        return iri in self._objects or self.kb.value(iri, None) is not None  # type: ignore[arg-type]
+        return iri in self._objects or self.kb.value(iri, None) is not None
 
     def _mint_perception(self) -> URIRef:
         n = self._next_perception
@@ -574,7 +574,7 @@ class Perception:
         if self._check_mints:
             # A foreign write may have used the IRI (e.g. triples posted by a client);
             # only checked after one, since the check is a KB read per sighting.
-            while self.kb.value(iri, None) is not None:  # type: ignore[arg-type]
+            while self.kb.value(iri, None) is not None:
                 n += 1
                 iri = URIRef(f"{v.PERCEPTION_NS}{n}")
         self._next_perception = n + 1

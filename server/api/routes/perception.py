@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
+import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect, status
 from starlette.concurrency import run_in_threadpool
 
@@ -46,6 +47,21 @@ def _response(result: IngestResult) -> IngestResponse:
         objects=[DetectedObject.model_validate(o.as_dict()) for o in result.objects],
         perceptions=result.perceptions,
     )
+
+
+def stream_reply(seq: int, result: IngestResult) -> str:
+    """The stream's answer to a message that was ingested: ``{"seq", "ok": true}`` and
+    what ``POST /detections`` answers (:class:`IngestResponse`, by alias). Built from plain
+    dicts and encoded by orjson: the response model's validation, dump and ``json.dumps``
+    of 100 objects took ~10 µs per detection, a tenth of the server's time beside the
+    ingest (the tests compare both shapes)."""
+    body = {
+        "seq": seq,
+        "ok": True,
+        "objects": [o.as_dict() for o in result.objects],
+        "perceptions": result.perceptions,
+    }
+    return orjson.dumps(body).decode()
 
 
 def _perception(services: Any) -> Perception:
@@ -105,22 +121,20 @@ async def detections_stream(websocket: WebSocket) -> None:
             if data is None:
                 data = frame.get("bytes") or b""
             seq += 1
-            reply: dict[str, Any]
             try:
                 message = parse_message(data)
                 result = await run_in_threadpool(perception.ingest, message)
             except ArtprofError as exc:  # InvalidDetectionMessage included
-                reply = {
+                failure = {
                     "seq": seq,
                     "ok": False,
                     "error": exc.code,
                     "message": exc.message,
                     "details": exc.details,
                 }
+                await websocket.send_text(json.dumps(failure))
             else:
-                body = _response(result).model_dump(mode="json", by_alias=True)
-                reply = {"seq": seq, "ok": True, **body}
-            await websocket.send_text(json.dumps(reply))
+                await websocket.send_text(stream_reply(seq, result))
     except WebSocketDisconnect:
         return
 

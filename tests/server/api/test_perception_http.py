@@ -182,6 +182,18 @@ def test_websocket_stream_end_to_end(server: Server) -> None:
     assert len(server.services.kb) - before == 18 + 12
 
 
+def test_the_stream_reply_is_post_detections_answer_with_seq(server: Server) -> None:
+    """The stream builds its reply from plain dicts (fast); it must stay the response
+    model's shape, field for field, so a client reads both the same way."""
+    from artprof_server.api.routes.perception import _response, stream_reply
+
+    both = message([detection("apple", 60.0), detection("gizmo", 61.0, tracking_id="t-9")])
+    result = server.services.perception.ingest(both)
+    expected = {"seq": 7, "ok": True, **_response(result).model_dump(mode="json", by_alias=True)}
+    assert json.loads(stream_reply(7, result)) == expected
+    assert {o["unknown_label"] for o in expected["objects"]} == {False, True}
+
+
 def test_websocket_and_http_need_the_token_when_set() -> None:
     server = Server(api_token="s3cret")
     try:
