@@ -3,16 +3,44 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import pytest
 from live_server import LiveServer, running_server
 from postgres_support import PostgresCluster, postgres_bindir
+from store_support import assert_sqlite_files_sound
 from system_requirements import require_path
 
 from artprof_ontology import DIRECTORY
 from artprof_server.config import Settings
 from artprof_server.kb import KnowledgeBase
 from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX, Triple
+
+# SQLite files already found sound after their test (the session's last check skips them)
+_SQLITE_CHECKED: set[Path] = set()
+
+
+@pytest.fixture(autouse=True, scope="session")
+def sqlite_integrity_at_the_end(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """After the session, ``PRAGMA integrity_check`` on every SQLite file in the
+    session's temporary folders not checked after its test (module- and session-scoped
+    fixtures' stores, ``tmp_path_factory`` folders)."""
+    yield
+    assert_sqlite_files_sound(tmp_path_factory.getbasetemp(), skip=_SQLITE_CHECKED)
+
+
+@pytest.fixture(autouse=True)
+def sqlite_integrity(request: pytest.FixtureRequest) -> Iterator[None]:
+    """After every test with a ``tmp_path``, ``PRAGMA integrity_check`` on every SQLite
+    file in it (issue 14: clean after every test), except files the test damaged on
+    purpose (``store_support.damaged``)."""
+    # taken before the test, so it is torn down after this check
+    folder: Path | None = (
+        request.getfixturevalue("tmp_path") if "tmp_path" in request.fixturenames else None
+    )
+    yield
+    if folder is not None:
+        _SQLITE_CHECKED.update(assert_sqlite_files_sound(folder))
 
 
 @pytest.fixture(scope="session")

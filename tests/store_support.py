@@ -1,5 +1,6 @@
 """Knowledge shared by the store tests: awkward terms, a filled knowledge base, and
-the SQLite integrity check every test on an SQLite file ends with."""
+the SQLite integrity check every test ends with (``tests/conftest.py`` runs it on every
+SQLite file a test left in its temporary folders, except those it :func:`damaged`)."""
 
 from __future__ import annotations
 
@@ -51,10 +52,53 @@ def fill(kb: KnowledgeBase) -> BNode:
     return shared
 
 
+# SQLite files a test damaged on purpose: the integrity check leaves them alone.
+DAMAGED: set[Path] = set()
+SQLITE_HEADER = b"SQLite format 3\x00"
+
+
+def damaged(path: Path) -> Path:
+    """Mark ``path`` as damaged on purpose (a test of the refusal), so the integrity
+    check after the test does not fail on it."""
+    DAMAGED.add(path.resolve())
+    return path
+
+
+def sqlite_files(folder: Path) -> list[Path]:
+    """Every SQLite database file under ``folder``, found by its header (whatever its
+    name), not counting its ``-wal`` / ``-shm`` companions."""
+    found = []
+    for path in sorted(folder.rglob("*")):
+        try:
+            if path.is_file() and not path.is_symlink():
+                with path.open("rb") as file:
+                    if file.read(len(SQLITE_HEADER)) == SQLITE_HEADER:
+                        found.append(path)
+        except OSError:  # removed meanwhile, or not readable: nothing to check
+            continue
+    return found
+
+
 def assert_sqlite_sound(path: Path) -> None:
     """``PRAGMA integrity_check`` finds nothing wrong in the SQLite file ``path``."""
     connection = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
     try:
-        assert connection.execute("PRAGMA integrity_check").fetchall() == [("ok",)], path
+        found = connection.execute("PRAGMA integrity_check").fetchall()
+    except sqlite3.DatabaseError as exc:  # too damaged for the check to run
+        raise AssertionError(f"{path}: integrity_check cannot run: {exc}") from exc
     finally:
         connection.close()
+    assert found == [("ok",)], f"{path}: integrity_check: {found[:5]}"
+
+
+def assert_sqlite_files_sound(folder: Path, skip: set[Path] | None = None) -> list[Path]:
+    """``PRAGMA integrity_check`` on every SQLite file under ``folder`` that no test
+    damaged on purpose (and that is not in ``skip``); returns the files checked."""
+    checked = []
+    for path in sqlite_files(folder):
+        resolved = path.resolve()
+        if resolved in DAMAGED or (skip is not None and resolved in skip):
+            continue
+        assert_sqlite_sound(path)
+        checked.append(resolved)
+    return checked

@@ -1,7 +1,7 @@
 """SQLiteStore: the batch log in one SQLite file, on real files; migration from ``disk``.
 
 Every test ends with ``PRAGMA integrity_check`` on the SQLite files it left behind
-(except the ones a test damaged on purpose)."""
+(``tests/conftest.py``; except the ones a test damaged on purpose: ``damaged``)."""
 
 from __future__ import annotations
 
@@ -11,12 +11,20 @@ import sqlite3
 import subprocess
 import sys
 import textwrap
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from rdflib import RDF, Literal
-from store_support import P, X, assert_sqlite_sound, fill, state, u
+from store_support import (
+    P,
+    X,
+    assert_sqlite_files_sound,
+    assert_sqlite_sound,
+    damaged,
+    fill,
+    state,
+    u,
+)
 
 from artprof_server.config import Settings
 from artprof_server.errors import StoreError
@@ -24,17 +32,6 @@ from artprof_server.kb import KnowledgeBase, open_store
 from artprof_server.kb import disk as old_journal
 from artprof_server.kb.sqlite_log import SQLiteStore, migrate_journal
 from artprof_server.services import build_services
-
-DAMAGED: set[Path] = set()
-
-
-@pytest.fixture(autouse=True)
-def integrity_checked(tmp_path: Path) -> Iterator[None]:
-    DAMAGED.clear()
-    yield
-    for path in sorted(tmp_path.rglob("*.sqlite3")):
-        if path not in DAMAGED:
-            assert_sqlite_sound(path)
 
 
 def db(tmp_path: Path) -> Path:
@@ -135,11 +132,6 @@ def test_killed_writer_loses_no_committed_batch(tmp_path: Path) -> None:
     kb.store.close()
 
 
-def damaged(path: Path) -> Path:
-    DAMAGED.add(path)
-    return path
-
-
 def filled_file(tmp_path: Path, *, snapshot: bool) -> Path:
     kb = open_kb(db(tmp_path))
     kb.add([(u(f"s{i}"), P, Literal(i)) for i in range(200)])
@@ -177,6 +169,24 @@ def test_an_overwritten_page_is_refused(tmp_path: Path) -> None:
     path.write_bytes(bytes(data))
     with pytest.raises(StoreError, match=r"kb\.sqlite3: .*(damaged|malformed)"):
         SQLiteStore(path)
+
+
+def test_the_check_after_every_test_finds_a_damaged_file_whatever_its_name(
+    tmp_path: Path,
+) -> None:
+    # the check tests/conftest.py runs after every test: a file found by its header
+    # (not its suffix), one overwritten page enough to fail it
+    path = filled_file(tmp_path, snapshot=True)
+    (tmp_path / "sub").mkdir()
+    moved = path.rename(tmp_path / "sub" / "knowledge.data")
+    assert assert_sqlite_files_sound(tmp_path) == [moved.resolve()]
+    data = bytearray(moved.read_bytes())
+    data[2 * 4096 + 8 : 3 * 4096] = b"\xff" * (4096 - 8)
+    moved.write_bytes(bytes(data))
+    with pytest.raises(AssertionError, match=r"knowledge\.data"):
+        assert_sqlite_files_sound(tmp_path)
+    damaged(moved)  # now on purpose: the check after this test leaves it alone
+    assert assert_sqlite_files_sound(tmp_path) == []
 
 
 def test_another_sqlite_database_is_refused(tmp_path: Path) -> None:
