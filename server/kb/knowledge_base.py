@@ -37,10 +37,8 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
 from pathlib import Path
 from threading import get_ident
-from typing import Any
 
 from rdflib import OWL, RDF, RDFS, BNode, Graph, Literal, URIRef
 from rdflib.term import Node
@@ -54,67 +52,17 @@ from artprof_server.errors import (
     OntologyLoadError,
     StoreError,
 )
+from artprof_server.kb.batches import AtomicWrite, Batch, ChangeListener, ChangeSummary, Triple
+from artprof_server.kb.documents import (
+    _QUAD_PARSERS,
+    RDF_FORMATS_BY_SUFFIX,
+    _canonical,
+    refuse_unsafe_document,
+)
 from artprof_server.kb.index import TripleIndex
 from artprof_server.kb.nodes import is_non_finite
 from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, Store
 from artprof_server.namespaces import PrefixMap
-
-Triple = tuple[Node, Node, Node]
-
-
-def _xml_check_handler() -> Any:
-    from xml.sax.handler import ContentHandler
-
-    return ContentHandler()
-
-
-def refuse_unsafe_document(data: str | bytes, rdf_format: str, source: str) -> None:
-    """Refuse, before rdflib parses it, a document that would make the parser expand
-    entities or fetch something: RDF/XML with entity declarations (a "billion laughs"
-    document grows without bound) or external references, JSON-LD with a remote
-    ``@context`` (rdflib would download it). Raises OntologyLoadError."""
-    if rdf_format == "xml":
-        import defusedxml.sax
-        from defusedxml import DefusedXmlException
-
-        raw = data.encode("utf-8") if isinstance(data, str) else data
-        try:
-            defusedxml.sax.parseString(
-                raw, _xml_check_handler(), forbid_dtd=False, forbid_entities=True
-            )
-        except DefusedXmlException as exc:
-            raise OntologyLoadError(
-                f"cannot load {source}: RDF/XML with entity declarations or external "
-                f"references is refused ({type(exc).__name__})",
-                source=source,
-                format=rdf_format,
-            ) from None
-        except Exception:  # not well-formed: rdflib's parser says where
-            pass
-    elif rdf_format == "json-ld":
-        import json
-
-        try:
-            document = json.loads(data)
-        except ValueError:
-            return  # rdflib reports the syntax error
-        stack = [document]
-        while stack:
-            node = stack.pop()
-            if isinstance(node, dict):
-                context = node.get("@context")
-                contexts = context if isinstance(context, list) else [context]
-                if any(isinstance(c, str) for c in contexts) or "@import" in node:
-                    raise OntologyLoadError(
-                        f"cannot load {source}: a JSON-LD @context by reference is not "
-                        "fetched; put the context inline",
-                        source=source,
-                        format=rdf_format,
-                    )
-                stack.extend(node.values())
-            elif isinstance(node, list):
-                stack.extend(node)
-
 
 Pattern = tuple[Node | None, Node | None, Node | None]
 
@@ -140,65 +88,6 @@ _META_CLASSES = frozenset(
 _HIERARCHY_PREDICATES = frozenset(
     {RDFS.subClassOf, RDFS.subPropertyOf, OWL.equivalentClass, OWL.equivalentProperty}
 )
-
-RDF_FORMATS_BY_SUFFIX = {
-    ".ttl": "turtle",
-    ".owl": "xml",
-    ".rdf": "xml",
-    ".xml": "xml",
-    ".nt": "nt",
-    ".n3": "n3",
-    ".jsonld": "json-ld",
-    ".trig": "trig",
-}
-
-
-@dataclass
-class Batch:
-    """Changes applied together by :meth:`KnowledgeBase.apply`: all of them or none.
-
-    ``additions`` go into ``graph``; ``removals`` are exact triples taken from
-    ``remove_from``, or from every graph holding them when that is None. A change that
-    names its own graph (an update touching several graphs) goes in ``graph_additions``
-    / ``graph_removals``. ``create_graphs`` are made before anything else, and
-    ``drop_graphs`` (client graphs) are emptied and forgotten after everything else.
-    ``lifespan`` (seconds) makes the additions expire; None leaves it to the defaults
-    the ontology declares (see :mod:`artprof_server.kb.lifespans`).
-    """
-
-    graph: GraphName = "abox"
-    additions: list[Triple] = field(default_factory=list)
-    removals: list[Triple] = field(default_factory=list)
-    remove_from: GraphName | None = None
-    graph_additions: list[tuple[GraphName, Triple]] = field(default_factory=list)
-    graph_removals: list[tuple[GraphName, Triple]] = field(default_factory=list)
-    create_graphs: list[GraphName] = field(default_factory=list)
-    drop_graphs: list[GraphName] = field(default_factory=list)
-    lifespan: float | None = None
-
-    def add(self, s: Node, p: Node, o: Node) -> None:
-        self.additions.append((s, p, o))
-
-    def remove(self, s: Node, p: Node, o: Node) -> None:
-        self.removals.append((s, p, o))
-
-
-@dataclass(frozen=True)
-class ChangeSummary:
-    """What one applied batch changed. ``additions`` / ``removals`` list the triples that
-    really were added / removed (filled only while a listener is registered, or the
-    store is persistent); ``schema`` says whether the write moved
-    :attr:`KnowledgeBase.schema_generation`."""
-
-    added: int
-    removed: int
-    graph: GraphName = "abox"
-    additions: tuple[Triple, ...] = ()
-    removals: tuple[Triple, ...] = ()
-    schema: bool = False
-
-
-ChangeListener = Callable[[ChangeSummary], None]
 
 
 class KnowledgeBase:
@@ -971,55 +860,6 @@ class KnowledgeBase:
             self._instances.clear()
             for s, _, o in self.triples(None, RDF_TYPE, None):
                 self._instances.setdefault(o, {})[s] = None
-
-
-@dataclass
-class AtomicWrite:
-    """The batches applied inside one :meth:`KnowledgeBase.atomic` block."""
-
-    thread: int
-    applied: list[tuple[Batch, list[tuple[GraphName, Triple]], list[tuple[GraphName, Triple]]]] = (
-        field(default_factory=list)
-    )
-    summaries: list[ChangeSummary] = field(default_factory=list)
-    hooks: list[Batch] = field(default_factory=list)
-    expiries: list[list[object]] = field(default_factory=list)
-
-    def net_changes(
-        self,
-    ) -> tuple[list[tuple[GraphName, Triple]], list[tuple[GraphName, Triple]]]:
-        """(added, removed) of all batches together: a triple added then removed again
-        is in neither, one removed then added again likewise."""
-        state: dict[tuple[GraphName, Triple], bool] = {}  # True: added, False: removed
-        for _, added, removed in self.applied:
-            for change in removed:
-                if state.pop(change, None) is None:
-                    state[change] = False
-            for change in added:
-                if state.pop(change, None) is None:
-                    state[change] = True
-        return (
-            [change for change, new in state.items() if new],
-            [change for change, new in state.items() if not new],
-        )
-
-
-# formats whose rdflib parser needs a context-aware store (ConjunctiveGraph)
-_QUAD_PARSERS = frozenset({"json-ld", "jsonld", "trig", "nquads", "trix"})
-
-
-def _canonical(graph: Graph) -> Graph:
-    # rdflib's public to_canonical_graph collects into a hash-ordered graph; its
-    # canonicaliser relabels the blank nodes of our (ordered) graph triple by triple,
-    # in the graph's order, which keeps the document's order
-    from rdflib.compare import _TripleCanonicalizer
-
-    canonical = Graph(store=TripleIndex())
-    for prefix, namespace in graph.namespaces():
-        canonical.bind(prefix, namespace)
-    for triple in _TripleCanonicalizer(graph).canonical_triples():
-        canonical.add(triple)
-    return canonical
 
 
 def literal_value(node: Node) -> object:

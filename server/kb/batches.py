@@ -1,0 +1,93 @@
+"""The units of change of the knowledge base: a :class:`Batch` of changes applied
+together, the :class:`ChangeSummary` of what one changed, and the :class:`AtomicWrite`
+collecting the batches of one atomic section."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from rdflib.term import Node
+
+from artprof_server.kb.store import GraphName
+
+Triple = tuple[Node, Node, Node]
+
+
+@dataclass
+class Batch:
+    """Changes applied together by :meth:`KnowledgeBase.apply`: all of them or none.
+
+    ``additions`` go into ``graph``; ``removals`` are exact triples taken from
+    ``remove_from``, or from every graph holding them when that is None. A change that
+    names its own graph (an update touching several graphs) goes in ``graph_additions``
+    / ``graph_removals``. ``create_graphs`` are made before anything else, and
+    ``drop_graphs`` (client graphs) are emptied and forgotten after everything else.
+    ``lifespan`` (seconds) makes the additions expire; None leaves it to the defaults
+    the ontology declares (see :mod:`artprof_server.kb.lifespans`).
+    """
+
+    graph: GraphName = "abox"
+    additions: list[Triple] = field(default_factory=list)
+    removals: list[Triple] = field(default_factory=list)
+    remove_from: GraphName | None = None
+    graph_additions: list[tuple[GraphName, Triple]] = field(default_factory=list)
+    graph_removals: list[tuple[GraphName, Triple]] = field(default_factory=list)
+    create_graphs: list[GraphName] = field(default_factory=list)
+    drop_graphs: list[GraphName] = field(default_factory=list)
+    lifespan: float | None = None
+
+    def add(self, s: Node, p: Node, o: Node) -> None:
+        self.additions.append((s, p, o))
+
+    def remove(self, s: Node, p: Node, o: Node) -> None:
+        self.removals.append((s, p, o))
+
+
+@dataclass(frozen=True)
+class ChangeSummary:
+    """What one applied batch changed. ``additions`` / ``removals`` list the triples that
+    really were added / removed (filled only while a listener is registered, or the
+    store is persistent); ``schema`` says whether the write moved
+    :attr:`KnowledgeBase.schema_generation`."""
+
+    added: int
+    removed: int
+    graph: GraphName = "abox"
+    additions: tuple[Triple, ...] = ()
+    removals: tuple[Triple, ...] = ()
+    schema: bool = False
+
+
+ChangeListener = Callable[[ChangeSummary], None]
+
+
+@dataclass
+class AtomicWrite:
+    """The batches applied inside one :meth:`KnowledgeBase.atomic` block."""
+
+    thread: int
+    applied: list[tuple[Batch, list[tuple[GraphName, Triple]], list[tuple[GraphName, Triple]]]] = (
+        field(default_factory=list)
+    )
+    summaries: list[ChangeSummary] = field(default_factory=list)
+    hooks: list[Batch] = field(default_factory=list)
+    expiries: list[list[object]] = field(default_factory=list)
+
+    def net_changes(
+        self,
+    ) -> tuple[list[tuple[GraphName, Triple]], list[tuple[GraphName, Triple]]]:
+        """(added, removed) of all batches together: a triple added then removed again
+        is in neither, one removed then added again likewise."""
+        state: dict[tuple[GraphName, Triple], bool] = {}  # True: added, False: removed
+        for _, added, removed in self.applied:
+            for change in removed:
+                if state.pop(change, None) is None:
+                    state[change] = False
+            for change in added:
+                if state.pop(change, None) is None:
+                    state[change] = True
+        return (
+            [change for change, new in state.items() if new],
+            [change for change, new in state.items() if not new],
+        )
