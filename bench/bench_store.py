@@ -8,9 +8,11 @@ as the tests start it) on 127.0.0.1; the SQLite store uses ``synchronous=FULL``.
 
 * **write throughput**: batches of 100 new ABox triples through
   ``KnowledgeBase.apply`` on each store, in-process (batches/s, median of runs);
-* **replica convergence**: replica A writes one-triple batches paced at a target rate
-  (500/s); replica B (another store in the same process, following through
-  LISTEN/NOTIFY) records when it has applied each; p50/p99 of acknowledgement → applied;
+* **replica convergence**: on replica A, 1, 8 and 16 concurrent writers (a fleet's
+  clients) write one-triple batches, together paced at a target rate (500/s); replica
+  B (another store in the same process, following through LISTEN/NOTIFY) records when
+  it has applied each; p50/p99 of acknowledgement → applied, the rate achieved and the
+  batches per commit (group commit);
 * **reopen**: an SQLite (and PostgreSQL) store holding N triples in a snapshot, time to
   open it again (load + index), median of runs;
 * **kills**: a writer process SIGKILLed at a random moment, again and again, on each
@@ -67,46 +69,59 @@ def throughput(kb: KnowledgeBase, count: int, runs: int) -> float:
     return statistics.median(rates)
 
 
-def convergence(url: str, writes: int, rate: float) -> tuple[list[float], float]:
-    """Seconds from A's acknowledgement to B having applied, for each write."""
+def convergence(
+    url: str, writes: int, rate: float, writers: int
+) -> tuple[list[float], float, float]:
+    """Seconds from A's acknowledgement to B having applied, for each write; the rate
+    achieved; and the mean number of batches per commit on A (group commit).
+
+    ``writers`` threads on A (the clients of a fleet: robots, perception, planners) each
+    write one-triple batches on their own schedule, together paced at ``rate``; B is
+    another replica in the same process, following through LISTEN/NOTIFY."""
     a = KnowledgeBase(PostgresStore(url, replica="bench-a"))
     b = KnowledgeBase(PostgresStore(url, replica="bench-b", poll_interval=0.5))
     acknowledged: dict[int, float] = {}
     applied: dict[int, float] = {}
-    store_b = b.store
-    done = threading.Event()
 
-    def watch() -> None:  # B's side: when did each position arrive
-        seen = store_b.position
-        while not done.is_set() or seen < max(acknowledged, default=0):
-            with store_b._applied:
-                store_b._applied.wait(0.05)
-            now = time.perf_counter()
-            for position in range(seen + 1, store_b.position + 1):
-                applied[position] = now
-            seen = max(seen, store_b.position)
+    def arrived(batch: Batch) -> None:  # on B, under its write lock, as each row lands
+        now = time.perf_counter()
+        for _, (s, _, _) in batch.graph_additions:
+            name = str(s)
+            if name.startswith(f"{NS}c"):
+                applied[int(name[len(NS) + 1 :])] = now
 
-    watcher = threading.Thread(target=watch, daemon=True)
-    watcher.start()
-    period = 1.0 / rate
-    start = time.perf_counter()
-    for n in range(writes):
-        target = start + n * period
-        pause = target - time.perf_counter()
-        if pause > 0:
-            time.sleep(pause)
-        a.add([(URIRef(f"{NS}c{n}"), P, Literal(n))])
-        acknowledged[a.store.position] = time.perf_counter()
+    b.add_batch_hook(arrived)
+    period = writers / rate
+    start = time.perf_counter() + 0.1
+
+    def writer(first: int) -> None:
+        for k, n in enumerate(range(first, writes, writers)):
+            pause = start + k * period + first / rate - time.perf_counter()
+            if pause > 0:
+                time.sleep(pause)
+            a.add([(URIRef(f"{NS}c{n}"), P, Literal(n))])
+            acknowledged[n] = time.perf_counter()
+
+    groups_before = a._group_commit.groups
+    batches_before = a._group_commit.grouped_batches
+    threads = [threading.Thread(target=writer, args=(w,)) for w in range(writers)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
     achieved = writes / (time.perf_counter() - start)
-    done.set()
-    watcher.join(timeout=30)
-    delays = [applied[p] - t for p, t in acknowledged.items() if p in applied]
+    groups = a._group_commit.groups - groups_before
+    per_commit = (a._group_commit.grouped_batches - batches_before) / max(1, groups)
+    deadline = time.monotonic() + 30
+    while len(applied) < writes and time.monotonic() < deadline:
+        time.sleep(0.01)
+    delays = [applied[n] - t for n, t in acknowledged.items() if n in applied]
     missing = len(acknowledged) - len(delays)
     if missing:
         print(f"warning: {missing} writes never reached B", file=sys.stderr)
     a.store.close()
     b.store.close()
-    return delays, achieved
+    return delays, achieved, per_commit
 
 
 def fill_snapshot(kb: KnowledgeBase, triples: int, *, literals: bool) -> None:
@@ -148,6 +163,13 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--writes", type=int, default=2000, help="writes for convergence")
     parser.add_argument("--rate", type=float, default=500.0, help="target writes/s")
+    parser.add_argument(
+        "--writers",
+        type=int,
+        nargs="+",
+        default=[1, 8, 16],
+        help="concurrent writers on replica A (one row of the convergence table each)",
+    )
     parser.add_argument("--triples", type=int, default=1_000_000, help="triples to reopen")
     parser.add_argument(
         "--parts",
@@ -167,12 +189,35 @@ def main(argv: list[str]) -> int:
         if "throughput" in args.parts:
             write_throughput(folder, cluster, args)
         if "convergence" in args.parts:
-            delays, achieved = convergence(cluster.create_database(), args.writes, args.rate)
-            ms = [d * 1000 for d in delays]
+            rows = []
+            for writers in args.writers:
+                delays, achieved, per_commit = convergence(
+                    cluster.create_database(), args.writes, args.rate, writers
+                )
+                ms = [d * 1000 for d in delays]
+                rows.append(
+                    [
+                        writers,
+                        args.rate,
+                        achieved,
+                        per_commit,
+                        percentile(ms, 50),
+                        percentile(ms, 99),
+                        max(ms),
+                    ]
+                )
             print_table(
-                f"Replica convergence, {len(ms)} one-triple writes on A, B following",
-                ["target writes/s", "achieved writes/s", "p50 ms", "p99 ms", "max ms"],
-                [[args.rate, achieved, percentile(ms, 50), percentile(ms, 99), max(ms)]],
+                f"Replica convergence, {args.writes} one-triple writes on A, B following",
+                [
+                    "writers on A",
+                    "target writes/s",
+                    "achieved writes/s",
+                    "batches per commit",
+                    "p50 ms",
+                    "p99 ms",
+                    "max ms",
+                ],
+                rows,
             )
         if "reopen" in args.parts:
             reopen(folder, cluster, args)

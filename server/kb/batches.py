@@ -73,6 +73,8 @@ class AtomicWrite:
     summaries: list[ChangeSummary] = field(default_factory=list)
     hooks: list[Batch] = field(default_factory=list)
     expiries: list[list[object]] = field(default_factory=list)
+    # each applied batch's own schedule changes (a group commit writes one row per batch)
+    expiries_each: list[list[list[object]]] = field(default_factory=list)
 
     def net_changes(
         self,

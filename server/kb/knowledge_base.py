@@ -59,6 +59,7 @@ from artprof_server.kb.documents import (
     _canonical,
     refuse_unsafe_document,
 )
+from artprof_server.kb.group_commit import GroupCommit
 from artprof_server.kb.index import TripleIndex
 from artprof_server.kb.nodes import is_non_finite
 from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, Store
@@ -106,6 +107,7 @@ class KnowledgeBase:
         # graph -> a counter moved by every write that changed another graph
         self._generation_excluding: dict[GraphName, int] = {}
         self._atomic: AtomicWrite | None = None
+        self._group_commit = GroupCommit(self)
         self._volatile: set[Node] = set()
         self._watched_types: set[Node] = set()
         self._listeners: list[ChangeListener] = []
@@ -474,26 +476,38 @@ class KnowledgeBase:
         """
         if not (record and self.store.persistent):
             return self._apply(batch, record=record)
-        with self.lock:
-            if self._atomic is not None and self._atomic.thread == get_ident():
+        atomic = self._atomic
+        if atomic is not None and atomic.thread == get_ident():
+            with self.lock:
                 return self._apply(batch, record=True)  # the section's transaction
+        if self.store.groups_commits and not batch.drop_graphs:
+            self._check_write(batch)  # in the writer's thread: the role is the writer's
+            return self._group_commit.submit(batch)
+        with self.lock:
             self.store.begin_write()
             try:
                 return self._apply(batch, record=True)
             finally:
                 self.store.abort_write()  # a no-op once the batch was committed
 
-    def _apply(self, batch: Batch, *, record: bool) -> ChangeSummary:
-        if record:
-            demand(Role.WRITE, "changing the knowledge base")
-            added = [*batch.additions, *(triple for _, triple in batch.graph_additions)]
-            for number, (_, _, o) in enumerate(added):
-                if is_non_finite(o):
-                    raise InvalidTerm(
-                        f"triple {number} of the change has the object {o.n3()}: NaN and "
-                        "infinities are not accepted",
-                        index=number,
-                    )
+    def _check_write(self, batch: Batch) -> None:
+        """Refuse a write the caller may not make, or a non-finite number, before
+        anything changes."""
+        demand(Role.WRITE, "changing the knowledge base")
+        added = [*batch.additions, *(triple for _, triple in batch.graph_additions)]
+        for number, (_, _, o) in enumerate(added):
+            if is_non_finite(o):
+                raise InvalidTerm(
+                    f"triple {number} of the change has the object {o.n3()}: NaN and "
+                    "infinities are not accepted",
+                    index=number,
+                )
+
+    def _apply(self, batch: Batch, *, record: bool, checked: bool = False) -> ChangeSummary:
+        """Apply under the write lock; ``checked``: :meth:`_check_write` ran already (in
+        the writer's thread, for a batch applied by a group commit)."""
+        if record and not checked:
+            self._check_write(batch)
         hierarchy = _HIERARCHY_PREDICATES
         journal = record and self.store.persistent
         with self.lock:
@@ -566,6 +580,7 @@ class KnowledgeBase:
             if atomic is not None:
                 atomic.applied.append((batch, added_to, removed_from))
                 atomic.expiries += expiries
+                atomic.expiries_each.append(expiries)
             elif journal and (added_to or removed_from or expiries):
                 try:
                     self.store.commit(added_to, removed_from, expiries)
@@ -655,12 +670,16 @@ class KnowledgeBase:
             finally:
                 if persistent:
                     self.store.abort_write()  # a no-op once committed
-            for summary in section.summaries:
-                for listener in self._listeners:
-                    listener(summary)
-            for batch in section.hooks:
-                for hook in self._batch_hooks:
-                    hook(batch)
+            self._notify(section)
+
+    def _notify(self, section: AtomicWrite) -> None:
+        """Run the listeners and batch hooks a committed section held back, in order."""
+        for summary in section.summaries:
+            for listener in self._listeners:
+                listener(summary)
+        for batch in section.hooks:
+            for hook in self._batch_hooks:
+                hook(batch)
 
     def _undo(self, section: AtomicWrite) -> None:
         """Take back every batch of a failed atomic section, newest first."""

@@ -131,6 +131,12 @@ class LogEngine(ABC):
     def append(self, position: int, record: str) -> None:
         """Write the row at ``position`` and move the head (in the write transaction)."""
 
+    def append_rows(self, rows: list[tuple[int, str]]) -> None:
+        """Write consecutive rows and move the head to the last (in the write
+        transaction); engines override it to send them in one statement."""
+        for position, record in rows:
+            self.append(position, record)
+
     @abstractmethod
     def commit(self) -> None:
         """Commit the write transaction; :class:`UnknownCommit` when the outcome is lost."""
@@ -179,6 +185,7 @@ class LogStore(MemoryStore):
     """A :class:`MemoryStore` whose batches are rows of a log on a :class:`LogEngine`."""
 
     persistent = True
+    groups_commits = True
 
     def __init__(
         self,
@@ -197,6 +204,9 @@ class LogStore(MemoryStore):
         self._kb: KnowledgeBase | None = None
         self._mutex = threading.RLock()
         self._in_transaction = False
+        # rows appended in the open write transaction, not yet committed: (position,
+        # record, expiries)
+        self._staged: list[tuple[int, str, list[list[object]] | None]] = []
         self._closed = False
         self._broken: str | None = None
         self._applied = threading.Condition(threading.Lock())
@@ -452,6 +462,7 @@ class LogStore(MemoryStore):
 
     def abort_write(self) -> None:
         with self._mutex:
+            self._staged = []
             if self._in_transaction:
                 self._in_transaction = False
                 self.engine.rollback()
@@ -462,37 +473,66 @@ class LogStore(MemoryStore):
         removed: list[tuple[GraphName, Triple]],
         expiries: list[list[object]] | None = None,
     ) -> None:
+        """Append one batch's row and commit it (a group of one; the caller holds the
+        knowledge base's write lock, as for every write)."""
+        self.append(added, removed, expiries)
+        self.commit_appended()
+
+    def append(
+        self,
+        added: list[tuple[GraphName, Triple]],
+        removed: list[tuple[GraphName, Triple]],
+        expiries: list[list[object]] | None = None,
+    ) -> None:
+        """Stage one batch as the row after the ones staged before it in this write
+        transaction (group commit); nothing reaches the engine before
+        :meth:`commit_appended`."""
         with self._mutex:
             if not self._in_transaction:
-                raise StoreError(f"{self.engine.description}: commit without begin_write")
-            position = self.position + 1
+                raise StoreError(f"{self.engine.description}: append without begin_write")
             record = encode_batch(
                 added,
                 removed,
                 batch_id=uuid.uuid4().hex,
                 expiries=expiries,  # type: ignore[arg-type]
             )
+            self._staged.append((self.position + len(self._staged) + 1, record, expiries))
+
+    def commit_appended(self) -> None:
+        """Write every staged row and commit them in one transaction: one disk sync for
+        the whole group. All of them land or none (a lost answer is settled by reading
+        the group's last row back)."""
+        with self._mutex:
+            if not self._in_transaction:
+                raise StoreError(f"{self.engine.description}: commit without begin_write")
+            staged, self._staged = self._staged, []
+            if not staged:
+                self.abort_write()
+                return
+            last, last_record, _ = staged[-1]
             try:
-                self.engine.append(position, record)
+                self.engine.append_rows([(position, record) for position, record, _ in staged])
                 self._in_transaction = False
                 self.engine.commit()
             except UnknownCommit as exc:
                 self._in_transaction = False
-                if not self._landed(position, record, exc):
+                if not self._landed(last, last_record, exc):
                     raise StoreError(
                         f"{self.engine.description}: the commit did not land: {exc}"
                     ) from exc
             except BaseException:
                 self.abort_write()
                 raise
-            self.position = position
-            if expiries:
-                self._schedule(expiries)
-            self.batches_written += 1
-            self._recent.append(time.monotonic())
+            self.position = last
+            for _, _, expiries in staged:
+                if expiries:
+                    self._schedule(expiries)
+            self.batches_written += len(staged)
+            now = time.monotonic()
+            self._recent.extend([now] * len(staged))
         with self._applied:
             self._applied.notify_all()
-        if position - self._snapshot_position >= self.compact_batches:
+        if last - self._snapshot_position >= self.compact_batches:
             try:
                 self.compact()
             except Exception:  # the batch is in the log; compaction tries again later

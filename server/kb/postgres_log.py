@@ -239,6 +239,22 @@ class PostgresEngine(LogEngine):
                 (position, record, position, CHANNEL, str(position)),
             )
 
+    def append_rows(self, rows: list[tuple[int, str]]) -> None:
+        if len(rows) == 1:
+            self.append(*rows[0])
+            return
+        with self._write_lock:
+            assert self._writer is not None and self._in_transaction
+            # A group in one round trip: every row, the head and one notification.
+            last = rows[-1][0]
+            self._writer.execute(
+                "WITH row AS (INSERT INTO artprof_log (position, record) "
+                "SELECT * FROM unnest(%s::bigint[], %s::text[])), "
+                "head AS (UPDATE artprof_head SET position = %s WHERE id = 1) "
+                "SELECT pg_notify(%s, %s)",
+                ([p for p, _ in rows], [r for _, r in rows], last, CHANNEL, str(last)),
+            )
+
     def commit(self) -> None:
         with self._write_lock:
             assert self._writer is not None

@@ -191,6 +191,11 @@ class SQLiteEngine(LogEngine):
             self.connection.execute("INSERT INTO log VALUES (?, ?)", (position, record))
             self.connection.execute("UPDATE head SET position = ?", (position,))
 
+    def append_rows(self, rows: list[tuple[int, str]]) -> None:
+        with self._mutex:
+            self.connection.executemany("INSERT INTO log VALUES (?, ?)", rows)
+            self.connection.execute("UPDATE head SET position = ?", (rows[-1][0],))
+
     def commit(self) -> None:
         with self._mutex:
             self.connection.execute("COMMIT")

@@ -68,6 +68,8 @@ class Store(ABC):
 
     name: ClassVar[str]
     persistent: ClassVar[bool] = False
+    # whether several batches may share one write transaction (append + commit_appended)
+    groups_commits: ClassVar[bool] = False
     supports_sparql: ClassVar[bool] = True
 
     @abstractmethod
@@ -120,6 +122,22 @@ class Store(ABC):
         exists while it holds triples. ``expiries``: the changes the batch made to the
         expiry schedule (``[key, wall-clock time or None]``, :mod:`.lifespans`), kept
         with it. Raising makes the knowledge base roll the batch back."""
+
+    def append(
+        self,
+        added: list[tuple[GraphName, tuple[Node, Node, Node]]],
+        removed: list[tuple[GraphName, tuple[Node, Node, Node]]],
+        expiries: list[list[object]] | None = None,
+    ) -> None:
+        """Add one applied batch to the open write transaction without committing it
+        (group commit: several batches, one :meth:`commit_appended`). Only called when
+        ``groups_commits``."""
+        raise NotImplementedError(f"the {self.name} store does not commit in groups")
+
+    def commit_appended(self) -> None:
+        """Commit every batch :meth:`append` added since :meth:`begin_write`, all of them
+        or none (raising makes the knowledge base roll all of them back)."""
+        raise NotImplementedError(f"the {self.name} store does not commit in groups")
 
     def attach(self, kb: KnowledgeBase) -> None:  # noqa: B027 - a no-op unless shared
         """Called once by the knowledge base built over this store (a replica of a shared
