@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from typing import Any
 
 from rdflib.store import Store as RdflibStore
@@ -85,6 +85,31 @@ class TripleIndex(RdflibStore):
         _flat_add(self._by_p, p, triple)
         _flat_add(self._by_o, o, triple)
         return True
+
+    def add_triples(self, triples: Iterable[Triple]) -> int:
+        """Add many triples (reopening a store: a million at a time); returns how many
+        were new. :meth:`add_triple` inlined, each key hashed once per level."""
+        spo, pos, osp = self._spo, self._pos, self._osp
+        by_s, by_p, by_o, every = self._by_s, self._by_p, self._by_o, self._all
+        counter = _insertions
+        added = 0
+        # Every lookup hashes its key once (setdefault, a length check for "was it
+        # there"): a literal's hash is a Python method, the most part of the cost.
+        for triple in triples:
+            s, p, o = triple
+            objects = spo.setdefault(s, {}).setdefault(p, {})
+            before = len(objects)
+            objects.setdefault(o)
+            if len(objects) == before:
+                continue
+            pos.setdefault(p, {}).setdefault(o, {})[s] = None
+            osp.setdefault(o, {}).setdefault(s, {})[p] = None
+            every[triple] = next(counter)
+            by_s.setdefault(s, {})[triple] = None
+            by_p.setdefault(p, {})[triple] = None
+            by_o.setdefault(o, {})[triple] = None
+            added += 1
+        return added
 
     def remove_triple(self, s: Node, p: Node, o: Node) -> bool:
         """Remove a triple; False when it was not there."""

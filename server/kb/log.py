@@ -230,32 +230,39 @@ class LogStore(MemoryStore):
         if snapshot is not None:
             read = TermReader()
             loaded = 0
+            graphs: dict[str, list[Triple]] = {}  # each graph's triples, in stored order
             for graph, s, p, o in engine.snapshot_rows(snapshot.position):
-                if graph == EXPIRIES:
-                    try:
-                        self.expiries[s] = float(p)
-                    except ValueError as exc:
+                triples = graphs.get(graph)
+                if triples is None:
+                    if graph == EXPIRIES:
+                        try:
+                            self.expiries[s] = float(p)
+                        except ValueError as exc:
+                            raise StoreError(
+                                f"{engine.description}: snapshot {snapshot.position} is "
+                                f"damaged: bad expiry {p!r}",
+                                store=engine.description,
+                            ) from exc
+                        loaded += 1
+                        continue
+                    if not _is_graph(graph):
                         raise StoreError(
-                            f"{engine.description}: snapshot {snapshot.position} is damaged: "
-                            f"bad expiry {p!r}",
+                            f"{engine.description}: snapshot {snapshot.position} names a graph "
+                            f"that cannot be one: {graph!r}",
                             store=engine.description,
-                        ) from exc
-                    loaded += 1
-                    continue
-                if not _is_graph(graph):
-                    raise StoreError(
-                        f"{engine.description}: snapshot {snapshot.position} names a graph "
-                        f"that cannot be one: {graph!r}",
-                        store=engine.description,
-                    )
+                        )
+                    triples = graphs[graph] = []
                 try:
-                    self._graph_index(graph).add_triple(*read.triple(s, p, o))
+                    triples.append(read.triple(s, p, o))
                 except ValueError as exc:
                     raise StoreError(
                         f"{engine.description}: snapshot {snapshot.position} is damaged: {exc}",
                         store=engine.description,
                     ) from exc
                 loaded += 1
+            for graph, triples in graphs.items():  # the indexes built in one pass each
+                self._graph_index(graph).add_triples(triples)
+            del graphs
             if loaded != snapshot.triples:
                 raise StoreError(
                     f"{engine.description}: snapshot {snapshot.position} is damaged: it holds "

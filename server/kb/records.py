@@ -12,7 +12,10 @@ from collections.abc import Callable, Iterable, Sequence
 from typing import Any, NamedTuple
 
 from rdflib import BNode, Literal, URIRef
-from rdflib.term import Node
+from rdflib.term import Node, _well_formed_by_value
+from rdflib.term import _castLexicalToPython as _cast_lexical
+from rdflib.term import _check_well_formed_types as _WELL_FORMED
+from rdflib.term import _toPythonMapping as _TO_PYTHON
 from rdflib.util import from_n3
 
 Triple = tuple[Node, Node, Node]
@@ -148,10 +151,16 @@ def decode_batch(raw: str | bytes, is_graph: Callable[[str], bool]) -> DecodedBa
 
 class TermReader:
     """:func:`term_from_nt` with a memo: a snapshot repeats its predicates and classes
-    millions of times, and each is parsed once (IRIs without ``from_n3`` at all)."""
+    millions of times, and each is parsed once (IRIs without ``from_n3`` at all).
+
+    Terms without escapes are built directly (:func:`stored_iri`,
+    :func:`stored_literal`): a stored term is one that was in memory before, so it
+    keeps exactly its lexical form (rdflib's constructors would validate and normalise
+    it again, the most part of the cost of reopening a store)."""
 
     def __init__(self) -> None:
         self._seen: dict[str, Node] = {}
+        self._languages: set[str] = set()
 
     def __call__(self, text: str) -> Node:
         term = self._seen.get(text)
@@ -162,18 +171,28 @@ class TermReader:
         return term
 
     def _parse(self, text: str) -> Node:
-        if "\\" not in text and _looks_like_a_term(text):
-            if text[0] == "<":
-                return URIRef(text[1:-1])
-            if text[0] == '"':  # a literal without escapes: no from_n3 round
+        # the outline checks of _looks_like_a_term, done while taking the term apart
+        if "\\" not in text:
+            first = text[:1]
+            if first == "<":
+                if len(text) > 2 and text.find(">") == len(text) - 1:
+                    return stored_iri(text[1:-1])
+            elif first == '"':  # a literal without escapes: no from_n3 round
                 end = text.rfind('"')
-                lexical, suffix = text[1:end], text[end + 1 :]
-                if '"' not in lexical:
-                    if not suffix:
-                        return Literal(lexical)
-                    if suffix[0] == "@":
-                        return Literal(lexical, lang=suffix[1:])
-                    return Literal(lexical, datatype=self(suffix[2:]))
+                lexical = text[1:end]
+                if end > 0 and '"' not in lexical:
+                    if end == len(text) - 1:
+                        return stored_literal(lexical, None, None)
+                    if text[end + 1] == "@" and len(text) > end + 2:
+                        language = text[end + 2 :]
+                        if language not in self._languages:
+                            Literal("", lang=language)  # ValueError for a bad tag
+                            self._languages.add(language)
+                        return stored_literal(lexical, language, None)
+                    if text.startswith("^^<", end + 1) and text[-1] == ">":
+                        datatype = self(text[end + 3 :])
+                        if isinstance(datatype, URIRef):
+                            return stored_literal(lexical, None, datatype)
         return term_from_nt(text)
 
     def triple(self, s: str, p: str, o: str) -> Triple:
@@ -181,3 +200,27 @@ class TermReader:
         if isinstance(subject, Literal) or not isinstance(predicate, URIRef):
             raise ValueError(f"not a triple: {[s, p, o]!r}")
         return subject, predicate, obj
+
+
+def stored_iri(iri: str) -> URIRef:
+    """``URIRef(iri)`` without the validity check (which only logs a warning): the
+    IRI was an IRI of the knowledge base when it was stored."""
+    return str.__new__(URIRef, iri)
+
+
+def stored_literal(lexical: str, language: str | None, datatype: URIRef | None) -> Literal:
+    """The literal with exactly this lexical form, as ``Literal(lexical, lang=...,
+    datatype=..., normalize=False)`` builds it: its value parsed and its well-formedness
+    noted the way rdflib does, without rdflib's re-validation of the datatype IRI on
+    every literal. ``language`` must be a valid tag (checked by the caller)."""
+    literal = str.__new__(Literal, lexical)
+    value = _cast_lexical(lexical, datatype)
+    ill_typed: bool | None = None
+    if datatype is not None and datatype in _TO_PYTHON:
+        well_formed = _WELL_FORMED.get(datatype, _well_formed_by_value)
+        ill_typed = not well_formed(lexical, value)
+    literal._language = language or None  # type: ignore[attr-defined]
+    literal._datatype = datatype  # type: ignore[attr-defined]
+    literal._value = value  # type: ignore[attr-defined]
+    literal._ill_typed = ill_typed  # type: ignore[attr-defined]
+    return literal
