@@ -30,6 +30,7 @@ from artprof_server.sparql import SparqlEngine
 
 log = logging.getLogger("artprof.server")
 
+
 @dataclass
 class Services:
     settings: Settings

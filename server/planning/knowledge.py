@@ -36,6 +36,7 @@ from artprof_server.kb import Batch, KnowledgeBase
 from artprof_server.kb.ontology import is_declared_class, local_name
 from artprof_server.namespaces import ARTPROF
 from artprof_server.planning.algorithm import Candidate, Condition
+from artprof_server.planning.results import ActionStatus
 from artprof_server.planning.state import Trace, nodes_from_json, nodes_to_json
 from artprof_server.planning.tasks import PLAN_NS, ROLES
 from artprof_server.query import rdf_terms, terms
@@ -59,7 +60,7 @@ class PlanAction:
     iri: URIRef | None = None
     parent: PlanAction | None = None
     reason: str = ""
-    status: str = "pending"  # pending, issued, succeeded, failed, dropped
+    status: ActionStatus = "pending"
     attempts: int = 0
 
     @property
@@ -348,7 +349,7 @@ class KnowledgeDomain:
             batch.add(action.iri, ARTPROF.planReason, Literal(action.reason))
         return action.iri
 
-    def set_status(self, action: PlanAction, status: str, batch: Batch) -> None:
+    def set_status(self, action: PlanAction, status: ActionStatus, batch: Batch) -> None:
         """Record ``status`` in ``batch`` (a plans batch that may already hold a status
         change of the same action: the last one wins)."""
         if action.iri is not None:

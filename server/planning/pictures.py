@@ -33,7 +33,7 @@ class StepPictures:
     def put(self, plan_id: str, step: int, data: bytes) -> int:
         """Keep ``data`` as the picture of an executed step; returns its size."""
         plan = self.planner.get(plan_id)  # NotFound for an unknown plan
-        if not any(entry["step"] == step for entry in plan["history"]):
+        if not any(entry.step == step for entry in plan.history):
             raise NotFound(
                 f"plan {plan_id} has no executed step {step} (report its result first)",
                 plan=plan_id,

@@ -37,7 +37,7 @@ import time
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 from rdflib import RDF, URIRef
 from rdflib import Literal as RDFLiteral
@@ -49,13 +49,26 @@ from artprof_server.kb.ontology import local_name
 from artprof_server.namespaces import ARTPROF
 from artprof_server.operators.selection import RankedOperator, rank_operators
 from artprof_server.perception import Perception
+from artprof_server.perception.messages import Detection3DArray
 from artprof_server.planning import state
 from artprof_server.planning.algorithm import Outcome, PlanResult, PlanRun, Step, plan
 from artprof_server.planning.knowledge import KnowledgeDomain, PlanAction, Rules
+from artprof_server.planning.results import (
+    ActionSnapshot,
+    ActionStatus,
+    CreatedPlan,
+    DeletedPlan,
+    IssuedStep,
+    PlanDetail,
+    PlanState,
+    PlanStatus,
+    PlanSummary,
+    StepOutcome,
+    StepRecord,
+)
 from artprof_server.planning.tasks import read_task, step_roles
 from artprof_server.query import Engine, hints
 
-PlanStatus = Literal["running", "succeeded", "failed"]
 # What the planner asks the rules (ontology/rules/planning.pl).
 REQUIRED_RULES = (
     ("unmet_precondition", 2),
@@ -67,14 +80,14 @@ REQUIRED_RULES = (
 RankOperators = Callable[[KnowledgeBase, Node, Node], list[RankedOperator]]
 
 
-@dataclass
-class IssuedStep:
-    """A step handed to the robot, waiting for its result."""
+@dataclass(frozen=True, slots=True)
+class _Current:
+    """The step handed to the robot, waiting for its result (with its live action)."""
 
     number: int
     step: Step[PlanAction]
-    operator: dict[str, Any] | None
-    issued_at: float = field(default_factory=time.time)
+    operator: RankedOperator | None
+    issued_at: float
 
 
 @dataclass
@@ -87,9 +100,9 @@ class Plan:
     domain: KnowledgeDomain
     steps: list[PlanAction]
     run: PlanRun[PlanAction]
-    current: IssuedStep | None = None
+    current: _Current | None = None
     result: PlanResult[PlanAction] | None = None
-    history: list[dict[str, Any]] = field(default_factory=list)
+    history: list[StepRecord] = field(default_factory=list)
     numbers: itertools.count[int] = field(default_factory=lambda: itertools.count(1))
     created: float = field(default_factory=time.time)
     decisions: int = 0  # decisions stored in the knowledge (and replayed into ``run``)
@@ -104,24 +117,8 @@ class Plan:
         return "succeeded" if self.result.succeeded else "failed"
 
 
-def _ranked_operator(ranked: RankedOperator) -> dict[str, Any]:
-    return {
-        "operator": str(ranked.operator),
-        "similarity": float(ranked.similarity),
-        "exact": bool(ranked.exact),
-        "serviceName": ranked.service_name,
-        "serviceReq": ranked.service_req,
-        "serviceRes": ranked.service_res,
-        "serviceSrv": ranked.service_srv,
-    }
-
-
-def _count_detections(detections: Any) -> int:
-    if detections is None:
-        return 0
-    if isinstance(detections, dict):
-        return len(detections.get("detections") or [])
-    return len(getattr(detections, "detections", ()) or ())
+def _count_detections(detections: Detection3DArray | None) -> int:
+    return len(detections.detections) if detections is not None else 0
 
 
 def found_name(action: PlanAction) -> str:
@@ -170,7 +167,7 @@ class Planner:
         location: str | None = None,
         maxlen: int | None = None,
         retries: int | None = None,
-    ) -> dict[str, Any]:
+    ) -> CreatedPlan:
         """Instantiate ``task`` and decide the first step. NotFound for an unknown task
         IRI; InvalidInput for a class that is not a task or an invalid override."""
         for name, arity in REQUIRED_RULES:
@@ -227,14 +224,14 @@ class Planner:
                     raise error  # the first decision failed: the plan is never made
         with self._lock:
             self._plans[plan_id] = new
-        return {
-            "id": plan_id,
-            "task": str(task_iri),
-            "task_instance": str(task_instance),
-            "maxlen": maxlen,
-            "retries": retries,
-            "actions": [self._action_json(a) for a in steps],
-        }
+        return CreatedPlan(
+            id=plan_id,
+            task=task_iri,
+            task_instance=task_instance,
+            maxlen=maxlen,
+            retries=retries,
+            actions=tuple(self._snapshot(a) for a in steps),
+        )
 
     def _header(self, new: Plan, roles: dict[URIRef, Node]) -> dict[str, Any]:
         return {
@@ -255,7 +252,7 @@ class Planner:
             with contextlib.suppress(NotFound):  # deleted meanwhile by its owner
                 self.delete(old.id)
 
-    def next(self, plan_id: str) -> dict[str, Any]:
+    def next(self, plan_id: str) -> PlanState:
         """The current step, or ``done`` (repeatable: no state changes)."""
         found = self.get_plan(plan_id)
         with found.lock:
@@ -265,12 +262,12 @@ class Planner:
         self,
         plan_id: str,
         number: int,
-        status: Literal["succeeded", "failed"],
+        status: StepOutcome,
         *,
-        detections: Any | None = None,
+        detections: Detection3DArray | None = None,
         facts: list[dict[str, Any]] | None = None,
         reason: str | None = None,
-    ) -> dict[str, Any]:
+    ) -> PlanState:
         """Apply the robot's result for step ``number`` and decide the next step.
         Conflict when ``number`` is not the current step (or the plan has ended).
         ``reason`` is the robot's account of the outcome, kept in the history."""
@@ -292,11 +289,11 @@ class Planner:
         self,
         found: Plan,
         number: int,
-        status: Literal["succeeded", "failed"],
-        detections: Any | None,
+        status: StepOutcome,
+        detections: Detection3DArray | None,
         triples: list[tuple[Node, Node, Node]],
         reason: str | None,
-    ) -> dict[str, Any]:
+    ) -> PlanState:
         """One reported result as one transaction: detections, effects, facts, the
         decision and its record in the plans graph."""
         perception = self.perception if detections is not None else None
@@ -336,21 +333,21 @@ class Planner:
                 batch.additions = [t for t in batch.additions if (t[0], t[1]) not in reported]
                 batch.additions.extend(triples)
                 self.kb.apply(batch)
-                entry = {
-                    "step": current.number,
+                entry = StepRecord(
+                    step=current.number,
                     # the action as reported on: its status is this step's outcome
-                    "action": {**self._action_json(action), "status": status},
-                    "operator": current.operator,
-                    "reason": current.step.reason,
-                    "depth": current.step.depth,
-                    "attempt": current.step.attempt,
-                    "status": status,
-                    "outcome_reason": reason,
-                    "issued_at": current.issued_at,
-                    "reported_at": time.time(),
-                    "facts": len(triples),
-                    "detections": _count_detections(detections),
-                }
+                    action=self._snapshot(action, status),
+                    operator=current.operator,
+                    reason=current.step.reason,
+                    depth=current.step.depth,
+                    attempt=current.step.attempt,
+                    status=status,
+                    outcome_reason=reason,
+                    issued_at=current.issued_at,
+                    reported_at=time.time(),
+                    facts=len(triples),
+                    detections=_count_detections(detections),
+                )
                 found.history.append(entry)
                 error = self._advance(found, outcome, entry)
         except BaseException as exc:
@@ -365,20 +362,20 @@ class Planner:
             raise error  # the plan ended with it (stored); the caller sees it too
         return self._state(found)
 
-    def get(self, plan_id: str) -> dict[str, Any]:
+    def get(self, plan_id: str) -> PlanDetail:
         found = self.get_plan(plan_id)
         with found.lock:
-            return {
-                **self._summary(found),
-                "maxlen": found.maxlen,
-                "retries": found.retries,
-                "actions": [self._action_json(a) for a in found.steps],
-                "inserted": [self._action_json(a) for a in found.domain.actions if a.depth > 0],
-                "current": self._state(found),
-                "history": list(found.history),
-            }
+            return PlanDetail(
+                summary=self._summary(found),
+                maxlen=found.maxlen,
+                retries=found.retries,
+                actions=tuple(self._snapshot(a) for a in found.steps),
+                inserted=tuple(self._snapshot(a) for a in found.domain.actions if a.depth > 0),
+                current=self._state(found),
+                history=tuple(found.history),
+            )
 
-    def list(self) -> list[dict[str, Any]]:
+    def summaries(self) -> list[PlanSummary]:
         return [self._summary(p) for p in self._all_plans()]
 
     def _all_plans(self) -> list[Plan]:
@@ -390,7 +387,7 @@ class Planner:
         plans.sort(key=lambda p: p.created)
         return plans
 
-    def delete(self, plan_id: str) -> dict[str, Any]:
+    def delete(self, plan_id: str) -> DeletedPlan:
         """Forget the plan and remove its temporary knowledge from the plans graph."""
         found = self.get_plan(plan_id)
         with found.lock:
@@ -400,7 +397,7 @@ class Planner:
             for subject in found.domain.subjects:
                 batch.removals.extend(self.kb.triples(subject, None, None))
             summary = self.kb.apply(batch)
-        return {"id": plan_id, "removed": summary.removed}
+        return DeletedPlan(id=plan_id, removed=summary.removed)
 
     def get_plan(self, plan_id: str) -> Plan:
         """The plan as stored in the knowledge: the one in memory when it is up to date,
@@ -481,7 +478,7 @@ class Planner:
         )
         for decision in decisions:
             if decision.get("history") is not None:
-                restored.history.append(decision["history"])
+                restored.history.append(state.record_from_json(decision["history"]))
             outcome = decision.get("outcome")
             self._advance(
                 restored, Outcome(outcome) if outcome is not None else None, replay=decision
@@ -494,7 +491,7 @@ class Planner:
         self,
         found: Plan,
         outcome: Outcome | None,
-        history: dict[str, Any] | None = None,
+        history: StepRecord | None = None,
         *,
         replay: dict[str, Any] | None = None,
     ) -> BaseException | None:
@@ -544,7 +541,7 @@ class Planner:
         decision: dict[str, Any] = {
             "n": found.decisions,
             "outcome": outcome.value if outcome is not None else None,
-            "history": history,
+            "history": state.record_to_json(history) if history is not None else None,
             "error": None,
             "issued": None,
         }
@@ -567,13 +564,14 @@ class Planner:
                 issued = replay["issued"]
                 action.roles = state.nodes_from_json(issued["roles"])
                 step = dataclasses.replace(step, reason=issued["reason"])
-                operator, issued_at = issued["operator"], float(issued["issued_at"])
+                operator = state.operator_from_json(issued["operator"], action.cls)
+                issued_at = float(issued["issued_at"])
             domain.set_status(action, "issued", batch)
-            found.current = IssuedStep(next(found.numbers), step, operator, issued_at)
+            found.current = _Current(next(found.numbers), step, operator, issued_at)
             decision["issued"] = {
                 "roles": state.nodes_to_json(action.roles),
                 "reason": step.reason,
-                "operator": operator,
+                "operator": state.operator_to_json(operator) if operator is not None else None,
                 "issued_at": issued_at,
             }
         found.decisions += 1
@@ -595,13 +593,13 @@ class Planner:
                 batch.add(action.iri, ARTPROF.planReason, RDFLiteral(action.reason))
         domain.dropped.clear()
 
-    def _operator(self, action: PlanAction) -> dict[str, Any] | None:
+    def _operator(self, action: PlanAction) -> RankedOperator | None:
         target = action.obj if action.obj is not None else action.cls
         try:
             ranked = self._rank(self.kb, action.cls, target)
         except NotFound:
             return None  # no operator: the step goes out without one, the robot fails it
-        return _ranked_operator(ranked[0]) if ranked else None
+        return ranked[0] if ranked else None
 
     def _facts(self, facts: list[dict[str, Any]]) -> list[tuple[Node, Node, Node]]:
         prefixes = self.kb.prefixes
@@ -633,44 +631,47 @@ class Planner:
             raise hints.unknown_iri(self.kb, node, what)
         return node
 
-    def _action_json(self, action: PlanAction) -> dict[str, Any]:
-        return {
-            "iri": str(action.iri) if action.iri is not None else None,
-            "name": found_name(action),
-            "type": str(action.cls),
-            "objectActedOn": str(action.obj) if action.obj is not None else None,
-            "toLocation": str(action.location) if action.location is not None else None,
-            "depth": action.depth,
-            "status": action.status,
-            "reason": action.reason or None,
-        }
+    def _snapshot(self, action: PlanAction, status: ActionStatus | None = None) -> ActionSnapshot:
+        """The action as it stands (``status``: as reported on, instead of its own)."""
+        return ActionSnapshot(
+            iri=action.iri,
+            name=found_name(action),
+            cls=action.cls,
+            object_acted_on=action.obj,
+            to_location=action.location,
+            depth=action.depth,
+            status=action.status if status is None else status,
+            reason=action.reason or None,
+        )
 
-    def _state(self, found: Plan) -> dict[str, Any]:
+    def _state(self, found: Plan) -> PlanState:
         if found.current is None:
             assert found.result is not None
-            return {"done": True, "status": found.status, "reason": found.result.reason}
+            return PlanState(status=found.status, reason=found.result.reason)
         current = found.current
-        return {
-            "done": False,
-            "status": "running",
-            "step": current.number,
-            "action": self._action_json(current.step.action),
-            "operator": current.operator,
-            "reason": current.step.reason,
-            "depth": current.step.depth,
-            "attempt": current.step.attempt,
-        }
+        return PlanState(
+            status="running",
+            reason=current.step.reason,
+            step=IssuedStep(
+                number=current.number,
+                action=self._snapshot(current.step.action),
+                operator=current.operator,
+                reason=current.step.reason,
+                depth=current.step.depth,
+                attempt=current.step.attempt,
+            ),
+        )
 
-    def _summary(self, found: Plan) -> dict[str, Any]:
-        return {
-            "id": found.id,
-            "task": str(found.task),
-            "task_instance": str(found.task_instance),
-            "status": found.status,
-            "reason": found.result.reason if found.result is not None else None,
-            "steps": len(found.history) + (found.current is not None),
-            "created": found.created,
-        }
+    def _summary(self, found: Plan) -> PlanSummary:
+        return PlanSummary(
+            id=found.id,
+            task=found.task,
+            task_instance=found.task_instance,
+            status=found.status,
+            reason=found.result.reason if found.result is not None else None,
+            steps=len(found.history) + (found.current is not None),
+            created=found.created,
+        )
 
 
 class _SteppedElsewhere(Exception):

@@ -33,6 +33,8 @@ from rdflib.term import Node
 from artprof_server.errors import StoreError
 from artprof_server.kb.records import term_from_nt, term_to_nt
 from artprof_server.namespaces import ARTPROF
+from artprof_server.operators.selection import RankedOperator
+from artprof_server.planning.results import ActionSnapshot, StepRecord
 from artprof_server.planning.tasks import PLAN_NS
 
 PLAN_CLASS = ARTPROF.Plan
@@ -76,6 +78,113 @@ def nodes_from_json(pairs: list[list[str]]) -> dict[URIRef, Node]:
         assert isinstance(key, URIRef)
         roles[key] = term_from_nt(value)
     return roles
+
+
+# The stored history and operators use the wire's names (as the HTTP API shows them):
+# the records plans already hold keep being read.
+
+
+def _node_json(node: Node | None) -> str | None:
+    return str(node) if node is not None else None
+
+
+def _iri(text: object) -> URIRef | None:
+    return URIRef(str(text)) if text is not None else None
+
+
+def operator_to_json(ranked: RankedOperator) -> dict[str, Any]:
+    return {
+        "operator": str(ranked.operator),
+        "objectActedOn": _node_json(ranked.object_class),
+        "action": str(ranked.action),
+        "similarity": float(ranked.similarity),
+        "exact": bool(ranked.exact),
+        "serviceName": ranked.service_name,
+        "serviceReq": ranked.service_req,
+        "serviceRes": ranked.service_res,
+        "serviceSrv": ranked.service_srv,
+    }
+
+
+def operator_from_json(stored: dict[str, Any] | None, action: URIRef) -> RankedOperator | None:
+    """The stored operator of a step whose action class is ``action`` (records written
+    before the operator's own object class and action were stored have neither: the
+    object class is then unknown and the action is the step's)."""
+    if stored is None:
+        return None
+    return RankedOperator(
+        operator=URIRef(stored["operator"]),
+        object_class=_iri(stored.get("objectActedOn")),
+        similarity=float(stored["similarity"]),
+        exact=bool(stored["exact"]),
+        service_name=stored.get("serviceName"),
+        service_req=stored.get("serviceReq"),
+        service_res=stored.get("serviceRes"),
+        service_srv=stored.get("serviceSrv"),
+        action=_iri(stored.get("action")) or action,
+    )
+
+
+def action_to_json(action: ActionSnapshot) -> dict[str, Any]:
+    return {
+        "iri": _node_json(action.iri),
+        "name": action.name,
+        "type": str(action.cls),
+        "objectActedOn": _node_json(action.object_acted_on),
+        "toLocation": _node_json(action.to_location),
+        "depth": action.depth,
+        "status": action.status,
+        "reason": action.reason,
+    }
+
+
+def action_from_json(stored: dict[str, Any]) -> ActionSnapshot:
+    return ActionSnapshot(
+        iri=_iri(stored.get("iri")),
+        name=str(stored["name"]),
+        cls=URIRef(stored["type"]),
+        object_acted_on=_iri(stored.get("objectActedOn")),
+        to_location=_iri(stored.get("toLocation")),
+        depth=int(stored["depth"]),
+        status=stored["status"],
+        reason=stored.get("reason"),
+    )
+
+
+def record_to_json(record: StepRecord) -> dict[str, Any]:
+    """A history entry as stored with its decision."""
+    return {
+        "step": record.step,
+        "action": action_to_json(record.action),
+        "operator": operator_to_json(record.operator) if record.operator is not None else None,
+        "reason": record.reason,
+        "depth": record.depth,
+        "attempt": record.attempt,
+        "status": record.status,
+        "outcome_reason": record.outcome_reason,
+        "issued_at": record.issued_at,
+        "reported_at": record.reported_at,
+        "facts": record.facts,
+        "detections": record.detections,
+    }
+
+
+def record_from_json(stored: dict[str, Any]) -> StepRecord:
+    action = action_from_json(stored["action"])
+    return StepRecord(
+        step=int(stored["step"]),
+        action=action,
+        operator=operator_from_json(stored.get("operator"), action.cls),
+        reason=str(stored["reason"]),
+        depth=int(stored["depth"]),
+        attempt=int(stored["attempt"]),
+        status=stored["status"],
+        outcome_reason=stored.get("outcome_reason"),
+        issued_at=float(stored["issued_at"]),
+        reported_at=float(stored["reported_at"]),
+        facts=int(stored["facts"]),
+        detections=int(stored["detections"]),
+    )
 
 
 class ReplayMismatch(StoreError):

@@ -51,19 +51,7 @@ async def get_operators(
     return OperatorRanking(
         action=str(action_node),
         object=str(object_node),
-        operators=[
-            RankedOperatorOut(
-                operator=str(r.operator),
-                objectActedOn=_text(r.object_class),
-                similarity=r.similarity,
-                exact=r.exact,
-                serviceName=r.service_name,
-                serviceReq=r.service_req,
-                serviceRes=r.service_res,
-                serviceSrv=r.service_srv,
-            )
-            for r in ranking[:limit]
-        ],
+        operators=[RankedOperatorOut.of(r) for r in ranking[:limit]],
     )
 
 

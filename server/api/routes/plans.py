@@ -19,6 +19,7 @@ from artprof_server.api.schemas.plans import (
     PlanDeleted,
     PlanDetail,
     PlanList,
+    PlanSummary,
     ReportResult,
     StepPictureStored,
 )
@@ -56,7 +57,7 @@ async def create_plan(body: CreatePlan, services: ServicesDep) -> PlanCreated:
             retries=body.retries,
         )
     )
-    return PlanCreated.model_validate(created)
+    return PlanCreated.of(created)
 
 
 @router.get(
@@ -66,7 +67,7 @@ async def create_plan(body: CreatePlan, services: ServicesDep) -> PlanCreated:
     openapi_extra=role(Role.READ),
 )
 def list_plans(services: ServicesDep) -> PlanList:
-    return PlanList.model_validate({"plans": planner_of(services).list()})
+    return PlanList(plans=[PlanSummary.of(s) for s in planner_of(services).summaries()])
 
 
 @router.get(
@@ -78,7 +79,7 @@ def list_plans(services: ServicesDep) -> PlanList:
 )
 def get_plan(services: ServicesDep, plan_id: str = PlanId) -> PlanDetail:
     """The plan with every executed step, its outcome and reason."""
-    return PlanDetail.model_validate(planner_of(services).get(plan_id))
+    return PlanDetail.of(planner_of(services).get(plan_id))
 
 
 @router.get(
@@ -91,7 +92,7 @@ def get_plan(services: ServicesDep, plan_id: str = PlanId) -> PlanDetail:
 )
 def next_action(services: ServicesDep, plan_id: str = PlanId) -> NextAction:
     """The step to execute now (the same one until its result is reported), or done."""
-    return NextAction.model_validate(planner_of(services).next(plan_id))
+    return NextAction.of(planner_of(services).next(plan_id))
 
 
 @router.post(
@@ -119,7 +120,7 @@ async def report_result(
             reason=body.reason,
         )
     )
-    return NextAction.model_validate(state)
+    return NextAction.of(state)
 
 
 @router.delete(
@@ -131,7 +132,7 @@ async def report_result(
 )
 def delete_plan(services: ServicesDep, plan_id: str = PlanId) -> PlanDeleted:
     """Forget the plan and remove its temporary knowledge."""
-    return PlanDeleted.model_validate(planner_of(services).delete(plan_id))
+    return PlanDeleted.of(planner_of(services).delete(plan_id))
 
 
 _PNG = {"content": {"image/png": {"schema": {"type": "string", "format": "binary"}}}}

@@ -4,6 +4,22 @@ from __future__ import annotations
 
 from pydantic import BaseModel, Field
 
+from artprof_server.operators.selection import RankedOperator
+
+
+def operator_fields(ranked: RankedOperator) -> dict[str, str | float | bool | None]:
+    """The wire fields of a chosen operator, the same in a ranking (GET /operators) and in
+    a plan's step (OperatorOut): the operator, its score and its service."""
+    return {
+        "operator": str(ranked.operator),
+        "similarity": float(ranked.similarity),
+        "exact": bool(ranked.exact),
+        "serviceName": ranked.service_name,
+        "serviceReq": ranked.service_req,
+        "serviceRes": ranked.service_res,
+        "serviceSrv": ranked.service_srv,
+    }
+
 
 class RankedOperatorOut(BaseModel):
     operator: str = Field(description="The operator's IRI (an artprof:Algorithm individual).")
@@ -16,6 +32,16 @@ class RankedOperatorOut(BaseModel):
     serviceReq: str | None
     serviceRes: str | None
     serviceSrv: str | None
+
+    @classmethod
+    def of(cls, ranked: RankedOperator) -> RankedOperatorOut:
+        object_class = ranked.object_class
+        return cls.model_validate(
+            {
+                **operator_fields(ranked),
+                "objectActedOn": str(object_class) if object_class is not None else None,
+            }
+        )
 
 
 class OperatorRanking(BaseModel):

@@ -5,10 +5,18 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
+from rdflib.term import Node
 
 from artprof_server.api.schemas.common import WHOLE_FLOAT, StrictModel
 from artprof_server.api.schemas.knowledge import TripleIn
+from artprof_server.api.schemas.operators import operator_fields
+from artprof_server.operators.selection import RankedOperator
 from artprof_server.perception.messages import Detection3DArray
+from artprof_server.planning import results
+
+
+def _text(node: Node | None) -> str | None:
+    return str(node) if node is not None else None
 
 
 class CreatePlan(StrictModel):
@@ -50,6 +58,19 @@ class PlanActionOut(BaseModel):
         "when dropped, why it was dropped.",
     )
 
+    @classmethod
+    def of(cls, action: results.ActionSnapshot) -> PlanActionOut:
+        return cls(
+            iri=_text(action.iri),
+            name=action.name,
+            type=str(action.cls),
+            objectActedOn=_text(action.object_acted_on),
+            toLocation=_text(action.to_location),
+            depth=action.depth,
+            status=action.status,
+            reason=action.reason,
+        )
+
 
 class OperatorOut(BaseModel):
     operator: str
@@ -60,6 +81,10 @@ class OperatorOut(BaseModel):
     serviceRes: str | None = None
     serviceSrv: str | None = None
 
+    @classmethod
+    def of(cls, ranked: RankedOperator | None) -> OperatorOut | None:
+        return None if ranked is None else cls.model_validate(operator_fields(ranked))
+
 
 class PlanCreated(BaseModel):
     id: str
@@ -68,6 +93,17 @@ class PlanCreated(BaseModel):
     maxlen: int
     retries: int
     actions: list[PlanActionOut] = Field(description="The task's own steps (depth 0).")
+
+    @classmethod
+    def of(cls, created: results.CreatedPlan) -> PlanCreated:
+        return cls(
+            id=created.id,
+            task=str(created.task),
+            task_instance=str(created.task_instance),
+            maxlen=created.maxlen,
+            retries=created.retries,
+            actions=[PlanActionOut.of(a) for a in created.actions],
+        )
 
 
 class NextAction(BaseModel):
@@ -83,6 +119,22 @@ class NextAction(BaseModel):
     reason: str = Field(description="Why this action is in the plan, or why the plan ended.")
     depth: int | None = None
     attempt: int | None = Field(default=None, description="1, or 2+ for a retry.")
+
+    @classmethod
+    def of(cls, state: results.PlanState) -> NextAction:
+        step = state.step
+        if step is None:
+            return cls(done=True, status=state.status, reason=state.reason)
+        return cls(
+            done=False,
+            status=state.status,
+            step=step.number,
+            action=PlanActionOut.of(step.action),
+            operator=OperatorOut.of(step.operator),
+            reason=step.reason,
+            depth=step.depth,
+            attempt=step.attempt,
+        )
 
 
 class ReportResult(StrictModel):
@@ -139,8 +191,27 @@ class HistoryEntry(BaseModel):
     facts: int
     detections: int
 
+    @classmethod
+    def of(cls, record: results.StepRecord) -> HistoryEntry:
+        return cls(
+            step=record.step,
+            action=PlanActionOut.of(record.action),
+            operator=OperatorOut.of(record.operator),
+            reason=record.reason,
+            depth=record.depth,
+            attempt=record.attempt,
+            status=record.status,
+            outcome_reason=record.outcome_reason,
+            issued_at=record.issued_at,
+            reported_at=record.reported_at,
+            facts=record.facts,
+            detections=record.detections,
+        )
 
-class PlanSummary(BaseModel):
+
+class _PlanFields(BaseModel):
+    """The fields of a plan's summary, also at the top of its detail."""
+
     id: str
     task: str
     task_instance: str
@@ -150,13 +221,45 @@ class PlanSummary(BaseModel):
     created: float
 
 
-class PlanDetail(PlanSummary):
+class PlanSummary(_PlanFields):
+    @classmethod
+    def of(cls, summary: results.PlanSummary) -> PlanSummary:
+        return cls(**summary_fields(summary))
+
+
+def summary_fields(summary: results.PlanSummary) -> dict[str, str | int | float | None]:
+    return {
+        "id": summary.id,
+        "task": str(summary.task),
+        "task_instance": str(summary.task_instance),
+        "status": summary.status,
+        "reason": summary.reason,
+        "steps": summary.steps,
+        "created": summary.created,
+    }
+
+
+class PlanDetail(_PlanFields):
     maxlen: int
     retries: int
     actions: list[PlanActionOut]
     inserted: list[PlanActionOut] = Field(description="Pre-actions inserted so far.")
     current: NextAction
     history: list[HistoryEntry]
+
+    @classmethod
+    def of(cls, detail: results.PlanDetail) -> PlanDetail:
+        return cls.model_validate(
+            {
+                **summary_fields(detail.summary),
+                "maxlen": detail.maxlen,
+                "retries": detail.retries,
+                "actions": [PlanActionOut.of(a) for a in detail.actions],
+                "inserted": [PlanActionOut.of(a) for a in detail.inserted],
+                "current": NextAction.of(detail.current),
+                "history": [HistoryEntry.of(h) for h in detail.history],
+            }
+        )
 
 
 class PlanList(BaseModel):
@@ -166,6 +269,10 @@ class PlanList(BaseModel):
 class PlanDeleted(BaseModel):
     id: str
     removed: int = Field(description="Triples removed from the plans graph.")
+
+    @classmethod
+    def of(cls, deleted: results.DeletedPlan) -> PlanDeleted:
+        return cls(id=deleted.id, removed=deleted.removed)
 
 
 class StepPictureStored(BaseModel):
