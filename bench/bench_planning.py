@@ -33,9 +33,10 @@ sys.path.insert(0, str(ROOT / "tests"))
 from live_server import running_server  # noqa: E402
 from planning_world import World, scene  # noqa: E402
 
+from artprof_server.api.schemas.plans import NextAction  # noqa: E402
 from artprof_server.config import Settings  # noqa: E402
 from artprof_server.kb import nodes  # noqa: E402
-from artprof_server.perception import Perception  # noqa: E402
+from artprof_server.perception import IngestResult, Perception, parse_message  # noqa: E402
 from artprof_server.planning.planner import Planner  # noqa: E402
 from artprof_server.services import Services, build_services  # noqa: E402
 
@@ -54,17 +55,15 @@ def setup(services: Services, perception: Perception, world: World) -> None:
     )
 
 
-class Timed:
-    """Wraps a perception so the ingest time inside a report can be subtracted."""
+class Timed(Perception):
+    """A perception that counts its ingest time, so it can be subtracted from a report."""
 
-    def __init__(self, inner: Perception) -> None:
-        self.inner = inner
-        self.spent = 0.0
+    spent = 0.0
 
-    def ingest(self, message: Any) -> Any:
+    def ingest(self, message: Any) -> IngestResult:
         start = time.perf_counter()
         try:
-            return self.inner.ingest(message)
+            return super().ingest(message)
         finally:
             self.spent += time.perf_counter() - start
 
@@ -72,28 +71,30 @@ class Timed:
 def in_process(runs: int) -> dict[str, list[float]]:
     settings = Settings()
     services = build_services(settings)
-    perception = Perception(services.kb, settings)
-    timed = Timed(perception)
-    planner = Planner(services.kb, services.engine, perception=timed)
+    timed = Timed(services.kb, settings)
+    planner = Planner(services.kb, services.engine, timed)
     out: dict[str, list[float]] = {"report": [], "decision": [], "next": []}
     for _ in range(runs):
         world = scene(4)
-        setup(services, perception, world)
+        setup(services, timed, world)
         created = planner.create(TASK)
-        state = planner.next(created["id"])
-        while not state["done"]:
-            result = world.result(world.execute(state))
+        state = planner.next(created.id)
+        while state.step is not None:
+            # the world reads the step as the robot gets it (GET /plans/{id}/next)
+            shown = NextAction.of(state).model_dump(exclude_none=True)
+            result = world.result(world.execute(shown))
+            detections = parse_message(result.pop("detections"))
             timed.spent = 0.0
             start = time.perf_counter()
-            state = planner.report(created["id"], state["step"], **result)
+            state = planner.report(created.id, state.step.number, detections=detections, **result)
             spent = time.perf_counter() - start
             out["report"].append(spent * 1000)
             out["decision"].append((spent - timed.spent) * 1000)
             start = time.perf_counter()
-            planner.next(created["id"])
+            planner.next(created.id)
             out["next"].append((time.perf_counter() - start) * 1000)
-        assert state["status"] == "succeeded", state
-        planner.delete(created["id"])
+        assert state.status == "succeeded", state
+        planner.delete(created.id)
     return out
 
 
