@@ -100,7 +100,7 @@ class DiskStore(MemoryStore):
         self._journal_fd: int | None = None
         self._broken: BaseException | None = None
         self.path.mkdir(parents=True, exist_ok=True)
-        self._lock_fd = self._take_lock()
+        self._lock_fd: int | None = self._take_lock()
         try:
             self._recover()
             self._journal_fd = os.open(

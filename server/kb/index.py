@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable, Iterator
 from typing import Any
 
+from rdflib.graph import Graph
 from rdflib.store import Store as RdflibStore
 from rdflib.term import Node, URIRef
 
@@ -191,8 +192,8 @@ class TripleIndex(RdflibStore):
     def __len__(self, context: Any = None) -> int:
         return len(self._all)
 
-    def contexts(self, triple: Any = None) -> Iterator[Any]:
-        return iter(())
+    def contexts(self, triple: Any = None) -> Generator[Graph, None, None]:
+        yield from ()  # context-unaware: no named graphs
 
     def bind(self, prefix: str, namespace: URIRef, override: bool = True) -> None:
         if not override and (prefix in self._namespaces or namespace in self._prefixes):

@@ -65,6 +65,21 @@ from artprof_server.kb.nodes import is_non_finite
 from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, Store
 from artprof_server.namespaces import PrefixMap
 
+# Defined in kb/batches.py and kb/documents.py; importers of this module keep using them.
+__all__ = [
+    "RDF_FORMATS_BY_SUFFIX",
+    "RDF_TYPE",
+    "AtomicWrite",
+    "Batch",
+    "ChangeListener",
+    "ChangeSummary",
+    "KnowledgeBase",
+    "Pattern",
+    "Triple",
+    "literal_value",
+    "refuse_unsafe_document",
+]
+
 Pattern = tuple[Node | None, Node | None, Node | None]
 
 # rdflib builds a new URIRef on every ``RDF.type`` attribute access: look it up once.

@@ -39,9 +39,9 @@ import time
 import uuid
 from abc import ABC, abstractmethod
 from collections import deque
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 from artprof_server.errors import StoreError
 from artprof_server.kb.records import (
@@ -58,6 +58,7 @@ if TYPE_CHECKING:
     from artprof_server.kb.knowledge_base import KnowledgeBase
 
 log = logging.getLogger("artprof.store.log")
+_Read = TypeVar("_Read")
 
 FORMAT = "artprof-log"
 FORMAT_VERSION = "1"
@@ -319,7 +320,7 @@ class LogStore(MemoryStore):
             if at is None:
                 self.expiries.pop(str(key), None)
             else:
-                self.expiries[str(key)] = float(at)  # type: ignore[arg-type]
+                self.expiries[str(key)] = float(at)
 
     def _apply_direct(self, batch: DecodedBatch) -> None:
         """Replay a row straight into the indexes (before a knowledge base is attached)."""
@@ -349,7 +350,7 @@ class LogStore(MemoryStore):
         """Apply rows written by others, in order, through the knowledge base (so its
         type index, caches and listeners see them); rows already applied are skipped.
         Called with the knowledge base's lock held."""
-        from artprof_server.kb.knowledge_base import Batch
+        from artprof_server.kb.batches import Batch
 
         kb = self._kb
         applied = 0
@@ -397,7 +398,7 @@ class LogStore(MemoryStore):
                 return 0  # the writer in this process catches up under the head lock
             return self._apply_replicated(entries)
 
-    def engine_read(self, read):  # type: ignore[no-untyped-def]
+    def engine_read(self, read: Callable[[], _Read]) -> _Read:
         """Run a read on the engine, mapping its failures to :class:`StoreError`."""
         try:
             return read()
@@ -501,7 +502,7 @@ class LogStore(MemoryStore):
                 added,
                 removed,
                 batch_id=uuid.uuid4().hex,
-                expiries=expiries,  # type: ignore[arg-type]
+                expiries=expiries,
             )
             self._staged.append((self.position + len(self._staged) + 1, record, expiries))
 

@@ -219,8 +219,8 @@ def stored_literal(lexical: str, language: str | None, datatype: URIRef | None) 
     if datatype is not None and datatype in _TO_PYTHON:
         well_formed = _WELL_FORMED.get(datatype, _well_formed_by_value)
         ill_typed = not well_formed(lexical, value)
-    literal._language = language or None  # type: ignore[attr-defined]
-    literal._datatype = datatype  # type: ignore[attr-defined]
-    literal._value = value  # type: ignore[attr-defined]
-    literal._ill_typed = ill_typed  # type: ignore[attr-defined]
+    literal._language = language or None
+    literal._datatype = datatype
+    literal._value = value
+    literal._ill_typed = ill_typed
     return literal

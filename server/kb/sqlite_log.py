@@ -170,12 +170,12 @@ class SQLiteEngine(LogEngine):
 
     def head(self) -> int:
         with self._mutex:
-            return int(self._one("SELECT position FROM head"))  # type: ignore[arg-type]
+            return _integer(self._one("SELECT position FROM head"))
 
     def begin(self) -> int:
         with self._mutex:
             self.connection.execute("BEGIN IMMEDIATE")
-            return int(self._one("SELECT position FROM head"))  # type: ignore[arg-type]
+            return _integer(self._one("SELECT position FROM head"))
 
     def entries_after(self, position: int, *, limit: int | None = None) -> list[tuple[int, str]]:
         sql = "SELECT position, record FROM log WHERE position > ? ORDER BY position"
@@ -207,7 +207,8 @@ class SQLiteEngine(LogEngine):
 
     def record_at(self, position: int) -> str | None:
         with self._mutex:
-            return self._one("SELECT record FROM log WHERE position = ?", position)  # type: ignore[return-value]
+            found = self._one("SELECT record FROM log WHERE position = ?", position)
+        return None if found is None else str(found)
 
     def latest_snapshot(self) -> SnapshotInfo | None:
         with self._mutex:
@@ -247,7 +248,7 @@ class SQLiteEngine(LogEngine):
     def first_entry(self) -> int | None:
         with self._mutex:
             found = self._one("SELECT min(position) FROM log")
-        return None if found is None else int(found)  # type: ignore[arg-type]
+        return None if found is None else _integer(found)
 
     def close(self) -> None:
         with self._mutex:
@@ -265,6 +266,13 @@ class SQLiteEngine(LogEngine):
         closed = getattr(self, "_closed", False)
         self._closed = True
         return closed
+
+
+def _integer(value: object) -> int:
+    """An INTEGER column's value (SQLite hands back what the row holds)."""
+    if not isinstance(value, int):
+        raise StoreError(f"expected an integer in the store, found {value!r}")
+    return value
 
 
 def _take_lock(path: Path) -> int:
