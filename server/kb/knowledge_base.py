@@ -40,7 +40,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from threading import get_ident
 
-from rdflib import OWL, RDF, RDFS, BNode, Graph, Literal, URIRef
+from rdflib import OWL, RDF, RDFS, BNode, Graph, URIRef
 from rdflib.term import Node
 
 from artprof_server.access import Role, demand
@@ -61,7 +61,7 @@ from artprof_server.kb.documents import (
 )
 from artprof_server.kb.group_commit import GroupCommit
 from artprof_server.kb.index import TripleIndex
-from artprof_server.kb.nodes import is_non_finite
+from artprof_server.kb.nodes import is_non_finite, literal_value
 from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, Store
 from artprof_server.namespaces import PrefixMap
 
@@ -894,11 +894,3 @@ class KnowledgeBase:
             self._instances.clear()
             for s, _, o in self.triples(None, RDF_TYPE, None):
                 self._instances.setdefault(o, {})[s] = None
-
-
-def literal_value(node: Node) -> object:
-    """The Python value of a literal node (its lexical form when rdflib has no mapping)."""
-    if isinstance(node, Literal):
-        value = node.toPython()
-        return value if not isinstance(value, Literal) else str(node)
-    return node

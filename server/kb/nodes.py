@@ -123,3 +123,11 @@ def triple(
             where=f"{at}.object",
         )
     return s, p, o
+
+
+def literal_value(node: Node) -> object:
+    """The Python value of a literal node (its lexical form when rdflib has no mapping)."""
+    if isinstance(node, Literal):
+        value = node.toPython()
+        return value if not isinstance(value, Literal) else str(node)
+    return node
