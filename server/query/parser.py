@@ -335,17 +335,17 @@ class _Builder:
             tok = cast(Token, ch[0])
             return make_list([ord(c) for c in unescape(tok.value[1:-1], "`", tok, self.source)])
         if kind == "compound":
-            functor = self._functor(cast(Tree[Token], ch[0]))
-            args = tuple(self._build(a) for a in cast(Tree[Token], ch[1]).children)
+            functor = self._functor(cast("Tree[Token]", ch[0]))
+            args = tuple(self._build(a) for a in cast("Tree[Token]", ch[1]).children)
             return Struct(functor, args)
         if kind == "paren":
             return self._build(ch[0])
         if kind == "nil":
             return NIL
         if kind == "list":
-            return make_list([self._build(a) for a in cast(Tree[Token], ch[0]).children])
+            return make_list([self._build(a) for a in cast("Tree[Token]", ch[0]).children])
         if kind == "list_tail":
-            items = [self._build(a) for a in cast(Tree[Token], ch[0]).children]
+            items = [self._build(a) for a in cast("Tree[Token]", ch[0]).children]
             return make_list(items, self._build(ch[2]))
         if kind == "curly_atom":
             return EMPTY_CURLY
