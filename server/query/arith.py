@@ -433,9 +433,10 @@ def evaluate(term: Term) -> Number:
     EvaluationError like SWI-Prolog."""
     if type(term) is int or type(term) is float:
         return term
-    term = deref(term)
-    if type(term) is int or type(term) is float:
-        return term
+    if type(term) is Var:  # deref only a variable: anything else is itself
+        term = deref(term)
+        if type(term) is int or type(term) is float:
+            return term
     if type(term) is Struct:
         args = term.args
         name = term.name

@@ -25,16 +25,7 @@ def encode_term(term: Term) -> Any:
     term = deref(term)
     if type(term) is Atom:
         return [] if term is NIL else term.name
-    if type(term) is int:
-        return term
-    if type(term) is float:
-        if math.isfinite(term):
-            return term
-        return "nan" if math.isnan(term) else ("inf" if term > 0 else "-inf")
-    if type(term) is str:
-        return term
-    if type(term) is Var:
-        return _var_name(term)
+    # the kinds are disjoint, so the order of the tests is only the order of frequency
     if type(term) is Struct:
         if term.name == LIST_FUNCTOR and len(term.args) == 2:
             items: list[Any] = []
@@ -47,6 +38,16 @@ def encode_term(term: Term) -> Any:
             # partial or improper list: fall back to nested '.'/2 compounds
             return {"term": [LIST_FUNCTOR, encode_term(term.args[0]), encode_term(term.args[1])]}
         return {"term": [term.name, *(encode_term(a) for a in term.args)]}
+    if type(term) is int:
+        return term
+    if type(term) is float:
+        if math.isfinite(term):
+            return term
+        return "nan" if math.isnan(term) else ("inf" if term > 0 else "-inf")
+    if type(term) is str:
+        return term
+    if type(term) is Var:
+        return _var_name(term)
     raise TypeError(f"not a term: {term!r}")
 
 

@@ -19,7 +19,7 @@ from collections import OrderedDict
 from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
-from typing import cast
+from typing import Any, cast
 
 from lark import Lark, Token, Tree
 from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
@@ -283,9 +283,9 @@ class _Builder:
         if isinstance(node, Token):
             return Atom(node.value)
         kind = node.data
-        # grammar.lark fixes what each child of a node of this kind is (a token or a
-        # subtree); the casts below say which, at no check
-        ch = node.children
+        # grammar.lark fixes what each child of a node of this kind is, a token or a
+        # subtree: typed loosely here, where the hot path reads them without a cast call
+        ch: list[Any] = node.children
         if kind == "infix":
             left, op, right = ch
             name = self._op_name(op)
@@ -302,16 +302,16 @@ class _Builder:
             operand = self._build(arg)
             return Struct(name, (operand,))
         if kind == "integer":
-            return _read_integer(cast(Token, ch[0]).value)
+            return _read_integer(ch[0].value)
         if kind == "float":
-            return float(cast(Token, ch[0]).value)
+            return float(ch[0].value)
         if kind == "charcode":
-            code = cast(Token, ch[0])
+            code: Token = ch[0]
             body = code.value[2:]
             text = unescape(body, "'", code, self.source) if body != "''" else "'"
             return ord(text[0])
         if kind == "var":
-            name = cast(Token, ch[0]).value
+            name = ch[0].value
             if name == "_":
                 return Var("_")
             var = self.variables.get(name)
@@ -321,7 +321,7 @@ class _Builder:
         if kind == "atom":
             return self._name(ch[0])
         if kind == "string":
-            tok = cast(Token, ch[0])
+            tok: Token = ch[0]
             text = unescape(tok.value[1:-1], '"', tok, self.source)
             mode = self.double_quotes
             if mode == "codes":
@@ -332,20 +332,20 @@ class _Builder:
                 return Atom(text)
             return text
         if kind == "backquote":
-            tok = cast(Token, ch[0])
+            tok = ch[0]
             return make_list([ord(c) for c in unescape(tok.value[1:-1], "`", tok, self.source)])
         if kind == "compound":
-            functor = self._functor(cast("Tree[Token]", ch[0]))
-            args = tuple(self._build(a) for a in cast("Tree[Token]", ch[1]).children)
+            functor = self._functor(ch[0])
+            args = tuple(self._build(a) for a in ch[1].children)
             return Struct(functor, args)
         if kind == "paren":
             return self._build(ch[0])
         if kind == "nil":
             return NIL
         if kind == "list":
-            return make_list([self._build(a) for a in cast("Tree[Token]", ch[0]).children])
+            return make_list([self._build(a) for a in ch[0].children])
         if kind == "list_tail":
-            items = [self._build(a) for a in cast("Tree[Token]", ch[0]).children]
+            items = [self._build(a) for a in ch[0].children]
             return make_list(items, self._build(ch[2]))
         if kind == "curly_atom":
             return EMPTY_CURLY
