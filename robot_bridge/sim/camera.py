@@ -155,19 +155,33 @@ class RobotCamera:
             det["header"] = dict(header)
             detections.append(det)
         detections.sort(key=lambda d: d["id"])
-        view = self._view(linear)
+        view = self._view(linear, self._own_pixels(seg))
         t2 = time.perf_counter()
         self.last_timing = FrameTiming(render_s=t1 - t0, convert_s=t2 - t1)
         return {"header": header, "detections": detections, "view": view}
 
-    def _view(self, linear: np.ndarray) -> dict[str, Any]:
+    def _own_pixels(self, seg: np.ndarray) -> np.ndarray:
+        """Where the robot itself shows: its base, its arm and what it holds."""
+        robot = self.world.robot
+        uids = [robot.base_uid, robot.arm_uid]
+        if robot.held is not None:
+            uids.append(self.world.entity(robot.held).uid)
+        body = np.where(seg >= 0, seg & ((1 << 24) - 1), -1)
+        own: np.ndarray = np.isin(body, uids)
+        return own
+
+    def _view(self, linear: np.ndarray, own: np.ndarray) -> dict[str, Any]:
         """The frame's view (negative evidence for the server): the frustum, trusted to
-        :data:`DETECTION_RANGE`, and the nearest surface in each cell of a coarse grid."""
+        :data:`DETECTION_RANGE`, the nearest surface in each cell of a coarse grid, and
+        the cells where the robot's own body shows (what it hides was not seen)."""
         eye, fwd = self.pose()
         rows, cols = DEPTH_GRID
         h, w = linear.shape
         cells = linear[: h - h % rows, : w - w % cols].reshape(rows, h // rows, cols, w // cols)
         nearest = cells.min(axis=(1, 3))
+        own_cells = (
+            own[: h - h % rows, : w - w % cols].reshape(rows, h // rows, cols, w // cols)
+        ).any(axis=(1, 3))
         return {
             "frame_id": "map",
             "origin": {"x": float(eye[0]), "y": float(eye[1]), "z": float(eye[2])},
@@ -181,6 +195,7 @@ class RobotCamera:
                 "rows": rows,
                 "cols": cols,
                 "ranges": [round(float(r), 3) for r in nearest.ravel()],
+                "own": [int(i) for i in np.flatnonzero(own_cells.ravel())],
             },
         }
 

@@ -431,22 +431,29 @@ class Perception:
             state = self._alive(iri)
             if state is None or state.frame != frame or state.latest_ts >= stamp:
                 continue
-            if not geometry.should_see(state.x, state.y, state.z, self._radius_of(state)):
+            extents = self._extents_of(state)
+            radius = max(extents, default=0.0) / 2 if extents is not None else 0.0
+            if not geometry.should_see(state.x, state.y, state.z, radius, extents):
                 continue
             for old in self.kb.objects(iri, v.UNSEEN_AT):
                 batch.remove(iri, v.UNSEEN_AT, old)
             batch.add(iri, v.UNSEEN_AT, stamp_literal)
 
     @staticmethod
-    def _radius_of(state: _Tracked) -> float:
-        """Half the object's largest measured extent (0 when no size is known)."""
-        sizes = [
-            node.value
-            for predicate in v.SIZE_PREDICATES
-            for node in state.props.get(predicate, [])
-            if isinstance(node, RdfLiteral) and isinstance(node.value, float)
-        ]
-        return max(sizes, default=0.0) / 2
+    def _extents_of(state: _Tracked) -> tuple[float, float, float] | None:
+        """The object's measured length, width and height (metres; its newest sighting's
+        box), or None when a size is missing."""
+        sizes: list[float] = []
+        for predicate in v.SIZE_PREDICATES:
+            found = [
+                node.value
+                for node in state.props.get(predicate, [])
+                if isinstance(node, RdfLiteral) and isinstance(node.value, float)
+            ]
+            if not found:
+                return None
+            sizes.append(found[0])
+        return (sizes[0], sizes[1], sizes[2])
 
     def _associate(self, items: list[_Item]) -> None:
         """Set ``item.target`` to the known object each detection is a sighting of."""

@@ -207,6 +207,12 @@ class ViewDepth(_RosModel):
     rows: Annotated[int, Field(ge=1, le=256)]
     cols: Annotated[int, Field(ge=1, le=256)]
     ranges: Annotated[list[Annotated[float, Field(gt=0)]], Field(min_length=1, max_length=65536)]
+    own: Annotated[list[Annotated[int, Field(ge=0)]], Field(max_length=65536)] = Field(
+        default_factory=list,
+        description="Indices (into ranges) of the cells where the observer's own body (its "
+        "arm, what it holds) shows: what lies behind it there was not seen, however near "
+        "the object it hides, so those cells are never negative evidence.",
+    )
 
     @model_validator(mode="after")
     def _grid_size(self) -> ViewDepth:
@@ -215,6 +221,9 @@ class ViewDepth(_RosModel):
                 f"ranges must hold rows x cols = {self.rows * self.cols} values, "
                 f"not {len(self.ranges)}"
             )
+        outside = [i for i in self.own if i >= len(self.ranges)]
+        if outside:
+            raise ValueError(f"own cells {outside[:5]} are outside the {len(self.ranges)} cells")
         return self
 
 

@@ -3,7 +3,8 @@
 A frame that declares its :class:`~.messages.CameraView` says "this is the part of the
 world I looked at". A known object whose latest position lies inside it — inside the
 frustum with a margin at the borders, nearer than the range the detector is trusted
-to, and not behind a nearer surface of the depth grid — and that is not among the
+to, and some cell of the depth grid inside its silhouette showing neither a nearer
+surface nor the observer's own body (``ViewDepth.own``) — and that is not among the
 frame's detections was not seen where it was believed to be. Ingest records that as
 ``artprof:unseenAt <stamp>``; what it means (the object is no longer located there)
 is said by the rules (``absent/1`` in ``ontology/rules/perception.pl``).
@@ -55,6 +56,7 @@ class ViewGeometry:
     up: Vec
     tan_v: float
     tan_h: float
+    own_cells: frozenset[int]
 
     @classmethod
     def of(cls, view: CameraView) -> ViewGeometry:
@@ -70,11 +72,20 @@ class ViewGeometry:
             up=up,
             tan_v=tan_v,
             tan_h=tan_v * view.aspect,
+            own_cells=frozenset(view.depth.own) if view.depth is not None else frozenset(),
         )
 
-    def should_see(self, x: float, y: float, z: float, radius: float) -> bool:
+    def should_see(
+        self,
+        x: float,
+        y: float,
+        z: float,
+        radius: float,
+        extents: tuple[float, float, float] | None = None,
+    ) -> bool:
         """Whether an object of about ``radius`` (m) centred at (x, y, z) would be in
-        plain sight of this view."""
+        plain sight of this view. ``extents`` (its measured length, width, height along
+        x, y, z) narrow the part of the image looked at to its silhouette."""
         rel = (x - self.origin[0], y - self.origin[1], z - self.origin[2])
         depth = _dot(rel, self.forward)
         view = self.view
@@ -87,25 +98,64 @@ class ViewGeometry:
         grid = view.depth
         if grid is None:
             return True
-        return self._in_plain_sight(u, w, depth, radius)
+        if extents is None:
+            du = FOOTPRINT_SHARE * radius / (depth * self.tan_h)
+            dw = FOOTPRINT_SHARE * radius / (depth * self.tan_v)
+        else:
+            du, dw = self._silhouette(extents, depth)
+        return self._in_plain_sight(u, w, du, dw, depth, radius)
 
-    def _in_plain_sight(self, u: float, w: float, depth: float, radius: float) -> bool:
-        """Some cell of the depth grid within the inner part of the object's footprint
-        in the image shows no surface nearer than the object: that part would have been
-        in the picture (a cell holds enough pixels for a detection)."""
+    def _silhouette(self, extents: tuple[float, float, float], depth: float) -> tuple[float, float]:
+        """Half-axes (image units) of the object's silhouette, taken as the ellipsoid
+        inscribed in its measured box (exact for a plate or a ball, inside the outline of
+        a box): a plate seen from above at a slant is a thin ellipse, far less than the
+        square around its largest extent."""
+        half = (extents[0] / 2, extents[1] / 2, extents[2] / 2)
+        along_right = math.sqrt(sum((h * a) ** 2 for h, a in zip(half, self.right, strict=True)))
+        along_up = math.sqrt(sum((h * a) ** 2 for h, a in zip(half, self.up, strict=True)))
+        return along_right / (depth * self.tan_h), along_up / (depth * self.tan_v)
+
+    def _in_plain_sight(
+        self, u: float, w: float, du: float, dw: float, depth: float, radius: float
+    ) -> bool:
+        """Some cell of the depth grid whose centre lies inside the object's ellipse in
+        the image (half-axes ``du``, ``dw``; the middle cell when the ellipse holds none)
+        shows no surface nearer than the object and not the observer's own body: that
+        part would have been in the picture (a cell holds enough pixels for a
+        detection). The observer's own cells never count, however near the object they
+        are: an arm a few centimetres above a plate hides it, and the rim of a square
+        around the plate (the table beside it) says nothing about the plate."""
         grid = self.view.depth
         assert grid is not None
-        du = FOOTPRINT_SHARE * radius / (depth * self.tan_h)
-        dw = FOOTPRINT_SHARE * radius / (depth * self.tan_v)
         c0, c1 = _cells(u - du, u + du, grid.cols)
         r0, r1 = _cells(-(w + dw), -(w - dw), grid.rows)  # rows run top to bottom
         enough = depth - radius - OCCLUSION_MARGIN
-        ranges, cols = grid.ranges, grid.cols
-        return any(
-            ranges[row * cols + col] >= enough
+        ranges, cols, rows = grid.ranges, grid.cols, grid.rows
+        own = self.own_cells
+        inside = [
+            (row, col)
             for row in range(r0, r1 + 1)
             for col in range(c0, c1 + 1)
+            if _within(_centre(col, cols) - u, du) ** 2 + _within(-_centre(row, rows) - w, dw) ** 2
+            <= 1.0
+        ]
+        if not inside:  # smaller than a cell: the cell of its centre
+            inside = [(_cells(-w, -w, rows)[0], _cells(u, u, cols)[0])]
+        return any(
+            ranges[row * cols + col] >= enough and row * cols + col not in own
+            for row, col in inside
         )
+
+
+def _centre(index: int, count: int) -> float:
+    """The centre of cell ``index`` of ``count`` over -1 .. 1."""
+    return (index + 0.5) / count * 2 - 1
+
+
+def _within(offset: float, half_axis: float) -> float:
+    """``offset`` in units of ``half_axis`` (inside the ellipse when the sum of squares is
+    at most 1)."""
+    return offset / half_axis if half_axis > 0 else (0.0 if offset == 0 else math.inf)
 
 
 def _cells(low: float, high: float, count: int) -> tuple[int, int]:

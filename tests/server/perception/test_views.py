@@ -19,7 +19,13 @@ from artprof_server.query import encode_solution
 from artprof_server.services import build_services
 
 
-def view(depth: list[float] | None = None, rows: int = 2, cols: int = 2, **extra: Any) -> dict:
+def view(
+    depth: list[float] | None = None,
+    rows: int = 2,
+    cols: int = 2,
+    own: list[int] | None = None,
+    **extra: Any,
+) -> dict:
     """A camera at the origin, 1 m up, looking along +x: 90° vertical, aspect 1."""
     spec: dict[str, Any] = {
         "origin": {"x": 0.0, "y": 0.0, "z": 1.0},
@@ -32,6 +38,8 @@ def view(depth: list[float] | None = None, rows: int = 2, cols: int = 2, **extra
     }
     if depth is not None:
         spec["depth"] = {"rows": rows, "cols": cols, "ranges": depth}
+        if own is not None:
+            spec["depth"]["own"] = own
     return spec
 
 
@@ -84,6 +92,47 @@ def test_an_object_behind_a_nearer_surface_is_not_recorded_unseen(
     assert unseen_at(kb, cup.object) == 102.0
 
 
+def test_cells_of_the_observers_own_body_are_never_negative_evidence(
+    kb: KnowledgeBase, perception: Perception
+) -> None:
+    """The robot's arm in front of the cup: the cells behind it read far (the arm is no
+    nearer than the cup by the margin), but the camera declares them its own body."""
+    [cup] = perception.ingest(message([detection("cup", 1.5, 0.0, 1.0)], 100.0)).objects
+    perception.ingest(framed([], 101.0, view([2.5, 2.5, 2.5, 2.5], own=[0, 1, 2, 3])))
+    assert unseen_at(kb, cup.object) is None
+    perception.ingest(framed([], 102.0, view([2.5, 2.5, 2.5, 2.5], own=[])))
+    assert unseen_at(kb, cup.object) == 102.0
+
+
+def _band_view() -> dict:
+    """16 x 16 cells, all showing something 0.5 m away except the rows just above and
+    below the image's middle (w = ±0.19), which show the floor far behind."""
+    ranges = [0.5] * 256
+    for row in (6, 9):
+        ranges[row * 16 : row * 16 + 16] = [2.5] * 16
+    return view(ranges, rows=16, cols=16)
+
+
+def test_only_cells_inside_the_objects_silhouette_count() -> None:
+    """Regression: a wide, flat object (0.6 m across, 2 cm high) hidden in the middle
+    rows was taken as in plain sight because the square around its largest extent
+    reaches the clear rows above and below it — where it could not show."""
+    geometry = ViewGeometry.of(parse_message(framed([], 1.0, _band_view())).view)  # type: ignore[arg-type]
+    assert geometry.should_see(1.5, 0.0, 1.0, 0.3)  # the square around it reaches the band
+    assert not geometry.should_see(1.5, 0.0, 1.0, 0.3, (0.02, 0.6, 0.02))
+    # a ball of the same size fills the rows the band is in
+    assert geometry.should_see(1.5, 0.0, 1.0, 0.3, (0.6, 0.6, 0.6))
+
+
+def test_ingest_judges_an_object_by_its_measured_box(
+    kb: KnowledgeBase, perception: Perception
+) -> None:
+    flat = detection("cup", 1.5, 0.0, 1.0, size=(0.02, 0.6, 0.02))
+    [cup] = perception.ingest(message([flat], 100.0)).objects
+    perception.ingest(framed([], 101.0, _band_view()))
+    assert unseen_at(kb, cup.object) is None
+
+
 def test_the_border_of_the_image_does_not_count() -> None:
     geometry = ViewGeometry.of(parse_message(framed([], 1.0, view())).view)  # type: ignore[arg-type]
     assert geometry.should_see(1.0, 0.0, 1.0, 0.05)
@@ -121,6 +170,10 @@ def test_the_rules_call_an_unseen_object_absent_until_it_is_seen_again() -> None
         ({"far": 0.0}, "far"),
         ({"fov_deg": 180.0}, "fov_deg"),
         ({"depth": {"rows": 2, "cols": 2, "ranges": [1.0]}}, "ranges must hold"),
+        (
+            {"depth": {"rows": 2, "cols": 2, "ranges": [1.0] * 4, "own": [4]}},
+            "own cells [4] are outside the 4 cells",
+        ),
     ],
 )
 def test_an_invalid_view_is_refused_naming_the_problem_and_nothing_is_applied(
