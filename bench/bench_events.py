@@ -68,6 +68,13 @@ def cups(batch: int, frame: int) -> list[dict[str, Any]]:
     return [detection("cup", 0.5 * (i % 40) + wobble, 0.5 * (i // 40), 0.09) for i in range(batch)]
 
 
+def connect(url: str, path: str, **options: Any) -> Any:
+    """A WebSocket to the server without keepalive pings: on a loaded machine a pong
+    that waits behind a busy event loop for 20 s closed the socket (1011) mid-run, and
+    a benchmark on 127.0.0.1 has no dead peer to detect."""
+    return websockets.connect(url.replace("http", "ws") + path, ping_interval=None, **options)
+
+
 async def subscribe_many(ws: Any, goals: list[str]) -> list[str]:
     for goal in goals:
         await ws.send(json.dumps({"subscribe": {"query": goal}}))
@@ -128,7 +135,7 @@ async def feed(
 ) -> None:
     """Stream cup detections at ``rate`` per second until ``stop``; ``counter[0]``
     counts the detections acknowledged."""
-    async with websockets.connect(url.replace("http", "ws") + "/detections/stream") as feed_ws:
+    async with connect(url, "/detections/stream") as feed_ws:
         feeder = Feeder(feed_ws, window)
         period = batch / rate
         frame = 0
@@ -146,7 +153,7 @@ async def feed(
 async def latency(
     url: str, rate: float, batch: int, window: int, probes: int, every: float
 ) -> dict[str, Any]:
-    async with websockets.connect(url.replace("http", "ws") + "/events", max_queue=None) as ws:
+    async with connect(url, "/events", max_queue=None) as ws:
         await subscribe_many(ws, idle_goals(990))
         watch = await subscribe_many(ws, [APPLES] * 10)
         stop = asyncio.Event()
@@ -210,7 +217,7 @@ async def ingest_rate(
     clock stops at the last reply), and the server's CPU µs per detection meanwhile.
     ``first``: the first frame number (each round goes on from the last: every sighting
     is newer than the one before)."""
-    async with websockets.connect(url.replace("http", "ws") + "/detections/stream") as feed_ws:
+    async with connect(url, "/detections/stream") as feed_ws:
         feeder = Feeder(feed_ws, window)
         start, used = time.perf_counter(), cpu.seconds()
         for frame in range(first, first + messages):
@@ -235,7 +242,7 @@ async def idle_cost(
     for round_number in range(rounds):
         for idle in (False, True) if round_number % 2 == 0 else (True, False):
             if idle:
-                async with websockets.connect(url.replace("http", "ws") + "/events") as ws:
+                async with connect(url, "/events") as ws:
                     await subscribe_many(ws, idle_goals(1000))
                     measured[True].append(
                         await ingest_rate(url, batch, window, messages, frame, cpu)
