@@ -43,7 +43,17 @@ from bench_perception import detection
 
 from artprof_bridge.demo import LocalServer
 
-HEADER = ["from", "stream asked (det/s)", "ingested (det/s)", "probes", "p50", "p90", "p99", "max"]
+HEADER = [
+    "from",
+    "stream asked (det/s)",
+    "ingested (det/s)",
+    "probes",
+    "p50",
+    "p90",
+    "p99",
+    "max",
+    "lost events",
+]
 IDLE_CLASSES = ["Bowl", "Watermelon", "Football", "Bottle", "Banana", "Orange", "Plate"]
 APPLES = "rdfs_individual_of(X, artprof:'Apple'), latest_detection(X, _)"
 
@@ -162,11 +172,19 @@ async def latency(
         seen: dict[str, float] = {}
         wanted = watch[0]
 
+        lost = [0]
+
         async def read() -> None:
             async for text in ws:
                 event = json.loads(text)
                 if event.get("subscription") == wanted:
-                    for solution in event.get("added", ()):
+                    # A reader that fell behind (the outbox bound) gets one "lost" event
+                    # with the current solutions instead of the changes: the apple is
+                    # seen in it just the same (counted: it says the client was slow).
+                    if event.get("lost"):
+                        lost[0] += 1
+                    found = event.get("solutions", ()) if event.get("lost") else ()
+                    for solution in [*event.get("added", ()), *found]:
                         seen.setdefault(solution["X"], time.perf_counter())
 
         reader = asyncio.create_task(read())
@@ -186,7 +204,7 @@ async def latency(
                 iri = r.json()["objects"][0]["object"]
                 while iri not in seen:
                     if time.perf_counter() - sent > 10:
-                        raise RuntimeError("no event within 10 s")
+                        raise RuntimeError(f"no event for probe {n} ({iri}) within 10 s")
                     await asyncio.sleep(0.0005)
                 delays.append(seen[iri] - sent)
                 after_ack.append(max(0.0, seen[iri] - acked))
@@ -195,7 +213,12 @@ async def latency(
         stop.set()
         await feeder
         reader.cancel()
-    return {"delays": delays, "after_ack": after_ack, "ingest_rate": ingest_rate}
+    return {
+        "delays": delays,
+        "after_ack": after_ack,
+        "ingest_rate": ingest_rate,
+        "lost": lost[0],
+    }
 
 
 class ServerCpu:
@@ -282,6 +305,9 @@ def main() -> None:
         if args.only != "idle":
             rows = []
             for rate in args.rate or [5000.0]:
+                # each rate from an empty ABox: the probes' apples (and the stream's
+                # stamps) start again, so they must not meet the last phase's objects
+                httpx.delete(url + "/graphs/abox", timeout=30)
                 measured = asyncio.run(
                     latency(url, rate, args.batch, args.window, args.probes, args.probe_every)
                 )
@@ -297,6 +323,7 @@ def main() -> None:
                             percentile(ms, 90),
                             percentile(ms, 99),
                             max(ms),
+                            measured["lost"],
                         ]
                     )
             print_table(
