@@ -130,26 +130,26 @@ class ViewGeometry:
         c0, c1 = _cells(u - du, u + du, grid.cols)
         r0, r1 = _cells(-(w + dw), -(w - dw), grid.rows)  # rows run top to bottom
         enough = depth - radius - OCCLUSION_MARGIN
-        ranges, cols, rows = grid.ranges, grid.cols, grid.rows
-        own = self.own_cells
-        inside = [
-            (row, col)
-            for row in range(r0, r1 + 1)
-            for col in range(c0, c1 + 1)
-            if _within(_centre(col, cols) - u, du) ** 2 + _within(-_centre(row, rows) - w, dw) ** 2
-            <= 1.0
-        ]
-        if not inside:  # smaller than a cell: the cell of its centre
-            inside = [(_cells(-w, -w, rows)[0], _cells(u, u, cols)[0])]
-        return any(
-            ranges[row * cols + col] >= enough and row * cols + col not in own
-            for row, col in inside
-        )
-
-
-def _centre(index: int, count: int) -> float:
-    """The centre of cell ``index`` of ``count`` over -1 .. 1."""
-    return (index + 0.5) / count * 2 - 1
+        ranges, cols, rows, own = grid.ranges, grid.cols, grid.rows, self.own_cells
+        any_inside = False
+        for row in range(r0, r1 + 1):
+            # the row's centre, in units of the half-axis from the object's centre
+            dy = _within(-((row + 0.5) / rows * 2 - 1) - w, dw)
+            if dy * dy > 1.0:
+                continue
+            for col in range(c0, c1 + 1):
+                dx = _within((col + 0.5) / cols * 2 - 1 - u, du)
+                if dx * dx + dy * dy > 1.0:
+                    continue
+                any_inside = True
+                cell = row * cols + col
+                if ranges[cell] >= enough and cell not in own:
+                    return True
+        if any_inside:
+            return False
+        # smaller than a cell: the cell of its centre
+        cell = _cells(-w, -w, rows)[0] * cols + _cells(u, u, cols)[0]
+        return ranges[cell] >= enough and cell not in own
 
 
 def _within(offset: float, half_axis: float) -> float:
