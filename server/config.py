@@ -323,8 +323,9 @@ class Settings(BaseSettings):
         return table
 
 
-def load_settings(**overrides: object) -> Settings:
-    """Settings from the environment, with explicit overrides (command-line flags) on top."""
+def load_settings(**overrides: Any) -> Settings:
+    """Settings from the environment, with explicit overrides (command-line flags) on top
+    (any value: pydantic validates each as its setting's type)."""
     return Settings(**{k: v for k, v in overrides.items() if v is not None})
 
 

@@ -166,11 +166,11 @@ def restore(settings: Settings, source_path: Path, *, force: bool) -> str:
                 engine.close()
         elif settings.store == "postgres":
             assert settings.store_url is not None
-            engine = PostgresEngine(settings.store_url.get_secret_value())
+            postgres = PostgresEngine(settings.store_url.get_secret_value())
             try:
-                _restore_postgres(engine, source, force=force)
+                _restore_postgres(postgres, source, force=force)
             finally:
-                engine.close()
+                postgres.close()
         else:
             raise StoreError(f"the {settings.store} store cannot be restored into")
         return (

@@ -15,7 +15,8 @@ from artprof_server.access import TokenTable
 from artprof_server.config import Settings
 from artprof_server.events import EventHub
 from artprof_server.kb import KnowledgeBase, open_store
-from artprof_server.kb.knowledge_base import RDF_FORMATS_BY_SUFFIX, RDF_TYPE
+from artprof_server.kb.documents import RDF_FORMATS_BY_SUFFIX
+from artprof_server.kb.knowledge_base import RDF_TYPE
 from artprof_server.kb.lifespans import Lifespans
 from artprof_server.namespaces import ARTPROF
 from artprof_server.operators import builtins as operator_builtins

@@ -23,7 +23,8 @@ PUBLIC = "public"
 
 
 async def get_services(request: Request) -> Services:
-    return request.app.state.services
+    services: Services = request.app.state.services  # set once by create_app
+    return services
 
 
 ServicesDep = Annotated[Services, Depends(get_services)]

@@ -61,7 +61,7 @@ def status_for(exc: ArtprofError) -> int:
 def error_body(
     code: str,
     message: str,
-    details: dict | None = None,
+    details: dict[str, object] | None = None,
     json_prolog_status: str | None = None,
 ) -> dict[str, object]:
     body: dict[str, object] = {"error": code, "message": message, "details": details or {}}
@@ -74,7 +74,7 @@ def error_response(
     http_status: int,
     code: str,
     message: str,
-    details: dict | None = None,
+    details: dict[str, object] | None = None,
     json_prolog_status: str | None = None,
 ) -> JSONResponse:
     body = error_body(code, message, details, json_prolog_status)

@@ -130,7 +130,8 @@ class HotPaths:
         await self.app(scope, receive, send)
 
     def _is_hot(self, scope: Scope) -> bool:
-        method, path = scope["method"], scope["path"]
+        method: str = scope["method"]
+        path: str = scope["path"]
         if method == "GET":
             return path == "/health"
         if method != "POST" or (path != "/query" and not _is_next(path)):
@@ -246,12 +247,13 @@ def _run_query_request(scope: Scope, body: bytes) -> RunQuery | None:
 def _is_json(scope: Scope) -> bool:
     for name, value in scope["headers"]:
         if name == b"content-type":
-            return value.split(b";", 1)[0].strip().lower() == b"application/json"
+            media: bytes = value.split(b";", 1)[0].strip().lower()
+            return media == b"application/json"
     return False
 
 
 async def _read_body(receive: Receive) -> bytes:
-    chunks = []
+    chunks: list[bytes] = []
     while True:
         message = await receive()
         if message["type"] != "http.request":  # the client went away

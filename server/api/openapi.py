@@ -14,7 +14,7 @@ from artprof_server.config import Settings
 
 # The contract documents the bearer-token scheme: a server started without
 # tokens simply does not ask for it (and its live /openapi.json omits it).
-CONTRACT_SETTINGS = {"tokens": {"contract": "admin"}}
+CONTRACT_SETTINGS: dict[str, Any] = {"tokens": {"contract": "admin"}}
 
 
 def openapi_document(settings: Settings | None = None) -> dict[str, Any]:

@@ -71,7 +71,7 @@ def show(node: Node | None) -> str:
 def require_known(kb: KnowledgeBase, node: Node, what: str) -> None:
     """Raise NotFound unless the KB says something about ``node`` (it is the subject of at
     least one triple)."""
-    if kb.value(node, None) is None:  # type: ignore[arg-type]
+    if kb.value(node, None) is None:
         raise hints.unknown_iri(kb, node, what)
 
 

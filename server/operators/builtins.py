@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
 from artprof_server.errors import NotFound
-from artprof_server.operators.selection import rank_operators
+from artprof_server.operators.selection import RankedOperator, rank_operators
 from artprof_server.operators.similarity import load_model, object_features, similarity_value
 
 if TYPE_CHECKING:
@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 __all__ = ["register"]
 
 
-def _ranking(ctx: CallContext, action: Term, obj: Term) -> list:
+def _ranking(ctx: CallContext, action: Term, obj: Term) -> list[RankedOperator]:
     node_action = ctx.to_node(ctx.deref(action))
     node_obj = ctx.to_node(ctx.deref(obj))
     try:

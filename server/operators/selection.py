@@ -98,7 +98,7 @@ def operator_records(kb: KnowledgeBase, action: Node) -> tuple[OperatorRecord, .
     generation). Raises NotFound for an action the KB knows nothing about."""
     cache = schema_cache(kb)
     key = ("operator-records", action)
-    found = cache.get(key)
+    found: tuple[OperatorRecord, ...] | None = cache.get(key)
     if found is not None:
         return found
     require_known(kb, action, "action")

@@ -330,7 +330,7 @@ def load_model(kb: KnowledgeBase, model: Node = DEFAULT_MODEL) -> SimilarityMode
     """
     cache = schema_cache(kb)
     key = ("similarity-model", model)
-    found = cache.get(key)
+    found: SimilarityModel | None = cache.get(key)
     if found is not None:
         return found
     features = sorted(kb.objects(model, ARTPROF.hasFeature), key=str)

@@ -27,7 +27,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 from urllib.parse import urlsplit
 
 import httpx
@@ -144,7 +144,7 @@ class PerceptionServices:
             self._services[name] = service
         return service
 
-    def list(self) -> list[PerceptionService]:
+    def registered(self) -> list[PerceptionService]:
         """The registered services, by name."""
         with self._lock:
             return sorted(self._services.values(), key=lambda s: s.name)
@@ -162,7 +162,7 @@ class PerceptionServices:
 
         Raises :class:`PerceptionUnavailable` when no service is registered or any
         service fails (after ingesting the answers that were good)."""
-        services = self.list()
+        services = self.registered()
         if not services:
             raise PerceptionUnavailable(
                 "no perception service is registered (POST /perception/services)"
@@ -234,7 +234,7 @@ def _what_failed(exc: InvalidDetectionMessage) -> str:
     pydantic's error types, none of the answer's own text (it may be anything)."""
     errors = exc.details.get("errors") or []
 
-    def where(error: dict) -> str:
+    def where(error: dict[str, Any]) -> str:
         loc = list(error.get("loc", ()))
         if error.get("type") == "extra_forbidden" and loc:
             loc[-1] = "<a field it should not have>"  # the key is the answer's own text

@@ -218,7 +218,7 @@ class _Planner(Generic[A]):
     # Each generator below returns None when everything it was given was achieved, or
     # the Failure of the first action that was not.
 
-    def sequence(self, items: Sequence[tuple[A, int, str]]) -> _Run:
+    def sequence(self, items: Sequence[tuple[A, int, str]]) -> _Run[A]:
         """Run ``(action, depth, reason)`` items in order (the body of ``fun``)."""
         for action, depth, reason in items:
             failure = yield from self.achieve(action, depth, reason)
@@ -240,7 +240,7 @@ class _Planner(Generic[A]):
                 )
         return None
 
-    def achieve(self, action: A, depth: int, reason: str) -> _Run:
+    def achieve(self, action: A, depth: int, reason: str) -> _Run[A]:
         domain = self.domain
         if domain.achieved(action):
             return None

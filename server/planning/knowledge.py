@@ -26,20 +26,20 @@ from __future__ import annotations
 import itertools
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 from rdflib import RDF, Literal, URIRef
 from rdflib.term import Node
 
 from artprof_server.errors import ArtprofError, InvalidInput
-from artprof_server.kb import Batch, KnowledgeBase
+from artprof_server.kb import Batch, KnowledgeBase, Pattern, Triple
 from artprof_server.kb.ontology import is_declared_class, local_name
 from artprof_server.namespaces import ARTPROF
 from artprof_server.planning.algorithm import Candidate, Condition
 from artprof_server.planning.results import ActionStatus
 from artprof_server.planning.state import Trace, nodes_from_json, nodes_to_json
 from artprof_server.planning.tasks import PLAN_NS, ROLES
-from artprof_server.query import rdf_terms, terms
+from artprof_server.query import Term, rdf_terms, terms
 from artprof_server.query.parser import parse_term
 from artprof_server.query.writer import term_to_text
 
@@ -79,11 +79,11 @@ class Rules:
         self.engine = engine
         self.kb = kb
 
-    def solve(self, name: str, *args: object, limit: int | None = None) -> list[list[object]]:
+    def solve(self, name: str, *args: object, limit: int | None = None) -> list[list[Term]]:
         """Solutions of ``name(args...)``; an argument None is an output variable. Each
         solution lists the output values (resolved terms) in argument order."""
-        goal_args = []
-        outputs = []
+        goal_args: list[Term] = []
+        outputs: list[terms.Var] = []
         for arg in args:
             if arg is None:
                 var = terms.Var("_")
@@ -92,7 +92,7 @@ class Rules:
             else:
                 goal_args.append(self.to_term(arg))
         goal = terms.Struct(name, tuple(goal_args))
-        found: list[list[object]] = []
+        found: list[list[Term]] = []
         with self.engine.query(goal) as query:
             while limit is None or len(found) < limit:
                 if query.next_solution() is None:
@@ -100,18 +100,20 @@ class Rules:
                 found.append([terms.resolve(v) for v in outputs])
         return found
 
-    def first(self, name: str, *args: object) -> list[object] | None:
+    def first(self, name: str, *args: object) -> list[Term] | None:
         found = self.solve(name, *args, limit=1)
         return found[0] if found else None
 
-    def to_term(self, value: object) -> object:
+    def to_term(self, value: object) -> Term:
+        """A node as its term, a name as an atom; anything else is a term already (the
+        callers pass nodes, predicate names or terms they built)."""
         if isinstance(value, Node):
             return rdf_terms.from_node(value)
         if isinstance(value, str):
             return terms.Atom(value)
-        return value
+        return cast(Term, value)
 
-    def to_node(self, term: object) -> Node | None:
+    def to_node(self, term: Term) -> Node | None:
         """A term to an rdflib node; None for an unbound variable (a wildcard)."""
         term = terms.deref(term)
         if type(term) is terms.Var:
@@ -139,14 +141,13 @@ class Show:
             return f"{best_prefix}:{text[len(best) :]}"
         return text
 
-    def term(self, term: object) -> str:
+    def term(self, term: Term) -> str:
         term = terms.deref(term)
-        t = type(term)
-        if t is terms.Atom:
+        if type(term) is terms.Atom:
             return self.iri(term.name) if ":" in term.name else term.name
-        if t is terms.Var:
+        if type(term) is terms.Var:
             return "_"
-        if t is terms.Struct:
+        if type(term) is terms.Struct:
             items = terms.list_to_python(term)
             if items is not None and term.name == terms.LIST_FUNCTOR:
                 return "[" + ", ".join(self.term(i) for i in items) + "]"
@@ -205,7 +206,8 @@ class KnowledgeDomain:
             else [
                 "u",
                 condition.text,
-                term_to_text(condition.term, quoted=True),
+                # every Condition this Domain makes holds a term (see _unmet)
+                term_to_text(cast(Term, condition.term), quoted=True),
                 condition.evidence,
             ]
         )
@@ -392,7 +394,7 @@ class KnowledgeDomain:
             action.roles[prop] = node
         return choices
 
-    def _choice_text(self, why: object) -> str:
+    def _choice_text(self, why: Term) -> str:
         """``chosen(O, Cost, over([Cost-X, ...]))`` as text; "" when there was no other
         candidate (nothing to explain)."""
         why = terms.deref(why)
@@ -415,10 +417,10 @@ class KnowledgeDomain:
             "containers it is in], smallest first)"
         )
 
-    def effects(self, action: PlanAction) -> tuple[list[tuple], list[tuple]]:
+    def effects(self, action: PlanAction) -> tuple[list[Pattern], list[Triple]]:
         """(deletion patterns, additions) of ``action_effect/2`` for a succeeded action."""
-        deletions: list[tuple] = []
-        additions: list[tuple] = []
+        deletions: list[Pattern] = []
+        additions: list[Triple] = []
         for (effect,) in self.rules.solve("action_effect", action.iri, None):
             effect = terms.deref(effect)
             if type(effect) is not terms.Struct or effect.name not in ("add", "del"):
@@ -426,20 +428,20 @@ class KnowledgeDomain:
             if len(effect.args) != 3:
                 raise InvalidInput(f"action_effect/2 gave {self.show.term(effect)}")
             try:
-                triple = tuple(self.rules.to_node(a) for a in effect.args)
+                s, p, o = (self.rules.to_node(a) for a in effect.args)
             except ArtprofError as exc:
                 raise InvalidInput(
                     f"action_effect/2 gave {self.show.term(effect)}: {exc.message}"
                 ) from None
             if effect.name == "add":
-                if None in triple:
+                if s is None or p is None or o is None:
                     raise InvalidInput(f"add effect with a variable: {self.show.term(effect)}")
-                additions.append(triple)
+                additions.append((s, p, o))
             else:
-                deletions.append(triple)
+                deletions.append((s, p, o))
         return deletions, additions
 
-    def _sequence(self, seq_term: object, parent: PlanAction) -> list[PlanAction]:
+    def _sequence(self, seq_term: Term, parent: PlanAction) -> list[PlanAction]:
         items = terms.list_to_python(terms.deref(seq_term))
         if items is None:
             raise InvalidInput(

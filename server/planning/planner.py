@@ -204,6 +204,7 @@ class Planner:
                     action = domain.new_action(cls, step_roles(self.kb, cls, shape.roles))
                     action.reason = f"step {len(steps) + 1} of {local_name(task_iri)}"
                     domain.materialise(action, batch)
+                    assert action.iri is not None  # materialised: it has its individual
                     batch.add(task_instance, ARTPROF.subAction, action.iri)
                     steps.append(action)
                 new = Plan(
@@ -315,8 +316,8 @@ class Planner:
                     )
                 action = current.step.action
                 outcome = Outcome.SUCCEEDED if status == "succeeded" else Outcome.FAILED
-                if perception is not None:
-                    perception.ingest(detections)
+                if detections is not None:
+                    self.perception.ingest(detections)
                 batch = Batch(graph="abox")
                 if outcome is Outcome.SUCCEEDED:
                     deletions, additions = found.domain.effects(action)

@@ -20,7 +20,7 @@ default graph go to ``abox``, where every write without a graph goes.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Generator, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -191,7 +191,7 @@ class DatasetView(RdflibStore):
     def __len__(self, context: Any = None) -> int:
         return len(self.match(self._graphs_of(context), (None, None, None)))
 
-    def contexts(self, triple: Any = None) -> Iterator[Graph]:
+    def contexts(self, triple: Any = None) -> Generator[Graph, None, None]:
         for name in self._named():
             if triple is None or self.match([name], triple):
                 yield Graph(store=self, identifier=graph_iri(name))
@@ -250,8 +250,9 @@ class _ViewDataset(Dataset):
     rdflib 7 deprecates with a warning on every call: answer them without one (the
     contexts are the named graphs; SPARQL's default graph is not one of them)."""
 
-    @property
-    def default_context(self) -> Graph:  # type: ignore[override]
+    # rdflib's attribute is settable; this view's default graph is fixed on purpose
+    @property  # type: ignore[misc]
+    def default_context(self) -> Graph:
         return self._default_context
 
     def contexts(self, triple: Any = None) -> Iterator[Graph]:  # type: ignore[override]

@@ -30,18 +30,18 @@ from typing import TYPE_CHECKING, Any
 import httpx
 from rdflib import BNode, Graph, URIRef, Variable
 from rdflib.graph import DATASET_DEFAULT_GRAPH_ID
+from rdflib.plugins.sparql import evaluate as rdflib_evaluate
 from rdflib.plugins.sparql import parser as sparql_parser
 from rdflib.plugins.sparql import update as rdflib_update
 from rdflib.plugins.sparql.algebra import translateQuery, translateUpdate
 from rdflib.plugins.sparql.evaluate import (
     _buildQueryStringForServiceCall,
-    _join,
     _yieldBindingsFromServiceCallResult,
     evalBGP,
     evalPart,
 )
 from rdflib.plugins.sparql.processor import SPARQLResult
-from rdflib.plugins.sparql.sparql import Prologue, QueryContext, Update
+from rdflib.plugins.sparql.sparql import Prologue, Query, QueryContext, Update
 from rdflib.query import Result
 
 from artprof_server.errors import (
@@ -120,6 +120,7 @@ class PreparedCache:
     def _parse(self, kind: str, text: str, prefixes: dict[str, str]) -> Any:
         with PARSE_LOCK:
             self.parses += 1
+            parsed: Query | Update | list[Any]
             try:
                 if kind == "query":
                     parsed = translateQuery(sparql_parser.parseQuery(text), initNs=prefixes)
@@ -215,7 +216,7 @@ class SparqlEngine:
     def _materialise(self, res: dict[str, Any]) -> Result:
         result = SPARQLResult(res)
         if result.type == "SELECT":
-            rows = []
+            rows: list[Any] = []
             for row in res["bindings"]:
                 if self.max_rows is not None and len(rows) >= self.max_rows:
                     raise ResourceLimitExceeded(
@@ -489,7 +490,8 @@ class SparqlEngine:
                 found = list(
                     evalBGP(where.pushGraph(where.dataset.get_context(graph)), list(triples))
                 )
-            solutions = _join(solutions, found)
+            # rdflib's own join of solutions (private: no public name)
+            solutions = rdflib_evaluate._join(solutions, found)  # type: ignore[attr-defined]
         deletions = [d for solution in solutions for d in _filled(u, solution, WRITE_DEFAULT)]
         for name, triple in deletions:
             pending.remove(name, triple)
@@ -550,13 +552,14 @@ def _fresh_bnodes(triple: Any, fresh: dict[BNode, BNode]) -> Any:
 def _filled(template: Any, solution: Any, target: GraphName) -> list[tuple[GraphName, Any]]:
     """The ground triples of a DELETE/INSERT template for one solution."""
     out: list[tuple[GraphName, Any]] = []
-    for triple in rdflib_update._fillTemplate(template.triples or (), solution):
+    # rdflib's own template filling (private: no public name), as its DELETE/INSERT does
+    for triple in rdflib_update._fillTemplate(template.triples or (), solution):  # type: ignore[attr-defined]
         out.append((target, triple))
     for graph, triples in (template.quads or {}).items():
         name = solution.get(graph) if not isinstance(graph, URIRef) else graph
         if name is None or not isinstance(name, URIRef):
             continue  # an unbound or non-IRI graph variable: the template instance is skipped
-        for triple in rdflib_update._fillTemplate(triples, solution):
+        for triple in rdflib_update._fillTemplate(triples, solution):  # type: ignore[attr-defined]
             out.append((graph_name(str(name)), triple))
     return out
 

@@ -264,6 +264,7 @@ def render(result: Result, accept: str | None) -> tuple[str | bytes, str]:
             media = negotiate(accept, GRAPH_MEDIA, "text/turtle")
         except NotAcceptable:
             media = _fallback(accept, GRAPH_MEDIA, _GRAPH_FALLBACK, "text/turtle")
+        assert result.graph is not None  # a CONSTRUCT or DESCRIBE result holds its graph
         return result.graph.serialize(format=GRAPH_MEDIA[media]), media
     table = BOOLEAN_MEDIA if result.type == "ASK" else RESULT_MEDIA
     try:

@@ -36,6 +36,7 @@ from artprof_server.api.schemas.events import (
 )
 from artprof_server.errors import ArtprofError, Conflict, NotFound
 from artprof_server.events import Event, EventHub, Subscription
+from artprof_server.services import Services
 
 router = APIRouter(tags=["events"])
 """The HTTP routes (Server-Sent Events); the app adds the token check to them."""
@@ -60,7 +61,7 @@ socket_router = APIRouter(tags=["events"])
 _SILENT_ENDS = frozenset({"unsubscribed", "closed", "expired"})
 
 
-def _hub(services: Any) -> EventHub:
+def _hub(services: Services) -> EventHub:
     return services.events
 
 

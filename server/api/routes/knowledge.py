@@ -26,7 +26,7 @@ from artprof_server.api.schemas.knowledge import (
     TripleRemoval,
 )
 from artprof_server.errors import InvalidInput, UnsupportedMediaType
-from artprof_server.kb import nodes
+from artprof_server.kb import Triple, nodes
 from artprof_server.kb.store import graph_reference
 
 # Documented here, not in app.py: the app adds the token check to this whole router.
@@ -55,7 +55,7 @@ JSONLD_EXAMPLE = {
 }
 
 
-def _triples(batch: TripleRemoval, services: ServicesDep) -> list:
+def _triples(batch: TripleRemoval, services: ServicesDep) -> list[Triple]:
     prefixes = services.kb.prefixes
     return [
         nodes.triple(

@@ -8,7 +8,6 @@ loop must keep serving other requests meanwhile.
 from __future__ import annotations
 
 import json
-from typing import Any
 
 import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect, status
@@ -27,6 +26,7 @@ from artprof_server.api.schemas.perception import (
 )
 from artprof_server.errors import ArtprofError
 from artprof_server.perception import Detection3DArray, IngestResult, Perception, parse_message
+from artprof_server.services import Services
 
 router = APIRouter(tags=["perception"], responses=error_responses(401, 403))
 """The HTTP routes; include with the app's bearer-token dependency like the others."""
@@ -64,7 +64,7 @@ def stream_reply(seq: int, result: IngestResult) -> str:
     return orjson.dumps(body).decode()
 
 
-def _perception(services: Any) -> Perception:
+def _perception(services: Services) -> Perception:
     return services.perception
 
 
@@ -165,7 +165,7 @@ def list_perception_services(services: ServicesDep) -> ServiceList:
     return ServiceList(
         services=[
             ServiceOut(name=s.name, url=s.url, method=s.method)
-            for s in _perception(services).services.list()
+            for s in _perception(services).services.registered()
         ]
     )
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
+from pydantic.config import JsonDict
 
 from artprof_server.api.schemas.common import StrictModel
 
@@ -21,7 +22,7 @@ class TripleIn(StrictModel):
     object: str | LiteralIn = Field(description="An IRI string, or a literal object.")
 
 
-_EXAMPLE = {
+_EXAMPLE: JsonDict = {
     "triples": [
         {"subject": "artprof:apple_7", "predicate": "rdf:type", "object": "artprof:Apple"},
         {

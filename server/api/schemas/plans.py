@@ -224,10 +224,10 @@ class _PlanFields(BaseModel):
 class PlanSummary(_PlanFields):
     @classmethod
     def of(cls, summary: results.PlanSummary) -> PlanSummary:
-        return cls(**summary_fields(summary))
+        return cls.model_validate(summary_fields(summary))
 
 
-def summary_fields(summary: results.PlanSummary) -> dict[str, str | int | float | None]:
+def summary_fields(summary: results.PlanSummary) -> dict[str, object]:
     return {
         "id": summary.id,
         "task": str(summary.task),

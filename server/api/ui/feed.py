@@ -17,14 +17,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from fastapi import FastAPI, WebSocket, WebSocketDisconnect
+from rdflib import Literal
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.access import Role
 
 # The ingest socket's token check (header or ``?token=``, which browsers need) and code.
 from artprof_server.api.routes.perception import WS_UNAUTHORIZED, websocket_refusal
-from artprof_server.kb import KnowledgeBase
-from artprof_server.kb.knowledge_base import RDF_TYPE, ChangeSummary
+from artprof_server.kb import ChangeSummary, KnowledgeBase
+from artprof_server.kb.knowledge_base import RDF_TYPE
 from artprof_server.perception import vocabulary as v
 
 MIN_INTERVAL = 0.1
@@ -35,7 +36,7 @@ MAX_OBJECTS = 500
 
 def _number(kb: KnowledgeBase, subject: Any, predicate: Any) -> float | None:
     value = kb.value(subject, predicate)
-    if value is None:
+    if not isinstance(value, Literal):
         return None
     try:
         number = float(value.toPython())
