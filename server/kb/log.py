@@ -33,6 +33,7 @@ Design notes: ``docs/durable-log.md``.
 
 from __future__ import annotations
 
+import gc
 import logging
 import threading
 import time
@@ -226,6 +227,18 @@ class LogStore(MemoryStore):
     # ---------------------------------------------------------------- opening
 
     def _load(self) -> None:
+        # The cyclic GC paused while the indexes are built: millions of new dicts and
+        # tuples (none in a cycle) would trigger a collection every 700 allocations and
+        # full ones over the growing heap (a third of the CPU time of a reopen).
+        collecting = gc.isenabled()
+        gc.disable()
+        try:
+            self._load_log()
+        finally:
+            if collecting:
+                gc.enable()
+
+    def _load_log(self) -> None:
         engine = self.engine
         snapshot = engine.latest_snapshot()
         if snapshot is not None:

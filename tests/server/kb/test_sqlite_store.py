@@ -363,3 +363,18 @@ def test_restarts_with_the_shipped_ontology_do_not_grow_the_log(tmp_path: Path) 
         assert rows(db(tmp_path), "SELECT position FROM head") == head
         services.close()
     assert sizes[0] == sizes[1] > 1000
+
+
+def test_the_collector_paused_for_a_reopen_runs_again_after_it_even_a_refused_one(
+    tmp_path: Path,
+) -> None:
+    import gc
+
+    path = filled_file(tmp_path, snapshot=True)
+    assert gc.isenabled()
+    open_kb(path).store.close()
+    assert gc.isenabled()
+    execute(path, "DELETE FROM snapshot_triples WHERE rowid % 2 = 0")
+    with pytest.raises(StoreError, match="snapshot 2 is damaged"):
+        SQLiteStore(path)
+    assert gc.isenabled()
