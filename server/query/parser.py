@@ -366,13 +366,18 @@ class _Builder:
         return text
 
     def _name(self, node: Tree[Token] | Token) -> Atom:
-        tok = cast(Token, node.children[0]) if isinstance(node, Tree) else node
+        if isinstance(node, Tree):
+            children: list[Any] = node.children  # an atom node holds one token
+            tok: Token = children[0]
+        else:
+            tok = node
         if tok.type == "QUOTED":
             return Atom(unescape(tok.value[1:-1], "'", tok, self.source))
         return Atom(tok.value)
 
     def _functor(self, node: Tree[Token]) -> str:
-        tok = cast(Token, node.children[0])
+        children: list[Any] = node.children  # a functor node holds one token
+        tok: Token = children[0]
         text: str = tok.value
         if tok.type == "FUNCT_QUOTED":
             return unescape(text[1:-1], "'", tok, self.source)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Iterable
-from typing import TypeGuard, Union, overload
+from typing import TypeGuard, Union, cast, overload
 
 from artprof_server.query import memory
 
@@ -219,13 +219,15 @@ def resolve(
     if fresh is None:
         fresh = {}
     term = deref(term)
+    t = type(term)
+    if t is not Struct and t is not Var:
+        return term  # atomic: the most frequent case, one type() call
     if type(term) is Var:
         copy = fresh.get(term)
         if copy is None:
             copy = fresh[term] = Var(term.name)
         return copy
-    if type(term) is not Struct:
-        return term
+    term = cast(Struct, term)  # neither atomic nor a variable (tested above)
     if ground is not None and ground.get(id(term)) is term:
         return term  # built ground by the engine (a collected list of atoms)
     spine: list[tuple[Struct, list[Term] | None]] = []

@@ -128,19 +128,19 @@ def _write(
                 text = f"({text})"
         out.append(text)
         return
-    if type(term) is int:
-        out.append(str(term))
-        return
-    if type(term) is float:
-        out.append(format_float(term))
-        return
-    if type(term) is str:
-        out.append('"' + _escape(term, '"') + '"' if quoted else term)
-        return
-    if type(term) is Var:
-        out.append(_var_name(term))
-        return
-    if type(term) is not Struct:
+    if type(term) is not Struct:  # compounds second: the kinds are disjoint
+        if type(term) is int:
+            out.append(str(term))
+            return
+        if type(term) is float:
+            out.append(format_float(term))
+            return
+        if type(term) is str:
+            out.append('"' + _escape(term, '"') + '"' if quoted else term)
+            return
+        if type(term) is Var:
+            out.append(_var_name(term))
+            return
         out.append(repr(term))
         return
     name = term.name
