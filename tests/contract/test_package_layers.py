@@ -136,3 +136,15 @@ def test_the_checker_sees_an_upward_import(tmp_path: Path) -> None:
     assert upward_imports(probe, "kb") != []
     assert "artprof_server.api.app" in imported_modules(probe)
     assert upward_imports(probe, "commands") == []
+
+
+def test_no_module_of_the_packages_is_over_900_lines() -> None:
+    # issue 17: a module that grows past this holds two jobs; split it along them
+    files = [p for folder in FOLDERS for p in (REPO / folder).rglob("*.py")]
+    assert len(files) > 100
+    long = {
+        shown(path): n
+        for path in files
+        if (n := len(path.read_text(encoding="utf-8").splitlines())) > 900
+    }
+    assert not long, long
