@@ -179,6 +179,11 @@ def _int_power(a: int, b: int) -> int:
     return power
 
 
+def _unit_power(a: int, b: int) -> int:
+    """1 or -1 to a negative integer power: an integer in SWI-Prolog (Python's is a float)."""
+    return 1 if a == 1 or b % 2 == 0 else -1
+
+
 def _power_star(a: Number, b: Number) -> Number:
     if b == 0 and type(b) is int:
         return 1  # SWI-Prolog: 0.0 ** 0 is the integer 1
@@ -186,6 +191,8 @@ def _power_star(a: Number, b: Number) -> Number:
         if b < 0:
             if a == 0:
                 raise _zero()
+            if a in (1, -1):
+                return _unit_power(a, b)
             negative_power: float = a ** float(b)
             return negative_power
         _check_power(a, b)
@@ -200,10 +207,7 @@ def _power_caret(a: Number, b: Number) -> Number:
     if type(a) is int and type(b) is int:
         if b < 0:
             if a in (1, -1):
-                if a == 1:
-                    one: float = a**b  # Python's 1 ** -n is the float 1.0
-                    return one
-                return 1 if b % 2 == 0 else -1
+                return _unit_power(a, b)
             if a == 0:
                 raise _zero()
             # SWI-Prolog (prefer_rationals false): 2^ -1 =:= 0.5
