@@ -71,6 +71,13 @@ def test_arithmetic(engine: Engine, expr: str, value: float) -> None:
     assert type(result) is type(value)
 
 
+def test_unit_bases_to_negative_integer_powers_stay_integers(engine: Engine) -> None:
+    # regression: 1^(-1) and 1**(-1) gave the float 1.0; SWI-Prolog gives the integer 1
+    goal = "A is 1^(-1), B is 1**(-5), C is (-1)**(-3), D is (-1)^(-2), E is (-2)**(-1)"
+    assert ask(engine, goal) == [{"A": 1, "B": 1, "C": -1, "D": 1, "E": -0.5}]
+    assert ask(engine, "X is 1^(-1), integer(X), Y is 1**(-1), integer(Y)") != []
+
+
 def test_arithmetic_special_floats(engine: Engine) -> None:
     assert one(engine, "X is inf")["X"] == "inf"
     assert one(engine, "X is nan")["X"] == "nan"
@@ -116,9 +123,9 @@ def test_term_inspection(engine: Engine) -> None:
 def test_unification_and_order(engine: Engine) -> None:
     assert ask(engine, "f(X, b) = f(a, Y)") == [{"X": "a", "Y": "b"}]
     assert ask(engine, "f(X) \\= f(a)") == []
-    assert (
-        ask(engine, "f(X) \\= g(a), var(X)") == [{"X": one(engine, "f(X) \\= g(a)")["X"]}] or True
-    )
+    # \= leaves its arguments unbound: one solution, X still a variable
+    [unbound] = ask(engine, "f(X) \\= g(a), var(X)")
+    assert re.fullmatch(r"_G?\d+", unbound["X"])
     assert ask(engine, "X = f(Y), X == f(Y), X \\== f(_)") != []
     assert ask(engine, '1 @< 1.5, 1.0 @< 1, 2 @< a, "s" @< a, a @< f(x), _ @< 1') == [{}]
     assert ask(engine, "f(a) @< g(a), f(b) @> f(a), f(a, a) @> g(a), a @=< a, b @>= a") == [{}]
