@@ -27,11 +27,16 @@ if TYPE_CHECKING:
 _SCHEMA_NAMESPACES = (str(OWL), str(RDF), str(RDFS))
 
 
+def split_iri(text: str) -> tuple[str, str]:
+    """An IRI's namespace (through its last ``#`` or ``/``) and local name (the namespace
+    is empty and the local name the whole text when it has neither)."""
+    cut = max(text.rfind("#"), text.rfind("/"))
+    return (text[: cut + 1], text[cut + 1 :]) if cut >= 0 else ("", text)
+
+
 def local_name(node: object) -> str:
     """The text after the IRI's last ``#`` or ``/`` (the whole text when it has none)."""
-    text = str(node)
-    cut = max(text.rfind("#"), text.rfind("/"))
-    return text[cut + 1 :] if cut >= 0 else text
+    return split_iri(str(node))[1]
 
 
 def most_specific_classes(kb: KnowledgeBase, classes: Iterable[Node]) -> list[Node]:

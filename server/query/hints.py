@@ -20,6 +20,7 @@ from rdflib import OWL, RDF, RDFS, SKOS, XSD, URIRef
 from rdflib.term import Node
 
 from artprof_server.errors import NotFound
+from artprof_server.kb.ontology import split_iri
 from artprof_server.namespaces import PrefixMap
 from artprof_server.query.terms import Atom, Struct, Term, deref
 
@@ -70,12 +71,6 @@ def predicate_suggestions(name: str, arity: int, defined: Iterable[tuple[str, in
     out += [f"{n}/{arity}" for n in near if arity in arities[n]]
     out += [f"{n}/{a}" for n in near for a in sorted(arities[n]) if a != arity]
     return out[:MAX_SUGGESTIONS]
-
-
-def _namespace_of(iri: str) -> tuple[str, str]:
-    """An IRI's namespace (through its last ``#`` or ``/``) and local name."""
-    cut = max(iri.rfind("#"), iri.rfind("/"))
-    return (iri[: cut + 1], iri[cut + 1 :]) if cut >= 0 else ("", iri)
 
 
 def _looks_like_iri(name: str) -> bool:
@@ -139,7 +134,7 @@ class _Names:
         by_namespace: dict[str, list[str]] = {}
         for node in kb.mentioned_nodes():
             if type(node) is URIRef:
-                space, local = _namespace_of(str(node))
+                space, local = split_iri(str(node))
                 by_namespace.setdefault(space, []).append(local)
         for space, names in _VOCABULARY_BY_NAMESPACE.items():
             by_namespace[space] = [*by_namespace.get(space, ()), *names]
@@ -163,7 +158,7 @@ def nearest_iris(iri: str, kb: Any, prefixes: PrefixMap) -> list[str]:
             names.rebuild(kb)
         found = names.near.get(iri)
         if found is None:
-            namespace, local = _namespace_of(iri)
+            namespace, local = split_iri(iri)
             table = prefixes.items()
             candidates = names.by_namespace.get(namespace, ())
             found = [_shown(namespace + name, table) for name in nearest(local, candidates)]

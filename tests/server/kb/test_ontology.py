@@ -14,6 +14,7 @@ from artprof_server.kb.ontology import (
     most_specific_class,
     most_specific_classes,
     named_types,
+    split_iri,
 )
 from artprof_server.namespaces import ARTPROF
 
@@ -27,6 +28,13 @@ def test_local_name_is_after_the_last_hash_or_slash() -> None:
     assert local_name("http://a.org/x/y#z") == "z"
     assert local_name("plain") == "plain"
     assert local_name("http://a.org/ends/") == ""
+
+
+def test_split_iri_gives_the_namespace_and_the_local_name() -> None:
+    # the hints' "did you mean" search splits IRIs with the same rule as local_name
+    assert split_iri(str(ARTPROF.Apple)) == ("http://artprof.org/ontology#", "Apple")
+    assert split_iri("http://a.org/x#y/z") == ("http://a.org/x#y/", "z")
+    assert split_iri("plain") == ("", "plain")
 
 
 def test_most_specific_of_a_class_and_its_superclasses(kb: KnowledgeBase) -> None:
