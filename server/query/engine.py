@@ -8,7 +8,7 @@ import time
 from collections.abc import Iterable, Iterator
 from itertools import count as _count
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rdflib import URIRef
 
@@ -46,6 +46,9 @@ from artprof_server.query.terms import (
     resolve,
 )
 from artprof_server.query.writer import term_to_text
+
+if TYPE_CHECKING:
+    from artprof_server.kb.knowledge_base import KnowledgeBase
 
 __all__ = ["Engine", "Query", "Solution"]
 
@@ -281,7 +284,7 @@ class Engine:
 
     def __init__(
         self,
-        kb: Any,
+        kb: KnowledgeBase,
         *,
         time_limit: float = 5.0,
         max_trail: int = 5_000_000,

@@ -13,7 +13,7 @@ import threading
 import time
 import weakref
 from collections.abc import Iterable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rapidfuzz import fuzz, process
 from rdflib import OWL, RDF, RDFS, SKOS, XSD, URIRef
@@ -23,6 +23,9 @@ from artprof_server.errors import NotFound
 from artprof_server.kb.ontology import split_iri
 from artprof_server.namespaces import PrefixMap
 from artprof_server.query.terms import Atom, Struct, Term, deref
+
+if TYPE_CHECKING:
+    from artprof_server.kb.knowledge_base import KnowledgeBase
 
 __all__ = [
     "MAX_SUGGESTIONS",
@@ -121,7 +124,7 @@ class _Names:
         self.by_namespace: dict[str, list[str]] = {}
         self.near: dict[str, list[str]] = {}
 
-    def stale(self, kb: Any) -> bool:
+    def stale(self, kb: KnowledgeBase) -> bool:
         if self.schema_generation != kb.schema_generation:
             return True
         return (
@@ -129,7 +132,7 @@ class _Names:
             and time.monotonic() - self.built > NAMES_REFRESH_SECONDS
         )
 
-    def rebuild(self, kb: Any) -> None:
+    def rebuild(self, kb: KnowledgeBase) -> None:
         self.generation, self.schema_generation = kb.generation, kb.schema_generation
         by_namespace: dict[str, list[str]] = {}
         for node in kb.mentioned_nodes():
@@ -147,7 +150,7 @@ _NAMES: weakref.WeakKeyDictionary[Any, _Names] = weakref.WeakKeyDictionary()
 _NAMES_LOCK = threading.Lock()
 
 
-def nearest_iris(iri: str, kb: Any, prefixes: PrefixMap) -> list[str]:
+def nearest_iris(iri: str, kb: KnowledgeBase, prefixes: PrefixMap) -> list[str]:
     """The IRIs the knowledge base mentions whose local names are nearest to ``iri``'s,
     in its namespace (W3C vocabulary terms too), shown as ``prefix:local``."""
     with _NAMES_LOCK:
@@ -166,7 +169,7 @@ def nearest_iris(iri: str, kb: Any, prefixes: PrefixMap) -> list[str]:
     return list(found)
 
 
-def unknown_iri(kb: Any, node: Node, what: str) -> NotFound:
+def unknown_iri(kb: KnowledgeBase, node: Node, what: str) -> NotFound:
     """The NotFound for an IRI the knowledge base knows nothing of, naming the nearest
     ones it does (``details.suggestions`` and "did you mean ...?" in the message)."""
     near = nearest_iris(str(node), kb, kb.prefixes)
@@ -174,7 +177,7 @@ def unknown_iri(kb: Any, node: Node, what: str) -> NotFound:
     return NotFound(f"unknown {what} {node}{hint}", iri=str(node), suggestions=near or None)
 
 
-def iri_warnings(goal: Term, kb: Any, prefixes: PrefixMap) -> list[str]:
+def iri_warnings(goal: Term, kb: KnowledgeBase, prefixes: PrefixMap) -> list[str]:
     """A warning for each IRI ``goal`` names that no triple of ``kb`` mentions (and that
     is no term of the RDF, RDFS, OWL, XSD or SKOS vocabularies), with the nearest
     mentioned IRIs of its namespace: ``artprof:Aple is not mentioned anywhere; did you
