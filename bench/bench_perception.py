@@ -118,8 +118,9 @@ def post(client: httpx.Client, body: bytes) -> dict[str, Any]:
 
 
 def populate(client: httpx.Client, scene: Scene, total: int) -> None:
+    # a message holds at most 256 detections (perception.messages.MAX_DETECTIONS_PER_MESSAGE)
     while scene.count < total:
-        body = post(client, scene.new_objects(min(1000, total - scene.count)))
+        body = post(client, scene.new_objects(min(256, total - scene.count)))
         assert all(o["status"] == "new" for o in body["objects"])
 
 

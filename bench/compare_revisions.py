@@ -7,8 +7,8 @@ revision other than ``.`` is checked out in a temporary ``git worktree``; the be
 runs with that checkout's ``typecheck/`` folder first on ``PYTHONPATH`` (its links give the
 import names, ``artprof_server`` → ``server/`` and so on), so both revisions run in this
 interpreter with the same installed dependencies, and a server process a benchmark starts
-inherits the same path. Rounds alternate (before, after, before, ...) so the machine's
-drift falls on both; every numeric cell of every table the benchmark prints is the median
+inherits the same path. Rounds alternate their order (before, after; after, before; ...)
+so the machine's drift falls on both; every numeric cell of every table the benchmark prints is the median
 over the rounds, shown as ``before → after (after/before)``. Revisions older than the
 ``typecheck/`` folder cannot be compared this way (it says so).
 """
@@ -55,10 +55,10 @@ def checkout(revision: str, parent: Path) -> Iterator[Path]:
         )
 
 
-def environment(tree: Path) -> dict[str, str]:
+def environment(tree: Path, bench: Path) -> dict[str, str]:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(
-        [str(tree / "typecheck"), str(tree / "bench")]
+        [str(tree / "typecheck"), str(bench)]
         + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else [])
     )
     # the path must win over the installed (editable) packages, or both runs are one tree
@@ -71,10 +71,10 @@ def environment(tree: Path) -> dict[str, str]:
     return env
 
 
-def run_once(tree: Path, script: str, args: list[str]) -> str:
-    env = environment(tree)
+def run_once(tree: Path, bench: Path, script: str, args: list[str]) -> str:
+    env = environment(tree, bench)
     done = subprocess.run(
-        [sys.executable, str(tree / "bench" / script), *args],
+        [sys.executable, str(bench / script), *args],
         env=env,
         cwd=tree,
         capture_output=True,
@@ -136,6 +136,12 @@ def main() -> None:
     parser.add_argument("before")
     parser.add_argument("after")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument(
+        "--same-script",
+        action="store_true",
+        help="run AFTER's benchmark code against both revisions (when BEFORE's is broken "
+        "or measures differently; the benchmark must then use only what both have)",
+    )
     argv = sys.argv[1:]
     split = argv.index("--") if "--" in argv else len(argv)
     options = parser.parse_args(argv[:split])
@@ -152,9 +158,14 @@ def main() -> None:
         ):
             trees = {options.before: before_tree, options.after: after_tree}
             for round_number in range(options.rounds):
-                for revision, tree in trees.items():
+                # before first in even rounds, after first in odd ones: a machine that
+                # drifts within a round, or favours the first or the second run, weighs
+                # on both revisions alike
+                order = list(trees.items())
+                for revision, tree in order if round_number % 2 == 0 else order[::-1]:
                     print(f"round {round_number + 1}: {revision}", file=sys.stderr)
-                    outputs[revision].append(run_once(tree, script, args))
+                    bench = (after_tree if options.same_script else tree) / "bench"
+                    outputs[revision].append(run_once(tree, bench, script, args))
     finally:
         shutil.rmtree(parent, ignore_errors=True)
     merged = {}
