@@ -9,7 +9,8 @@ import names, ``artprof_server`` → ``server/`` and so on), so both revisions r
 interpreter with the same installed dependencies, and a server process a benchmark starts
 inherits the same path. Rounds alternate their order (before, after; after, before; ...)
 so the machine's drift falls on both; every numeric cell of every table the benchmark prints is the median
-over the rounds, shown as ``before → after (after/before)``. Revisions older than the
+over the rounds, shown as ``before → after (after/before)`` (a benchmark that prints
+``measure    value`` lines instead of tables gets one table of them). Revisions older than the
 ``typecheck/`` folder cannot be compared this way (it says so).
 """
 
@@ -31,6 +32,9 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 # a cell such as "1,234", "2.59", "1.19×", "**0.91×**", "465 req/s"
 NUMBER = re.compile(r"^\**\s*(-?[\d,]*\.?\d+)\s*(×|x|%|ms|µs|s|req/s|det/s)?\s*\**$")
+
+KEY_VALUE = re.compile(r"^(\S.*?)\s{2,}(-?[\d,]*\.?\d+)\s*$")
+LISTED = "figures listed one per line"
 
 Table = dict[tuple[str, str], list[str]]  # (row label, column) -> cells over rounds
 
@@ -97,6 +101,10 @@ def parse_tables(output: str) -> dict[str, tuple[list[str], Table]]:
             continue
         if not line.startswith("|"):
             header = None  # a table ends at its first other line
+            # a "measure ....   1,234" line (benchmarks that print a list, not a table)
+            if pair := KEY_VALUE.match(line):
+                listed = tables.setdefault(LISTED, (["measure", "value"], {}))[1]
+                listed.setdefault((pair.group(1).strip(), "value"), []).append(pair.group(2))
             continue
         if set(line) <= {"|", "-", " ", ":"}:
             continue  # the separator under the header
