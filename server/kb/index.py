@@ -1,13 +1,23 @@
 """An in-memory triple index that is also an rdflib ``Store``.
 
-Three nested-dict indexes (subject→predicate→object, predicate→object→subject,
-object→subject→predicate) answer every pattern with one unbound position by dictionary
-lookups. The innermost level is a dict, not a set, so iteration follows insertion order
-and a query's solutions come in the same order on every run (Python randomises str
-hashes). Patterns with two or three unbound positions are answered from flat
-insertion-ordered maps (subject→triples, predicate→triples, object→triples, all
-triples), so every pattern enumerates its triples in the order they were added, as
-SWI-Prolog's semweb ``rdf_db`` does (issue 12), and without building a tuple per triple.
+Every node is given a small integer id when it first appears in the index (and loses it
+when its last triple goes), and the indexes are keyed by those ids: rdflib's ``Literal``
+hashes and compares in Python code, so a literal is hashed once per operation (to find
+its id) instead of once per index level, and the rest is C-level integer hashing.
+
+Two nested-dict indexes (subject→predicate→object, predicate→object→subject) answer
+the patterns with a bound subject and predicate, or a bound predicate and object, by
+dictionary lookups; their innermost dicts map to the stored triple itself, so a match
+is a list of the dict's values. Innermost levels are dicts, not sets, so iteration
+follows insertion order and a query's solutions come in the same order on every run
+(Python randomises str hashes). Patterns with two or three unbound positions are
+answered from flat insertion-ordered maps (subject→triples, predicate→triples,
+object→triples, all triples), so every pattern enumerates its triples in the order
+they were added, as SWI-Prolog's semweb ``rdf_db`` does (issue 12). A bound subject and
+object with any predicate, rare in queries, looks at the subject's predicates instead
+of a third nested index that every write would maintain. A stored triple holds the
+index's one copy of each node (the first equal node it was given), so a million
+triples that mention the same class hold one object for it.
 
 The knowledge base calls the direct methods (:meth:`match`, :meth:`add_triple`, ...):
 they skip rdflib's per-triple event dispatch and generator layers, about 5x cheaper
@@ -27,12 +37,17 @@ from rdflib.store import Store as RdflibStore
 from rdflib.term import Node, URIRef
 
 Triple = tuple[Node, Node, Node]
-_Level = dict[Node, dict[Node, dict[Node, None]]]
-_Flat = dict[Node, dict[Triple, None]]
+# A triple by its nodes' ids, packed in one int (ids stay below 2**32: freed ids are
+# reused): an int key hashes in C and, unlike a tuple, is not tracked by the cyclic GC.
+_Key = int
+_Level = dict[int, dict[int, dict[int, Triple]]]
+_Flat = dict[int, dict[_Key, Triple]]
 
 # one counter for every index, so that triples of several graphs can be put in the
 # order they were added (rdf_has/3 over a property and its subproperties)
 _insertions = itertools.count()
+
+_NO_ID = -1  # the id looked up for a node the index does not hold: no level has it
 
 
 class TripleIndex(RdflibStore):
@@ -44,14 +59,17 @@ class TripleIndex(RdflibStore):
     def __init__(self, configuration: Any = None, identifier: Any = None) -> None:
         super().__init__(configuration)
         self.identifier = identifier
+        self._ids: dict[Node, int] = {}
+        self._nodes: dict[int, Node] = {}
+        self._new_ids = itertools.count()
+        self._free_ids: list[int] = []
         self._spo: _Level = {}
         self._pos: _Level = {}
-        self._osp: _Level = {}
         # insertion order for patterns with several unbound positions
         self._by_s: _Flat = {}
         self._by_p: _Flat = {}
         self._by_o: _Flat = {}
-        self._all: dict[Triple, int] = {}  # triple -> when it was added
+        self._all: dict[_Key, tuple[Triple, int]] = {}  # -> the triple, when it was added
         # The owner's lock, taken by the rdflib-facing reads below so that SPARQL can run
         # beside writers; the direct methods leave locking to the caller.
         self.lock: Any = contextlib.nullcontext()
@@ -61,114 +79,201 @@ class TripleIndex(RdflibStore):
     # ---------------------------------------------------------- direct access
 
     def has(self, s: Node, p: Node, o: Node) -> bool:
-        ps = self._spo.get(s)
+        ids = self._ids
+        ps = self._spo.get(ids.get(s, _NO_ID))
         if ps is None:
             return False
-        objects = ps.get(p)
-        return objects is not None and o in objects
+        objects = ps.get(ids.get(p, _NO_ID))
+        return objects is not None and ids.get(o, _NO_ID) in objects
+
+    def _take_id(self) -> int:
+        free = self._free_ids
+        return free.pop() if free else next(self._new_ids)
+
+    def _intern(self, node: Node) -> int:
+        number = self._ids[node] = self._take_id()
+        self._nodes[number] = node
+        return number
 
     def add_triple(self, s: Node, p: Node, o: Node) -> bool:
         """Add a triple; False when it was there already."""
-        ps = self._spo.get(s)
+        ids, nodes = self._ids, self._nodes
+        si = ids.get(s)
+        if si is None:
+            si = self._intern(s)
+        pi = ids.get(p)
+        if pi is None:
+            pi = self._intern(p)
+        oi = ids.get(o)
+        if oi is None:
+            oi = self._intern(o)
+        ps = self._spo.get(si)
         if ps is None:
-            ps = self._spo[s] = {}
-        objects = ps.get(p)
+            ps = self._spo[si] = {}
+        objects = ps.get(pi)
         if objects is None:
-            objects = ps[p] = {}
-        elif o in objects:
+            objects = ps[pi] = {}
+        elif oi in objects:
             return False
-        objects[o] = None
-        self._pos.setdefault(p, {}).setdefault(o, {})[s] = None
-        self._osp.setdefault(o, {}).setdefault(s, {})[p] = None
-        triple = (s, p, o)
-        self._all[triple] = next(_insertions)
-        _flat_add(self._by_s, s, triple)
-        _flat_add(self._by_p, p, triple)
-        _flat_add(self._by_o, o, triple)
+        triple = (nodes[si], nodes[pi], nodes[oi])
+        objects[oi] = triple
+        self._pos.setdefault(pi, {}).setdefault(oi, {})[si] = triple
+        key = si << 64 | pi << 32 | oi
+        self._all[key] = (triple, next(_insertions))
+        _flat_add(self._by_s, si, key, triple)
+        _flat_add(self._by_p, pi, key, triple)
+        _flat_add(self._by_o, oi, key, triple)
         return True
 
     def add_triples(self, triples: Iterable[Triple]) -> int:
         """Add many triples (reopening a store: a million at a time); returns how many
-        were new. :meth:`add_triple` inlined, each key hashed once per level."""
-        spo, pos, osp = self._spo, self._pos, self._osp
+        were new. :meth:`add_triple` inlined."""
+        ids, nodes = self._ids, self._nodes
+        spo, pos = self._spo, self._pos
         by_s, by_p, by_o, every = self._by_s, self._by_p, self._by_o, self._all
         counter = _insertions
         added = 0
-        # Every lookup hashes its key once (setdefault, a length check for "was it
-        # there"): a literal's hash is a Python method, the most part of the cost.
-        for triple in triples:
-            s, p, o = triple
-            objects = spo.setdefault(s, {}).setdefault(p, {})
-            before = len(objects)
-            objects.setdefault(o)
-            if len(objects) == before:
+        # one hash per node (a literal's is Python code): setdefault with the id the node
+        # gets if it is new
+        spare = self._take_id()
+        for s, p, o in triples:
+            si = ids.setdefault(s, spare)
+            if si == spare:
+                nodes[si] = s
+                spare = self._take_id()
+            pi = ids.setdefault(p, spare)
+            if pi == spare:
+                nodes[pi] = p
+                spare = self._take_id()
+            oi = ids.setdefault(o, spare)
+            if oi == spare:
+                nodes[oi] = o
+                spare = self._take_id()
+            objects = spo.setdefault(si, {}).setdefault(pi, {})
+            if oi in objects:
                 continue
-            pos.setdefault(p, {}).setdefault(o, {})[s] = None
-            osp.setdefault(o, {}).setdefault(s, {})[p] = None
-            every[triple] = next(counter)
-            by_s.setdefault(s, {})[triple] = None
-            by_p.setdefault(p, {})[triple] = None
-            by_o.setdefault(o, {})[triple] = None
+            triple = objects[oi] = (nodes[si], nodes[pi], nodes[oi])
+            pos.setdefault(pi, {}).setdefault(oi, {})[si] = triple
+            key = si << 64 | pi << 32 | oi
+            every[key] = (triple, next(counter))
+            by_s.setdefault(si, {})[key] = triple
+            by_p.setdefault(pi, {})[key] = triple
+            by_o.setdefault(oi, {})[key] = triple
             added += 1
+        self._free_ids.append(spare)
         return added
 
     def remove_triple(self, s: Node, p: Node, o: Node) -> bool:
         """Remove a triple; False when it was not there."""
-        if not self.has(s, p, o):
+        # step by step: the knowledge base tries every graph, most of which miss early
+        ids = self._ids
+        si = ids.get(s)
+        if si is None:
             return False
-        _drop(self._spo, s, p, o)
-        _drop(self._pos, p, o, s)
-        _drop(self._osp, o, s, p)
-        triple = (s, p, o)
-        del self._all[triple]
-        _flat_drop(self._by_s, s, triple)
-        _flat_drop(self._by_p, p, triple)
-        _flat_drop(self._by_o, o, triple)
+        ps = self._spo.get(si)
+        if ps is None:
+            return False
+        pi = ids.get(p)
+        if pi is None:
+            return False
+        objects = ps.get(pi)
+        if objects is None:
+            return False
+        oi = ids.get(o)
+        if oi is None or oi not in objects:
+            return False
+        _drop(self._spo, si, pi, oi)
+        _drop(self._pos, pi, oi, si)
+        key = si << 64 | pi << 32 | oi
+        del self._all[key]
+        _flat_drop(self._by_s, si, key)
+        _flat_drop(self._by_p, pi, key)
+        _flat_drop(self._by_o, oi, key)
+        self._release(si)
+        self._release(pi)
+        self._release(oi)
         return True
+
+    def _release(self, number: int) -> None:
+        """Forget a node's id once no triple mentions it (a stream of new literals
+        would otherwise keep every value it ever wrote)."""
+        if number in self._spo or number in self._pos or number in self._by_o:
+            return
+        node = self._nodes.pop(number, None)
+        if node is not None:  # None: released already (the same node twice in a triple)
+            del self._ids[node]
+            self._free_ids.append(number)
 
     def match(self, s: Node | None, p: Node | None, o: Node | None) -> list[Triple]:
         """Every triple matching the pattern (None is a wildcard), as a new list."""
+        ids = self._ids
         if s is not None:
-            ps = self._spo.get(s)
+            si = ids.get(s, _NO_ID)
+            ps = self._spo.get(si)
             if not ps:
                 return []
             if p is not None:
-                objects = ps.get(p)
+                objects = ps.get(ids.get(p, _NO_ID))
                 if not objects:
                     return []
                 if o is not None:
-                    return [(s, p, o)] if o in objects else []
-                return [(s, p, x) for x in objects]
+                    triple = objects.get(ids.get(o, _NO_ID))
+                    return [triple] if triple is not None else []
+                return list(objects.values())
             if o is not None:
-                return [(s, x, o) for x in self._osp.get(o, {}).get(s, ())]
-            return list(self._by_s[s])
+                # rare (a link of any property between two nodes): the shorter of the
+                # two flat lists, filtered, rather than a third nested index to maintain
+                oi = ids.get(o, _NO_ID)
+                found = [leaf[oi] for leaf in ps.values() if oi in leaf]
+                if len(found) > 1:  # several properties: put them in the order they came
+                    every = self._all
+                    found.sort(key=lambda t: every[_key_of(ids, t)][1])
+                return found
+            return list(self._by_s[si].values())
         if p is not None:
+            pi = ids.get(p, _NO_ID)
             if o is not None:
-                by_object = self._pos.get(p)
-                return [(x, p, o) for x in by_object.get(o, ())] if by_object else []
-            return list(self._by_p.get(p, ()))
+                by_object = self._pos.get(pi)
+                subjects = by_object.get(ids.get(o, _NO_ID)) if by_object else None
+                return list(subjects.values()) if subjects else []
+            found_p = self._by_p.get(pi)
+            return list(found_p.values()) if found_p else []
         if o is not None:
-            return list(self._by_o.get(o, ()))
-        return list(self._all)
+            found_o = self._by_o.get(ids.get(o, _NO_ID))
+            return list(found_o.values()) if found_o else []
+        return [triple for triple, _ in self._all.values()]
 
     def added_at(self, triple: Triple) -> int | None:
         """When the triple was added (a number that grows with every addition to any
         index), or None when the index does not hold it."""
-        return self._all.get(triple)
+        ids = self._ids
+        s, p, o = triple
+        si, pi, oi = ids.get(s), ids.get(p), ids.get(o)
+        if si is None or pi is None or oi is None:
+            return None
+        entry = self._all.get(si << 64 | pi << 32 | oi)
+        return entry[1] if entry is not None else None
 
     def mentions(self, node: Node) -> bool:
         """True when some triple has ``node`` as its subject, predicate or object."""
-        return node in self._spo or node in self._pos or node in self._osp
+        return node in self._ids
 
     def nodes(self) -> list[Node]:
         """Every node some triple mentions, once each (subjects, predicates, objects)."""
-        return list(dict.fromkeys((*self._spo, *self._pos, *self._osp)))
+        nodes = self._nodes
+        return [nodes[n] for n in dict.fromkeys((*self._spo, *self._pos, *self._by_o))]
 
     def subjects_of(self, p: Node, o: Node) -> list[Node]:
-        return list(self._pos.get(p, {}).get(o, ()))
+        ids = self._ids
+        by_object = self._pos.get(ids.get(p, _NO_ID))
+        found = by_object.get(ids.get(o, _NO_ID)) if by_object else None
+        return [triple[0] for triple in found.values()] if found else []
 
     def objects_of(self, s: Node, p: Node) -> list[Node]:
-        return list(self._spo.get(s, {}).get(p, ()))
+        ids = self._ids
+        ps = self._spo.get(ids.get(s, _NO_ID))
+        found = ps.get(ids.get(p, _NO_ID)) if ps else None
+        return [triple[2] for triple in found.values()] if found else []
 
     # ------------------------------------------------------ rdflib Store API
 
@@ -215,22 +320,27 @@ class TripleIndex(RdflibStore):
         yield from list(self._namespaces.items())
 
 
-def _flat_add(flat: _Flat, key: Node, triple: Triple) -> None:
+def _key_of(ids: dict[Node, int], triple: Triple) -> _Key:
+    s, p, o = triple
+    return ids[s] << 64 | ids[p] << 32 | ids[o]
+
+
+def _flat_add(flat: _Flat, key: int, triple_key: _Key, triple: Triple) -> None:
     triples = flat.get(key)
     if triples is None:
-        flat[key] = {triple: None}
+        flat[key] = {triple_key: triple}
     else:
-        triples[triple] = None
+        triples[triple_key] = triple
 
 
-def _flat_drop(flat: _Flat, key: Node, triple: Triple) -> None:
+def _flat_drop(flat: _Flat, key: int, triple_key: _Key) -> None:
     triples = flat[key]
-    del triples[triple]
+    del triples[triple_key]
     if not triples:
         del flat[key]
 
 
-def _drop(level: _Level, a: Node, b: Node, c: Node) -> None:
+def _drop(level: _Level, a: int, b: int, c: int) -> None:
     inner = level[a]
     leaf = inner[b]
     del leaf[c]

@@ -196,8 +196,21 @@ class TermReader:
         return term_from_nt(text)
 
     def triple(self, s: str, p: str, o: str) -> Triple:
-        subject, predicate, obj = self(s), self(p), self(o)
-        if isinstance(subject, Literal) or not isinstance(predicate, URIRef):
+        # called once per stored triple on reopen: the memo read inline, and exact type
+        # tests before isinstance (an ABC check, three times slower)
+        seen = self._seen
+        subject = seen.get(s)
+        if subject is None:
+            subject = self(s)
+        predicate = seen.get(p)
+        if predicate is None:
+            predicate = self(p)
+        obj = seen.get(o)
+        if obj is None:
+            obj = self(o)
+        if type(predicate) is not URIRef and not isinstance(predicate, URIRef):
+            raise ValueError(f"not a triple: {[s, p, o]!r}")
+        if type(subject) is not URIRef and isinstance(subject, Literal):
             raise ValueError(f"not a triple: {[s, p, o]!r}")
         return subject, predicate, obj
 

@@ -140,3 +140,43 @@ def test_adding_many_at_once_builds_the_same_index_as_one_by_one() -> None:
     for s, p, o in triples[:50]:  # and it stays a normal index: removal, re-adding
         assert many.remove_triple(s, p, o) == one.remove_triple(s, p, o)
     assert many.match(None, None, None) == one.match(None, None, None)
+
+
+def test_a_link_of_several_properties_comes_in_the_order_it_was_added() -> None:
+    # (s, ?, o) is answered from the subject's properties (no object→subject index);
+    # the subject met q first, but the link by p between b and x came first
+    index = TripleIndex()
+    added = [(_n("b"), _n("q"), _n("z")), (_n("b"), _n("p"), _n("x")), (_n("b"), _n("q"), _n("x"))]
+    for triple in added:
+        index.add_triple(*triple)
+    assert index.match(_n("b"), None, _n("x")) == [added[1], added[2]]
+    assert index.match(_n("b"), None, _n("z")) == [added[0]]
+    assert index.match(_n("b"), None, _n("nothing")) == []
+    assert index.match(_n("nobody"), None, _n("x")) == []
+
+
+def test_a_stream_of_new_values_does_not_grow_the_index() -> None:
+    """Each node's id is forgotten with its last triple (and reused): a perception stream
+    writes a new literal per sighting and removes the old one."""
+    from rdflib import Literal
+
+    index = TripleIndex()
+    s, p = _n("cup"), _n("x")
+    index.add_triple(s, p, Literal(0.0))
+    for n in range(1, 5_000):
+        assert index.remove_triple(s, p, Literal(float(n - 1)))
+        assert index.add_triple(s, p, Literal(float(n)))
+    assert index.match(s, p, None) == [(s, p, Literal(4999.0))]
+    assert not index.mentions(Literal(0.0)) and index.mentions(Literal(4999.0))
+    assert len(index._ids) == 3 and len(index._nodes) == 3  # memory, not behaviour
+    assert max(index._nodes) < 10  # ids are reused, so packed keys stay small
+    assert index.remove_triple(s, p, Literal(4999.0)) and len(index._ids) == 0
+
+
+def test_a_node_in_two_positions_of_one_triple_is_released_once() -> None:
+    index = TripleIndex()
+    loop = (_n("a"), _n("p"), _n("a"))
+    assert index.add_triple(*loop) and index.mentions(_n("a"))
+    assert index.remove_triple(*loop) and not index.mentions(_n("a"))
+    assert index.add_triple(*loop) and index.match(None, None, None) == [loop]
+    assert index.added_at(loop) is not None and index.added_at((_n("a"), _n("p"), _n("b"))) is None
