@@ -92,17 +92,27 @@ def _iri(text: object) -> URIRef | None:
     return URIRef(str(text)) if text is not None else None
 
 
-def operator_to_json(ranked: RankedOperator) -> dict[str, Any]:
+def operator_fields(ranked: RankedOperator) -> dict[str, str | float | bool | None]:
+    """A chosen operator, its score and its service, under the keys a plan's record
+    stores them and the wire sends them (a ranking of GET /operators, a plan's step)."""
     return {
         "operator": str(ranked.operator),
-        "objectActedOn": _node_json(ranked.object_class),
-        "action": str(ranked.action),
         "similarity": float(ranked.similarity),
         "exact": bool(ranked.exact),
         "serviceName": ranked.service_name,
         "serviceReq": ranked.service_req,
         "serviceRes": ranked.service_res,
         "serviceSrv": ranked.service_srv,
+    }
+
+
+def operator_to_json(ranked: RankedOperator) -> dict[str, Any]:
+    """A step's operator as its plan record stores it: :func:`operator_fields` and what
+    the operator is for (read back by :func:`operator_from_json`)."""
+    return {
+        **operator_fields(ranked),
+        "objectActedOn": _node_json(ranked.object_class),
+        "action": str(ranked.action),
     }
 
 

@@ -5,20 +5,7 @@ from __future__ import annotations
 from pydantic import BaseModel, Field
 
 from artprof_server.operators.selection import RankedOperator
-
-
-def operator_fields(ranked: RankedOperator) -> dict[str, str | float | bool | None]:
-    """The wire fields of a chosen operator, the same in a ranking (GET /operators) and in
-    a plan's step (OperatorOut): the operator, its score and its service."""
-    return {
-        "operator": str(ranked.operator),
-        "similarity": float(ranked.similarity),
-        "exact": bool(ranked.exact),
-        "serviceName": ranked.service_name,
-        "serviceReq": ranked.service_req,
-        "serviceRes": ranked.service_res,
-        "serviceSrv": ranked.service_srv,
-    }
+from artprof_server.planning.state import operator_fields
 
 
 class RankedOperatorOut(BaseModel):

@@ -9,10 +9,10 @@ from rdflib.term import Node
 
 from artprof_server.api.schemas.common import WHOLE_FLOAT, StrictModel
 from artprof_server.api.schemas.knowledge import TripleIn
-from artprof_server.api.schemas.operators import operator_fields
 from artprof_server.operators.selection import RankedOperator
 from artprof_server.perception.messages import Detection3DArray
 from artprof_server.planning import results
+from artprof_server.planning.state import operator_fields
 
 
 def _text(node: Node | None) -> str | None:
