@@ -107,7 +107,7 @@ def filled_snapshot(folder: Path, triples: int, *, literals: bool) -> Path:
         kb = KnowledgeBase(SQLiteStore(partial))
         fill_snapshot(kb, triples, literals=literals)
         kb.store.close()
-        for suffix in ("-wal", "-shm"):
+        for suffix in ("-wal", "-shm", ".lock"):
             Path(str(partial) + suffix).unlink(missing_ok=True)
         partial.rename(path)
     return path
