@@ -3,6 +3,7 @@ callers (rospy service proxies and publishers) in separate processes of ROS's Py
 
 from __future__ import annotations
 
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -259,6 +260,9 @@ def test_an_unresolvable_ros_hostname_is_refused_at_start(
 
 
 def test_outside_ros_python_the_node_says_how_to_run_it() -> None:
+    # decided before running, so that a node failing for another reason fails the test
+    if importlib.util.find_spec("rospy") is not None:
+        pytest.skip("this Python has rospy: the message is for Pythons without it")
     done = subprocess.run(
         [str(Path(sys.executable).parent / "artprof-ros")],
         capture_output=True,
@@ -266,7 +270,6 @@ def test_outside_ros_python_the_node_says_how_to_run_it() -> None:
         timeout=60,
         check=False,
     )
-    if "rospy is not importable" not in done.stderr:
-        pytest.skip("this Python has rospy: the message is for Pythons without it")
+    assert "rospy is not importable" in done.stderr
     assert done.returncode == 2
     assert "--system-site-packages" in done.stderr
