@@ -9,7 +9,8 @@ large store, a detection stream and a million triples cost it.
    and unique literals: the two shapes of ``bench_store.py``), opened in a fresh process
    ``--runs`` times: wall and CPU seconds of ``KnowledgeBase(SQLiteStore(path))``.
    ``--snapshots DIR`` keeps the filled files there and reuses them (filling a million
-   triples takes a minute or two; the file format is the same across revisions).
+   triples takes a minute or two; a file is named by its store format version, so two
+   revisions of different formats each fill their own).
 2. **Ingest**: ``Perception.ingest`` of ``bench_events.py``'s stream (100 cups seen
    again per message, so each sighting replaces the last and evicts the oldest one of a
    full history), with the server's GC settings (``main.tune_process``): CPU µs per
@@ -93,7 +94,12 @@ def run_json(code: str, *args: str) -> object:
 
 
 def filled_snapshot(folder: Path, triples: int, *, literals: bool) -> Path:
-    path = folder / f"index-{triples}-{'literals' if literals else 'iris'}.sqlite3"
+    # named by the store's format version: a revision of another format would rewrite
+    # (or refuse) the file instead of just opening it
+    from artprof_server.kb.log import FORMAT_VERSION
+
+    shape = "literals" if literals else "iris"
+    path = folder / f"index-{triples}-{shape}-v{FORMAT_VERSION}.sqlite3"
     if not path.exists():
         sys.path.insert(0, str(HERE))
         from bench_store import fill_snapshot

@@ -25,8 +25,8 @@ from pathlib import Path
 
 from artprof_server.config import Settings
 from artprof_server.errors import StoreError
-from artprof_server.kb.log import LIVE_REPLICA_SECONDS, LogStore
-from artprof_server.kb.postgres_log import PostgresEngine
+from artprof_server.kb.log import FORMAT_VERSION, LIVE_REPLICA_SECONDS, LogStore
+from artprof_server.kb.postgres_log import PostgresEngine, redact
 from artprof_server.kb.sqlite_log import (
     SQLiteEngine,
     connect,
@@ -53,7 +53,7 @@ def open_for_reading(settings: Settings) -> LogStore:
     no follower, nothing written)."""
     if settings.store == "postgres":
         assert settings.store_url is not None
-        return LogStore(PostgresEngine(settings.store_url.get_secret_value()))
+        return LogStore(PostgresEngine(settings.store_url.get_secret_value()), upgrade=False)
     if settings.store in ("sqlite", "disk"):
         path = sqlite_file(settings)
         if not path.exists():
@@ -116,6 +116,15 @@ def _postgres_to_sqlite(url: str, out: Path) -> None:
             head = source.execute("SELECT position FROM artprof_head").fetchone()
             if head is None:
                 raise StoreError(f"{url}: not an ARTProF store (no head row)")
+            version = source.execute(
+                "SELECT value FROM artprof_meta WHERE key = 'version'"
+            ).fetchone()
+            if version is None or version[0] != FORMAT_VERSION:
+                raise StoreError(
+                    f"{redact(url)}: store format version {version and version[0]!r}; start a "
+                    f"server of this version on it once (it rewrites the store as version "
+                    f"{FORMAT_VERSION}), then back it up"
+                )
             snapshot = source.execute(
                 "SELECT position, triples FROM artprof_snapshots ORDER BY position DESC LIMIT 1"
             ).fetchone()
@@ -126,13 +135,17 @@ def _postgres_to_sqlite(url: str, out: Path) -> None:
                 target.execute("INSERT INTO snapshots VALUES (?, ?)", snapshot)
                 cursor = source.cursor(name="artprof_backup")
                 cursor.execute(
-                    "SELECT graph, s, p, o FROM artprof_snapshot_triples WHERE position = %s",
+                    "SELECT seq, graph, terms, triples FROM artprof_snapshot_chunks "
+                    "WHERE position = %s ORDER BY seq",
                     (since,),
                 )
-                while rows := cursor.fetchmany(10_000):
+                while rows := cursor.fetchmany(8):
                     target.executemany(
-                        "INSERT INTO snapshot_triples VALUES (?, ?, ?, ?, ?)",
-                        ((since, *row) for row in rows),
+                        "INSERT INTO snapshot_chunks VALUES (?, ?, ?, ?, ?)",
+                        (
+                            (since, seq, graph, terms, bytes(triples))
+                            for seq, graph, terms, triples in rows
+                        ),
                     )
             rows = source.execute(
                 "SELECT position, record FROM artprof_log WHERE position > %s ORDER BY position",
@@ -199,11 +212,11 @@ def _restore_postgres(engine: PostgresEngine, source: LogStore, *, force: bool) 
                 "restore --force replaces it"
             )
         assert engine._writer is not None
-        for table in ("artprof_log", "artprof_snapshot_triples", "artprof_snapshots"):
+        for table in ("artprof_log", "artprof_snapshot_chunks", "artprof_snapshots"):
             engine._writer.execute(f"DELETE FROM {table}")
         engine._writer.execute("DELETE FROM artprof_replicas")
         count = sum(len(source.index(g)) for g in source.graph_names()) + len(source.expiries)
-        engine.write_snapshot(source.position, source._snapshot_rows(), count)
+        engine.write_snapshot(source.position, source.snapshot_chunks(), count)
         engine._writer.execute(
             "UPDATE artprof_head SET position = %s WHERE id = 1", (source.position,)
         )

@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import sys
+from array import array
 from collections.abc import Generator, Iterable, Iterator
 from typing import Any
 
@@ -48,6 +50,12 @@ _Flat = dict[int, dict[_Key, Triple]]
 _insertions = itertools.count()
 
 _NO_ID = -1  # the id looked up for a node the index does not hold: no level has it
+
+# A packed triple list (a snapshot's rows): three unsigned 32-bit ids per triple,
+# little-endian whatever the machine.
+_PACKED = "I"
+assert array(_PACKED).itemsize == 4
+_SWAP = sys.byteorder == "big"
 
 
 class TripleIndex(RdflibStore):
@@ -162,6 +170,81 @@ class TripleIndex(RdflibStore):
             added += 1
         self._free_ids.append(spare)
         return added
+
+    # ------------------------------------------------- snapshots (by ids)
+
+    def node_ids(self) -> list[tuple[int, Node]]:
+        """Every node the index holds with its id (the ids :meth:`packed_triples`
+        writes)."""
+        return list(self._nodes.items())
+
+    def packed_triples(self, per_chunk: int) -> Iterator[bytes]:
+        """The triples in the order they were added, as ids packed in chunks of at most
+        ``per_chunk`` triples (12 bytes each: subject, predicate, object)."""
+        packed = array(_PACKED)
+        low = 0xFFFFFFFF
+        for key in self._all:
+            packed.append(key >> 64)
+            packed.append(key >> 32 & low)
+            packed.append(key & low)
+            if len(packed) >= 3 * per_chunk:
+                yield _to_bytes(packed)
+                packed = array(_PACKED)
+        if packed:
+            yield _to_bytes(packed)
+
+    def load_packed(self, nodes: dict[int, Node], chunks: Iterable[bytes]) -> int:
+        """Fill an empty index from a snapshot: ``nodes`` by id and chunks of
+        :meth:`packed_triples` naming them. The ids are kept as they are (no node is
+        hashed per triple: the reason a snapshot is stored by ids). Returns how many
+        triples the chunks held; ValueError for a chunk that is cut or names an id
+        ``nodes`` lacks, or two ids of one node."""
+        if self._ids:  # not a fresh index (never so on reopen): node by node
+            triples = []
+            for chunk in chunks:
+                numbers = iter(_unpacked(chunk))
+                try:
+                    triples += [
+                        (nodes[s], nodes[p], nodes[o])
+                        for s, p, o in zip(numbers, numbers, numbers, strict=True)
+                    ]
+                except KeyError as exc:
+                    raise _unknown_id(exc) from None
+            self.add_triples(triples)
+            return len(triples)
+        ids = {node: number for number, node in nodes.items()}
+        if len(ids) != len(nodes):
+            raise ValueError("the term table names a term twice")
+        self._ids, self._nodes = ids, nodes
+        spo, pos = self._spo, self._pos
+        by_s, by_p, by_o, every = self._by_s, self._by_p, self._by_o, self._all
+        counter = _insertions
+        read = 0
+        for chunk in chunks:
+            packed = _unpacked(chunk)
+            read += len(packed) // 3
+            numbers = iter(packed)
+            try:
+                for si, pi, oi in zip(numbers, numbers, numbers, strict=True):
+                    objects = spo.setdefault(si, {}).setdefault(pi, {})
+                    if oi in objects:
+                        continue
+                    triple = objects[oi] = (nodes[si], nodes[pi], nodes[oi])
+                    pos.setdefault(pi, {}).setdefault(oi, {})[si] = triple
+                    key = si << 64 | pi << 32 | oi
+                    every[key] = (triple, next(counter))
+                    by_s.setdefault(si, {})[key] = triple
+                    by_p.setdefault(pi, {})[key] = triple
+                    by_o.setdefault(oi, {})[key] = triple
+            except KeyError as exc:
+                raise _unknown_id(exc) from None
+        # ids the table defines but no triple uses are forgotten, as a removal would
+        for number in [n for n in nodes if n not in spo and n not in pos and n not in by_o]:
+            del ids[nodes.pop(number)]
+        top = max(nodes, default=-1) + 1
+        self._new_ids = itertools.count(top)
+        self._free_ids = [n for n in range(top - 1, -1, -1) if n not in nodes]
+        return read
 
     def remove_triple(self, s: Node, p: Node, o: Node) -> bool:
         """Remove a triple; False when it was not there."""
@@ -318,6 +401,26 @@ class TripleIndex(RdflibStore):
 
     def namespaces(self) -> Iterator[tuple[str, URIRef]]:
         yield from list(self._namespaces.items())
+
+
+def _unpacked(chunk: bytes) -> array[int]:
+    if len(chunk) % 12:
+        raise ValueError(f"a chunk of triples is cut ({len(chunk)} bytes)")
+    packed = array(_PACKED)
+    packed.frombytes(chunk)
+    if _SWAP:
+        packed.byteswap()
+    return packed
+
+
+def _unknown_id(exc: KeyError) -> ValueError:
+    return ValueError(f"a triple names term {exc.args[0]}, which the term table lacks")
+
+
+def _to_bytes(packed: array[int]) -> bytes:
+    if _SWAP:
+        packed.byteswap()
+    return packed.tobytes()
 
 
 def _key_of(ids: dict[Node, int], triple: Triple) -> _Key:

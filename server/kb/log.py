@@ -8,7 +8,9 @@ PostgreSQL in :mod:`.postgres_log`), numbered by a gapless *position* (1, 2, 3 .
     head(position)                   the last position written (one row)
     log(position, record)            one batch per row (records.encode_batch)
     snapshots(position, triples)     a whole copy of the graphs as of ``position``
-    snapshot_triples(position, graph, s, p, o)
+    snapshot_chunks(position, seq, graph, terms, triples)
+                                     its parts: each graph's term table (JSON) and
+                                     its triples as packed ids (see below)
 
 The write protocol (the knowledge base calls it under its write lock):
 
@@ -28,12 +30,20 @@ under the head lock; log rows older than both the snapshot and every live replic
 position are deleted. Opening loads the newest snapshot and replays the rows after it;
 any hole (a snapshot with fewer triples than it recorded, a missing row) refuses the
 open with the reason named, so a damaged store is never mistaken for a small one.
+A snapshot is stored by ids (format version 2): for each graph, chunks holding its
+term table (``records.term_entry``, JSON) and then its triples in the order they were
+added, three little-endian 32-bit term ids each (``TripleIndex.packed_triples``). Reopening
+builds each term once and fills the index with the ids as they are. A store of format
+version 1 (text triples in ``snapshot_triples``) is read as it is and rewritten as
+version 2 by a snapshot taken at once when it opens for writing.
 Design notes: ``docs/durable-log.md``.
 """
 
 from __future__ import annotations
 
 import gc
+import itertools
+import json
 import logging
 import threading
 import time
@@ -48,10 +58,11 @@ from artprof_server.errors import StoreError
 from artprof_server.kb.records import (
     DecodedBatch,
     TermReader,
+    TermTable,
     Triple,
     decode_batch,
     encode_batch,
-    term_to_nt,
+    term_entry,
 )
 from artprof_server.kb.store import GraphName, MemoryStore, graph_reference
 
@@ -62,16 +73,35 @@ log = logging.getLogger("artprof.store.log")
 _Read = TypeVar("_Read")
 
 FORMAT = "artprof-log"
-FORMAT_VERSION = "1"
+FORMAT_VERSION = "2"
+# Older formats this server reads (and rewrites at its first snapshot).
+READABLE_VERSIONS = frozenset({"1", FORMAT_VERSION})
 DEFAULT_COMPACT_BATCHES = 10_000
 # A replica that has not reported its position for this long no longer holds back the
 # deletion of old log rows (it will catch up from the snapshot when it comes back).
 LIVE_REPLICA_SECONDS = 60.0
 
-SnapshotRow = tuple[str, str, str, str]  # graph, s, p, o in N-Triples syntax
-# Snapshot rows under this name (never a graph's: not an absolute IRI) hold the expiry
-# schedule: (EXPIRIES, key, wall-clock time, "").
+# A snapshot chunk under this name (never a graph's: not an absolute IRI) holds the
+# expiry schedule: ``terms`` is a JSON list of [key, wall-clock time].
 EXPIRIES = "#expiries"
+TERMS_PER_CHUNK = 50_000
+TRIPLES_PER_CHUNK = 100_000
+
+
+@dataclass(frozen=True)
+class SnapshotChunk:
+    """A part of a snapshot: ``seq`` counts the chunks from 0; ``terms`` is a JSON list of
+    term table entries (or the expiry schedule), ``triples`` packed ids (may be empty)."""
+
+    seq: int
+    graph: str
+    terms: str
+    triples: bytes
+
+
+# A snapshot row of format version 1: graph, s, p, o in N-Triples syntax (or
+# EXPIRIES, key, wall-clock time, "").
+LegacySnapshotRow = tuple[str, str, str, str]
 
 
 @dataclass(frozen=True)
@@ -116,6 +146,8 @@ class LogEngine(ABC):
 
     shared: ClassVar[bool] = False
     description: str
+    readonly: bool = False
+    format_version: str = FORMAT_VERSION  # the store's, as found when it was opened
 
     @abstractmethod
     def head(self) -> int:
@@ -155,11 +187,17 @@ class LogEngine(ABC):
     def latest_snapshot(self) -> SnapshotInfo | None: ...
 
     @abstractmethod
-    def snapshot_rows(self, position: int) -> Iterator[SnapshotRow]: ...
+    def snapshot_chunks(self, position: int) -> Iterator[SnapshotChunk]:
+        """The snapshot's chunks in ``seq`` order."""
 
     @abstractmethod
-    def write_snapshot(self, position: int, rows: Iterable[SnapshotRow], count: int) -> None:
-        """Store a snapshot (in the write transaction) and drop older snapshots."""
+    def legacy_snapshot_rows(self, position: int) -> Iterator[LegacySnapshotRow]:
+        """A format version 1 snapshot's rows (read when :attr:`format_version` is "1")."""
+
+    @abstractmethod
+    def write_snapshot(self, position: int, chunks: Iterable[SnapshotChunk], count: int) -> None:
+        """Store a snapshot (in the write transaction), drop older snapshots and mark the
+        store as of :data:`FORMAT_VERSION` (dropping what an older format kept)."""
 
     @abstractmethod
     def delete_entries_through(self, position: int) -> int:
@@ -196,7 +234,10 @@ class LogStore(MemoryStore):
         compact_batches: int = DEFAULT_COMPACT_BATCHES,
         poll_interval: float = 0.5,
         replica: str | None = None,
+        upgrade: bool = True,
     ) -> None:
+        """``upgrade``: rewrite a store of an older format at once (False: only read
+        it, as ``artprof-server check`` does)."""
         super().__init__()
         self.engine = engine
         self.compact_batches = compact_batches
@@ -223,6 +264,16 @@ class LogStore(MemoryStore):
         # The expiry schedule (lifespans) as of ``position``: key -> wall-clock time.
         self.expiries: dict[str, float] = {}
         self._load()
+        if upgrade and engine.format_version != FORMAT_VERSION and not engine.readonly:
+            # an older format: rewritten in this one by a snapshot, in one transaction
+            self.compact()
+            log.info(
+                "%s: store format %s rewritten as %s",
+                engine.description,
+                engine.format_version,
+                FORMAT_VERSION,
+            )
+            engine.format_version = FORMAT_VERSION
 
     # ---------------------------------------------------------------- opening
 
@@ -242,41 +293,16 @@ class LogStore(MemoryStore):
         engine = self.engine
         snapshot = engine.latest_snapshot()
         if snapshot is not None:
-            read = TermReader()
-            loaded = 0
-            graphs: dict[str, list[Triple]] = {}  # each graph's triples, in stored order
-            for graph, s, p, o in engine.snapshot_rows(snapshot.position):
-                triples = graphs.get(graph)
-                if triples is None:
-                    if graph == EXPIRIES:
-                        try:
-                            self.expiries[s] = float(p)
-                        except ValueError as exc:
-                            raise StoreError(
-                                f"{engine.description}: snapshot {snapshot.position} is "
-                                f"damaged: bad expiry {p!r}",
-                                store=engine.description,
-                            ) from exc
-                        loaded += 1
-                        continue
-                    if not _is_graph(graph):
-                        raise StoreError(
-                            f"{engine.description}: snapshot {snapshot.position} names a graph "
-                            f"that cannot be one: {graph!r}",
-                            store=engine.description,
-                        )
-                    triples = graphs[graph] = []
-                try:
-                    triples.append(read.triple(s, p, o))
-                except ValueError as exc:
-                    raise StoreError(
-                        f"{engine.description}: snapshot {snapshot.position} is damaged: {exc}",
-                        store=engine.description,
-                    ) from exc
-                loaded += 1
-            for graph, triples in graphs.items():  # the indexes built in one pass each
-                self._graph_index(graph).add_triples(triples)
-            del graphs
+            try:
+                if engine.format_version == FORMAT_VERSION:
+                    loaded = self._load_snapshot(snapshot.position)
+                else:
+                    loaded = self._load_legacy_snapshot(snapshot.position)
+            except ValueError as exc:
+                raise StoreError(
+                    f"{engine.description}: snapshot {snapshot.position} is damaged: {exc}",
+                    store=engine.description,
+                ) from exc
             if loaded != snapshot.triples:
                 raise StoreError(
                     f"{engine.description}: snapshot {snapshot.position} is damaged: it holds "
@@ -299,6 +325,72 @@ class LogStore(MemoryStore):
             self._snapshot_position,
             len(entries),
         )
+
+    def _load_snapshot(self, position: int) -> int:
+        """Fill the indexes from a snapshot stored by ids; the number of triples (and
+        expiries) it held. ValueError naming what is damaged."""
+        graphs: dict[str, tuple[TermTable, list[bytes]]] = {}
+        expected = 0
+        loaded = 0
+        for chunk in self.engine.snapshot_chunks(position):
+            if chunk.seq != expected:
+                raise ValueError(f"chunk {expected} is missing")
+            expected += 1
+            if chunk.graph == EXPIRIES:
+                loaded += self._load_expiries(chunk.terms)
+                continue
+            parts = graphs.get(chunk.graph)
+            if parts is None:
+                if not _is_graph(chunk.graph):
+                    raise ValueError(f"it names a graph that cannot be one: {chunk.graph!r}")
+                parts = graphs[chunk.graph] = (TermTable(), [])
+            try:
+                entries = json.loads(chunk.terms)
+            except ValueError:
+                raise ValueError(f"chunk {chunk.seq}'s term table is not JSON") from None
+            if not isinstance(entries, list):
+                raise ValueError(f"chunk {chunk.seq}'s term table is not a list")
+            parts[0].read(entries)
+            if chunk.triples:
+                parts[1].append(chunk.triples)
+        for graph, (table, packed) in graphs.items():
+            loaded += self._graph_index(graph).load_packed(table.nodes, packed)
+        return loaded
+
+    def _load_expiries(self, text: str) -> int:
+        try:
+            schedule = json.loads(text)
+            for key, at in schedule:
+                if type(key) is not str or type(at) not in (int, float):
+                    raise ValueError
+                self.expiries[key] = float(at)
+        except (ValueError, TypeError):
+            raise ValueError(f"bad expiry schedule {text[:80]!r}") from None
+        return len(schedule)
+
+    def _load_legacy_snapshot(self, position: int) -> int:
+        """A format version 1 snapshot (text triples); ValueError naming what is damaged."""
+        read = TermReader()
+        loaded = 0
+        graphs: dict[str, list[Triple]] = {}  # each graph's triples, in stored order
+        for graph, s, p, o in self.engine.legacy_snapshot_rows(position):
+            triples = graphs.get(graph)
+            if triples is None:
+                if graph == EXPIRIES:
+                    try:
+                        self.expiries[s] = float(p)
+                    except ValueError:
+                        raise ValueError(f"bad expiry {p!r}") from None
+                    loaded += 1
+                    continue
+                if not _is_graph(graph):
+                    raise ValueError(f"it names a graph that cannot be one: {graph!r}")
+                triples = graphs[graph] = []
+            triples.append(read.triple(s, p, o))
+            loaded += 1
+        for graph, triples in graphs.items():  # the indexes built in one pass each
+            self._graph_index(graph).add_triples(triples)
+        return loaded
 
     def _check_continuous(self, entries: list[tuple[int, str]], head: int) -> None:
         expected = self.position + 1
@@ -594,7 +686,7 @@ class LogStore(MemoryStore):
                 position = self.position
                 count = sum(len(self._indexes[g]) for g in self.graph_names())
                 count += len(self.expiries)
-                self.engine.write_snapshot(position, self._snapshot_rows(), count)
+                self.engine.write_snapshot(position, self.snapshot_chunks(), count)
                 keep_from = position
                 for replica in self.engine.replica_positions():
                     if replica.name != self.replica and (
@@ -610,13 +702,25 @@ class LogStore(MemoryStore):
             self._snapshot_position = position
             log.info("%s: snapshot at position %d", self.engine.description, position)
 
-    def _snapshot_rows(self) -> Iterator[SnapshotRow]:
-        nt = term_to_nt
+    def snapshot_chunks(self) -> Iterator[SnapshotChunk]:
+        """The graphs as a snapshot stored by ids (the caller holds the write lock):
+        each graph's term table, then its triples; the expiry schedule last."""
+        seq = itertools.count()
         for graph in self.graph_names():
-            for s, p, o in self._indexes[graph].match(None, None, None):
-                yield graph, nt(s), nt(p), nt(o)
-        for key, at in list(self.expiries.items()):
-            yield EXPIRIES, key, repr(at), ""
+            index = self._indexes[graph]
+            if not len(index):
+                continue
+            entries = [term_entry(number, node) for number, node in index.node_ids()]
+            for start in range(0, len(entries), TERMS_PER_CHUNK):
+                terms = _json(entries[start : start + TERMS_PER_CHUNK])
+                yield SnapshotChunk(next(seq), graph, terms, b"")
+            for packed in index.packed_triples(TRIPLES_PER_CHUNK):
+                yield SnapshotChunk(next(seq), graph, "[]", packed)
+        schedule = [[key, at] for key, at in self.expiries.items()]
+        for start in range(0, len(schedule), TERMS_PER_CHUNK):
+            yield SnapshotChunk(
+                next(seq), EXPIRIES, _json(schedule[start : start + TERMS_PER_CHUNK]), b""
+            )
 
     # ----------------------------------------------------------------- status
 
@@ -676,3 +780,7 @@ def _is_graph(name: str) -> bool:
         return graph_reference(name) == name
     except Exception:  # InvalidTerm: not a graph name
         return False
+
+
+def _json(value: object) -> str:
+    return json.dumps(value, ensure_ascii=False, separators=(",", ":"))

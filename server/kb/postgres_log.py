@@ -33,11 +33,13 @@ from artprof_server.kb.log import (
     DEFAULT_COMPACT_BATCHES,
     FORMAT,
     FORMAT_VERSION,
+    READABLE_VERSIONS,
+    LegacySnapshotRow,
     LogEngine,
     LogStore,
     ReplicaPosition,
+    SnapshotChunk,
     SnapshotInfo,
-    SnapshotRow,
     UnknownCommit,
 )
 from artprof_server.kb.store import register_store
@@ -59,10 +61,9 @@ SCHEMA = (
     "written timestamptz NOT NULL DEFAULT now())",
     "CREATE TABLE IF NOT EXISTS artprof_snapshots (position bigint PRIMARY KEY, "
     "triples bigint NOT NULL)",
-    "CREATE TABLE IF NOT EXISTS artprof_snapshot_triples (position bigint NOT NULL, "
-    "graph text NOT NULL, s text NOT NULL, p text NOT NULL, o text NOT NULL)",
-    "CREATE INDEX IF NOT EXISTS artprof_snapshot_triples_position "
-    "ON artprof_snapshot_triples (position)",
+    "CREATE TABLE IF NOT EXISTS artprof_snapshot_chunks (position bigint NOT NULL, "
+    "seq int NOT NULL, graph text NOT NULL, terms text NOT NULL, triples bytea NOT NULL, "
+    "PRIMARY KEY (position, seq))",
     "CREATE TABLE IF NOT EXISTS artprof_replicas (name text PRIMARY KEY, "
     "position bigint NOT NULL, seen timestamptz NOT NULL)",
 )
@@ -152,12 +153,13 @@ class PostgresEngine(LogEngine):
             )
             connection.execute("INSERT INTO artprof_head VALUES (1, 0) ON CONFLICT (id) DO NOTHING")
             meta = dict(connection.execute("SELECT key, value FROM artprof_meta").fetchall())
-        if meta.get("format") != FORMAT or meta.get("version") != FORMAT_VERSION:
+        if meta.get("format") != FORMAT or meta.get("version") not in READABLE_VERSIONS:
             raise StoreError(
                 f"{self.description}: not an ARTProF store of format {FORMAT} "
-                f"{FORMAT_VERSION} (found {meta})",
+                f"{', '.join(sorted(READABLE_VERSIONS))} (found {meta})",
                 store=self.description,
             )
+        self.format_version = meta["version"]
 
     # ------------------------------------------------------------------ reads
 
@@ -186,7 +188,22 @@ class PostgresEngine(LogEngine):
         )
         return SnapshotInfo(int(rows[0][0]), int(rows[0][1])) if rows else None
 
-    def snapshot_rows(self, position: int) -> Iterator[SnapshotRow]:
+    def snapshot_chunks(self, position: int) -> Iterator[SnapshotChunk]:
+        # a server-side cursor in one transaction: a few chunks in memory at a time, and
+        # a compaction by another replica meanwhile is not seen half-way
+        with self._read_lock:
+            connection = self._reader_connection()
+            with connection.transaction(), connection.cursor(name="artprof_snapshot") as cursor:
+                cursor.itersize = 4
+                cursor.execute(
+                    "SELECT seq, graph, terms, triples FROM artprof_snapshot_chunks "
+                    "WHERE position = %s ORDER BY seq",
+                    (position,),
+                )
+                for seq, graph, terms, triples in cursor:
+                    yield SnapshotChunk(int(seq), graph, terms, bytes(triples))
+
+    def legacy_snapshot_rows(self, position: int) -> Iterator[LegacySnapshotRow]:
         with self._read_lock:
             cursor = self._reader_connection().cursor()
             with cursor.copy(
@@ -275,27 +292,32 @@ class PostgresEngine(LogEngine):
             except Exception:  # a broken connection rolls back by itself
                 self._drop("_writer")
 
-    def write_snapshot(self, position: int, rows: Iterable[SnapshotRow], count: int) -> None:
+    def write_snapshot(self, position: int, chunks: Iterable[SnapshotChunk], count: int) -> None:
         with self._write_lock:
             assert self._writer is not None and self._in_transaction
             connection = self._writer
             connection.execute(
-                "DELETE FROM artprof_snapshot_triples WHERE position = %s", (position,)
+                "DELETE FROM artprof_snapshot_chunks WHERE position = %s", (position,)
             )
             with connection.cursor().copy(
-                "COPY artprof_snapshot_triples (position, graph, s, p, o) FROM STDIN"
+                "COPY artprof_snapshot_chunks (position, seq, graph, terms, triples) FROM STDIN"
             ) as copy:
-                for graph, s, p, o in rows:
-                    copy.write_row((position, graph, s, p, o))
+                for chunk in chunks:
+                    copy.write_row((position, chunk.seq, chunk.graph, chunk.terms, chunk.triples))
             connection.execute(
                 "INSERT INTO artprof_snapshots VALUES (%s, %s) ON CONFLICT (position) "
                 "DO UPDATE SET triples = excluded.triples",
                 (position, count),
             )
             connection.execute(
-                "DELETE FROM artprof_snapshot_triples WHERE position < %s", (position,)
+                "DELETE FROM artprof_snapshot_chunks WHERE position < %s", (position,)
             )
             connection.execute("DELETE FROM artprof_snapshots WHERE position < %s", (position,))
+            # format version 1 kept text triples; gone once a snapshot by ids exists
+            connection.execute("DROP TABLE IF EXISTS artprof_snapshot_triples")
+            connection.execute(
+                "UPDATE artprof_meta SET value = %s WHERE key = 'version'", (FORMAT_VERSION,)
+            )
 
     def delete_entries_through(self, position: int) -> int:
         with self._write_lock:

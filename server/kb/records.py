@@ -1,8 +1,13 @@
-"""The text form of batches and terms that durable stores write (N-Triples terms).
+"""The text form of batches and terms that durable stores write.
 
-A term is written in N-Triples syntax on one line (newlines in literals escaped) and
-read back with ``rdflib.util.from_n3``; blank node labels are kept, so a blank node is
-the same node across graphs and restarts.
+In a batch record a term is written in N-Triples syntax on one line (newlines in
+literals escaped) and read back with ``rdflib.util.from_n3``; blank node labels are
+kept, so a blank node is the same node across graphs and restarts.
+
+A snapshot names each term once, in a *term table* of JSON entries (:func:`term_entry`,
+:class:`TermTable`) keyed by the number the graph's index gave it, and its triples are
+rows of three such numbers (:mod:`.index`): a term repeated a million times is read
+once, and nothing is parsed but the table.
 """
 
 from __future__ import annotations
@@ -213,6 +218,69 @@ class TermReader:
         if type(subject) is not URIRef and isinstance(subject, Literal):
             raise ValueError(f"not a triple: {[s, p, o]!r}")
         return subject, predicate, obj
+
+
+def term_entry(number: int, term: Node) -> list[Any]:
+    """A snapshot's term table entry: ``[number, "u", iri]``, ``[number, "b", label]``
+    or ``[number, "l", lexical form, datatype IRI or null, language tag or null]``."""
+    if isinstance(term, Literal):
+        datatype = term.datatype
+        return [number, "l", str(term), None if datatype is None else str(datatype), term.language]
+    if isinstance(term, URIRef):
+        return [number, "u", str(term)]
+    if isinstance(term, BNode):
+        return [number, "b", str(term)]
+    raise TypeError(f"cannot store {type(term).__name__} term {term!r}")
+
+
+class TermTable:
+    """The nodes of a snapshot's term table entries (:func:`term_entry`), built the way
+    :class:`TermReader` builds stored terms (without rdflib's re-validation), each
+    datatype IRI once and each language tag checked once."""
+
+    def __init__(self) -> None:
+        self.nodes: dict[int, Node] = {}
+        self._datatypes: dict[str, URIRef] = {}
+        self._languages: set[str] = set()
+
+    def read(self, entries: list[Any]) -> None:
+        """Add the entries' nodes to :attr:`nodes`; ValueError naming a bad entry."""
+        nodes, datatypes = self.nodes, self._datatypes
+        for entry in entries:
+            try:
+                number, kind, lexical = entry[0], entry[1], entry[2]
+                if type(number) is not int or type(lexical) is not str or number in nodes:
+                    raise ValueError
+                if not 0 <= number < 2**32:
+                    raise ValueError
+                if kind == "u" and len(entry) == 3:
+                    nodes[number] = str.__new__(URIRef, lexical)
+                elif kind == "l" and len(entry) == 5:
+                    datatype, language = entry[3], entry[4]
+                    if datatype is not None:
+                        if language is not None:
+                            raise ValueError
+                        node = datatypes.get(datatype)
+                        if node is None:
+                            if type(datatype) is not str:
+                                raise ValueError
+                            node = datatypes[datatype] = str.__new__(URIRef, datatype)
+                        nodes[number] = stored_literal(lexical, None, node)
+                    elif language is not None:
+                        if language not in self._languages:
+                            if type(language) is not str or not language:
+                                raise ValueError
+                            Literal("", lang=language)  # ValueError for a bad tag
+                            self._languages.add(language)
+                        nodes[number] = stored_literal(lexical, language, None)
+                    else:
+                        nodes[number] = stored_literal(lexical, None, None)
+                elif kind == "b" and len(entry) == 3 and lexical:
+                    nodes[number] = BNode(lexical)
+                else:
+                    raise ValueError
+            except (ValueError, TypeError, IndexError, KeyError):
+                raise ValueError(f"bad term table entry {entry!r}") from None
 
 
 def stored_iri(iri: str) -> URIRef:

@@ -31,10 +31,12 @@ from artprof_server.kb.log import (
     DEFAULT_COMPACT_BATCHES,
     FORMAT,
     FORMAT_VERSION,
+    READABLE_VERSIONS,
+    LegacySnapshotRow,
     LogEngine,
     LogStore,
+    SnapshotChunk,
     SnapshotInfo,
-    SnapshotRow,
 )
 from artprof_server.kb.store import register_store
 
@@ -52,12 +54,14 @@ CREATE TABLE IF NOT EXISTS head (id INTEGER PRIMARY KEY CHECK (id = 1),
 CREATE TABLE IF NOT EXISTS log (position INTEGER PRIMARY KEY, record TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS snapshots (position INTEGER PRIMARY KEY,
                                       triples INTEGER NOT NULL);
-CREATE TABLE IF NOT EXISTS snapshot_triples (position INTEGER NOT NULL, graph TEXT NOT NULL,
-                                             s TEXT NOT NULL, p TEXT NOT NULL,
-                                             o TEXT NOT NULL);
-CREATE INDEX IF NOT EXISTS snapshot_triples_position ON snapshot_triples (position);
+CREATE TABLE IF NOT EXISTS snapshot_chunks (position INTEGER NOT NULL, seq INTEGER NOT NULL,
+                                            graph TEXT NOT NULL, terms TEXT NOT NULL,
+                                            triples BLOB NOT NULL,
+                                            PRIMARY KEY (position, seq));
 """
-TABLES = ("meta", "head", "log", "snapshots", "snapshot_triples")
+TABLES = ("meta", "head", "log", "snapshots")
+# the table of a snapshot's parts, by format version
+SNAPSHOT_TABLES = {"1": "snapshot_triples", FORMAT_VERSION: "snapshot_chunks"}
 
 
 def connect(path: Path, *, fsync: bool = True, readonly: bool = False) -> sqlite3.Connection:
@@ -73,7 +77,8 @@ def connect(path: Path, *, fsync: bool = True, readonly: bool = False) -> sqlite
 
 
 def initialise(connection: sqlite3.Connection) -> None:
-    """Create the tables of an empty store (no-op on an existing one)."""
+    """Create the tables of an empty store; on a store of an older format version, the
+    tables this one adds (it stays of its version until its first snapshot)."""
     connection.execute("BEGIN IMMEDIATE")
     try:
         for statement in SCHEMA.split(";"):
@@ -90,8 +95,9 @@ def initialise(connection: sqlite3.Connection) -> None:
         raise
 
 
-def verify(connection: sqlite3.Connection, path: Path, *, full: bool = False) -> None:
-    """Refuse a file that is not a sound ARTProF store, naming the reason.
+def verify(connection: sqlite3.Connection, path: Path, *, full: bool = False) -> str:
+    """Refuse a file that is not a sound ARTProF store, naming the reason; the store's
+    format version.
 
     ``full`` runs ``PRAGMA integrity_check`` (every page and index) instead of the
     faster ``quick_check`` done at every open."""
@@ -114,14 +120,21 @@ def verify(connection: sqlite3.Connection, path: Path, *, full: bool = False) ->
         meta = dict(connection.execute("SELECT key, value FROM meta"))
         if meta.get("format") != FORMAT:
             raise StoreError(f"{where}: not an ARTProF store (format {meta.get('format')!r})")
-        if meta.get("version") != FORMAT_VERSION:
+        version = meta.get("version")
+        if version not in READABLE_VERSIONS:
             raise StoreError(
-                f"{where}: store format version {meta.get('version')!r}, this server reads "
-                f"{FORMAT_VERSION!r}",
+                f"{where}: store format version {version!r}, this server reads "
+                f"{', '.join(sorted(READABLE_VERSIONS))}",
+                path=where,
+            )
+        if SNAPSHOT_TABLES[version] not in tables:
+            raise StoreError(
+                f"{where}: not an ARTProF store (table missing: {SNAPSHOT_TABLES[version]})",
                 path=where,
             )
         if connection.execute("SELECT count(*) FROM head").fetchone()[0] != 1:
             raise StoreError(f"{where}: the head row is missing", path=where)
+        return str(version)
     except sqlite3.DatabaseError as exc:
         raise StoreError(f"{where}: not a readable SQLite store: {exc}", path=where) from exc
 
@@ -158,7 +171,9 @@ class SQLiteEngine(LogEngine):
                 raise StoreError(
                     f"{self.path}: not a readable SQLite store: {exc}", path=str(self.path)
                 ) from exc
-            verify(self.connection, self.path)
+            self.format_version = verify(self.connection, self.path)
+            if self.format_version != FORMAT_VERSION and not readonly:
+                initialise(self.connection)
         except BaseException:
             if self._lock_fd is not None:
                 os.close(self._lock_fd)
@@ -217,7 +232,16 @@ class SQLiteEngine(LogEngine):
             ).fetchone()
         return None if row is None else SnapshotInfo(int(row[0]), int(row[1]))
 
-    def snapshot_rows(self, position: int) -> Iterator[SnapshotRow]:
+    def snapshot_chunks(self, position: int) -> Iterator[SnapshotChunk]:
+        cursor = self.connection.execute(
+            "SELECT seq, graph, terms, triples FROM snapshot_chunks WHERE position = ? "
+            "ORDER BY seq",
+            (position,),
+        )
+        for seq, graph, terms, triples in cursor:
+            yield SnapshotChunk(seq, graph, terms, triples)
+
+    def legacy_snapshot_rows(self, position: int) -> Iterator[LegacySnapshotRow]:
         cursor = self.connection.execute(
             "SELECT graph, s, p, o FROM snapshot_triples WHERE position = ?", (position,)
         )
@@ -227,17 +251,19 @@ class SQLiteEngine(LogEngine):
                 return
             yield from rows
 
-    def write_snapshot(self, position: int, rows: Iterable[SnapshotRow], count: int) -> None:
+    def write_snapshot(self, position: int, chunks: Iterable[SnapshotChunk], count: int) -> None:
         with self._mutex:
             c = self.connection
-            c.execute("DELETE FROM snapshot_triples WHERE position = ?", (position,))
+            c.execute("DELETE FROM snapshot_chunks WHERE position = ?", (position,))
             c.executemany(
-                "INSERT INTO snapshot_triples VALUES (?, ?, ?, ?, ?)",
-                ((position, g, s, p, o) for g, s, p, o in rows),
+                "INSERT INTO snapshot_chunks VALUES (?, ?, ?, ?, ?)",
+                ((position, k.seq, k.graph, k.terms, k.triples) for k in chunks),
             )
             c.execute("INSERT OR REPLACE INTO snapshots VALUES (?, ?)", (position, count))
-            c.execute("DELETE FROM snapshot_triples WHERE position < ?", (position,))
+            c.execute("DELETE FROM snapshot_chunks WHERE position < ?", (position,))
             c.execute("DELETE FROM snapshots WHERE position < ?", (position,))
+            c.execute("DROP TABLE IF EXISTS snapshot_triples")  # format version 1's
+            c.execute("UPDATE meta SET value = ? WHERE key = 'version'", (FORMAT_VERSION,))
 
     def delete_entries_through(self, position: int) -> int:
         with self._mutex:

@@ -130,7 +130,10 @@ def test_the_server_refuses_to_start_on_a_damaged_file_naming_the_reason(tmp_pat
     import sqlite3
 
     with sqlite3.connect(path) as connection:
-        connection.execute("DELETE FROM snapshot_triples WHERE rowid % 5 = 0")
+        connection.execute(  # the snapshot's triple list cut after 40 of its 50 triples
+            "UPDATE snapshot_chunks SET triples = substr(triples, 1, 12 * 40) "
+            "WHERE length(triples) > 0"
+        )
     done = run(
         "--port", "0", ARTPROF_STORE="sqlite", ARTPROF_STORE_PATH=str(path), ARTPROF_ONTOLOGY="[]"
     )

@@ -180,3 +180,90 @@ def test_a_node_in_two_positions_of_one_triple_is_released_once() -> None:
     assert index.remove_triple(*loop) and not index.mentions(_n("a"))
     assert index.add_triple(*loop) and index.match(None, None, None) == [loop]
     assert index.added_at(loop) is not None and index.added_at((_n("a"), _n("p"), _n("b"))) is None
+
+
+def _bulk_triples() -> list[tuple]:
+    from rdflib import Literal
+
+    ex = "http://example.org/bulk#"
+    return [
+        (
+            URIRef(f"{ex}s{n % 7}"),
+            URIRef(f"{ex}p{n % 3}"),
+            Literal(n % 11) if n % 2 else URIRef(f"{ex}o{n % 5}"),
+        )
+        for n in range(300)
+    ]
+
+
+def _same_index(a: TripleIndex, b: TripleIndex, triples: list[tuple]) -> None:
+    patterns = [(None, None, None)] + [
+        tuple(part if keep else None for part, keep in zip(t, mask, strict=True))
+        for t in triples[:40]
+        for mask in [(1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 1, 0), (1, 0, 1), (0, 1, 1), (1, 1, 1)]
+    ]
+    for pattern in patterns:
+        assert a.match(*pattern) == b.match(*pattern), pattern  # same order too
+    # (nodes() lists subjects by their first triple still held: after removals, not
+    # the order the source index met them)
+    assert set(a.nodes()) == set(b.nodes()) and len(a) == len(b)
+
+
+def test_an_index_loaded_from_its_packed_ids_is_the_same_index() -> None:
+    triples = _bulk_triples()
+    original = TripleIndex()
+    for triple in triples:
+        original.add_triple(*triple)
+    for triple in triples[:30:3]:  # holes in the ids, to be reused after the load
+        original.remove_triple(*triple)
+    nodes = dict(original.node_ids())
+    chunks = list(original.packed_triples(per_chunk=17))  # several chunks, one part-filled
+    assert len(chunks) == -(-len(original) // 17) and all(len(c) % 12 == 0 for c in chunks)
+    loaded = TripleIndex()
+    assert loaded.load_packed(dict(nodes), chunks) == len(original)
+    _same_index(loaded, original, triples)
+    assert dict(loaded.node_ids()) == nodes  # the same ids
+    for s, p, o in triples[:50]:  # and it goes on as a normal index
+        assert loaded.remove_triple(s, p, o) == original.remove_triple(s, p, o)
+        assert loaded.add_triple(o if isinstance(o, URIRef) else s, p, s) == original.add_triple(
+            o if isinstance(o, URIRef) else s, p, s
+        )
+    _same_index(loaded, original, triples)
+
+
+def test_a_packed_load_into_a_filled_index_adds_node_by_node() -> None:
+    triples = _bulk_triples()
+    source = TripleIndex()
+    source.add_triples(triples[150:])
+    target, expected = TripleIndex(), TripleIndex()
+    target.add_triples(triples[:150])
+    expected.add_triples(triples)
+    assert target.load_packed(dict(source.node_ids()), source.packed_triples(100)) == len(source)
+    _same_index(target, expected, triples)
+
+
+def test_a_packed_load_refuses_what_it_cannot_read() -> None:
+    import pytest
+
+    source = _filled()
+    nodes = dict(source.node_ids())
+    (chunk,) = source.packed_triples(100)
+    with pytest.raises(ValueError, match=r"a chunk of triples is cut \(70 bytes\)"):
+        TripleIndex().load_packed(dict(nodes), [chunk[:70]])
+    missing = dict(nodes)
+    del missing[max(missing)]
+    with pytest.raises(ValueError, match=rf"names term {max(nodes)}, which the term table lacks"):
+        TripleIndex().load_packed(missing, [chunk])
+    twice = {**nodes, max(nodes) + 1: nodes[0]}
+    with pytest.raises(ValueError, match="names a term twice"):
+        TripleIndex().load_packed(twice, [chunk])
+
+
+def test_terms_a_packed_load_does_not_use_are_forgotten() -> None:
+    source = _filled()
+    nodes = {**dict(source.node_ids()), 99: _n("unused")}
+    loaded = TripleIndex()
+    loaded.load_packed(nodes, source.packed_triples(100))
+    assert not loaded.mentions(_n("unused")) and 99 not in dict(loaded.node_ids())
+    loaded.add_triple(_n("new"), _n("p"), _n("x"))  # takes a free id below the top
+    assert dict(loaded.node_ids())[len(source.node_ids())] == _n("new")

@@ -207,3 +207,61 @@ def test_the_expiry_schedule_is_shared_and_survives_a_replica_restart(replica: O
     assert late.contains(u("long"), P, u("o"))
     spans_a.close()
     spans_late.close()
+
+
+# The tables of format version 1 (snapshots as text triples), as they shipped.
+VERSION_1_SCHEMA = (
+    "CREATE TABLE artprof_meta (key text PRIMARY KEY, value text NOT NULL)",
+    "CREATE TABLE artprof_head (id int PRIMARY KEY CHECK (id = 1), position bigint NOT NULL)",
+    "CREATE TABLE artprof_log (position bigint PRIMARY KEY, record text NOT NULL, "
+    "written timestamptz NOT NULL DEFAULT now())",
+    "CREATE TABLE artprof_snapshots (position bigint PRIMARY KEY, triples bigint NOT NULL)",
+    "CREATE TABLE artprof_snapshot_triples (position bigint NOT NULL, graph text NOT NULL, "
+    "s text NOT NULL, p text NOT NULL, o text NOT NULL)",
+    "CREATE TABLE artprof_replicas (name text PRIMARY KEY, position bigint NOT NULL, "
+    "seen timestamptz NOT NULL)",
+)
+
+
+def test_a_version_1_database_is_rewritten_by_ids_by_the_first_replica(
+    postgres_url: str, replica: Open
+) -> None:
+    from artprof_server.kb.records import encode_batch, term_to_nt
+
+    source = KnowledgeBase()
+    fill(source)
+    expected = state(source)
+    late = (u("late"), P, Literal("row 3"))
+    with psycopg.connect(postgres_url, autocommit=True) as connection:
+        for statement in VERSION_1_SCHEMA:
+            connection.execute(statement)
+        connection.execute(
+            "INSERT INTO artprof_meta VALUES ('format', 'artprof-log'), ('version', '1')"
+        )
+        connection.execute("INSERT INTO artprof_head VALUES (1, 3)")
+        rows = [
+            (2, graph, term_to_nt(s), term_to_nt(p), term_to_nt(o))
+            for graph, triples in expected.items()
+            for s, p, o in triples
+        ]
+        with connection.cursor() as cursor:
+            cursor.executemany(
+                "INSERT INTO artprof_snapshot_triples VALUES (%s, %s, %s, %s, %s)", rows
+            )
+        connection.execute("INSERT INTO artprof_snapshots VALUES (2, %s)", (len(rows),))
+        connection.execute(
+            "INSERT INTO artprof_log VALUES (3, %s)", (encode_batch([("abox", late)], []),)
+        )
+    expected["abox"].add(late)
+    a = replica("a")
+    assert state(a) == expected and a.store.position == 3
+    with psycopg.connect(postgres_url) as connection:
+        assert connection.execute(
+            "SELECT value FROM artprof_meta WHERE key = 'version'"
+        ).fetchall() == [("2",)]
+        assert connection.execute("SELECT to_regclass('artprof_snapshot_triples')").fetchall() == [
+            (None,)
+        ]
+        assert connection.execute("SELECT position FROM artprof_snapshots").fetchall() == [(3,)]
+    b = replica("b")  # a replica started after the rewrite reads the snapshot by ids
+    assert state(b) == expected and b.store._snapshot_position == 3

@@ -30,7 +30,9 @@ from artprof_server.config import Settings
 from artprof_server.errors import StoreError
 from artprof_server.kb import KnowledgeBase, open_store
 from artprof_server.kb import disk as old_journal
-from artprof_server.kb.sqlite_log import SQLiteStore, migrate_journal
+from artprof_server.kb.log import LogStore
+from artprof_server.kb.records import encode_batch, term_to_nt
+from artprof_server.kb.sqlite_log import SQLiteEngine, SQLiteStore, migrate_journal
 from artprof_server.services import build_services
 
 
@@ -196,16 +198,73 @@ def test_another_sqlite_database_is_refused(tmp_path: Path) -> None:
         SQLiteStore(path)
 
 
+CUT_TRIPLES = "UPDATE snapshot_chunks SET triples = substr(triples, 1, 12 * 101) WHERE seq = 1"
+
+
+def test_the_snapshot_is_a_term_table_and_packed_ids(tmp_path: Path) -> None:
+    path = filled_file(tmp_path, snapshot=True)
+    (seq0, graph0, terms0, triples0), (seq1, graph1, terms1, triples1) = rows(
+        path, "SELECT seq, graph, terms, triples FROM snapshot_chunks ORDER BY seq"
+    )
+    assert (seq0, graph0, triples0) == (0, "abox", b"")
+    entries = json.loads(terms0)
+    assert len(entries) == 200 + 200 + 4  # s0..s199, 0..199, p, rdf:type, t, Apple: once each
+    number = {entry[2]: entry[0] for entry in entries}
+    assert [number["7"], "l", "7", "http://www.w3.org/2001/XMLSchema#integer", None] in entries
+    assert [number[f"{X}s7"], "u", f"{X}s7"] in entries
+    assert (seq1, graph1, terms1) == (1, "abox", "[]")
+    assert len(triples1) == 12 * 201
+    first = [int.from_bytes(triples1[k : k + 4], "little") for k in range(0, 12, 4)]
+    assert first == [number[f"{X}s0"], number[f"{X}p"], number["0"]]  # the order they came
+    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [("2",)]
+
+
 def test_a_snapshot_missing_triples_is_refused(tmp_path: Path) -> None:
     path = filled_file(tmp_path, snapshot=True)
-    execute(path, "DELETE FROM snapshot_triples WHERE rowid % 2 = 0")
+    execute(path, CUT_TRIPLES)
     with pytest.raises(StoreError, match=r"snapshot 2 is damaged: it holds 101 of the 201 triples"):
+        SQLiteStore(path)
+
+
+@pytest.mark.parametrize(
+    ("damage", "reason"),
+    [
+        ("DELETE FROM snapshot_chunks WHERE seq = 0", r"chunk 0 is missing"),
+        (
+            "UPDATE snapshot_chunks SET triples = substr(triples, 1, 100) WHERE seq = 1",
+            r"a chunk of triples is cut \(100 bytes\)",
+        ),
+        (
+            "UPDATE snapshot_chunks SET terms = json_remove(terms, '$[0]') WHERE seq = 0",
+            r"a triple names term \d+, which the term table lacks",
+        ),
+        (
+            """UPDATE snapshot_chunks SET terms = '[[0, "x", "y"]]' WHERE seq = 0""",
+            r"bad term table entry \[0, 'x', 'y'\]",
+        ),
+        (
+            "UPDATE snapshot_chunks SET terms = '[[0, ' WHERE seq = 0",
+            r"chunk 0's term table is not JSON",
+        ),
+        (
+            "UPDATE snapshot_chunks SET graph = 'no graph' WHERE seq = 0",
+            r"it names a graph that cannot be one: .no graph.",
+        ),
+    ],
+    ids=["chunk-missing", "ids-cut", "term-missing", "bad-entry", "not-json", "bad-graph"],
+)
+def test_a_damaged_snapshot_chunk_is_refused_naming_the_damage(
+    tmp_path: Path, damage: str, reason: str
+) -> None:
+    path = filled_file(tmp_path, snapshot=True)
+    execute(path, damage)
+    with pytest.raises(StoreError, match=r"snapshot 2 is damaged: " + reason):
         SQLiteStore(path)
 
 
 def test_a_missing_snapshot_is_refused(tmp_path: Path) -> None:
     path = filled_file(tmp_path, snapshot=True)
-    execute(path, "DELETE FROM snapshots", "DELETE FROM snapshot_triples")
+    execute(path, "DELETE FROM snapshots", "DELETE FROM snapshot_chunks")
     with pytest.raises(StoreError, match=r"log row 1 is missing \(the log ends before the head\)"):
         SQLiteStore(path)
 
@@ -374,7 +433,101 @@ def test_the_collector_paused_for_a_reopen_runs_again_after_it_even_a_refused_on
     assert gc.isenabled()
     open_kb(path).store.close()
     assert gc.isenabled()
-    execute(path, "DELETE FROM snapshot_triples WHERE rowid % 2 = 0")
+    execute(path, CUT_TRIPLES)
     with pytest.raises(StoreError, match="snapshot 2 is damaged"):
         SQLiteStore(path)
     assert gc.isenabled()
+
+
+# The schema of format version 1 (before snapshots were stored by ids), as it shipped.
+VERSION_1_SCHEMA = """
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE head (id INTEGER PRIMARY KEY CHECK (id = 1), position INTEGER NOT NULL);
+CREATE TABLE log (position INTEGER PRIMARY KEY, record TEXT NOT NULL);
+CREATE TABLE snapshots (position INTEGER PRIMARY KEY, triples INTEGER NOT NULL);
+CREATE TABLE snapshot_triples (position INTEGER NOT NULL, graph TEXT NOT NULL,
+                               s TEXT NOT NULL, p TEXT NOT NULL, o TEXT NOT NULL);
+CREATE INDEX snapshot_triples_position ON snapshot_triples (position);
+"""
+EXPIRY_KEY = '["triple","abox","<http://example.org/x#a1>"]'
+
+
+def version_1_file(tmp_path: Path) -> tuple[Path, dict[str, set]]:
+    """A store written in format version 1: the graphs of ``fill`` as text triples in a
+    snapshot at position 3, an expiry in it, and two log rows after it; and the state it
+    holds."""
+    source = KnowledgeBase()
+    fill(source)
+    in_snapshot = state(source)
+    after = [("abox", (u("late"), P, Literal("row 4"))), ("plans", (u("late"), P, u("row5")))]
+    expected = {graph: set(triples) for graph, triples in in_snapshot.items()}
+    for graph, triple in after:
+        expected[graph].add(triple)
+    path = db(tmp_path)
+    connection = sqlite3.connect(path, isolation_level=None)
+    try:
+        connection.executescript(VERSION_1_SCHEMA)
+        connection.execute("INSERT INTO meta VALUES ('format', 'artprof-log'), ('version', '1')")
+        connection.execute("INSERT INTO head VALUES (1, 5)")
+        snapshot = [
+            (3, graph, term_to_nt(s), term_to_nt(p), term_to_nt(o))
+            for graph, triples in in_snapshot.items()
+            for s, p, o in triples
+        ]
+        snapshot.append((3, "#expiries", EXPIRY_KEY, "1900000000.5", ""))
+        connection.executemany("INSERT INTO snapshot_triples VALUES (?, ?, ?, ?, ?)", snapshot)
+        connection.execute("INSERT INTO snapshots VALUES (3, ?)", (len(snapshot),))
+        connection.executemany(
+            "INSERT INTO log VALUES (?, ?)",
+            [(4 + n, encode_batch([row], [])) for n, row in enumerate(after)],
+        )
+    finally:
+        connection.close()
+    return path, expected
+
+
+def test_a_version_1_store_is_read_and_rewritten_by_ids_at_its_first_open(tmp_path: Path) -> None:
+    path, expected = version_1_file(tmp_path)
+    kb = open_kb(path)
+    assert state(kb) == expected
+    assert kb.store.position == 5
+    assert kb.store.expiries == {EXPIRY_KEY: 1900000000.5}
+    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [("2",)]
+    assert rows(path, "SELECT name FROM sqlite_master WHERE name = 'snapshot_triples'") == []
+    assert rows(path, "SELECT position FROM snapshots") == [(5,)]
+    assert rows(path, "SELECT count(*) FROM log") == [(0,)]  # in the snapshot now
+    kb.add([(u("after"), P, u("upgrade"))])
+    kb.store.close()
+    again = open_kb(path)
+    expected["abox"].add((u("after"), P, u("upgrade")))
+    assert state(again) == expected
+    assert again.store.expiries == {EXPIRY_KEY: 1900000000.5}
+    again.store.close()
+
+
+def test_a_version_1_store_opened_to_read_is_left_as_it_is(tmp_path: Path) -> None:
+    path, expected = version_1_file(tmp_path)
+    before = path.read_bytes()
+    store = LogStore(SQLiteEngine(path, readonly=True))
+    try:
+        assert {g: set(store.index(g).match(None, None, None)) for g in expected} == expected
+        assert store.position == 5
+    finally:
+        store.engine.close()
+    assert path.read_bytes() == before
+    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [("1",)]
+
+
+def test_a_damaged_version_1_snapshot_is_refused(tmp_path: Path) -> None:
+    path, _ = version_1_file(tmp_path)
+    execute(path, "DELETE FROM snapshot_triples WHERE rowid % 2 = 0")
+    with pytest.raises(StoreError, match=r"snapshot 3 is damaged: it holds \d+ of the \d+ triples"):
+        SQLiteStore(path)
+    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [("1",)]
+
+
+def test_a_store_of_an_unknown_format_version_is_refused(tmp_path: Path) -> None:
+    path = filled_file(tmp_path, snapshot=True)
+    execute(path, "UPDATE meta SET value = '3' WHERE key = 'version'")
+    with pytest.raises(StoreError, match=r"store format version '3', this server reads 1, 2"):
+        SQLiteStore(path)
