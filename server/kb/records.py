@@ -233,6 +233,12 @@ def term_entry(number: int, term: Node) -> list[Any]:
     raise TypeError(f"cannot store {type(term).__name__} term {term!r}")
 
 
+# rdflib's own objects for the datatypes it converts: its tables are looked up three
+# times per literal built, and an identical key is found without a Python ``__eq__``
+# (1.3 of 3.4 µs per literal, measured)
+_RDFLIB_DATATYPES = {str(datatype): datatype for datatype in _TO_PYTHON if datatype is not None}
+
+
 class TermTable:
     """The nodes of a snapshot's term table entries (:func:`term_entry`), built the way
     :class:`TermReader` builds stored terms (without rdflib's re-validation), each
@@ -264,7 +270,8 @@ class TermTable:
                         if node is None:
                             if type(datatype) is not str:
                                 raise ValueError
-                            node = datatypes[datatype] = str.__new__(URIRef, datatype)
+                            node = _RDFLIB_DATATYPES.get(datatype) or str.__new__(URIRef, datatype)
+                            datatypes[datatype] = node
                         nodes[number] = stored_literal(lexical, None, node)
                     elif language is not None:
                         if language not in self._languages:

@@ -6,11 +6,12 @@ import pytest
 from rdflib import XSD, BNode, Literal, URIRef
 from store_support import NASTY
 
-from artprof_server.kb.records import TermReader, term_to_nt
+from artprof_server.kb.records import TermReader, TermTable, term_entry, term_to_nt
 
 TERMS = [
     *NASTY,
     Literal("01", datatype=XSD.integer, normalize=False),  # kept as it was, not normalised
+    Literal("abc", datatype=XSD.integer),  # ill-typed, and stays so
     Literal("  two   words ", datatype=XSD.token, normalize=False),
     Literal("x", lang="en"),
     Literal("", datatype=URIRef("http://example.org/x#empty")),
@@ -41,3 +42,46 @@ def test_a_stored_term_comes_back_as_rdflib_builds_it(term: object) -> None:
 def test_text_that_is_no_term_is_refused(text: str) -> None:
     with pytest.raises(ValueError, match=r"not a term|valid language tag"):
         TermReader()(text)
+
+
+@pytest.mark.parametrize("term", TERMS, ids=repr)
+def test_a_term_table_entry_comes_back_as_rdflib_builds_it(term: object) -> None:
+    import json
+
+    entry = json.loads(json.dumps(term_entry(7, term)))  # type: ignore[arg-type]
+    table = TermTable()
+    table.read([entry])
+    back = table.nodes[7]
+    assert back == term and hash(back) == hash(term) and type(back) is type(term)
+    if isinstance(term, Literal):
+        built = Literal(str(term), lang=term.language, datatype=term.datatype, normalize=False)
+        assert str(back) == str(term)
+        assert (back.language, back.datatype) == (built.language, built.datatype)
+        assert back.value == built.value and back.ill_typed == built.ill_typed
+
+
+@pytest.mark.parametrize(
+    "entry",
+    [
+        [1, "x", "y"],
+        ["1", "u", "http://example.org/a"],
+        [-1, "u", "http://example.org/a"],
+        [2**32, "u", "http://example.org/a"],
+        [1, "u", 5],
+        [1, "u"],
+        [1, "b", ""],
+        [1, "l", "x", "http://example.org/dt", "en"],  # a datatype and a language
+        [1, "l", "x", None, "bad tag"],
+        [1, "l", "x", 5, None],
+        "not a list",
+    ],
+    ids=repr,
+)
+def test_a_bad_term_table_entry_is_refused(entry: object) -> None:
+    with pytest.raises(ValueError, match=r"bad term table entry"):
+        TermTable().read([entry])
+
+
+def test_a_term_table_refuses_one_id_given_twice() -> None:
+    with pytest.raises(ValueError, match=r"bad term table entry \[1, 'u', 'b'\]"):
+        TermTable().read([[1, "u", "a"], [1, "u", "b"]])
