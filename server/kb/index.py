@@ -134,29 +134,44 @@ class TripleIndex(RdflibStore):
         return True
 
     def add_triples(self, triples: Iterable[Triple]) -> int:
-        """Add many triples (reopening a store: a million at a time); returns how many
-        were new. :meth:`add_triple` inlined."""
+        """Add many triples (a document, an old-format snapshot); returns how many were
+        new."""
+        return self._fill(self._with_ids(triples))
+
+    def _with_ids(self, triples: Iterable[Triple]) -> Iterator[tuple[int, int, int]]:
+        """The triples' node ids, giving new nodes theirs."""
         ids, nodes = self._ids, self._nodes
+        # one hash per node (a literal's is Python code): setdefault with the id the node
+        # gets if it is new
+        spare = self._take_id()
+        try:
+            for s, p, o in triples:
+                si = ids.setdefault(s, spare)
+                if si == spare:
+                    nodes[si] = s
+                    spare = self._take_id()
+                pi = ids.setdefault(p, spare)
+                if pi == spare:
+                    nodes[pi] = p
+                    spare = self._take_id()
+                oi = ids.setdefault(o, spare)
+                if oi == spare:
+                    nodes[oi] = o
+                    spare = self._take_id()
+                yield si, pi, oi
+        finally:
+            self._free_ids.append(spare)
+
+    def _fill(self, id_triples: Iterable[tuple[int, int, int]]) -> int:
+        """Add triples given by node ids (every id in ``_nodes``; KeyError for one that
+        is not); returns how many were new. :meth:`add_triple` inlined: the loop of a
+        reopen, a million times."""
+        nodes = self._nodes
         spo, pos = self._spo, self._pos
         by_s, by_p, by_o, every = self._by_s, self._by_p, self._by_o, self._all
         counter = _insertions
         added = 0
-        # one hash per node (a literal's is Python code): setdefault with the id the node
-        # gets if it is new
-        spare = self._take_id()
-        for s, p, o in triples:
-            si = ids.setdefault(s, spare)
-            if si == spare:
-                nodes[si] = s
-                spare = self._take_id()
-            pi = ids.setdefault(p, spare)
-            if pi == spare:
-                nodes[pi] = p
-                spare = self._take_id()
-            oi = ids.setdefault(o, spare)
-            if oi == spare:
-                nodes[oi] = o
-                spare = self._take_id()
+        for si, pi, oi in id_triples:
             objects = spo.setdefault(si, {}).setdefault(pi, {})
             if oi in objects:
                 continue
@@ -168,7 +183,6 @@ class TripleIndex(RdflibStore):
             by_p.setdefault(pi, {})[key] = triple
             by_o.setdefault(oi, {})[key] = triple
             added += 1
-        self._free_ids.append(spare)
         return added
 
     # ------------------------------------------------- snapshots (by ids)
@@ -194,11 +208,12 @@ class TripleIndex(RdflibStore):
             yield _to_bytes(packed)
 
     def load_packed(self, nodes: dict[int, Node], chunks: Iterable[bytes]) -> int:
-        """Fill an empty index from a snapshot: ``nodes`` by id and chunks of
-        :meth:`packed_triples` naming them. The ids are kept as they are (no node is
-        hashed per triple: the reason a snapshot is stored by ids). Returns how many
-        triples the chunks held; ValueError for a chunk that is cut or names an id
-        ``nodes`` lacks, or two ids of one node."""
+        """Fill the index from a snapshot: ``nodes`` by id and chunks of
+        :meth:`packed_triples` naming them. An empty index (as on every reopen) keeps
+        the ids as they are and takes ``nodes`` as its own: no node is hashed per
+        triple, the reason a snapshot is stored by ids. Returns how many triples the
+        chunks held; ValueError for a chunk that is cut or names an id ``nodes`` lacks,
+        or two ids of one node."""
         if self._ids:  # not a fresh index (never so on reopen): node by node
             triples = []
             for chunk in chunks:
@@ -216,29 +231,17 @@ class TripleIndex(RdflibStore):
         if len(ids) != len(nodes):
             raise ValueError("the term table names a term twice")
         self._ids, self._nodes = ids, nodes
-        spo, pos = self._spo, self._pos
-        by_s, by_p, by_o, every = self._by_s, self._by_p, self._by_o, self._all
-        counter = _insertions
         read = 0
         for chunk in chunks:
             packed = _unpacked(chunk)
             read += len(packed) // 3
             numbers = iter(packed)
             try:
-                for si, pi, oi in zip(numbers, numbers, numbers, strict=True):
-                    objects = spo.setdefault(si, {}).setdefault(pi, {})
-                    if oi in objects:
-                        continue
-                    triple = objects[oi] = (nodes[si], nodes[pi], nodes[oi])
-                    pos.setdefault(pi, {}).setdefault(oi, {})[si] = triple
-                    key = si << 64 | pi << 32 | oi
-                    every[key] = (triple, next(counter))
-                    by_s.setdefault(si, {})[key] = triple
-                    by_p.setdefault(pi, {})[key] = triple
-                    by_o.setdefault(oi, {})[key] = triple
+                self._fill(zip(numbers, numbers, numbers, strict=True))
             except KeyError as exc:
                 raise _unknown_id(exc) from None
         # ids the table defines but no triple uses are forgotten, as a removal would
+        spo, pos, by_o = self._spo, self._pos, self._by_o
         for number in [n for n in nodes if n not in spo and n not in pos and n not in by_o]:
             del ids[nodes.pop(number)]
         top = max(nodes, default=-1) + 1

@@ -115,28 +115,12 @@ def test_a_loaded_document_keeps_its_order_under_any_hash_seed() -> None:
 
 
 def test_adding_many_at_once_builds_the_same_index_as_one_by_one() -> None:
-    from rdflib import Literal
-
-    ex = "http://example.org/bulk#"
-    triples = [
-        (
-            URIRef(f"{ex}s{n % 7}"),
-            URIRef(f"{ex}p{n % 3}"),
-            Literal(n % 11) if n % 2 else URIRef(f"{ex}o{n % 5}"),
-        )
-        for n in range(300)
-    ]
+    triples = _bulk_triples()
     one, many = TripleIndex(), TripleIndex()
     new = [one.add_triple(*t) for t in triples]
     assert many.add_triples(triples) == sum(new)  # duplicates are not counted twice
-    patterns = [(None, None, None)] + [
-        tuple(part if keep else None for part, keep in zip(t, mask, strict=True))
-        for t in triples[:40]
-        for mask in [(1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 1, 0), (1, 0, 1), (0, 1, 1), (1, 1, 1)]
-    ]
-    for pattern in patterns:
-        assert many.match(*pattern) == one.match(*pattern), pattern  # same order too
-    assert many.nodes() == one.nodes() and len(many) == len(one)
+    _same_index(many, one, triples)
+    assert many.nodes() == one.nodes()
     for s, p, o in triples[:50]:  # and it stays a normal index: removal, re-adding
         assert many.remove_triple(s, p, o) == one.remove_triple(s, p, o)
     assert many.match(None, None, None) == one.match(None, None, None)

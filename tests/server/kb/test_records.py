@@ -24,9 +24,13 @@ TERMS = [
 @pytest.mark.parametrize("term", TERMS, ids=repr)
 def test_a_stored_term_comes_back_as_rdflib_builds_it(term: object) -> None:
     text = term_to_nt(term)  # type: ignore[arg-type]
-    back = TermReader()(text)
+    assert_stored_as_built(TermReader()(text), term)
+
+
+def assert_stored_as_built(back: object, term: object) -> None:
     assert back == term and hash(back) == hash(term) and type(back) is type(term)
     if isinstance(term, Literal):
+        assert isinstance(back, Literal)
         # as Literal(lexical, ..., normalize=False) builds it from the stored text
         built = Literal(str(term), lang=term.language, datatype=term.datatype, normalize=False)
         assert str(back) == str(term)
@@ -51,13 +55,7 @@ def test_a_term_table_entry_comes_back_as_rdflib_builds_it(term: object) -> None
     entry = json.loads(json.dumps(term_entry(7, term)))  # type: ignore[arg-type]
     table = TermTable()
     table.read([entry])
-    back = table.nodes[7]
-    assert back == term and hash(back) == hash(term) and type(back) is type(term)
-    if isinstance(term, Literal):
-        built = Literal(str(term), lang=term.language, datatype=term.datatype, normalize=False)
-        assert str(back) == str(term)
-        assert (back.language, back.datatype) == (built.language, built.datatype)
-        assert back.value == built.value and back.ill_typed == built.ill_typed
+    assert_stored_as_built(table.nodes[7], term)
 
 
 @pytest.mark.parametrize(
