@@ -236,7 +236,9 @@ def term_entry(number: int, term: Node) -> list[Any]:
 # rdflib's own objects for the datatypes it converts: its tables are looked up three
 # times per literal built, and an identical key is found without a Python ``__eq__``
 # (1.3 of 3.4 µs per literal, measured)
-_RDFLIB_DATATYPES = {str(datatype): datatype for datatype in _TO_PYTHON if datatype is not None}
+_RDFLIB_DATATYPES: dict[str, URIRef] = {
+    str(datatype): datatype for datatype in _TO_PYTHON if isinstance(datatype, URIRef)
+}
 
 
 class TermTable:
