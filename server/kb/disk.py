@@ -32,8 +32,6 @@ crash part-way through a compaction loses nothing.
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import hashlib
 import json
 import logging
@@ -48,7 +46,7 @@ from rdflib.term import Node
 from artprof_server.errors import StoreError
 from artprof_server.kb.index import TripleIndex
 from artprof_server.kb.records import term_from_nt, term_to_nt
-from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore
+from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, exclusive_lock
 
 if TYPE_CHECKING:
     from artprof_server.config import Settings
@@ -141,24 +139,11 @@ class DiskStore(MemoryStore):
         return self._journal_size
 
     def _take_lock(self) -> int:
-        lock_path = self.path / LOCK
-        fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            holder = ""
-            with contextlib.suppress(OSError):
-                holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
-            os.close(fd)
-            by = f" by process {holder}" if holder else ""
-            raise StoreError(
-                f"the store folder {self.path} is already open{by} "
-                f"(lock on {lock_path} is held); two servers cannot share one folder",
-                path=str(self.path),
-            ) from None
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
-        return fd
+        return exclusive_lock(
+            self.path / LOCK,
+            store=self.path,
+            refusal="two servers cannot share one folder",
+        )
 
     def _release_lock(self) -> None:
         if self._lock_fd is not None:

@@ -17,7 +17,6 @@ database is ``<folder>/artprof.sqlite3``. A folder of the former JSON-lines jour
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import logging
 import os
 import sqlite3
@@ -38,7 +37,7 @@ from artprof_server.kb.log import (
     SnapshotChunk,
     SnapshotInfo,
 )
-from artprof_server.kb.store import register_store
+from artprof_server.kb.store import exclusive_lock, register_store
 
 if TYPE_CHECKING:
     from artprof_server.config import Settings
@@ -160,7 +159,12 @@ class SQLiteEngine(LogEngine):
         self._lock_fd: int | None = None
         if not readonly:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._lock_fd = _take_lock(self.path)
+            self._lock_fd = exclusive_lock(
+                self.path.with_name(self.path.name + ".lock"),
+                store=self.path,
+                refusal="two servers cannot share one SQLite file (use the postgres store "
+                "for a fleet)",
+            )
         try:
             existed = self.path.exists() and self.path.stat().st_size > 0
             try:
@@ -299,27 +303,6 @@ def _integer(value: object) -> int:
     if not isinstance(value, int):
         raise StoreError(f"expected an integer in the store, found {value!r}")
     return value
-
-
-def _take_lock(path: Path) -> int:
-    lock_path = path.with_name(path.name + ".lock")
-    fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        holder = ""
-        with contextlib.suppress(OSError):
-            holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
-        os.close(fd)
-        by = f" by process {holder}" if holder else ""
-        raise StoreError(
-            f"the store {path} is already open{by} (lock on {lock_path} is held); "
-            "two servers cannot share one SQLite file (use the postgres store for a fleet)",
-            path=str(path),
-        ) from None
-    os.ftruncate(fd, 0)
-    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
-    return fd
 
 
 class SQLiteStore(LogStore):

@@ -12,13 +12,17 @@ Only this package touches rdflib's store layer; everything else goes through
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import os
 from abc import ABC, abstractmethod
+from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
 from rdflib import Graph, URIRef
 from rdflib.term import Node
 
-from artprof_server.errors import InvalidTerm
+from artprof_server.errors import InvalidTerm, StoreError
 from artprof_server.kb.index import TripleIndex
 from artprof_server.namespaces import is_valid_iri
 
@@ -210,6 +214,29 @@ def open_store(name: str, settings: Settings | None = None) -> Store:
         known = ", ".join(sorted(STORES))
         raise KeyError(f"unknown store {name!r}; known stores: {known}") from None
     return cls.from_settings(settings) if settings is not None else cls()
+
+
+def exclusive_lock(lock_path: Path, *, store: Path, refusal: str) -> int:
+    """Take the flock that keeps a second server off a store kept in files, and write
+    this process's id into the lock file; the descriptor (closing it drops the lock).
+    A held lock raises StoreError: ``the store STORE is already open by process N
+    (lock on LOCK_PATH is held); REFUSAL``."""
+    fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        holder = ""
+        with contextlib.suppress(OSError):
+            holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+        os.close(fd)
+        by = f" by process {holder}" if holder else ""
+        raise StoreError(
+            f"the store {store} is already open{by} (lock on {lock_path} is held); {refusal}",
+            path=str(store),
+        ) from None
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    return fd
 
 
 # The bundled backends register themselves on import.
