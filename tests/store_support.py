@@ -1,6 +1,7 @@
 """Knowledge shared by the store tests: awkward terms, a filled knowledge base, and
 the SQLite integrity check every test ends with (``tests/conftest.py`` runs it on every
-SQLite file a test left in its temporary folders, except those it :func:`damaged`)."""
+SQLite file a test left in its temporary folders, except those it :func:`damaged`); a
+store of the former format version 1 (:func:`version_1_file`)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from rdflib import RDF, RDFS, BNode, Literal, URIRef
 from rdflib import namespace as rdfns
 
 from artprof_server.kb import GRAPH_NAMES, KnowledgeBase
+from artprof_server.kb.records import encode_batch, term_to_nt
 
 X = "http://example.org/x#"
 P = URIRef(X + "p")
@@ -102,3 +104,50 @@ def assert_sqlite_files_sound(folder: Path, skip: set[Path] | None = None) -> li
         assert_sqlite_sound(path)
         checked.append(resolved)
     return checked
+
+
+# The schema of format version 1 (before snapshots were stored by ids), as it shipped.
+VERSION_1_SCHEMA = """
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE head (id INTEGER PRIMARY KEY CHECK (id = 1), position INTEGER NOT NULL);
+CREATE TABLE log (position INTEGER PRIMARY KEY, record TEXT NOT NULL);
+CREATE TABLE snapshots (position INTEGER PRIMARY KEY, triples INTEGER NOT NULL);
+CREATE TABLE snapshot_triples (position INTEGER NOT NULL, graph TEXT NOT NULL,
+                               s TEXT NOT NULL, p TEXT NOT NULL, o TEXT NOT NULL);
+CREATE INDEX snapshot_triples_position ON snapshot_triples (position);
+"""
+EXPIRY_KEY = '["triple","abox","<http://example.org/x#a1>"]'
+
+
+def version_1_file(folder: Path) -> tuple[Path, dict[str, set]]:
+    """A store written in format version 1: the graphs of ``fill`` as text triples in a
+    snapshot at position 3, an expiry in it, and two log rows after it; and the state it
+    holds."""
+    source = KnowledgeBase()
+    fill(source)
+    in_snapshot = state(source)
+    after = [("abox", (u("late"), P, Literal("row 4"))), ("plans", (u("late"), P, u("row5")))]
+    expected = {graph: set(triples) for graph, triples in in_snapshot.items()}
+    for graph, triple in after:
+        expected[graph].add(triple)
+    path = folder / "kb.sqlite3"
+    connection = sqlite3.connect(path, isolation_level=None)
+    try:
+        connection.executescript(VERSION_1_SCHEMA)
+        connection.execute("INSERT INTO meta VALUES ('format', 'artprof-log'), ('version', '1')")
+        connection.execute("INSERT INTO head VALUES (1, 5)")
+        snapshot = [
+            (3, graph, term_to_nt(s), term_to_nt(p), term_to_nt(o))
+            for graph, triples in in_snapshot.items()
+            for s, p, o in triples
+        ]
+        snapshot.append((3, "#expiries", EXPIRY_KEY, "1900000000.5", ""))
+        connection.executemany("INSERT INTO snapshot_triples VALUES (?, ?, ?, ?, ?)", snapshot)
+        connection.execute("INSERT INTO snapshots VALUES (3, ?)", (len(snapshot),))
+        connection.executemany(
+            "INSERT INTO log VALUES (?, ?)",
+            [(4 + n, encode_batch([row], [])) for n, row in enumerate(after)],
+        )
+    finally:
+        connection.close()
+    return path, expected

@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 from rdflib import RDF, Literal
 from store_support import (
+    EXPIRY_KEY,
     P,
     X,
     assert_sqlite_files_sound,
@@ -24,6 +25,7 @@ from store_support import (
     fill,
     state,
     u,
+    version_1_file,
 )
 
 from artprof_server.config import Settings
@@ -31,7 +33,6 @@ from artprof_server.errors import StoreError
 from artprof_server.kb import KnowledgeBase, open_store
 from artprof_server.kb import disk as old_journal
 from artprof_server.kb.log import LogStore
-from artprof_server.kb.records import encode_batch, term_to_nt
 from artprof_server.kb.sqlite_log import SQLiteEngine, SQLiteStore, migrate_journal
 from artprof_server.services import build_services
 
@@ -437,53 +438,6 @@ def test_the_collector_paused_for_a_reopen_runs_again_after_it_even_a_refused_on
     with pytest.raises(StoreError, match="snapshot 2 is damaged"):
         SQLiteStore(path)
     assert gc.isenabled()
-
-
-# The schema of format version 1 (before snapshots were stored by ids), as it shipped.
-VERSION_1_SCHEMA = """
-CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
-CREATE TABLE head (id INTEGER PRIMARY KEY CHECK (id = 1), position INTEGER NOT NULL);
-CREATE TABLE log (position INTEGER PRIMARY KEY, record TEXT NOT NULL);
-CREATE TABLE snapshots (position INTEGER PRIMARY KEY, triples INTEGER NOT NULL);
-CREATE TABLE snapshot_triples (position INTEGER NOT NULL, graph TEXT NOT NULL,
-                               s TEXT NOT NULL, p TEXT NOT NULL, o TEXT NOT NULL);
-CREATE INDEX snapshot_triples_position ON snapshot_triples (position);
-"""
-EXPIRY_KEY = '["triple","abox","<http://example.org/x#a1>"]'
-
-
-def version_1_file(tmp_path: Path) -> tuple[Path, dict[str, set]]:
-    """A store written in format version 1: the graphs of ``fill`` as text triples in a
-    snapshot at position 3, an expiry in it, and two log rows after it; and the state it
-    holds."""
-    source = KnowledgeBase()
-    fill(source)
-    in_snapshot = state(source)
-    after = [("abox", (u("late"), P, Literal("row 4"))), ("plans", (u("late"), P, u("row5")))]
-    expected = {graph: set(triples) for graph, triples in in_snapshot.items()}
-    for graph, triple in after:
-        expected[graph].add(triple)
-    path = db(tmp_path)
-    connection = sqlite3.connect(path, isolation_level=None)
-    try:
-        connection.executescript(VERSION_1_SCHEMA)
-        connection.execute("INSERT INTO meta VALUES ('format', 'artprof-log'), ('version', '1')")
-        connection.execute("INSERT INTO head VALUES (1, 5)")
-        snapshot = [
-            (3, graph, term_to_nt(s), term_to_nt(p), term_to_nt(o))
-            for graph, triples in in_snapshot.items()
-            for s, p, o in triples
-        ]
-        snapshot.append((3, "#expiries", EXPIRY_KEY, "1900000000.5", ""))
-        connection.executemany("INSERT INTO snapshot_triples VALUES (?, ?, ?, ?, ?)", snapshot)
-        connection.execute("INSERT INTO snapshots VALUES (3, ?)", (len(snapshot),))
-        connection.executemany(
-            "INSERT INTO log VALUES (?, ?)",
-            [(4 + n, encode_batch([row], [])) for n, row in enumerate(after)],
-        )
-    finally:
-        connection.close()
-    return path, expected
 
 
 def test_a_version_1_store_is_read_and_rewritten_by_ids_at_its_first_open(tmp_path: Path) -> None:
