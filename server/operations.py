@@ -19,6 +19,7 @@ into either engine.
 from __future__ import annotations
 
 import argparse
+import os
 import sqlite3
 import sys
 from pathlib import Path
@@ -69,9 +70,12 @@ def check(settings: Settings) -> str:
             verify(store.engine.connection, store.engine.path, full=True)
         counts = ", ".join(f"{g} {len(store.index(g))}" for g in store.graph_names())
         rows = store.engine.head() - store._snapshot_position
+        version = store.engine.format_version
+        rewrite = "" if version == FORMAT_VERSION else " (rewritten at the next server start)"
         return (
             f"{store.engine.description}: ok — position {store.position}, snapshot at "
-            f"{store._snapshot_position}, {rows} log rows after it; triples: {counts}"
+            f"{store._snapshot_position}, {rows} log rows after it; triples: {counts}; "
+            f"store format {version}{rewrite}"
         )
     finally:
         store.engine.close()
@@ -106,6 +110,21 @@ def backup(settings: Settings, out: Path) -> str:
 
 
 def _postgres_to_sqlite(url: str, out: Path) -> None:
+    """The copy is built beside ``out`` and renamed into place: a backup that fails
+    leaves no file that looks like one."""
+    building = out.with_name(out.name + ".partial")
+    companions = [Path(f"{building}{suffix}") for suffix in ("", "-wal", "-shm")]
+    for leftover in companions:
+        leftover.unlink(missing_ok=True)
+    try:
+        _copy_postgres(url, building)
+        os.replace(building, out)
+    finally:
+        for leftover in companions:
+            leftover.unlink(missing_ok=True)
+
+
+def _copy_postgres(url: str, out: Path) -> None:
     import psycopg
 
     target = connect(out)
@@ -115,7 +134,7 @@ def _postgres_to_sqlite(url: str, out: Path) -> None:
             source.execute("SET TRANSACTION ISOLATION LEVEL REPEATABLE READ, READ ONLY")
             head = source.execute("SELECT position FROM artprof_head").fetchone()
             if head is None:
-                raise StoreError(f"{url}: not an ARTProF store (no head row)")
+                raise StoreError(f"{redact(url)}: not an ARTProF store (no head row)")
             version = source.execute(
                 "SELECT value FROM artprof_meta WHERE key = 'version'"
             ).fetchone()

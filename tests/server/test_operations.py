@@ -12,7 +12,7 @@ import httpx
 import psycopg
 from live_server import running_server
 from rdflib import Literal, URIRef
-from store_support import assert_sqlite_sound
+from store_support import assert_sqlite_sound, version_1_file
 
 from artprof_server.config import Settings
 from artprof_server.kb import GRAPH_NAMES, KnowledgeBase
@@ -52,6 +52,7 @@ def test_backup_of_a_running_sqlite_server_restores_and_checks(tmp_path: Path) -
     checked = run("--store", "sqlite", "--store-path", str(backup), "check")
     assert checked.returncode == 0, checked.stderr
     assert "ok — position 20" in checked.stdout and "abox 20" in checked.stdout
+    assert checked.stdout.rstrip().endswith("store format 2")
 
     target = tmp_path / "restored" / "artprof.sqlite3"
     restored = run("restore", str(backup), ARTPROF_STORE="sqlite", ARTPROF_STORE_PATH=str(target))
@@ -140,3 +141,44 @@ def test_the_server_refuses_to_start_on_a_damaged_file_naming_the_reason(tmp_pat
     assert done.returncode == 2
     assert "cannot start" in done.stderr
     assert "snapshot 1 is damaged: it holds 40 of the 50 triples it recorded" in done.stderr
+
+
+def test_check_names_a_store_of_the_former_format_and_leaves_it_as_it_is(tmp_path: Path) -> None:
+    path, expected = version_1_file(tmp_path)
+    before = path.read_bytes()
+    checked = run("--store", "sqlite", "--store-path", str(path), "check")
+    assert checked.returncode == 0, checked.stderr
+    assert f"abox {len(expected['abox'])}" in checked.stdout
+    assert checked.stdout.rstrip().endswith("store format 1 (rewritten at the next server start)")
+    assert path.read_bytes() == before
+
+
+def test_a_postgres_store_of_the_former_format_is_not_backed_up(
+    postgres_cluster, tmp_path: Path
+) -> None:
+    url = postgres_cluster.create_database()
+    KnowledgeBase(PostgresStore(url, replica="new")).store.close()
+    with psycopg.connect(url, autocommit=True) as connection:  # as a version 1 store says
+        connection.execute("UPDATE artprof_meta SET value = '1' WHERE key = 'version'")
+    done = run(
+        "backup", str(tmp_path / "b.sqlite3"), ARTPROF_STORE="postgres", ARTPROF_STORE_URL=url
+    )
+    assert done.returncode == 1
+    assert "store format version '1'; start a server of this version on it once" in done.stderr
+    assert not (tmp_path / "b.sqlite3").exists()
+
+
+def test_a_failed_postgres_backup_names_the_store_without_its_password(
+    postgres_cluster, tmp_path: Path
+) -> None:
+    url = postgres_cluster.create_database()
+    KnowledgeBase(PostgresStore(url, replica="new")).store.close()
+    with psycopg.connect(url, autocommit=True) as connection:
+        connection.execute("DELETE FROM artprof_head")
+    secret = url.replace("postgres@", "postgres:s3cret@")  # trust auth: any password works
+    done = run(
+        "backup", str(tmp_path / "b.sqlite3"), ARTPROF_STORE="postgres", ARTPROF_STORE_URL=secret
+    )
+    assert done.returncode == 1 and "not an ARTProF store (no head row)" in done.stderr
+    assert "s3cret" not in done.stderr and "postgres:***@" in done.stderr
+    assert list(tmp_path.iterdir()) == []
