@@ -214,39 +214,33 @@ class TripleIndex(RdflibStore):
         triple, the reason a snapshot is stored by ids. Returns how many triples the
         chunks held; ValueError for a chunk that is cut or names an id ``nodes`` lacks,
         or two ids of one node."""
-        if self._ids:  # not a fresh index (never so on reopen): node by node
-            triples = []
-            for chunk in chunks:
-                numbers = iter(_unpacked(chunk))
-                try:
-                    triples += [
-                        (nodes[s], nodes[p], nodes[o])
-                        for s, p, o in zip(numbers, numbers, numbers, strict=True)
-                    ]
-                except KeyError as exc:
-                    raise _unknown_id(exc) from None
-            self.add_triples(triples)
-            return len(triples)
-        ids = {node: number for number, node in nodes.items()}
-        if len(ids) != len(nodes):
-            raise ValueError("the term table names a term twice")
-        self._ids, self._nodes = ids, nodes
+        fresh = not self._ids
+        if fresh:
+            ids = {node: number for number, node in nodes.items()}
+            if len(ids) != len(nodes):
+                raise ValueError("the term table names a term twice")
+            self._ids, self._nodes = ids, nodes
         read = 0
         for chunk in chunks:
             packed = _unpacked(chunk)
             read += len(packed) // 3
             numbers = iter(packed)
+            stored = zip(numbers, numbers, numbers, strict=True)
             try:
-                self._fill(zip(numbers, numbers, numbers, strict=True))
+                if fresh:
+                    self._fill(stored)
+                else:  # an index holding triples already (never so on reopen): by node
+                    self._fill(self._with_ids((nodes[s], nodes[p], nodes[o]) for s, p, o in stored))
             except KeyError as exc:
                 raise _unknown_id(exc) from None
-        # ids the table defines but no triple uses are forgotten, as a removal would
-        spo, pos, by_o = self._spo, self._pos, self._by_o
-        for number in [n for n in nodes if n not in spo and n not in pos and n not in by_o]:
-            del ids[nodes.pop(number)]
-        top = max(nodes, default=-1) + 1
-        self._new_ids = itertools.count(top)
-        self._free_ids = [n for n in range(top - 1, -1, -1) if n not in nodes]
+        if fresh:
+            # ids the table defines but no triple uses are forgotten, as a removal would
+            spo, pos, by_o = self._spo, self._pos, self._by_o
+            for number in [n for n in nodes if n not in spo and n not in pos and n not in by_o]:
+                del self._ids[nodes.pop(number)]
+            top = max(nodes, default=-1) + 1
+            self._new_ids = itertools.count(top)
+            self._free_ids = [n for n in range(top - 1, -1, -1) if n not in nodes]
         return read
 
     def remove_triple(self, s: Node, p: Node, o: Node) -> bool:

@@ -235,7 +235,7 @@ def term_entry(number: int, term: Node) -> list[Any]:
 
 # rdflib's own objects for the datatypes it converts: its tables are looked up three
 # times per literal built, and an identical key is found without a Python ``__eq__``
-# (1.3 of 3.4 µs per literal, measured)
+# (1.3 of 3.4 µs per literal, measured); :func:`stored_iri` returns them
 _RDFLIB_DATATYPES: dict[str, URIRef] = {
     str(datatype): datatype for datatype in _TO_PYTHON if isinstance(datatype, URIRef)
 }
@@ -262,7 +262,7 @@ class TermTable:
                 if not 0 <= number < 2**32:
                     raise ValueError
                 if kind == "u" and len(entry) == 3:
-                    nodes[number] = str.__new__(URIRef, lexical)
+                    nodes[number] = stored_iri(lexical)
                 elif kind == "l" and len(entry) == 5:
                     datatype, language = entry[3], entry[4]
                     if datatype is not None:
@@ -272,8 +272,7 @@ class TermTable:
                         if node is None:
                             if type(datatype) is not str:
                                 raise ValueError
-                            node = _RDFLIB_DATATYPES.get(datatype) or str.__new__(URIRef, datatype)
-                            datatypes[datatype] = node
+                            node = datatypes[datatype] = stored_iri(datatype)
                         nodes[number] = stored_literal(lexical, None, node)
                     elif language is not None:
                         if language not in self._languages:
@@ -294,8 +293,9 @@ class TermTable:
 
 def stored_iri(iri: str) -> URIRef:
     """``URIRef(iri)`` without the validity check (which only logs a warning): the
-    IRI was an IRI of the knowledge base when it was stored."""
-    return str.__new__(URIRef, iri)
+    IRI was an IRI of the knowledge base when it was stored. A datatype rdflib converts
+    comes back as rdflib's own object (:data:`_RDFLIB_DATATYPES`)."""
+    return _RDFLIB_DATATYPES.get(iri) or str.__new__(URIRef, iri)
 
 
 def stored_literal(lexical: str, language: str | None, datatype: URIRef | None) -> Literal:
