@@ -86,6 +86,9 @@ LIVE_REPLICA_SECONDS = 60.0
 EXPIRIES = "#expiries"
 TERMS_PER_CHUNK = 50_000
 TRIPLES_PER_CHUNK = 100_000
+# A snapshot of this many triples or more is frozen out of the cyclic GC once loaded
+# (``LogStore._load``); a smaller one is not worth the full collection before it.
+FREEZE_FROM_TRIPLES = 100_000
 
 
 @dataclass(frozen=True)
@@ -280,18 +283,27 @@ class LogStore(MemoryStore):
     def _load(self) -> None:
         # The cyclic GC paused while the indexes are built: millions of new dicts and
         # tuples (none in a cycle) would trigger a collection every 700 allocations and
-        # full ones over the growing heap (a third of the CPU time of a reopen).
+        # full ones over the growing heap (a third of the CPU time of a reopen). A large
+        # snapshot's objects are then moved to the permanent generation: they live as
+        # long as the process, and otherwise the first collection after the load would
+        # scan them all (1.6 s of a 1M-literal reopen); refcounting still frees what a
+        # later write removes. Garbage cycles are collected first, so none is frozen.
+        snapshot = self.engine.latest_snapshot()
+        freeze = snapshot is not None and snapshot.triples >= FREEZE_FROM_TRIPLES
         collecting = gc.isenabled()
+        if freeze:
+            gc.collect()
         gc.disable()
         try:
-            self._load_log()
+            self._load_log(snapshot)
+            if freeze:
+                gc.freeze()
         finally:
             if collecting:
                 gc.enable()
 
-    def _load_log(self) -> None:
+    def _load_log(self, snapshot: SnapshotInfo | None) -> None:
         engine = self.engine
-        snapshot = engine.latest_snapshot()
         if snapshot is not None:
             try:
                 if engine.format_version == FORMAT_VERSION:

@@ -440,6 +440,38 @@ def test_the_collector_paused_for_a_reopen_runs_again_after_it_even_a_refused_on
     assert gc.isenabled()
 
 
+class _Cyclic:
+    def __init__(self) -> None:
+        self.itself = self
+
+
+def test_a_large_snapshot_is_frozen_out_of_the_collector_after_a_collection(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import gc
+    import weakref
+
+    from artprof_server.kb import log as log_module
+
+    path = filled_file(tmp_path, snapshot=True)  # a snapshot of 201 triples
+    frozen = gc.get_freeze_count()
+    monkeypatch.setattr(log_module, "FREEZE_FROM_TRIPLES", 202)
+    open_kb(path).store.close()
+    assert gc.get_freeze_count() == frozen  # smaller than the threshold: left alone
+
+    monkeypatch.setattr(log_module, "FREEZE_FROM_TRIPLES", 201)
+    garbage = weakref.ref(_Cyclic())  # a cycle no one holds: collected, not frozen
+    try:
+        kb = open_kb(path)
+        assert garbage() is None
+        assert gc.get_freeze_count() >= frozen + 201  # at least the triples' tuples
+        assert gc.isenabled()
+        assert len(kb.graph_triples("abox")) == 201
+        kb.store.close()
+    finally:
+        gc.unfreeze()
+
+
 def test_a_version_1_store_is_read_and_rewritten_by_ids_at_its_first_open(tmp_path: Path) -> None:
     path, expected = version_1_file(tmp_path)
     kb = open_kb(path)
