@@ -253,18 +253,16 @@ class TermTable:
 
     def read(self, entries: list[Any]) -> None:
         """Add the entries' nodes to :attr:`nodes`; ValueError naming a bad entry."""
+        # the reopen's loop over a million literals: each entry unpacked at once, the
+        # literal case first
         nodes, datatypes = self.nodes, self._datatypes
         for entry in entries:
             try:
-                number, kind, lexical = entry[0], entry[1], entry[2]
-                if type(number) is not int or type(lexical) is not str or number in nodes:
-                    raise ValueError
-                if not 0 <= number < 2**32:
-                    raise ValueError
-                if kind == "u" and len(entry) == 3:
-                    nodes[number] = stored_iri(lexical)
-                elif kind == "l" and len(entry) == 5:
-                    datatype, language = entry[3], entry[4]
+                size = len(entry)
+                if size == 5:
+                    number, kind, lexical, datatype, language = entry
+                    if kind != "l" or type(lexical) is not str:
+                        raise ValueError
                     if datatype is not None:
                         if language is not None:
                             raise ValueError
@@ -273,21 +271,32 @@ class TermTable:
                             if type(datatype) is not str:
                                 raise ValueError
                             node = datatypes[datatype] = stored_iri(datatype)
-                        nodes[number] = stored_literal(lexical, None, node)
+                        term: Node = stored_literal(lexical, None, node)
                     elif language is not None:
                         if language not in self._languages:
                             if type(language) is not str or not language:
                                 raise ValueError
                             Literal("", lang=language)  # ValueError for a bad tag
                             self._languages.add(language)
-                        nodes[number] = stored_literal(lexical, language, None)
+                        term = stored_literal(lexical, language, None)
                     else:
-                        nodes[number] = stored_literal(lexical, None, None)
-                elif kind == "b" and len(entry) == 3 and lexical:
-                    nodes[number] = BNode(lexical)
+                        term = stored_literal(lexical, None, None)
+                elif size == 3:
+                    number, kind, lexical = entry
+                    if type(lexical) is not str:
+                        raise ValueError
+                    if kind == "u":
+                        term = stored_iri(lexical)
+                    elif kind == "b" and lexical:
+                        term = BNode(lexical)
+                    else:
+                        raise ValueError
                 else:
                     raise ValueError
-            except (ValueError, TypeError, IndexError, KeyError):
+                if type(number) is not int or not 0 <= number < 4294967296 or number in nodes:
+                    raise ValueError
+                nodes[number] = term
+            except (ValueError, TypeError):
                 raise ValueError(f"bad term table entry {entry!r}") from None
 
 
