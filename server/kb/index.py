@@ -7,13 +7,20 @@ its id) instead of once per index level, and the rest is C-level integer hashing
 
 Two nested-dict indexes (subject→predicate→object, predicate→object→subject) answer
 the patterns with a bound subject and predicate, or a bound predicate and object, by
-dictionary lookups; their innermost dicts map to the stored triple itself, so a match
-is a list of the dict's values. Innermost levels are dicts, not sets, so iteration
-follows insertion order and a query's solutions come in the same order on every run
-(Python randomises str hashes). Patterns with two or three unbound positions are
-answered from flat insertion-ordered maps (subject→triples, predicate→triples,
+dictionary lookups; their innermost level (a *leaf*) maps to the stored triple itself,
+so a match is a list of the leaf's values. Innermost levels are dicts, not sets, so
+iteration follows insertion order and a query's solutions come in the same order on
+every run (Python randomises str hashes). Patterns with two or three unbound positions
+are answered from flat insertion-ordered maps (subject→triples, predicate→triples,
 object→triples, all triples), so every pattern enumerates its triples in the order
-they were added, as SWI-Prolog's semweb ``rdf_db`` does (issue 12). A bound subject and
+they were added, as SWI-Prolog's semweb ``rdf_db`` does (issue 12).
+
+A leaf, and an object's entry in the object→triples map, that holds one triple is the
+triple itself, not a one-entry dict: most are (a functional property's one value, a
+literal that one triple mentions), and a million one-entry dicts cost a reopen seconds
+and a few hundred bytes each. A second triple turns it into a dict; removals leave a
+dict a dict. Whether a one-triple leaf holds a node is an identity test: the stored
+triple holds the index's one copy of each node, the one its id names. A bound subject and
 object with any predicate, rare in queries, looks at the subject's predicates instead
 of a third nested index that every write would maintain. A stored triple holds the
 index's one copy of each node (the first equal node it was given), so a million
@@ -42,8 +49,11 @@ Triple = tuple[Node, Node, Node]
 # A triple by its nodes' ids, packed in one int (ids stay below 2**32: freed ids are
 # reused): an int key hashes in C and, unlike a tuple, is not tracked by the cyclic GC.
 _Key = int
-_Level = dict[int, dict[int, dict[int, Triple]]]
+# a leaf: one triple, or several by the id of the node the level does not key
+_Leaf = Triple | dict[int, Triple]
+_Level = dict[int, dict[int, _Leaf]]
 _Flat = dict[int, dict[_Key, Triple]]
+_Objects = dict[int, Triple | dict[_Key, Triple]]  # object id -> its triple(s)
 
 # one counter for every index, so that triples of several graphs can be put in the
 # order they were added (rdf_has/3 over a property and its subproperties)
@@ -76,7 +86,7 @@ class TripleIndex(RdflibStore):
         # insertion order for patterns with several unbound positions
         self._by_s: _Flat = {}
         self._by_p: _Flat = {}
-        self._by_o: _Flat = {}
+        self._by_o: _Objects = {}
         self._all: dict[_Key, tuple[Triple, int]] = {}  # -> the triple, when it was added
         # The owner's lock, taken by the rdflib-facing reads below so that SPARQL can run
         # beside writers; the direct methods leave locking to the caller.
@@ -92,7 +102,11 @@ class TripleIndex(RdflibStore):
         if ps is None:
             return False
         objects = ps.get(ids.get(p, _NO_ID))
-        return objects is not None and ids.get(o, _NO_ID) in objects
+        if objects is None:
+            return False
+        if isinstance(objects, tuple):
+            return objects[2] is self._nodes.get(ids.get(o, _NO_ID))
+        return ids.get(o, _NO_ID) in objects
 
     def _take_id(self) -> int:
         free = self._free_ids
@@ -120,17 +134,26 @@ class TripleIndex(RdflibStore):
             ps = self._spo[si] = {}
         objects = ps.get(pi)
         if objects is None:
-            objects = ps[pi] = {}
+            triple = ps[pi] = (nodes[si], nodes[pi], nodes[oi])
+        elif isinstance(objects, tuple):
+            if objects[2] is nodes[oi]:
+                return False
+            triple = (nodes[si], nodes[pi], nodes[oi])
+            ps[pi] = {ids[objects[2]]: objects, oi: triple}
         elif oi in objects:
             return False
-        triple = (nodes[si], nodes[pi], nodes[oi])
-        objects[oi] = triple
-        self._pos.setdefault(pi, {}).setdefault(oi, {})[si] = triple
+        else:
+            triple = objects[oi] = (nodes[si], nodes[pi], nodes[oi])
+        by_object = self._pos.get(pi)
+        if by_object is None:
+            self._pos[pi] = {oi: triple}
+        else:
+            _leaf_add(by_object, oi, si, triple, ids, 0)
         key = si << 64 | pi << 32 | oi
         self._all[key] = (triple, next(_insertions))
         _flat_add(self._by_s, si, key, triple)
         _flat_add(self._by_p, pi, key, triple)
-        _flat_add(self._by_o, oi, key, triple)
+        _object_add(self._by_o, oi, key, triple, ids)
         return True
 
     def add_triples(self, triples: Iterable[Triple]) -> int:
@@ -166,22 +189,50 @@ class TripleIndex(RdflibStore):
         """Add triples given by node ids (every id in ``_nodes``; KeyError for one that
         is not); returns how many were new. :meth:`add_triple` inlined: the loop of a
         reopen, a million times."""
-        nodes = self._nodes
+        ids, nodes = self._ids, self._nodes
         spo, pos = self._spo, self._pos
         by_s, by_p, by_o, every = self._by_s, self._by_p, self._by_o, self._all
         counter = _insertions
         added = 0
         for si, pi, oi in id_triples:
-            objects = spo.setdefault(si, {}).setdefault(pi, {})
-            if oi in objects:
+            ps = spo.get(si)
+            if ps is None:
+                ps = spo[si] = {}
+            objects = ps.get(pi)
+            if objects is None:
+                triple = ps[pi] = (nodes[si], nodes[pi], nodes[oi])
+            elif isinstance(objects, tuple):
+                if objects[2] is nodes[oi]:
+                    continue
+                triple = (nodes[si], nodes[pi], nodes[oi])
+                ps[pi] = {ids[objects[2]]: objects, oi: triple}
+            elif oi in objects:
                 continue
-            triple = objects[oi] = (nodes[si], nodes[pi], nodes[oi])
-            pos.setdefault(pi, {}).setdefault(oi, {})[si] = triple
+            else:
+                triple = objects[oi] = (nodes[si], nodes[pi], nodes[oi])
+            by_object = pos.get(pi)
+            if by_object is None:
+                pos[pi] = {oi: triple}
+            elif oi not in by_object:
+                by_object[oi] = triple
+            else:
+                _leaf_add(by_object, oi, si, triple, ids, 0)
             key = si << 64 | pi << 32 | oi
             every[key] = (triple, next(counter))
-            by_s.setdefault(si, {})[key] = triple
-            by_p.setdefault(pi, {})[key] = triple
-            by_o.setdefault(oi, {})[key] = triple
+            found = by_s.get(si)
+            if found is None:
+                by_s[si] = {key: triple}
+            else:
+                found[key] = triple
+            found = by_p.get(pi)
+            if found is None:
+                by_p[pi] = {key: triple}
+            else:
+                found[key] = triple
+            if oi not in by_o:
+                by_o[oi] = triple
+            else:
+                _object_add(by_o, oi, key, triple, ids)
             added += 1
         return added
 
@@ -236,8 +287,9 @@ class TripleIndex(RdflibStore):
         if fresh:
             # ids the table defines but no triple uses are forgotten, as a removal would
             spo, pos, by_o = self._spo, self._pos, self._by_o
-            for number in [n for n in nodes if n not in spo and n not in pos and n not in by_o]:
-                del self._ids[nodes.pop(number)]
+            if len(spo.keys() | pos.keys() | by_o.keys()) < len(nodes):  # C loops: cheap
+                for number in [n for n in nodes if n not in spo and n not in pos and n not in by_o]:
+                    del self._ids[nodes.pop(number)]
             top = max(nodes, default=-1) + 1
             self._new_ids = itertools.count(top)
             self._free_ids = [n for n in range(top - 1, -1, -1) if n not in nodes]
@@ -260,7 +312,12 @@ class TripleIndex(RdflibStore):
         if objects is None:
             return False
         oi = ids.get(o)
-        if oi is None or oi not in objects:
+        if oi is None:
+            return False
+        if isinstance(objects, tuple):
+            if objects[2] is not self._nodes[oi]:
+                return False
+        elif oi not in objects:
             return False
         _drop(self._spo, si, pi, oi)
         _drop(self._pos, pi, oi, si)
@@ -268,7 +325,13 @@ class TripleIndex(RdflibStore):
         del self._all[key]
         _flat_drop(self._by_s, si, key)
         _flat_drop(self._by_p, pi, key)
-        _flat_drop(self._by_o, oi, key)
+        found = self._by_o[oi]
+        if isinstance(found, tuple):
+            del self._by_o[oi]
+        else:
+            del found[key]
+            if not found:
+                del self._by_o[oi]
         self._release(si)
         self._release(pi)
         self._release(oi)
@@ -296,15 +359,28 @@ class TripleIndex(RdflibStore):
                 objects = ps.get(ids.get(p, _NO_ID))
                 if not objects:
                     return []
+                if isinstance(objects, tuple):
+                    if o is None or objects[2] is self._nodes.get(ids.get(o, _NO_ID)):
+                        return [objects]
+                    return []
                 if o is not None:
                     triple = objects.get(ids.get(o, _NO_ID))
                     return [triple] if triple is not None else []
                 return list(objects.values())
             if o is not None:
-                # rare (a link of any property between two nodes): the shorter of the
-                # two flat lists, filtered, rather than a third nested index to maintain
+                # rare (a link of any property between two nodes): the subject's leaves,
+                # filtered, rather than a third nested index that every write maintains
                 oi = ids.get(o, _NO_ID)
-                found = [leaf[oi] for leaf in ps.values() if oi in leaf]
+                node = self._nodes.get(oi)
+                found = []
+                for leaf in ps.values():
+                    if isinstance(leaf, tuple):
+                        if leaf[2] is node:
+                            found.append(leaf)
+                    else:
+                        triple = leaf.get(oi)
+                        if triple is not None:
+                            found.append(triple)
                 if len(found) > 1:  # several properties: put them in the order they came
                     every = self._all
                     found.sort(key=lambda t: every[_key_of(ids, t)][1])
@@ -314,13 +390,11 @@ class TripleIndex(RdflibStore):
             pi = ids.get(p, _NO_ID)
             if o is not None:
                 by_object = self._pos.get(pi)
-                subjects = by_object.get(ids.get(o, _NO_ID)) if by_object else None
-                return list(subjects.values()) if subjects else []
+                return _listed(by_object.get(ids.get(o, _NO_ID)) if by_object else None)
             found_p = self._by_p.get(pi)
             return list(found_p.values()) if found_p else []
         if o is not None:
-            found_o = self._by_o.get(ids.get(o, _NO_ID))
-            return list(found_o.values()) if found_o else []
+            return _listed(self._by_o.get(ids.get(o, _NO_ID)))
         return [triple for triple, _ in self._all.values()]
 
     def added_at(self, triple: Triple) -> int | None:
@@ -347,12 +421,16 @@ class TripleIndex(RdflibStore):
         ids = self._ids
         by_object = self._pos.get(ids.get(p, _NO_ID))
         found = by_object.get(ids.get(o, _NO_ID)) if by_object else None
+        if isinstance(found, tuple):
+            return [found[0]]
         return [triple[0] for triple in found.values()] if found else []
 
     def objects_of(self, s: Node, p: Node) -> list[Node]:
         ids = self._ids
         ps = self._spo.get(ids.get(s, _NO_ID))
         found = ps.get(ids.get(p, _NO_ID)) if ps else None
+        if isinstance(found, tuple):
+            return [found[2]]
         return [triple[2] for triple in found.values()] if found else []
 
     # ------------------------------------------------------ rdflib Store API
@@ -425,6 +503,41 @@ def _key_of(ids: dict[Node, int], triple: Triple) -> _Key:
     return ids[s] << 64 | ids[p] << 32 | ids[o]
 
 
+def _listed(found: Triple | dict[Any, Triple] | None) -> list[Triple]:
+    """A leaf's (or an object's) triples as a new list."""
+    if found is None:
+        return []
+    if isinstance(found, tuple):
+        return [found]
+    return list(found.values())
+
+
+def _leaf_add(
+    level: dict[int, _Leaf], key: int, number: int, triple: Triple, ids: dict[Node, int], at: int
+) -> None:
+    """Put ``triple`` in the leaf ``level[key]``, where it is known by ``number`` (the
+    id of its node at position ``at``, the one the leaf is keyed by)."""
+    leaf = level.get(key)
+    if leaf is None:
+        level[key] = triple
+    elif isinstance(leaf, tuple):
+        level[key] = {ids[leaf[at]]: leaf, number: triple}
+    else:
+        leaf[number] = triple
+
+
+def _object_add(
+    by_o: _Objects, number: int, key: _Key, triple: Triple, ids: dict[Node, int]
+) -> None:
+    found = by_o.get(number)
+    if found is None:
+        by_o[number] = triple
+    elif isinstance(found, tuple):
+        by_o[number] = {ids[found[0]] << 64 | ids[found[1]] << 32 | number: found, key: triple}
+    else:
+        found[key] = triple
+
+
 def _flat_add(flat: _Flat, key: int, triple_key: _Key, triple: Triple) -> None:
     triples = flat.get(key)
     if triples is None:
@@ -441,10 +554,15 @@ def _flat_drop(flat: _Flat, key: int, triple_key: _Key) -> None:
 
 
 def _drop(level: _Level, a: int, b: int, c: int) -> None:
+    """Remove a triple the index holds from a nested index, keyed a, b, c."""
     inner = level[a]
     leaf = inner[b]
-    del leaf[c]
-    if not leaf:
+    if isinstance(leaf, tuple):  # the triple itself: it is held
         del inner[b]
-        if not inner:
-            del level[a]
+    else:
+        del leaf[c]
+        if leaf:
+            return
+        del inner[b]
+    if not inner:
+        del level[a]

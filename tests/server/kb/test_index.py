@@ -3,13 +3,17 @@ does), and a loaded document keeps its order whatever the process's hash seed.""
 
 from __future__ import annotations
 
+import itertools
 import os
+import random
 import subprocess
 import sys
 
-from rdflib import URIRef
+import pytest
+from rdflib import BNode, Literal, URIRef
+from rdflib.term import Node
 
-from artprof_server.kb.index import TripleIndex
+from artprof_server.kb.index import Triple, TripleIndex
 from artprof_server.kb.knowledge_base import KnowledgeBase
 
 
@@ -251,3 +255,55 @@ def test_terms_a_packed_load_does_not_use_are_forgotten() -> None:
     assert not loaded.mentions(_n("unused")) and 99 not in dict(loaded.node_ids())
     loaded.add_triple(_n("new"), _n("p"), _n("x"))  # takes a free id below the top
     assert dict(loaded.node_ids())[len(source.node_ids())] == _n("new")
+
+
+def _copy(node: Node) -> Node:
+    """An equal node that is another object (as a query's parsed term is)."""
+    if isinstance(node, Literal):
+        return Literal(str(node), lang=node.language, datatype=node.datatype)
+    return type(node)(str(node))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_leaves_of_one_triple_and_of_many_answer_like_a_list_of_the_triples(seed: int) -> None:
+    # A leaf holding one triple is the triple itself and becomes a dict at the second;
+    # a few nodes and many random additions and removals pass through every shape
+    # (one, several, back to one, none), checked against a plain insertion-ordered model.
+    chance = random.Random(seed)
+    subjects = [_n(f"s{i}") for i in range(3)]
+    predicates = [_n(f"p{i}") for i in range(3)]
+    objects = [*subjects[:2], Literal(1), Literal("1"), Literal("a", lang="en"), BNode("b0")]
+    index, held = TripleIndex(), dict[Triple, None]()
+    for step in range(400):
+        triple = (chance.choice(subjects), chance.choice(predicates), chance.choice(objects))
+        asked = tuple(_copy(node) for node in triple)
+        if chance.random() < 0.55:
+            assert index.add_triple(*asked) == (triple not in held)
+            held.setdefault(triple)
+        else:
+            assert index.remove_triple(*asked) == (triple in held)
+            held.pop(triple, None)
+        if step % 20:
+            continue
+        for pattern in itertools.product(
+            [None, *subjects], [None, *predicates], [None, *objects, _n("absent")]
+        ):
+            expected = [t for t in held if all(a is None or a == b for a, b in zip(pattern, t))]
+            assert index.match(*(None if a is None else _copy(a) for a in pattern)) == expected
+            s, p, o = pattern
+            if s is not None and p is not None and o is not None:
+                assert index.has(_copy(s), _copy(p), _copy(o)) == (pattern in held)
+            if p is not None and o is not None and s is None:
+                assert index.subjects_of(_copy(p), _copy(o)) == [t[0] for t in expected]
+            if s is not None and p is not None and o is None:
+                assert index.objects_of(_copy(s), _copy(p)) == [t[2] for t in expected]
+    assert len(index) == len(held)
+    assert set(index.nodes()) == {node for t in held for node in t}
+    loaded = TripleIndex()  # a snapshot of it reads back the same
+    assert loaded.load_packed(dict(index.node_ids()), index.packed_triples(per_chunk=7)) == len(
+        held
+    )
+    assert loaded.match(None, None, None) == list(held)
+    bulk = TripleIndex()
+    assert bulk.add_triples(list(held) * 2) == len(held)
+    _same_index(bulk, index, list(held))
