@@ -267,7 +267,7 @@ class TripleIndex(RdflibStore):
         or two ids of one node."""
         fresh = not self._ids
         if fresh:
-            ids = {node: number for number, node in nodes.items()}
+            ids = dict(zip(nodes.values(), nodes.keys(), strict=True))  # a C loop
             if len(ids) != len(nodes):
                 raise ValueError("the term table names a term twice")
             self._ids, self._nodes = ids, nodes
