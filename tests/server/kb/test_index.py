@@ -288,7 +288,9 @@ def test_leaves_of_one_triple_and_of_many_answer_like_a_list_of_the_triples(seed
         for pattern in itertools.product(
             [None, *subjects], [None, *predicates], [None, *objects, _n("absent")]
         ):
-            expected = [t for t in held if all(a is None or a == b for a, b in zip(pattern, t))]
+            expected = [
+                t for t in held if all(a is None or a == b for a, b in zip(pattern, t, strict=True))
+            ]
             assert index.match(*(None if a is None else _copy(a) for a in pattern)) == expected
             s, p, o = pattern
             if s is not None and p is not None and o is not None:
