@@ -248,8 +248,10 @@ class TermTable:
 
     def __init__(self) -> None:
         self.nodes: dict[int, Node] = {}
-        self._datatypes: dict[str, URIRef] = {}
-        self._languages: set[str] = set()
+        # the literal builders met so far, by datatype IRI and by language tag
+        self._datatypes: dict[str, Callable[[str], Literal]] = {}
+        self._languages: dict[str, Callable[[str], Literal]] = {}
+        self._plain = literal_builder(None, None)
 
     def read(self, entries: list[Any]) -> None:
         """Add the entries' nodes to :attr:`nodes`; ValueError naming a bad entry."""
@@ -266,21 +268,24 @@ class TermTable:
                     if datatype is not None:
                         if language is not None:
                             raise ValueError
-                        node = datatypes.get(datatype)
-                        if node is None:
+                        build = datatypes.get(datatype)
+                        if build is None:
                             if type(datatype) is not str:
                                 raise ValueError
-                            node = datatypes[datatype] = stored_iri(datatype)
-                        term: Node = stored_literal(lexical, None, node)
+                            build = datatypes[datatype] = literal_builder(
+                                stored_iri(datatype), None
+                            )
+                        term: Node = build(lexical)
                     elif language is not None:
-                        if language not in self._languages:
+                        build = self._languages.get(language)
+                        if build is None:
                             if type(language) is not str or not language:
                                 raise ValueError
                             Literal("", lang=language)  # ValueError for a bad tag
-                            self._languages.add(language)
-                        term = stored_literal(lexical, language, None)
+                            build = self._languages[language] = literal_builder(None, language)
+                        term = build(lexical)
                     else:
-                        term = stored_literal(lexical, None, None)
+                        term = self._plain(lexical)
                 elif size == 3:
                     number, kind, lexical = entry
                     if type(lexical) is not str:
@@ -312,14 +317,38 @@ def stored_literal(lexical: str, language: str | None, datatype: URIRef | None) 
     datatype=..., normalize=False)`` builds it: its value parsed and its well-formedness
     noted the way rdflib does, without rdflib's re-validation of the datatype IRI on
     every literal. ``language`` must be a valid tag (checked by the caller)."""
-    literal = str.__new__(Literal, lexical)
-    value = _cast_lexical(lexical, datatype)
-    ill_typed: bool | None = None
+    return literal_builder(datatype, language)(lexical)
+
+
+_NO_CONVERTER = object()  # a datatype rdflib has no entry for: no value
+
+
+def literal_builder(datatype: URIRef | None, language: str | None) -> Callable[[str], Literal]:
+    """:func:`stored_literal` for one datatype (or language tag), its lookups in
+    rdflib's tables made once: a term table builds a million literals of a few kinds.
+    Made per use, not cached for the process: ``rdflib.term.bind`` may change the
+    tables."""
+    convert: Any = _TO_PYTHON.get(datatype, _NO_CONVERTER)
+    check: Callable[[str, Any], bool] | None = None
     if datatype is not None and datatype in _TO_PYTHON:
-        well_formed = _WELL_FORMED.get(datatype, _well_formed_by_value)
-        ill_typed = not well_formed(lexical, value)
-    literal._language = language or None
-    literal._datatype = datatype
-    literal._value = value
-    literal._ill_typed = ill_typed
-    return literal
+        check = _WELL_FORMED.get(datatype, _well_formed_by_value)
+    language = language or None
+
+    def build(lexical: str) -> Literal:
+        literal = str.__new__(Literal, lexical)
+        if convert is None:  # no converter: the value is the lexical form
+            value: Any = lexical
+        elif convert is _NO_CONVERTER:
+            value = None
+        else:
+            try:
+                value = convert(lexical)
+            except Exception:  # rdflib's own path for it: its warning, no value
+                value = _cast_lexical(lexical, datatype)
+        literal._language = language
+        literal._datatype = datatype
+        literal._value = value
+        literal._ill_typed = None if check is None else not check(lexical, value)
+        return literal
+
+    return build

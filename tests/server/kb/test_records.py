@@ -58,6 +58,18 @@ def test_a_term_table_entry_comes_back_as_rdflib_builds_it(term: object) -> None
     assert_stored_as_built(table.nodes[7], term)
 
 
+def test_one_term_table_builds_every_kind_of_literal_again_and_again() -> None:
+    # a table makes one builder per datatype and language tag and reuses it: well-typed
+    # and ill-typed literals of one datatype, in turn, each come back as rdflib builds it
+    import json
+
+    terms = [*TERMS, Literal("7", datatype=XSD.integer), Literal("y", lang="en")] * 3
+    table = TermTable()
+    table.read([json.loads(json.dumps(term_entry(n, t))) for n, t in enumerate(terms)])  # type: ignore[arg-type]
+    for number, term in enumerate(terms):
+        assert_stored_as_built(table.nodes[number], term)
+
+
 @pytest.mark.parametrize(
     "entry",
     [
