@@ -13,18 +13,18 @@ iteration follows insertion order and a query's solutions come in the same order
 every run (Python randomises str hashes). Patterns with two or three unbound positions
 are answered from flat insertion-ordered maps (subject→triples, predicate→triples,
 object→triples, all triples), so every pattern enumerates its triples in the order
-they were added, as SWI-Prolog's semweb ``rdf_db`` does (issue 12).
+they were added, as SWI-Prolog's semweb ``rdf_db`` does (issue 12). A bound subject and
+object with any predicate, rare in queries, looks at the subject's predicates instead
+of a third nested index that every write would maintain. A stored triple holds the
+index's one copy of each node (the first equal node it was given), so a million
+triples that mention the same class hold one object for it.
 
 A leaf, and an object's entry in the object→triples map, that holds one triple is the
 triple itself, not a one-entry dict: most are (a functional property's one value, a
 literal that one triple mentions), and a million one-entry dicts cost a reopen seconds
 and a few hundred bytes each. A second triple turns it into a dict; removals leave a
-dict a dict. Whether a one-triple leaf holds a node is an identity test: the stored
-triple holds the index's one copy of each node, the one its id names. A bound subject and
-object with any predicate, rare in queries, looks at the subject's predicates instead
-of a third nested index that every write would maintain. A stored triple holds the
-index's one copy of each node (the first equal node it was given), so a million
-triples that mention the same class hold one object for it.
+dict a dict. Whether a one-triple leaf holds a node is an identity test, since the
+stored triple holds the index's one copy of each node, the one its id names.
 
 The knowledge base calls the direct methods (:meth:`match`, :meth:`add_triple`, ...):
 they skip rdflib's per-triple event dispatch and generator layers, about 5x cheaper
@@ -148,7 +148,7 @@ class TripleIndex(RdflibStore):
         if by_object is None:
             self._pos[pi] = {oi: triple}
         else:
-            _leaf_add(by_object, oi, si, triple, ids, 0)
+            _subject_add(by_object, oi, si, triple, ids)
         key = si << 64 | pi << 32 | oi
         self._all[key] = (triple, next(_insertions))
         _flat_add(self._by_s, si, key, triple)
@@ -216,7 +216,7 @@ class TripleIndex(RdflibStore):
             elif oi not in by_object:
                 by_object[oi] = triple
             else:
-                _leaf_add(by_object, oi, si, triple, ids, 0)
+                _subject_add(by_object, oi, si, triple, ids)
             key = si << 64 | pi << 32 | oi
             every[key] = (triple, next(counter))
             found = by_s.get(si)
@@ -512,18 +512,18 @@ def _listed(found: Triple | dict[Any, Triple] | None) -> list[Triple]:
     return list(found.values())
 
 
-def _leaf_add(
-    level: dict[int, _Leaf], key: int, number: int, triple: Triple, ids: dict[Node, int], at: int
+def _subject_add(
+    by_object: dict[int, _Leaf], oi: int, si: int, triple: Triple, ids: dict[Node, int]
 ) -> None:
-    """Put ``triple`` in the leaf ``level[key]``, where it is known by ``number`` (the
-    id of its node at position ``at``, the one the leaf is keyed by)."""
-    leaf = level.get(key)
+    """Put ``triple`` in the predicate→object→subject leaf ``by_object[oi]`` (keyed by
+    subject id ``si``)."""
+    leaf = by_object.get(oi)
     if leaf is None:
-        level[key] = triple
+        by_object[oi] = triple
     elif isinstance(leaf, tuple):
-        level[key] = {ids[leaf[at]]: leaf, number: triple}
+        by_object[oi] = {ids[leaf[0]]: leaf, si: triple}
     else:
-        leaf[number] = triple
+        leaf[si] = triple
 
 
 def _object_add(
