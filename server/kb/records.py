@@ -233,9 +233,11 @@ def term_entry(number: int, term: Node) -> list[Any]:
     raise TypeError(f"cannot store {type(term).__name__} term {term!r}")
 
 
-# rdflib's own objects for the datatypes it converts: its tables are looked up three
-# times per literal built, and an identical key is found without a Python ``__eq__``
-# (1.3 of 3.4 µs per literal, measured); :func:`stored_iri` returns them
+# rdflib's own objects for the datatypes it converts, which :func:`stored_iri` returns:
+# a literal's datatype is the key of rdflib's tables wherever rdflib looks it up (its
+# value, its comparisons), and an identical key is found without a Python ``__eq__``
+# (1.3 of 3.4 µs per literal built, measured before :func:`literal_builder` made those
+# lookups once per datatype)
 _RDFLIB_DATATYPES: dict[str, URIRef] = {
     str(datatype): datatype for datatype in _TO_PYTHON if isinstance(datatype, URIRef)
 }
