@@ -1,12 +1,15 @@
 """Knowledge shared by the store tests: awkward terms, a filled knowledge base, and
 the SQLite integrity check every test ends with (``tests/conftest.py`` runs it on every
-SQLite file a test left in its temporary folders, except those it :func:`damaged`); a
-store of the former format version 1 (:func:`version_1_file`)."""
+SQLite file a test left in its temporary folders, except those it :func:`damaged`);
+stores of the former format versions 1 and 2 (:func:`version_1_file`,
+:func:`version_2_file`)."""
 
 from __future__ import annotations
 
+import json
 import sqlite3
 from pathlib import Path
+from typing import Any
 
 from rdflib import RDF, RDFS, BNode, Literal, URIRef
 from rdflib import namespace as rdfns
@@ -148,6 +151,54 @@ def version_1_file(folder: Path) -> tuple[Path, dict[str, set]]:
             "INSERT INTO log VALUES (?, ?)",
             [(4 + n, encode_batch([row], [])) for n, row in enumerate(after)],
         )
+    finally:
+        connection.close()
+    return path, expected
+
+
+def version_2_entries(groups: list[list[Any]]) -> list[list[Any]]:
+    """A format 3 term table (``records.term_groups``) as format 2 wrote it: one entry
+    per term, ``[number, "u"|"b", text]`` or ``[number, "l", lexical form, datatype or
+    null, language tag or null]``."""
+    entries: list[list[Any]] = []
+    for kind, tag, numbers, texts in groups:
+        for number, text in zip(numbers, texts, strict=True):
+            if kind in ("u", "b"):
+                entries.append([number, kind, text])
+            elif kind == "l":
+                entries.append([number, "l", text, tag, None])
+            else:
+                entries.append([number, "l", text, None, tag])
+    return entries
+
+
+def version_2_file(folder: Path) -> tuple[Path, dict[str, set]]:
+    """A store written in format version 2: the graphs of ``fill`` in a snapshot by ids
+    whose term tables are one JSON entry per term, an expiry in it, and a log row after
+    it; and the state it holds."""
+    from artprof_server.kb.sqlite_log import SQLiteStore
+
+    path = folder / "kb.sqlite3"
+    kb = KnowledgeBase(SQLiteStore(path))
+    kb.store.expiries[EXPIRY_KEY] = 1900000000.5
+    fill(kb)
+    kb.store.compact()
+    late = (u("late"), P, Literal("after the snapshot"))
+    kb.add([late])
+    expected = state(kb)
+    kb.store.close()
+    connection = sqlite3.connect(path, isolation_level=None)
+    try:
+        chunks = connection.execute(
+            "SELECT position, seq, terms FROM snapshot_chunks WHERE graph != '#expiries'"
+        ).fetchall()
+        for position, seq, terms in chunks:
+            entries = json.dumps(version_2_entries(json.loads(terms)))
+            connection.execute(
+                "UPDATE snapshot_chunks SET terms = ? WHERE position = ? AND seq = ?",
+                (entries, position, seq),
+            )
+        connection.execute("UPDATE meta SET value = '2' WHERE key = 'version'")
     finally:
         connection.close()
     return path, expected

@@ -30,12 +30,14 @@ under the head lock; log rows older than both the snapshot and every live replic
 position are deleted. Opening loads the newest snapshot and replays the rows after it;
 any hole (a snapshot with fewer triples than it recorded, a missing row) refuses the
 open with the reason named, so a damaged store is never mistaken for a small one.
-A snapshot is stored by ids (format version 2): for each graph, chunks holding its
-term table (``records.term_entry``, JSON) and then its triples in the order they were
-added, three little-endian 32-bit term ids each (``TripleIndex.packed_triples``). Reopening
-builds each term once and fills the index with the ids as they are. A store of format
-version 1 (text triples in ``snapshot_triples``) is read as it is and rewritten as
-version 2 by a snapshot taken at once when it opens for writing.
+A snapshot is stored by ids (format version 3): for each graph, chunks holding its
+term table (``records.term_groups``: JSON groups of terms of one kind) and then its
+triples in the order they were added, three little-endian 32-bit term ids each
+(``TripleIndex.packed_triples``). Reopening builds each term once and fills the index
+with the ids as they are. A store of an older format is read as it is and rewritten in
+this one by a snapshot taken at once when it opens for writing: version 2 (the same
+tables, a term table of one JSON entry per term) and version 1 (text triples in
+``snapshot_triples``).
 Design notes: ``docs/durable-log.md``.
 """
 
@@ -62,7 +64,7 @@ from artprof_server.kb.records import (
     Triple,
     decode_batch,
     encode_batch,
-    term_entry,
+    term_groups,
 )
 from artprof_server.kb.store import GraphName, MemoryStore, graph_reference
 
@@ -73,9 +75,14 @@ log = logging.getLogger("artprof.store.log")
 _Read = TypeVar("_Read")
 
 FORMAT = "artprof-log"
-FORMAT_VERSION = "2"
+FORMAT_VERSION = "3"
 # Older formats this server reads (and rewrites at its first snapshot).
-READABLE_VERSIONS = frozenset({"1", FORMAT_VERSION})
+READABLE_VERSIONS = frozenset({"1", "2", FORMAT_VERSION})
+# how a snapshot chunk's term table is read, by format version (1 has no chunks)
+_TERM_TABLE_READERS: dict[str, Callable[[TermTable, list[Any]], None]] = {
+    "2": TermTable.read_entries,
+    FORMAT_VERSION: TermTable.read_groups,
+}
 DEFAULT_COMPACT_BATCHES = 10_000
 # A replica that has not reported its position for this long no longer holds back the
 # deletion of old log rows (it will catch up from the snapshot when it comes back).
@@ -306,10 +313,10 @@ class LogStore(MemoryStore):
         engine = self.engine
         if snapshot is not None:
             try:
-                if engine.format_version == FORMAT_VERSION:
-                    loaded = self._load_snapshot(snapshot.position)
-                else:
+                if engine.format_version == "1":
                     loaded = self._load_legacy_snapshot(snapshot.position)
+                else:
+                    loaded = self._load_snapshot(snapshot.position)
             except ValueError as exc:
                 raise StoreError(
                     f"{engine.description}: snapshot {snapshot.position} is damaged: {exc}",
@@ -342,6 +349,7 @@ class LogStore(MemoryStore):
         """Fill the indexes from a snapshot stored by ids; the number of triples (and
         expiries) it held. ValueError naming what is damaged."""
         graphs: dict[str, tuple[TermTable, list[bytes]]] = {}
+        read_terms = _TERM_TABLE_READERS[self.engine.format_version]
         expected = 0
         loaded = 0
         for chunk in self.engine.snapshot_chunks(position):
@@ -362,7 +370,7 @@ class LogStore(MemoryStore):
                 raise ValueError(f"chunk {chunk.seq}'s term table is not JSON") from None
             if not isinstance(entries, list):
                 raise ValueError(f"chunk {chunk.seq}'s term table is not a list")
-            parts[0].read(entries)
+            read_terms(parts[0], entries)
             if chunk.triples:
                 parts[1].append(chunk.triples)
         for graph, (table, packed) in graphs.items():
@@ -722,9 +730,9 @@ class LogStore(MemoryStore):
             index = self._indexes[graph]
             if not len(index):
                 continue
-            entries = [term_entry(number, node) for number, node in index.node_ids()]
-            for start in range(0, len(entries), TERMS_PER_CHUNK):
-                terms = _json(entries[start : start + TERMS_PER_CHUNK])
+            numbered = index.node_ids()
+            for start in range(0, len(numbered), TERMS_PER_CHUNK):
+                terms = _json(term_groups(numbered[start : start + TERMS_PER_CHUNK]))
                 yield SnapshotChunk(next(seq), graph, terms, b"")
             for packed in index.packed_triples(TRIPLES_PER_CHUNK):
                 yield SnapshotChunk(next(seq), graph, "[]", packed)

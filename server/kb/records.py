@@ -4,10 +4,13 @@ In a batch record a term is written in N-Triples syntax on one line (newlines in
 literals escaped) and read back with ``rdflib.util.from_n3``; blank node labels are
 kept, so a blank node is the same node across graphs and restarts.
 
-A snapshot names each term once, in a *term table* of JSON entries (:func:`term_entry`,
-:class:`TermTable`) keyed by the number the graph's index gave it, and its triples are
-rows of three such numbers (:mod:`.index`): a term repeated a million times is read
-once, and nothing is parsed but the table.
+A snapshot names each term once, in a *term table* keyed by the number the graph's index
+gave it, and its triples are rows of three such numbers (:mod:`.index`): a term repeated
+a million times is read once, and nothing is parsed but the table. The table is JSON
+groups of terms of one kind (:func:`term_groups`, store format 3): ``[kind, tag,
+[numbers], [texts]]``, so that a million literals of one datatype are two JSON lists of
+plain values; format 2 wrote one entry per term (``[number, kind, ...]``), which
+:meth:`TermTable.read_entries` still reads.
 """
 
 from __future__ import annotations
@@ -220,17 +223,32 @@ class TermReader:
         return subject, predicate, obj
 
 
-def term_entry(number: int, term: Node) -> list[Any]:
-    """A snapshot's term table entry: ``[number, "u", iri]``, ``[number, "b", label]``
-    or ``[number, "l", lexical form, datatype IRI or null, language tag or null]``."""
-    if isinstance(term, Literal):
-        datatype = term.datatype
-        return [number, "l", str(term), None if datatype is None else str(datatype), term.language]
-    if isinstance(term, URIRef):
-        return [number, "u", str(term)]
-    if isinstance(term, BNode):
-        return [number, "b", str(term)]
-    raise TypeError(f"cannot store {type(term).__name__} term {term!r}")
+def term_groups(numbered: Iterable[tuple[int, Node]]) -> list[list[Any]]:
+    """A snapshot's term table: the terms grouped by kind, in the order they came within
+    each group. A group is ``["u", null, numbers, IRIs]``, ``["b", null, numbers,
+    labels]``, ``["l", datatype IRI or null, numbers, lexical forms]`` or ``["lang",
+    language tag, numbers, lexical forms]``."""
+    groups: dict[tuple[str, str | None], tuple[list[int], list[str]]] = {}
+    for number, term in numbered:
+        if isinstance(term, Literal):
+            language = term.language
+            if language:
+                key: tuple[str, str | None] = ("lang", language)
+            else:
+                datatype = term.datatype
+                key = ("l", None if datatype is None else str(datatype))
+        elif isinstance(term, URIRef):
+            key = ("u", None)
+        elif isinstance(term, BNode):
+            key = ("b", None)
+        else:
+            raise TypeError(f"cannot store {type(term).__name__} term {term!r}")
+        group = groups.get(key)
+        if group is None:
+            group = groups[key] = ([], [])
+        group[0].append(number)
+        group[1].append(str(term))
+    return [[kind, tag, numbers, texts] for (kind, tag), (numbers, texts) in groups.items()]
 
 
 # rdflib's own objects for the datatypes it converts, which :func:`stored_iri` returns:
@@ -244,9 +262,9 @@ _RDFLIB_DATATYPES: dict[str, URIRef] = {
 
 
 class TermTable:
-    """The nodes of a snapshot's term table entries (:func:`term_entry`), built the way
-    :class:`TermReader` builds stored terms (without rdflib's re-validation), each
-    datatype IRI once and each language tag checked once."""
+    """The nodes of a snapshot's term table (:func:`term_groups`; format 2's entries by
+    :meth:`read_entries`), built the way :class:`TermReader` builds stored terms (without
+    rdflib's re-validation), each datatype IRI once and each language tag checked once."""
 
     def __init__(self) -> None:
         self.nodes: dict[int, Node] = {}
@@ -255,10 +273,70 @@ class TermTable:
         self._languages: dict[str, Callable[[str], Literal]] = {}
         self._plain = literal_builder(None, None)
 
-    def read(self, entries: list[Any]) -> None:
-        """Add the entries' nodes to :attr:`nodes`; ValueError naming a bad entry."""
-        # the reopen's loop over a million literals: each entry unpacked at once, the
-        # literal case first
+    def read_groups(self, groups: list[Any]) -> None:
+        """Add the nodes of a chunk's term groups to :attr:`nodes`; ValueError naming a
+        bad group."""
+        # a group's checks are C loops over its lists (the reopen's million literals),
+        # and its terms are made by one builder mapped over its texts
+        nodes = self.nodes
+        for group in groups:
+            try:
+                kind, tag, numbers, texts = group
+                if type(numbers) is not list or type(texts) is not list:
+                    raise ValueError
+                if len(numbers) != len(texts) or not numbers:
+                    raise ValueError
+                if set(map(type, numbers)) != {int} or set(map(type, texts)) != {str}:
+                    raise ValueError
+                if min(numbers) < 0 or max(numbers) >= 4294967296:
+                    raise ValueError
+                if kind == "b" and not all(texts):
+                    raise ValueError
+                make = self._maker(kind, tag)
+                before = len(nodes)
+                nodes.update(zip(numbers, map(make, texts), strict=True))
+                if len(nodes) != before + len(numbers):  # a number given twice
+                    raise ValueError
+            except (ValueError, TypeError):
+                raise ValueError(f"bad term table group {_outline(group)}") from None
+
+    def _maker(self, kind: object, tag: object) -> Callable[[str], Node]:
+        """How a group's terms are made from their texts; ValueError for a bad kind or
+        tag."""
+        if kind == "l":
+            if tag is None:
+                return self._plain
+            if not isinstance(tag, str):
+                raise ValueError
+            build = self._datatypes.get(tag)
+            if build is None:
+                build = self._datatypes[tag] = literal_builder(stored_iri(tag), None)
+            return build
+        if kind == "lang":
+            return self._language(tag)
+        if tag is not None:
+            raise ValueError
+        if kind == "u":
+            return stored_iri
+        if kind == "b":
+            return BNode
+        raise ValueError
+
+    def _language(self, tag: object) -> Callable[[str], Literal]:
+        if not isinstance(tag, str):
+            raise ValueError
+        build = self._languages.get(tag)
+        if build is None:
+            if not tag:
+                raise ValueError
+            Literal("", lang=tag)  # ValueError for a bad tag
+            build = self._languages[tag] = literal_builder(None, tag)
+        return build
+
+    def read_entries(self, entries: list[Any]) -> None:
+        """Add the nodes of format 2's term table entries (``[number, "u", iri]``,
+        ``[number, "b", label]``, ``[number, "l", lexical form, datatype IRI or null,
+        language tag or null]``) to :attr:`nodes`; ValueError naming a bad entry."""
         nodes, datatypes = self.nodes, self._datatypes
         for entry in entries:
             try:
@@ -279,13 +357,7 @@ class TermTable:
                             )
                         term: Node = build(lexical)
                     elif language is not None:
-                        build = self._languages.get(language)
-                        if build is None:
-                            if type(language) is not str or not language:
-                                raise ValueError
-                            Literal("", lang=language)  # ValueError for a bad tag
-                            build = self._languages[language] = literal_builder(None, language)
-                        term = build(lexical)
+                        term = self._language(language)(lexical)
                     else:
                         term = self._plain(lexical)
                 elif size == 3:
@@ -305,6 +377,13 @@ class TermTable:
                 nodes[number] = term
             except (ValueError, TypeError):
                 raise ValueError(f"bad term table entry {entry!r}") from None
+
+
+def _outline(group: object) -> str:
+    """A group as an error names it: its kind, tag and size, not its million texts."""
+    if isinstance(group, list) and len(group) == 4 and isinstance(group[2], list):
+        return f"[{group[0]!r}, {group[1]!r}, {len(group[2])} numbers]"
+    return repr(group)[:120]
 
 
 def stored_iri(iri: str) -> URIRef:

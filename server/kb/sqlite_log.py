@@ -60,7 +60,11 @@ CREATE TABLE IF NOT EXISTS snapshot_chunks (position INTEGER NOT NULL, seq INTEG
 """
 TABLES = ("meta", "head", "log", "snapshots")
 # the table of a snapshot's parts, by format version
-SNAPSHOT_TABLES = {"1": "snapshot_triples", FORMAT_VERSION: "snapshot_chunks"}
+SNAPSHOT_TABLES = {
+    "1": "snapshot_triples",
+    "2": "snapshot_chunks",
+    FORMAT_VERSION: "snapshot_chunks",
+}
 
 
 def connect(path: Path, *, fsync: bool = True, readonly: bool = False) -> sqlite3.Connection:

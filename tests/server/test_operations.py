@@ -16,6 +16,7 @@ from store_support import assert_sqlite_sound, version_1_file
 
 from artprof_server.config import Settings
 from artprof_server.kb import GRAPH_NAMES, KnowledgeBase
+from artprof_server.kb.log import FORMAT_VERSION
 from artprof_server.kb.postgres_log import PostgresStore
 from artprof_server.kb.sqlite_log import SQLiteStore
 
@@ -52,7 +53,7 @@ def test_backup_of_a_running_sqlite_server_restores_and_checks(tmp_path: Path) -
     checked = run("--store", "sqlite", "--store-path", str(backup), "check")
     assert checked.returncode == 0, checked.stderr
     assert "ok — position 20" in checked.stdout and "abox 20" in checked.stdout
-    assert checked.stdout.rstrip().endswith("store format 2")
+    assert checked.stdout.rstrip().endswith(f"store format {FORMAT_VERSION}")
 
     target = tmp_path / "restored" / "artprof.sqlite3"
     restored = run("restore", str(backup), ARTPROF_STORE="sqlite", ARTPROF_STORE_PATH=str(target))

@@ -16,6 +16,7 @@ from store_support import P, fill, state, u
 
 from artprof_server.errors import StoreError
 from artprof_server.kb import KnowledgeBase
+from artprof_server.kb.log import FORMAT_VERSION
 from artprof_server.kb.postgres_log import PostgresStore, redact
 
 Open = Callable[..., KnowledgeBase]
@@ -258,7 +259,7 @@ def test_a_version_1_database_is_rewritten_by_ids_by_the_first_replica(
     with psycopg.connect(postgres_url) as connection:
         assert connection.execute(
             "SELECT value FROM artprof_meta WHERE key = 'version'"
-        ).fetchall() == [("2",)]
+        ).fetchall() == [(FORMAT_VERSION,)]
         assert connection.execute("SELECT to_regclass('artprof_snapshot_triples')").fetchall() == [
             (None,)
         ]

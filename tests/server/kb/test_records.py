@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from rdflib import XSD, BNode, Literal, URIRef
-from store_support import NASTY
+from store_support import NASTY, version_2_entries
 
-from artprof_server.kb.records import TermReader, TermTable, term_entry, term_to_nt
+from artprof_server.kb.records import TermReader, TermTable, term_groups, term_to_nt
 
 TERMS = [
     *NASTY,
@@ -48,24 +50,103 @@ def test_text_that_is_no_term_is_refused(text: str) -> None:
         TermReader()(text)
 
 
-@pytest.mark.parametrize("term", TERMS, ids=repr)
-def test_a_term_table_entry_comes_back_as_rdflib_builds_it(term: object) -> None:
-    import json
+def stored_groups(terms: list[object]) -> list[object]:
+    """The term table of ``terms`` numbered in order, through JSON as a snapshot stores it."""
+    return json.loads(json.dumps(term_groups(enumerate(terms))))  # type: ignore[arg-type]
 
-    entry = json.loads(json.dumps(term_entry(7, term)))  # type: ignore[arg-type]
+
+@pytest.mark.parametrize("term", TERMS, ids=repr)
+def test_a_term_table_group_comes_back_as_rdflib_builds_it(term: object) -> None:
     table = TermTable()
-    table.read([entry])
-    assert_stored_as_built(table.nodes[7], term)
+    table.read_groups(stored_groups([term]))
+    assert_stored_as_built(table.nodes[0], term)
+
+
+def test_a_term_table_groups_terms_by_kind_keeping_their_order() -> None:
+    terms = [
+        URIRef("http://example.org/x#a"),
+        Literal(1),
+        Literal("x", lang="en"),
+        URIRef("http://example.org/x#b"),
+        Literal(2),
+        BNode("n1"),
+        Literal("y", lang="en"),
+        Literal("z", lang="de"),
+        Literal("plain"),
+    ]
+    assert stored_groups(terms) == [
+        ["u", None, [0, 3], ["http://example.org/x#a", "http://example.org/x#b"]],
+        ["l", str(XSD.integer), [1, 4], ["1", "2"]],
+        ["lang", "en", [2, 6], ["x", "y"]],
+        ["b", None, [5], ["n1"]],
+        ["lang", "de", [7], ["z"]],
+        ["l", None, [8], ["plain"]],
+    ]
 
 
 def test_one_term_table_builds_every_kind_of_literal_again_and_again() -> None:
     # a table makes one builder per datatype and language tag and reuses it: well-typed
-    # and ill-typed literals of one datatype, in turn, each come back as rdflib builds it
-    import json
-
+    # and ill-typed literals of one datatype, in turn, each come back as rdflib builds it;
+    # and the same table reads several chunks' groups
     terms = [*TERMS, Literal("7", datatype=XSD.integer), Literal("y", lang="en")] * 3
     table = TermTable()
-    table.read([json.loads(json.dumps(term_entry(n, t))) for n, t in enumerate(terms)])  # type: ignore[arg-type]
+    half = len(terms) // 2
+    table.read_groups(stored_groups(terms[:half]))
+    rest = json.loads(json.dumps(term_groups((half + n, t) for n, t in enumerate(terms[half:]))))  # type: ignore[misc]
+    table.read_groups(rest)
+    for number, term in enumerate(terms):
+        assert_stored_as_built(table.nodes[number], term)
+
+
+@pytest.mark.parametrize(
+    "group",
+    [
+        ["x", None, [1], ["y"]],  # no such kind
+        ["u", None, ["1"], ["http://example.org/a"]],
+        ["u", None, [True], ["http://example.org/a"]],
+        ["u", None, [-1], ["http://example.org/a"]],
+        ["u", None, [2**32], ["http://example.org/a"]],
+        ["u", None, [1], [5]],
+        ["u", None, [1, 2], ["http://example.org/a"]],  # more numbers than texts
+        ["u", None, [], []],
+        ["u", "tag", [1], ["http://example.org/a"]],  # an IRI has no tag
+        ["u", None, [1]],
+        ["b", None, [1], [""]],
+        ["l", 5, [1], ["x"]],
+        ["lang", "bad tag", [1], ["x"]],
+        ["lang", "", [1], ["x"]],
+        ["lang", None, [1], ["x"]],
+        "not a group",
+    ],
+    ids=repr,
+)
+def test_a_bad_term_table_group_is_refused(group: object) -> None:
+    with pytest.raises(ValueError, match=r"bad term table group"):
+        TermTable().read_groups(json.loads(json.dumps([group])))
+
+
+def test_a_term_table_refuses_one_number_given_twice() -> None:
+    with pytest.raises(ValueError, match=r"bad term table group \['u', None, 2 numbers\]"):
+        TermTable().read_groups([["u", None, [1, 1], ["a", "b"]]])
+    with pytest.raises(ValueError, match=r"bad term table group \['l', None, 1 numbers\]"):
+        TermTable().read_groups([["u", None, [1], ["a"]], ["l", None, [1], ["b"]]])
+
+
+# format 2's term tables, one entry per term: still read (a store is rewritten in
+# groups at its first open for writing)
+
+
+@pytest.mark.parametrize("term", TERMS, ids=repr)
+def test_a_format_2_term_table_entry_comes_back_as_rdflib_builds_it(term: object) -> None:
+    table = TermTable()
+    table.read_entries(version_2_entries(stored_groups([term])))  # type: ignore[arg-type]
+    assert_stored_as_built(table.nodes[0], term)
+
+
+def test_format_2_entries_of_every_kind_come_back_again_and_again() -> None:
+    terms = [*TERMS, Literal("7", datatype=XSD.integer), Literal("y", lang="en")] * 3
+    table = TermTable()
+    table.read_entries(version_2_entries(stored_groups(terms)))  # type: ignore[arg-type]
     for number, term in enumerate(terms):
         assert_stored_as_built(table.nodes[number], term)
 
@@ -87,11 +168,11 @@ def test_one_term_table_builds_every_kind_of_literal_again_and_again() -> None:
     ],
     ids=repr,
 )
-def test_a_bad_term_table_entry_is_refused(entry: object) -> None:
+def test_a_bad_format_2_term_table_entry_is_refused(entry: object) -> None:
     with pytest.raises(ValueError, match=r"bad term table entry"):
-        TermTable().read([entry])
+        TermTable().read_entries([entry])
 
 
-def test_a_term_table_refuses_one_id_given_twice() -> None:
+def test_a_format_2_term_table_refuses_one_id_given_twice() -> None:
     with pytest.raises(ValueError, match=r"bad term table entry \[1, 'u', 'b'\]"):
-        TermTable().read([[1, "u", "a"], [1, "u", "b"]])
+        TermTable().read_entries([[1, "u", "a"], [1, "u", "b"]])

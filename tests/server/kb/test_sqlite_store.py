@@ -26,13 +26,14 @@ from store_support import (
     state,
     u,
     version_1_file,
+    version_2_file,
 )
 
 from artprof_server.config import Settings
 from artprof_server.errors import StoreError
 from artprof_server.kb import KnowledgeBase, open_store
 from artprof_server.kb import disk as old_journal
-from artprof_server.kb.log import LogStore
+from artprof_server.kb.log import FORMAT_VERSION, LogStore
 from artprof_server.kb.sqlite_log import SQLiteEngine, SQLiteStore, migrate_journal
 from artprof_server.services import build_services
 
@@ -208,16 +209,20 @@ def test_the_snapshot_is_a_term_table_and_packed_ids(tmp_path: Path) -> None:
         path, "SELECT seq, graph, terms, triples FROM snapshot_chunks ORDER BY seq"
     )
     assert (seq0, graph0, triples0) == (0, "abox", b"")
-    entries = json.loads(terms0)
-    assert len(entries) == 200 + 200 + 4  # s0..s199, 0..199, p, rdf:type, t, Apple: once each
-    number = {entry[2]: entry[0] for entry in entries}
-    assert [number["7"], "l", "7", "http://www.w3.org/2001/XMLSchema#integer", None] in entries
-    assert [number[f"{X}s7"], "u", f"{X}s7"] in entries
+    groups = json.loads(terms0)  # the terms by kind: IRIs, then integer literals
+    assert [(kind, tag, len(numbers)) for kind, tag, numbers, _ in groups] == [
+        ("u", None, 200 + 4),  # s0..s199, p, rdf:type, t, Apple: once each
+        ("l", "http://www.w3.org/2001/XMLSchema#integer", 200),
+    ]
+    number = {
+        text: n for _, _, numbers, texts in groups for n, text in zip(numbers, texts, strict=True)
+    }
+    assert groups[1][3][:3] == ["0", "1", "2"] and f"{X}s7" in groups[0][3]
     assert (seq1, graph1, terms1) == (1, "abox", "[]")
     assert len(triples1) == 12 * 201
     first = [int.from_bytes(triples1[k : k + 4], "little") for k in range(0, 12, 4)]
     assert first == [number[f"{X}s0"], number[f"{X}p"], number["0"]]  # the order they came
-    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [("2",)]
+    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [(FORMAT_VERSION,)]
 
 
 def test_a_snapshot_missing_triples_is_refused(tmp_path: Path) -> None:
@@ -240,8 +245,8 @@ def test_a_snapshot_missing_triples_is_refused(tmp_path: Path) -> None:
             r"a triple names term \d+, which the term table lacks",
         ),
         (
-            """UPDATE snapshot_chunks SET terms = '[[0, "x", "y"]]' WHERE seq = 0""",
-            r"bad term table entry \[0, 'x', 'y'\]",
+            """UPDATE snapshot_chunks SET terms = '[["x", null, [0], ["y"]]]' WHERE seq = 0""",
+            r"bad term table group \['x', None, 1 numbers\]",
         ),
         (
             "UPDATE snapshot_chunks SET terms = '[[0, ' WHERE seq = 0",
@@ -478,7 +483,7 @@ def test_a_version_1_store_is_read_and_rewritten_by_ids_at_its_first_open(tmp_pa
     assert state(kb) == expected
     assert kb.store.position == 5
     assert kb.store.expiries == {EXPIRY_KEY: 1900000000.5}
-    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [("2",)]
+    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [(FORMAT_VERSION,)]
     assert rows(path, "SELECT name FROM sqlite_master WHERE name = 'snapshot_triples'") == []
     assert rows(path, "SELECT position FROM snapshots") == [(5,)]
     assert rows(path, "SELECT count(*) FROM log") == [(0,)]  # in the snapshot now
@@ -514,6 +519,46 @@ def test_a_damaged_version_1_snapshot_is_refused(tmp_path: Path) -> None:
 
 def test_a_store_of_an_unknown_format_version_is_refused(tmp_path: Path) -> None:
     path = filled_file(tmp_path, snapshot=True)
-    execute(path, "UPDATE meta SET value = '3' WHERE key = 'version'")
-    with pytest.raises(StoreError, match=r"store format version '3', this server reads 1, 2"):
+    execute(path, "UPDATE meta SET value = '99' WHERE key = 'version'")
+    with pytest.raises(StoreError, match=r"store format version '99', this server reads 1, 2, 3"):
         SQLiteStore(path)
+
+
+def test_a_version_2_store_is_read_and_rewritten_in_groups_at_its_first_open(
+    tmp_path: Path,
+) -> None:
+    path, expected = version_2_file(tmp_path)
+    kb = open_kb(path)
+    assert state(kb) == expected
+    assert kb.store.expiries == {EXPIRY_KEY: 1900000000.5}
+    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [(FORMAT_VERSION,)]
+    tables = rows(path, "SELECT terms FROM snapshot_chunks WHERE graph != '#expiries'")
+    kinds = {group[0] for (terms,) in tables for group in json.loads(terms)}
+    assert kinds == {"u", "b", "l", "lang"}  # written in groups now
+    kb.add([(u("after"), P, u("upgrade"))])
+    kb.store.close()
+    again = open_kb(path)
+    expected["abox"].add((u("after"), P, u("upgrade")))
+    assert state(again) == expected
+    assert again.store.expiries == {EXPIRY_KEY: 1900000000.5}
+    again.store.close()
+
+
+def test_a_version_2_store_opened_to_read_is_left_as_it_is(tmp_path: Path) -> None:
+    path, expected = version_2_file(tmp_path)
+    before = path.read_bytes()
+    store = LogStore(SQLiteEngine(path, readonly=True))
+    try:
+        assert {g: set(store.index(g).match(None, None, None)) for g in expected} == expected
+    finally:
+        store.engine.close()
+    assert path.read_bytes() == before
+    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [("2",)]
+
+
+def test_a_damaged_version_2_term_table_is_refused(tmp_path: Path) -> None:
+    path, _ = version_2_file(tmp_path)
+    execute(path, """UPDATE snapshot_chunks SET terms = '[[0, "x", "y"]]' WHERE seq = 0""")
+    with pytest.raises(StoreError, match=r"is damaged: bad term table entry \[0, 'x', 'y'\]"):
+        SQLiteStore(path)
+    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [("2",)]
