@@ -12,8 +12,9 @@ so a match is a list of the leaf's values. Innermost levels are dicts, not sets,
 iteration follows insertion order and a query's solutions come in the same order on
 every run (Python randomises str hashes). Patterns with two or three unbound positions
 are answered from flat insertion-ordered maps (subject→triples, predicate→triples,
-object→triples, all triples), so every pattern enumerates its triples in the order
-they were added, as SWI-Prolog's semweb ``rdf_db`` does (issue 12). A bound subject and
+object→triples, and every triple's key with when it was added, from which a pattern
+with nothing bound makes the triples again), so every pattern enumerates its triples in
+the order they were added, as SWI-Prolog's semweb ``rdf_db`` does (issue 12). A bound subject and
 object with any predicate, rare in queries, looks at the subject's predicates instead
 of a third nested index that every write would maintain. A stored triple holds the
 index's one copy of each node (the first equal node it was given), so a million
@@ -39,6 +40,8 @@ import itertools
 import sys
 from array import array
 from collections.abc import Generator, Iterable, Iterator
+from itertools import repeat
+from operator import and_, rshift
 from typing import Any
 
 from rdflib.graph import Graph
@@ -60,6 +63,7 @@ _Objects = dict[int, Triple | dict[_Key, Triple]]  # object id -> its triple(s)
 _insertions = itertools.count()
 
 _NO_ID = -1  # the id looked up for a node the index does not hold: no level has it
+_LOW = 0xFFFFFFFF  # a key's lowest id (the object's); the predicate's once shifted by 32
 
 # A packed triple list (a snapshot's rows): three unsigned 32-bit ids per triple,
 # little-endian whatever the machine.
@@ -87,7 +91,9 @@ class TripleIndex(RdflibStore):
         self._by_s: _Flat = {}
         self._by_p: _Flat = {}
         self._by_o: _Objects = {}
-        self._all: dict[_Key, tuple[Triple, int]] = {}  # -> the triple, when it was added
+        # every triple's key -> when it was added (the triple itself is in the other
+        # levels: a million (triple, when) pairs cost a reopen a few hundred ms)
+        self._all: dict[_Key, int] = {}
         # The owner's lock, taken by the rdflib-facing reads below so that SPARQL can run
         # beside writers; the direct methods leave locking to the caller.
         self.lock: Any = contextlib.nullcontext()
@@ -150,7 +156,7 @@ class TripleIndex(RdflibStore):
         else:
             _subject_add(by_object, oi, si, triple, ids)
         key = si << 64 | pi << 32 | oi
-        self._all[key] = (triple, next(_insertions))
+        self._all[key] = next(_insertions)
         _flat_add(self._by_s, si, key, triple)
         _flat_add(self._by_p, pi, key, triple)
         _object_add(self._by_o, oi, key, triple, ids)
@@ -218,7 +224,7 @@ class TripleIndex(RdflibStore):
             else:
                 _subject_add(by_object, oi, si, triple, ids)
             key = si << 64 | pi << 32 | oi
-            every[key] = (triple, next(counter))
+            every[key] = next(counter)
             found = by_s.get(si)
             if found is None:
                 by_s[si] = {key: triple}
@@ -247,11 +253,10 @@ class TripleIndex(RdflibStore):
         """The triples in the order they were added, as ids packed in chunks of at most
         ``per_chunk`` triples (12 bytes each: subject, predicate, object)."""
         packed = array(_PACKED)
-        low = 0xFFFFFFFF
         for key in self._all:
             packed.append(key >> 64)
-            packed.append(key >> 32 & low)
-            packed.append(key & low)
+            packed.append(key >> 32 & _LOW)
+            packed.append(key & _LOW)
             if len(packed) >= 3 * per_chunk:
                 yield _to_bytes(packed)
                 packed = array(_PACKED)
@@ -292,7 +297,11 @@ class TripleIndex(RdflibStore):
                     del self._ids[nodes.pop(number)]
             top = max(nodes, default=-1) + 1
             self._new_ids = itertools.count(top)
-            self._free_ids = [n for n in range(top - 1, -1, -1) if n not in nodes]
+            # ids below the highest that no node has (none when they are dense, as a
+            # snapshot of an index that never lost a node writes them)
+            self._free_ids = (
+                [n for n in range(top - 1, -1, -1) if n not in nodes] if len(nodes) < top else []
+            )
         return read
 
     def remove_triple(self, s: Node, p: Node, o: Node) -> bool:
@@ -383,7 +392,7 @@ class TripleIndex(RdflibStore):
                             found.append(triple)
                 if len(found) > 1:  # several properties: put them in the order they came
                     every = self._all
-                    found.sort(key=lambda t: every[_key_of(ids, t)][1])
+                    found.sort(key=lambda t: every[_key_of(ids, t)])
                 return found
             return list(self._by_s[si].values())
         if p is not None:
@@ -395,7 +404,7 @@ class TripleIndex(RdflibStore):
             return list(found_p.values()) if found_p else []
         if o is not None:
             return _listed(self._by_o.get(ids.get(o, _NO_ID)))
-        return [triple for triple, _ in self._all.values()]
+        return self._every_triple()
 
     def added_at(self, triple: Triple) -> int | None:
         """When the triple was added (a number that grows with every addition to any
@@ -405,8 +414,17 @@ class TripleIndex(RdflibStore):
         si, pi, oi = ids.get(s), ids.get(p), ids.get(o)
         if si is None or pi is None or oi is None:
             return None
-        entry = self._all.get(si << 64 | pi << 32 | oi)
-        return entry[1] if entry is not None else None
+        return self._all.get(si << 64 | pi << 32 | oi)
+
+    def _every_triple(self) -> list[Triple]:
+        """Every triple in the order they were added, made again from their keys (C
+        loops; each triple's nodes are the index's own, as in the stored triples)."""
+        keys = list(self._all)
+        node = self._nodes.__getitem__
+        subjects = map(node, map(rshift, keys, repeat(64)))
+        predicates = map(node, map(and_, map(rshift, keys, repeat(32)), repeat(_LOW)))
+        objects = map(node, map(and_, keys, repeat(_LOW)))
+        return list(zip(subjects, predicates, objects, strict=True))
 
     def mentions(self, node: Node) -> bool:
         """True when some triple has ``node`` as its subject, predicate or object."""

@@ -414,6 +414,7 @@ def literal_builder(datatype: URIRef | None, language: str | None) -> Callable[[
     if datatype is not None and datatype in _TO_PYTHON:
         check = _WELL_FORMED.get(datatype, _well_formed_by_value)
     language = language or None
+    by_value = check is _well_formed_by_value
 
     def build(lexical: str) -> Literal:
         literal = str.__new__(Literal, lexical)
@@ -429,7 +430,10 @@ def literal_builder(datatype: URIRef | None, language: str | None) -> Callable[[
         literal._language = language
         literal._datatype = datatype
         literal._value = value
-        literal._ill_typed = None if check is None else not check(lexical, value)
+        if by_value:  # rdflib's default check (`value is not None`), without the call
+            literal._ill_typed = value is None
+        else:
+            literal._ill_typed = None if check is None else not check(lexical, value)
         return literal
 
     return build
