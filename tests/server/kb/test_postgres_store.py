@@ -4,6 +4,7 @@ conflicting writes, broken connections, compaction and late starters."""
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -12,7 +13,7 @@ import psycopg
 import pytest
 from live_server import free_port
 from rdflib import RDF, Literal
-from store_support import P, fill, state, u
+from store_support import P, fill, state, u, version_2_entries
 
 from artprof_server.errors import StoreError
 from artprof_server.kb import KnowledgeBase
@@ -266,3 +267,36 @@ def test_a_version_1_database_is_rewritten_by_ids_by_the_first_replica(
         assert connection.execute("SELECT position FROM artprof_snapshots").fetchall() == [(3,)]
     b = replica("b")  # a replica started after the rewrite reads the snapshot by ids
     assert state(b) == expected and b.store._snapshot_position == 3
+
+
+def test_a_version_2_database_is_rewritten_in_groups_by_the_first_replica(
+    postgres_url: str, replica: Open
+) -> None:
+    first = replica("first")
+    fill(first)
+    first.store.compact()
+    expected = state(first)
+    first.store.close()
+    with psycopg.connect(postgres_url, autocommit=True) as connection:
+        chunks = connection.execute(
+            "SELECT position, seq, terms FROM artprof_snapshot_chunks WHERE graph != '#expiries'"
+        ).fetchall()
+        for position, seq, terms in chunks:  # the term tables as format 2 wrote them
+            connection.execute(
+                "UPDATE artprof_snapshot_chunks SET terms = %s WHERE position = %s AND seq = %s",
+                (json.dumps(version_2_entries(json.loads(terms))), position, seq),
+            )
+        connection.execute("UPDATE artprof_meta SET value = '2' WHERE key = 'version'")
+    a = replica("a")
+    assert state(a) == expected
+    with psycopg.connect(postgres_url) as connection:
+        assert connection.execute(
+            "SELECT value FROM artprof_meta WHERE key = 'version'"
+        ).fetchall() == [(FORMAT_VERSION,)]
+        tables = connection.execute(
+            "SELECT terms FROM artprof_snapshot_chunks WHERE graph != '#expiries'"
+        ).fetchall()
+    kinds = {group[0] for (terms,) in tables for group in json.loads(terms)}
+    assert kinds == {"u", "b", "l", "lang"}  # written in groups now
+    b = replica("b")  # a replica started after the rewrite reads the groups
+    assert state(b) == expected
