@@ -141,12 +141,9 @@ def main() -> None:
                 cpu = statistics.median(r[1] for r in runs)  # type: ignore[index]
                 print(f"reopen {shape} wall s   {wall:.2f}")
                 print(f"reopen {shape} CPU s   {cpu:.2f}")
-                rows.append(
-                    [
-                        f"reopen {args.triples:,} triples, {shape}",
-                        f"{wall:.2f} s wall, {cpu:.2f} s CPU",
-                    ]
-                )
+                # one number per cell, so that compare_revisions.py takes medians of them
+                rows.append([f"reopen {args.triples:,} triples, {shape}, wall", f"{wall:.2f} s"])
+                rows.append([f"reopen {args.triples:,} triples, {shape}, CPU", f"{cpu:.2f} s"])
     if "ingest" in parts:
         per_round = run_json(INGEST, str(HERE), str(args.rounds))
         value = statistics.median(per_round)  # type: ignore[arg-type]
