@@ -1,12 +1,14 @@
 """RDF documents coming into the knowledge base: their formats by file suffix, the
-safety check run before rdflib parses one, and the content-derived labelling of blank
-nodes that makes loading the same document twice add nothing."""
+safety check run before rdflib parses one, the parse itself, and the content-derived
+labelling of blank nodes that makes loading the same document twice add nothing."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
-from rdflib import Graph
+from rdflib import BNode, Graph
+from rdflib.term import Node
 
 from artprof_server.errors import OntologyLoadError
 from artprof_server.kb.index import TripleIndex
@@ -94,3 +96,48 @@ def _canonical(graph: Graph) -> Graph:
     for triple in _TripleCanonicalizer(graph).canonical_triples():
         canonical.add(triple)
     return canonical
+
+
+def parse_document(
+    data: str | bytes, rdf_format: str, source: str = "<data>", base: str | None = None
+) -> Graph:
+    """Parse RDF text into a fresh graph (relative IRIs resolved against ``base``),
+    raising OntologyLoadError with the parser's message."""
+    refuse_unsafe_document(data, rdf_format, source)
+    # an insertion-ordered store: the document's triples keep the parser's (file)
+    # order, so rdf/3 enumerates them as SWI-Prolog's rdf_load does, on every start;
+    # the parsers of quad formats need rdflib's context-aware store (see document_triples)
+    parsed = Graph() if rdf_format in _QUAD_PARSERS else Graph(store=TripleIndex())
+    try:
+        parsed.parse(data=data, format=rdf_format, publicID=base)
+    except Exception as exc:  # rdflib raises many unrelated types for bad input
+        raise OntologyLoadError(
+            f"cannot parse {source} as {rdf_format}: {exc}", source=source, format=rdf_format
+        ) from exc
+    return parsed
+
+
+def document_triples(parsed: Graph, rdf_format: str) -> list[tuple[Node, Node, Node]]:
+    """A parsed document's triples in a fixed order, blank nodes labelled by content."""
+    if any(isinstance(term, BNode) for triple in parsed for term in triple):
+        parsed = _canonical(parsed)
+    additions = list(parsed)
+    if rdf_format in _QUAD_PARSERS:
+        # a hash-ordered store (quad formats): a fixed order at least, the same on
+        # every start
+        additions.sort(key=lambda t: (t[0].n3(), t[1].n3(), t[2].n3()))
+    return additions
+
+
+def read_rdf_file(path: Path) -> tuple[bytes, str]:
+    """An RDF file's bytes and format, chosen by suffix; a ``.owl`` file may be RDF/XML
+    or Turtle (sniffed: XML starts with ``<``)."""
+    rdf_format = RDF_FORMATS_BY_SUFFIX.get(path.suffix.lower())
+    if rdf_format is None:
+        raise OntologyLoadError(
+            f"unknown ontology file type {path.suffix!r} for {path}", source=str(path)
+        )
+    data = path.read_bytes()
+    if path.suffix.lower() == ".owl" and not data.lstrip(b"\xef\xbb\xbf \t\r\n").startswith(b"<"):
+        rdf_format = "turtle"
+    return data, rdf_format

@@ -40,7 +40,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from threading import get_ident
 
-from rdflib import OWL, RDF, RDFS, BNode, Graph, URIRef
+from rdflib import OWL, RDF, RDFS, Graph, URIRef
 from rdflib.term import Node
 
 from artprof_server.access import Role, demand
@@ -49,14 +49,14 @@ from artprof_server.errors import (
     InvalidInput,
     InvalidTerm,
     NotFound,
-    OntologyLoadError,
     StoreError,
 )
 from artprof_server.kb.batches import AtomicWrite, Batch, ChangeListener, ChangeSummary, Triple
 from artprof_server.kb.documents import (
-    _QUAD_PARSERS,
     RDF_FORMATS_BY_SUFFIX,
-    _canonical,
+    document_triples,
+    parse_document,
+    read_rdf_file,
     refuse_unsafe_document,
 )
 from artprof_server.kb.group_commit import GroupCommit
@@ -806,21 +806,9 @@ class KnowledgeBase:
     def parse(
         self, data: str | bytes, rdf_format: str, source: str = "<data>", base: str | None = None
     ) -> Graph:
-        """Parse RDF text into a fresh graph (relative IRIs resolved against ``base``),
-        raising OntologyLoadError with the parser's message; nothing is added to the
-        knowledge base."""
-        refuse_unsafe_document(data, rdf_format, source)
-        # an insertion-ordered store: the document's triples keep the parser's (file)
-        # order, so rdf/3 enumerates them as SWI-Prolog's rdf_load does, on every start;
-        # the parsers of quad formats need rdflib's context-aware store (see load())
-        parsed = Graph() if rdf_format in _QUAD_PARSERS else Graph(store=TripleIndex())
-        try:
-            parsed.parse(data=data, format=rdf_format, publicID=base)
-        except Exception as exc:  # rdflib raises many unrelated types for bad input
-            raise OntologyLoadError(
-                f"cannot parse {source} as {rdf_format}: {exc}", source=source, format=rdf_format
-            ) from exc
-        return parsed
+        """Parse RDF text into a fresh graph (:func:`~.documents.parse_document`); nothing
+        is added to the knowledge base."""
+        return parse_document(data, rdf_format, source, base)
 
     def load(
         self,
@@ -841,16 +829,10 @@ class KnowledgeBase:
         POST — adds nothing instead of a fresh copy of every OWL restriction.
         """
         parsed = self.parse(data, rdf_format, source, base)
-        if any(isinstance(term, BNode) for triple in parsed for term in triple):
-            parsed = _canonical(parsed)
         for prefix, namespace in parsed.namespaces():
             if prefix and self.prefixes.get(prefix) is None:
                 self.prefixes.register(prefix, str(namespace))
-        additions = list(parsed)
-        if rdf_format in _QUAD_PARSERS:
-            # a hash-ordered store (quad formats): a fixed order at least, the same on
-            # every start
-            additions.sort(key=lambda t: (t[0].n3(), t[1].n3(), t[2].n3()))
+        additions = document_triples(parsed, rdf_format)
         with self.lock:
             create = [] if self.has_graph(graph) else [graph]
             removals: list[tuple[GraphName, Triple]] = []
@@ -869,16 +851,7 @@ class KnowledgeBase:
     def load_file(self, path: Path, graph: GraphName = "tbox") -> ChangeSummary:
         """Load an RDF file, its format chosen by suffix; a ``.owl`` file may be RDF/XML or
         Turtle (sniffed: XML starts with ``<``)."""
-        rdf_format = RDF_FORMATS_BY_SUFFIX.get(path.suffix.lower())
-        if rdf_format is None:
-            raise OntologyLoadError(
-                f"unknown ontology file type {path.suffix!r} for {path}", source=str(path)
-            )
-        data = path.read_bytes()
-        if path.suffix.lower() == ".owl" and not data.lstrip(b"\xef\xbb\xbf \t\r\n").startswith(
-            b"<"
-        ):
-            rdf_format = "turtle"
+        data, rdf_format = read_rdf_file(path)
         return self.load(data, rdf_format, source=str(path), graph=graph)
 
     # ---------------------------------------------------------------- helpers
