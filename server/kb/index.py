@@ -27,10 +27,12 @@ and a few hundred bytes each. A second triple turns it into a dict; removals lea
 dict a dict. Whether a one-triple leaf holds a node is an identity test, since the
 stored triple holds the index's one copy of each node, the one its id names.
 
-The knowledge base calls the direct methods (:meth:`match`, :meth:`add_triple`, ...):
-they skip rdflib's per-triple event dispatch and generator layers, about 5x cheaper
-than ``Graph.add``/``Graph.triples`` on rdflib's SimpleMemory. rdflib itself (SPARQL,
-serialisation) sees an ordinary context-unaware store through the ``Store`` API.
+The knowledge base calls the direct methods (:meth:`match`, :meth:`add_each`,
+:meth:`remove_each`, ...): they skip rdflib's per-triple event dispatch and generator
+layers, about 5x cheaper than ``Graph.add``/``Graph.triples`` on rdflib's SimpleMemory,
+and a batch's triples go to an index in one call, a loop with its lookups hoisted.
+rdflib itself (SPARQL, serialisation) sees an ordinary context-unaware store through
+the ``Store`` API.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ import contextlib
 import itertools
 import sys
 from array import array
-from collections.abc import Generator, Iterable, Iterator
+from collections.abc import Generator, Iterable, Iterator, Sequence
 from itertools import repeat
 from operator import and_, rshift
 from typing import Any
@@ -125,42 +127,54 @@ class TripleIndex(RdflibStore):
 
     def add_triple(self, s: Node, p: Node, o: Node) -> bool:
         """Add a triple; False when it was there already."""
+        return bool(self.add_each(((s, p, o),)))
+
+    def add_each(self, triples: Iterable[Triple]) -> list[Triple]:
+        """Add triples one after another; returns those that were new, in order, as the
+        index stores them (its own copy of each node). The loop of a batch's additions,
+        inlined: a detection message adds a thousand triples or more."""
         ids, nodes = self._ids, self._nodes
-        si = ids.get(s)
-        if si is None:
-            si = self._intern(s)
-        pi = ids.get(p)
-        if pi is None:
-            pi = self._intern(p)
-        oi = ids.get(o)
-        if oi is None:
-            oi = self._intern(o)
-        ps = self._spo.get(si)
-        if ps is None:
-            ps = self._spo[si] = {}
-        objects = ps.get(pi)
-        if objects is None:
-            triple = ps[pi] = (nodes[si], nodes[pi], nodes[oi])
-        elif isinstance(objects, tuple):
-            if objects[2] is nodes[oi]:
-                return False
-            triple = (nodes[si], nodes[pi], nodes[oi])
-            ps[pi] = {ids[objects[2]]: objects, oi: triple}
-        elif oi in objects:
-            return False
-        else:
-            triple = objects[oi] = (nodes[si], nodes[pi], nodes[oi])
-        by_object = self._pos.get(pi)
-        if by_object is None:
-            self._pos[pi] = {oi: triple}
-        else:
-            _subject_add(by_object, oi, si, triple, ids)
-        key = si << 64 | pi << 32 | oi
-        self._all[key] = next(_insertions)
-        _flat_add(self._by_s, si, key, triple)
-        _flat_add(self._by_p, pi, key, triple)
-        _object_add(self._by_o, oi, key, triple, ids)
-        return True
+        spo, pos, every = self._spo, self._pos, self._all
+        by_s, by_p, by_o = self._by_s, self._by_p, self._by_o
+        counter = _insertions
+        new: list[Triple] = []
+        for s, p, o in triples:
+            si = ids.get(s)
+            if si is None:
+                si = self._intern(s)
+            pi = ids.get(p)
+            if pi is None:
+                pi = self._intern(p)
+            oi = ids.get(o)
+            if oi is None:
+                oi = self._intern(o)
+            ps = spo.get(si)
+            if ps is None:
+                ps = spo[si] = {}
+            objects = ps.get(pi)
+            if objects is None:
+                triple = ps[pi] = (nodes[si], nodes[pi], nodes[oi])
+            elif isinstance(objects, tuple):
+                if objects[2] is nodes[oi]:
+                    continue
+                triple = (nodes[si], nodes[pi], nodes[oi])
+                ps[pi] = {ids[objects[2]]: objects, oi: triple}
+            elif oi in objects:
+                continue
+            else:
+                triple = objects[oi] = (nodes[si], nodes[pi], nodes[oi])
+            by_object = pos.get(pi)
+            if by_object is None:
+                pos[pi] = {oi: triple}
+            else:
+                _subject_add(by_object, oi, si, triple, ids)
+            key = si << 64 | pi << 32 | oi
+            every[key] = next(counter)
+            _flat_add(by_s, si, key, triple)
+            _flat_add(by_p, pi, key, triple)
+            _object_add(by_o, oi, key, triple, ids)
+            new.append(triple)
+        return new
 
     def add_triples(self, triples: Iterable[Triple]) -> int:
         """Add many triples (a document, an old-format snapshot); returns how many were
@@ -306,45 +320,57 @@ class TripleIndex(RdflibStore):
 
     def remove_triple(self, s: Node, p: Node, o: Node) -> bool:
         """Remove a triple; False when it was not there."""
-        # step by step: the knowledge base tries every graph, most of which miss early
-        ids = self._ids
-        si = ids.get(s)
-        if si is None:
-            return False
-        ps = self._spo.get(si)
-        if ps is None:
-            return False
-        pi = ids.get(p)
-        if pi is None:
-            return False
-        objects = ps.get(pi)
-        if objects is None:
-            return False
-        oi = ids.get(o)
-        if oi is None:
-            return False
-        if isinstance(objects, tuple):
-            if objects[2] is not self._nodes[oi]:
-                return False
-        elif oi not in objects:
-            return False
-        _drop(self._spo, si, pi, oi)
-        _drop(self._pos, pi, oi, si)
-        key = si << 64 | pi << 32 | oi
-        del self._all[key]
-        _flat_drop(self._by_s, si, key)
-        _flat_drop(self._by_p, pi, key)
-        found = self._by_o[oi]
-        if isinstance(found, tuple):
-            del self._by_o[oi]
-        else:
-            del found[key]
-            if not found:
-                del self._by_o[oi]
-        self._release(si)
-        self._release(pi)
-        self._release(oi)
-        return True
+        return bool(self.remove_each(((s, p, o),)))
+
+    def remove_each(self, triples: Sequence[Triple]) -> list[int]:
+        """Remove triples one after another; returns the positions in ``triples`` of
+        those that were there (a triple listed twice is removed at its first position).
+        The loop of a batch's removals, inlined."""
+        ids, nodes = self._ids, self._nodes
+        spo, pos, every = self._spo, self._pos, self._all
+        by_s, by_p, by_o = self._by_s, self._by_p, self._by_o
+        release = self._release
+        hits: list[int] = []
+        for position, (s, p, o) in enumerate(triples):
+            # step by step: the knowledge base tries every graph, most of which miss early
+            si = ids.get(s)
+            if si is None:
+                continue
+            ps = spo.get(si)
+            if ps is None:
+                continue
+            pi = ids.get(p)
+            if pi is None:
+                continue
+            objects = ps.get(pi)
+            if objects is None:
+                continue
+            oi = ids.get(o)
+            if oi is None:
+                continue
+            if isinstance(objects, tuple):
+                if objects[2] is not nodes[oi]:
+                    continue
+            elif oi not in objects:
+                continue
+            _drop(spo, si, pi, oi)
+            _drop(pos, pi, oi, si)
+            key = si << 64 | pi << 32 | oi
+            del every[key]
+            _flat_drop(by_s, si, key)
+            _flat_drop(by_p, pi, key)
+            found = by_o[oi]
+            if isinstance(found, tuple):
+                del by_o[oi]
+            else:
+                del found[key]
+                if not found:
+                    del by_o[oi]
+            release(si)
+            release(pi)
+            release(oi)
+            hits.append(position)
+        return hits
 
     def _release(self, number: int) -> None:
         """Forget a node's id once no triple mentions it (a stream of new literals

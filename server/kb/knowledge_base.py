@@ -35,8 +35,10 @@ Semantics worth knowing:
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
+from itertools import groupby
+from operator import itemgetter
 from pathlib import Path
 from threading import get_ident
 
@@ -169,6 +171,22 @@ class KnowledgeBase:
         of them (or a subclass) moves :attr:`schema_generation`."""
         with self.lock:
             self._watched_types.update(classes)
+
+    def _judge(self, triples: list[Triple]) -> tuple[bool, bool, list[Triple]]:
+        """What a batch's added (or removed) triples change: (schema-level data, the class
+        or property hierarchy, and the ``rdf:type`` triples among them), judged once per
+        predicate and class that occurs."""
+        predicates = {p for _, p, _ in triples}
+        if not predicates.isdisjoint(_HIERARCHY_PREDICATES):
+            typed = [t for t in triples if t[1] in _IS_RDF_TYPE]
+            return True, True, typed
+        if predicates.isdisjoint(_IS_RDF_TYPE):
+            return not predicates <= self._volatile, False, []
+        typed = [t for t in triples if t[1] in _IS_RDF_TYPE]
+        schema = not (predicates - _IS_RDF_TYPE) <= self._volatile or any(
+            self._is_schema_change(RDF_TYPE, o) for o in {o for _, _, o in typed}
+        )
+        return schema, False, typed
 
     def _is_schema_change(self, p: Node, o: Node) -> bool:
         if p in _IS_RDF_TYPE:
@@ -523,7 +541,6 @@ class KnowledgeBase:
         the writer's thread, for a batch applied by a group commit)."""
         if record and not checked:
             self._check_write(batch)
-        hierarchy = _HIERARCHY_PREDICATES
         journal = record and self.store.persistent
         with self.lock:
             listeners = self._listeners
@@ -540,57 +557,69 @@ class KnowledgeBase:
                 if batch.remove_from is not None
                 else list(self._indexes.items())
             )
-            removals: list[tuple[list[tuple[GraphName, TripleIndex]], Triple]] = [
-                (sources, triple) for triple in batch.removals
-            ]
-            removals += [
-                ([(name, self._indexes[name])], triple) for name, triple in batch.graph_removals
-            ]
+            # Removals and additions go to each index a run of triples at a time, and what
+            # they change is judged per predicate and per class, not per triple: the
+            # per-triple work of a batch is the indexes' own.
+            removal_runs: list[tuple[list[tuple[GraphName, TripleIndex]], Sequence[Triple]]] = []
+            if batch.removals:
+                removal_runs.append((sources, batch.removals))
+            for name, run in groupby(batch.graph_removals, key=itemgetter(0)):
+                removal_runs.append(([(name, self._indexes[name])], [t for _, t in run]))
             for name in batch.drop_graphs:
-                dropped = [(name, self._indexes[name])]
-                removals += [(dropped, t) for t in self._indexes[name].match(None, None, None)]
-            removed = 0
-            removed_from: list[tuple[GraphName, Triple]] = []
-            added_to: list[tuple[GraphName, Triple]] = []
-            touched_hierarchy = False
-            schema = False
-            is_schema_change = self._is_schema_change
-            for graphs, (s, p, o) in removals:
-                hit = False
+                index = self._indexes[name]
+                removal_runs.append(([(name, index)], index.match(None, None, None)))
+            changed: set[GraphName] = set()
+            removed_runs: list[tuple[GraphName, list[Triple]]] = []
+            gone: list[Triple] = []  # each removed triple once per run, in the run's order
+            for graphs, triples in removal_runs:
+                hits: list[int] | set[int] = []
                 for name, index in graphs:
-                    if index.remove_triple(s, p, o):
-                        hit = True
-                        removed_from.append((name, (s, p, o)))
-                        if name == "tbox":
-                            schema = True
-                if hit:
-                    removed += 1
-                    if not schema and is_schema_change(p, o):
-                        schema = True
-                    if p in hierarchy:
-                        touched_hierarchy = True
-                    elif p in _IS_RDF_TYPE and not self.contains(s, p, o):
+                    positions = index.remove_each(triples)
+                    if positions:
+                        removed_runs.append((name, [triples[i] for i in positions]))
+                        changed.add(name)
+                        hits = positions if not hits else {*hits, *positions}
+                if hits:
+                    gone += [triples[i] for i in (sorted(hits) if isinstance(hits, set) else hits)]
+            removed = len(gone)
+            schema = "tbox" in changed
+            touched_hierarchy = False
+            if gone:
+                schema_change, touched_hierarchy, typed = self._judge(gone)
+                schema = schema or schema_change
+                for s, _, o in typed:
+                    if not self.contains(s, RDF_TYPE, o):
                         members = self._instances.get(o)
                         if members is not None:
                             members.pop(s, None)
-            added = 0
-            instances = self._instances
-            additions = [(batch.graph, triple) for triple in batch.additions]
-            additions += batch.graph_additions
-            for name, (s, p, o) in additions:
-                if not self._indexes[name].add_triple(s, p, o):
-                    continue
-                added += 1
-                added_to.append((name, (s, p, o)))
-                if not schema and (name == "tbox" or is_schema_change(p, o)):
-                    schema = True
-                if p in _IS_RDF_TYPE:
+            addition_runs: list[tuple[GraphName, Sequence[Triple]]] = []
+            if batch.additions:
+                addition_runs.append((batch.graph, batch.additions))
+            for name, run in groupby(batch.graph_additions, key=itemgetter(0)):
+                addition_runs.append((name, [t for _, t in run]))
+            added_runs: list[tuple[GraphName, list[Triple]]] = []
+            new: list[Triple] = []
+            for name, triples in addition_runs:
+                added_here = self._indexes[name].add_each(triples)
+                if added_here:
+                    added_runs.append((name, added_here))
+                    changed.add(name)
+                    new += added_here
+            added = len(new)
+            if new:
+                schema_change, hierarchy_change, typed = self._judge(new)
+                schema = schema or schema_change or "tbox" in changed
+                touched_hierarchy = touched_hierarchy or hierarchy_change
+                instances = self._instances
+                for s, _, o in typed:
                     members = instances.get(o)
                     if members is None:
                         members = instances[o] = {}
                     members[s] = None
-                elif p in hierarchy:
-                    touched_hierarchy = True
+            # (graph, triple) pairs, made only where a store or an atomic section keeps them
+            need_pairs = atomic is not None or journal
+            added_to = [(n, t) for n, run in added_runs for t in run] if need_pairs else []
+            removed_from = [(n, t) for n, run in removed_runs for t in run] if need_pairs else []
             expiries = [entry for hook in self._record_hooks for entry in hook(batch)]
             if atomic is not None:
                 atomic.applied.append((batch, added_to, removed_from))
@@ -612,11 +641,7 @@ class KnowledgeBase:
             changed_graphs = bool(batch.create_graphs or batch.drop_graphs)
             if added or removed or changed_graphs:
                 self._generation += 1
-                self._count_change(
-                    {name for name, _ in added_to}
-                    | {name for name, _ in removed_from}
-                    | {*batch.create_graphs, *batch.drop_graphs}
-                )
+                self._count_change(changed | {*batch.create_graphs, *batch.drop_graphs})
             if schema:
                 self._schema_generation += 1
                 schema = True
@@ -625,8 +650,8 @@ class KnowledgeBase:
                     added=added,
                     removed=removed,
                     graph=batch.graph,
-                    additions=tuple(t for _, t in added_to),
-                    removals=tuple(dict.fromkeys(t for _, t in removed_from)),
+                    additions=tuple(new),
+                    removals=tuple(gone) if len(removal_runs) < 2 else tuple(dict.fromkeys(gone)),
                     schema=schema,
                 )
                 if atomic is not None:

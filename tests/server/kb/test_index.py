@@ -309,3 +309,28 @@ def test_leaves_of_one_triple_and_of_many_answer_like_a_list_of_the_triples(seed
     bulk = TripleIndex()
     assert bulk.add_triples(list(held) * 2) == len(held)
     _same_index(bulk, index, list(held))
+
+
+def test_add_each_and_remove_each_report_what_they_changed() -> None:
+    """The bulk methods a batch is applied with: the triples that were new (as the index
+    holds them), the positions of those that were removed; the index ends as one changed
+    triple by triple."""
+    triples = _bulk_triples()
+    bulk, single = TripleIndex(), TripleIndex()
+    new = bulk.add_each(triples)
+    expected = [t for t in triples if single.add_triple(*t)]
+    assert new == expected and len(new) < len(triples)  # _bulk_triples repeats some
+    first: dict[Node, Node] = {}  # the first equal node given
+    for node in itertools.chain.from_iterable(triples):
+        first.setdefault(node, node)
+    assert all(node is first[node] for t in new for node in t)
+    _same_index(bulk, single, triples)
+
+    # one missing, one listed twice (removed at its first position)
+    doomed = [triples[5], (_n("nobody"), _n("p"), _n("x")), triples[5], triples[9]]
+    assert triples[5] != triples[9]
+    assert bulk.remove_each(doomed) == [0, 3]
+    for t in dict.fromkeys(doomed):
+        single.remove_triple(*t)
+    _same_index(bulk, single, triples)
+    assert bulk.remove_each(doomed) == [] and bulk.add_each([]) == []

@@ -274,3 +274,66 @@ def test_writes_of_one_graph_leave_the_counter_excluding_it() -> None:
     assert kb.generation_excluding("plans") == outside
     kb.add([(_x("a"), RDF.type, A.Apple)])
     assert kb.generation_excluding("plans") != outside
+
+
+def test_a_batch_is_judged_by_every_predicate_and_class_it_writes(kb: KnowledgeBase) -> None:
+    """Schema changes are decided per predicate and class of a batch (not per triple):
+    one non-volatile triple, or one typed with a watched class, among many volatile ones
+    moves the counter; a batch of volatile ones alone does not."""
+    kb.mark_volatile([A.positionX, A.positionY])
+    kb.watch_types([A.Algorithm])
+    poses = [(URIRef(f"http://x/o{n}"), A.positionX, Literal(float(n))) for n in range(500)]
+    g = kb.schema_generation
+    kb.add([*poses, (URIRef("http://x/o1"), RDF.type, A.Apple)])
+    assert kb.schema_generation == g
+    kb.add([*poses[:10], (URIRef("http://x/o1"), A.positionY, Literal(1.0))])
+    assert kb.schema_generation == g  # nothing new but a volatile triple
+    kb.add([(URIRef("http://x/o2"), A.positionY, Literal(2.0)), (A.Apple, A.colour, A.Red)])
+    assert kb.schema_generation == g + 1
+    kb.add(
+        [
+            (URIRef("http://x/o3"), A.positionY, Literal(3.0)),
+            (URIRef("http://x/op"), RDF.type, A.Algorithm),
+        ]
+    )
+    assert kb.schema_generation == g + 2
+    kb.remove([*poses[:3], (A.Apple, A.colour, A.Red)])
+    assert kb.schema_generation == g + 3
+    kb.remove(poses[3:])
+    assert kb.schema_generation == g + 3
+
+
+def test_a_removal_from_every_graph_counts_a_triple_once_and_keeps_the_type_index(
+    kb: KnowledgeBase,
+) -> None:
+    """A triple held by two graphs is removed from both and counted once; an individual
+    stays an instance while some graph still types it."""
+    apple, pear = URIRef("http://x/apple"), URIRef("http://x/pear")
+    typed = (apple, RDF.type, A.Apple)
+    kb.add([typed, (pear, RDF.type, A.Apple)])
+    kb.add([typed], graph="plans")
+    seen: list[object] = []
+    kb.add_listener(seen.append)
+    summary = kb.remove([typed, (pear, RDF.type, A.Apple), typed])
+    assert (summary.removed, seen[-1].removals) == (2, (typed, (pear, RDF.type, A.Apple)))
+    assert kb.individuals_of(A.Apple) == []
+    kb.add([typed, (pear, RDF.type, A.Apple)])
+    kb.add([typed], graph="plans")
+    assert kb.remove([typed], graph="abox").removed == 1
+    assert kb.individuals_of(A.Apple) == [apple, pear]  # plans still types the apple
+    assert kb.remove([typed], graph="plans").removed == 1
+    assert kb.individuals_of(A.Apple) == [pear]
+
+
+def test_graph_additions_keep_their_order_across_graphs(kb: KnowledgeBase) -> None:
+    """A batch's triples for several graphs are added in the order given, so reads across
+    graphs list them in that order (rdf_has/3 over a property's subproperties)."""
+    s = URIRef("http://x/s")
+    given = [
+        ("plans", (s, A.p1, Literal(1))),
+        ("abox", (s, A.p2, Literal(2))),
+        ("plans", (s, A.p3, Literal(3))),
+    ]
+    kb.apply(Batch(graph_additions=given))
+    found = kb.triples_of_properties(s, [A.p3, A.p2, A.p1], None)
+    assert found == [t for _, t in given]
