@@ -161,15 +161,19 @@ class Lifespans:
         # Only this hook adds triple entries (the expiry thread only takes them away), so
         # while there are none a triple without a lifespan has nothing to make permanent.
         renewable = self._due_triples > 0
-        for triple in batch.additions:
-            s, p, o = triple
-            span = explicit if explicit is not None else properties.get(p)
-            if span is not None or renewable:
-                scheduled.append((("triple", batch.graph, triple), span))
-            if p in _IS_RDF_TYPE and self._class_defaults:
+        graph = batch.graph
+        if explicit is not None or renewable:
+            for triple in batch.additions:
+                span = explicit if explicit is not None else properties.get(triple[1])
+                scheduled.append((("triple", graph, triple), span))
+        elif properties:  # only the triples of a property with a lifespan
+            for triple in [t for t in batch.additions if t[1] in properties]:
+                scheduled.append((("triple", graph, triple), properties[triple[1]]))
+        if self._class_defaults:
+            for s, _, o in [t for t in batch.additions if t[1] in _IS_RDF_TYPE]:
                 class_span = self._class_default(o)
                 if class_span is not None:
-                    scheduled.append((("individual", batch.graph, s), class_span))
+                    scheduled.append((("individual", graph, s), class_span))
         changes: list[list[object]] = []
         wall = self.wall() if scheduled else 0.0
         with self._lock:
