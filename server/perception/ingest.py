@@ -672,19 +672,18 @@ class Perception:
         perception = self._mint_perception()
         planned.add(perception)
         orientation = det.bbox.center.orientation
-        # literals that keep their hash: the index, the lifespans and the event hub hash
-        # each of them a dozen times or more (see .literals)
-        double = hashed_double
         add = batch.additions.append
         add((perception, v.TYPE, v.PERCEPTION))
         add((perception, v.DETECTION_OF, state.iri))
-        add((perception, v.TIMESTAMP, double(item.stamp)))
-        # Orientation, score and size repeat often (identity quaternions, fixed-size
-        # boxes), and so does the position of an object that stays where it is (a
-        # simulator reports exactly the same one every frame): shared literals save their
-        # construction and make the index's comparisons identity checks, where an equal
+        # Literals that keep their hash (the index, the lifespans and the event hub hash
+        # each of them a dozen times or more, see .literals), shared where values repeat:
+        # orientation, score and size (identity quaternions, fixed-size boxes), the
+        # position of an object that stays where it is (a simulator reports exactly the
+        # same one every frame) and a message's stamp. A shared literal saves its
+        # construction and makes the index's comparisons identity checks, where an equal
         # but distinct literal runs rdflib's __eq__ (Python) at each of its lookups.
         common = self._common_double
+        add((perception, v.TIMESTAMP, common(item.stamp)))
         add((perception, v.POSITION_X, common(item.x)))
         add((perception, v.POSITION_Y, common(item.y)))
         add((perception, v.POSITION_Z, common(item.z)))
