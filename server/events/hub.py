@@ -198,10 +198,12 @@ class EventHub:
         # (a predicate's clauses), or the batch's (additions, removals) — kept only while
         # some evaluation is in flight, the only time they are looked at
         self._recent: deque[tuple[int, Change]] = deque(maxlen=RECENT_BATCHES)
-        # which predicates have ("po", p, o) keys and how many ("o", o) keys the index
-        # holds: a changed triple's literal object is hashed only when one may match
+        # which predicates have ("po", p, o) keys, and how many keys of each other kind
+        # ("sp", "p", "s", "o") the index holds: a batch is looked up only for the kinds
+        # some subscription has (a changed triple's literal object is hashed only when
+        # an ("o", o) key may match it)
         self._po_predicates: dict[object, int] = {}
-        self._o_keys = 0
+        self._kinds: dict[str, int] = {"sp": 0, "p": 0, "s": 0, "o": 0}
         self._seq = 0
         self._lock = threading.Lock()
         self._wakeup = threading.Condition(self._lock)
@@ -384,29 +386,38 @@ class EventHub:
 
     def _mark(self, triples: tuple[Triple, ...], dirty: set[str]) -> None:
         """Add to ``dirty`` every subscription a read of which one of ``triples`` matches
-        (the caller holds the lock): the keys of :func:`change_keys`, looked up one by
-        one, the literal-bearing ones only when the index may hold them."""
+        (the caller holds the lock): the keys of :func:`change_keys`, looked up only for
+        the kinds of key the index holds, a ``("p", p)`` or ``("s", s)`` key once per
+        predicate or subject of the batch."""
         index = self._index
         if not index:
             return
         get = index.get
+        kinds = self._kinds
+        if kinds["p"]:
+            for p in {t[1] for t in triples}:
+                hit = get(("p", p))
+                if hit:
+                    dirty.update(hit)
+        if kinds["s"]:
+            for s in {t[0] for t in triples}:
+                hit = get(("s", s))
+                if hit:
+                    dirty.update(hit)
         po = self._po_predicates
-        o_keys = self._o_keys
+        by_sp, by_o = kinds["sp"], kinds["o"]
+        if not (po or by_sp or by_o):
+            return
         for s, p, o in triples:
-            hit = get(("sp", s, p))
-            if hit:
-                dirty.update(hit)
-            hit = get(("p", p))
-            if hit:
-                dirty.update(hit)
-            hit = get(("s", s))
-            if hit:
-                dirty.update(hit)
+            if by_sp:
+                hit = get(("sp", s, p))
+                if hit:
+                    dirty.update(hit)
             if p in po:
                 hit = get(("po", p, o))
                 if hit:
                     dirty.update(hit)
-            if o_keys:
+            if by_o:
                 hit = get(("o", o))
                 if hit:
                     dirty.update(hit)
@@ -596,15 +607,16 @@ class EventHub:
         sub.keys = keys
 
     def _count_key(self, key: Key, step: int) -> None:
-        """Keep :attr:`_po_predicates` and :attr:`_o_keys` in step with the index's keys."""
-        if key[0] == "po":
+        """Keep :attr:`_po_predicates` and :attr:`_kinds` in step with the index's keys."""
+        kind = key[0]
+        if kind == "po":
             count = self._po_predicates.get(key[1], 0) + step
             if count:
                 self._po_predicates[key[1]] = count
             else:
                 del self._po_predicates[key[1]]
-        elif key[0] == "o":
-            self._o_keys += step
+        elif kind in self._kinds:
+            self._kinds[kind] += step
 
     def _forget(self, sub: Subscription, reason: str) -> None:
         """Drop a subscription from every index (the caller holds the lock)."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import threading
 
 import pytest
-from rdflib import RDF, Literal, URIRef
+from rdflib import RDF, XSD, Literal, URIRef
 
 from artprof_server.errors import QuerySyntaxError, ResourceLimitExceeded, UnknownPredicate
 from artprof_server.events import Event, EventHub, Subscription
@@ -17,6 +17,11 @@ APPLES = "rdfs_individual_of(X, artprof:'Apple')"
 
 def ind(name: str) -> URIRef:
     return URIRef(f"http://x/{name}")
+
+
+def double(value: float) -> dict[str, object]:
+    """An xsd:double literal as POST /query encodes it."""
+    return {"term": ["literal", {"term": ["type", str(XSD.double), value]}]}
 
 
 def events(hub: EventHub, sub: Subscription) -> list[Event]:
@@ -223,7 +228,7 @@ def test_reads_keyed_by_an_object_are_woken_by_exactly_that_object(
     kb.mark_volatile([A.detectedLabel, A.trackingId])  # observed: no schema writes
     pears = hub.subscribe("rdf(X, _, literal(pear))")  # ("o", "pear") keys
     cups = hub.subscribe("rdfs_individual_of(X, artprof:'Cup')")  # ("po", rdf:type, Cup)
-    assert hub._o_keys > 0 and RDF.type in hub._po_predicates
+    assert hub._kinds["o"] > 0 and RDF.type in hub._po_predicates
     hub.wait_idle()
     before = hub.evaluations
     kb.add([(ind("c1"), A.detectedLabel, Literal("cup")), (ind("a1"), RDF.type, A.Apple)])
@@ -239,7 +244,7 @@ def test_reads_keyed_by_an_object_are_woken_by_exactly_that_object(
     assert hub.evaluations == before + 2
     hub.unsubscribe(pears.id)
     hub.unsubscribe(cups.id)
-    assert hub._po_predicates == {} and hub._o_keys == 0  # the counts follow the index
+    assert hub._po_predicates == {} and hub._kinds["o"] == 0  # the counts follow the index
 
 
 def test_meets_is_change_keys_meeting_the_read_keys() -> None:
@@ -270,3 +275,40 @@ def test_subscriptions_to_the_same_goal_share_one_evaluation(
         ]
     assert events(hub, other)[0]["added"] == [{"X": "http://x/a1"}]
     assert hub.evaluations == before + 2  # one per distinct goal, not one per subscription
+
+
+def test_reads_keyed_by_subject_predicate_or_both_are_woken_within_a_large_batch(
+    hub: EventHub, kb: KnowledgeBase
+) -> None:
+    """("s", s), ("p", p) and ("sp", s, p) keys: the listener looks each kind up only
+    while some subscription holds one (the predicates and subjects of a batch once each),
+    and a batch of many triples wakes exactly the subscriptions one of them matches."""
+    kb.mark_volatile([A.positionX, A.colour])
+    by_subject = hub.subscribe("rdf('http://x/s1', _, X)")
+    by_predicate = hub.subscribe("rdf(X, artprof:colour, _)")
+    by_both = hub.subscribe("rdf('http://x/s2', artprof:positionX, X)")
+    assert all(hub._kinds[kind] > 0 for kind in ("s", "p", "sp"))
+    hub.wait_idle()
+    before = hub.evaluations
+    noise = [(ind(f"n{i}"), A.positionX, Literal(float(i))) for i in range(300)]
+    kb.add([*noise, (ind("s2"), A.colour, Literal("red"))])  # colour: by_predicate only
+    hub.wait_idle()
+    assert hub.evaluations == before + 1
+    assert events(hub, by_predicate) == [
+        {"subscription": by_predicate.id, "added": [{"X": "http://x/s2"}], "removed": []}
+    ]
+    kb.add([*(t for t in noise[:50]), (ind("s2"), A.positionX, Literal(2.5))])
+    kb.add([(ind("s1"), A.positionX, Literal(1.5)), *noise[50:60]])
+    assert events(hub, by_both) == [
+        {"subscription": by_both.id, "added": [{"X": double(2.5)}], "removed": []}
+    ]
+    assert events(hub, by_subject) == [
+        {"subscription": by_subject.id, "added": [{"X": double(1.5)}], "removed": []}
+    ]
+    assert events(hub, by_predicate) == []
+    kb.add([(ind(f"m{i}"), A.positionX, Literal(float(i))) for i in range(100)])
+    hub.wait_idle()
+    assert hub.evaluations == before + 3
+    for sub in (by_subject, by_predicate, by_both):
+        hub.unsubscribe(sub.id)
+    assert hub._kinds == {"sp": 0, "p": 0, "s": 0, "o": 0}
