@@ -222,7 +222,10 @@ def test_server_sent_events(server: LiveServer, http: httpx.Client) -> None:
 def test_a_slow_consumer_is_told_it_lost_events_and_gets_the_current_state(
     http: httpx.Client,
 ) -> None:
-    """The server's queue holds 3 events; 8 changes while nobody reads overflow it."""
+    """The server's queue holds 3 events; 8 changes while nobody reads overflow it. The
+    lost event carries the solutions the hub had evaluated when the stream drained; a
+    write acknowledged but not yet evaluated then (a loaded machine) follows as a change
+    event: nothing is missed."""
     sid = http.post("/subscriptions", json={"query": APPLES}).json()["subscribed"]
     apples = [see_apple(http, x=n * 2.0, stamp=1000.0 + n) for n in range(8)]
     with http.stream("GET", f"/subscriptions/{sid}/events") as stream:
@@ -230,11 +233,16 @@ def test_a_slow_consumer_is_told_it_lost_events_and_gets_the_current_state(
         assert next(lines) == "event: lost"
         lost = json.loads(next(lines).removeprefix("data: "))
         assert lost["lost"] is True and lost["holds"] is True
-        assert sorted(s["X"] for s in lost["solutions"]) == sorted(apples)
+        known = {s["X"] for s in lost["solutions"]}
+        assert known <= set(apples) and len(known) >= 4  # past the overflow, at least
         newest = see_apple(http, x=50.0, stamp=1100.0)  # events flow again after it
-        assert next(lines) == ""
-        assert next(lines) == "event: change"
-        assert json.loads(next(lines).removeprefix("data: "))["added"] == [{"X": newest}]
+        while newest not in known:
+            assert next(lines) == ""
+            assert next(lines) == "event: change"
+            change = json.loads(next(lines).removeprefix("data: "))
+            assert change["removed"] == [] and change["added"]
+            known |= {s["X"] for s in change["added"]}
+        assert known == {*apples, newest}
     http.delete(f"/subscriptions/{sid}")
 
 
