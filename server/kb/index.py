@@ -120,66 +120,20 @@ class TripleIndex(RdflibStore):
         free = self._free_ids
         return free.pop() if free else next(self._new_ids)
 
-    def _intern(self, node: Node) -> int:
-        number = self._ids[node] = self._take_id()
-        self._nodes[number] = node
-        return number
-
     def add_triple(self, s: Node, p: Node, o: Node) -> bool:
         """Add a triple; False when it was there already."""
         return bool(self.add_each(((s, p, o),)))
 
     def add_each(self, triples: Iterable[Triple]) -> list[Triple]:
         """Add triples one after another; returns those that were new, in order, as the
-        index stores them (its own copy of each node). The loop of a batch's additions,
-        inlined: a detection message adds a thousand triples or more."""
-        ids, nodes = self._ids, self._nodes
-        spo, pos, every = self._spo, self._pos, self._all
-        by_s, by_p, by_o = self._by_s, self._by_p, self._by_o
-        counter = _insertions
-        new: list[Triple] = []
-        for s, p, o in triples:
-            si = ids.get(s)
-            if si is None:
-                si = self._intern(s)
-            pi = ids.get(p)
-            if pi is None:
-                pi = self._intern(p)
-            oi = ids.get(o)
-            if oi is None:
-                oi = self._intern(o)
-            ps = spo.get(si)
-            if ps is None:
-                ps = spo[si] = {}
-            objects = ps.get(pi)
-            if objects is None:
-                triple = ps[pi] = (nodes[si], nodes[pi], nodes[oi])
-            elif isinstance(objects, tuple):
-                if objects[2] is nodes[oi]:
-                    continue
-                triple = (nodes[si], nodes[pi], nodes[oi])
-                ps[pi] = {ids[objects[2]]: objects, oi: triple}
-            elif oi in objects:
-                continue
-            else:
-                triple = objects[oi] = (nodes[si], nodes[pi], nodes[oi])
-            by_object = pos.get(pi)
-            if by_object is None:
-                pos[pi] = {oi: triple}
-            else:
-                _subject_add(by_object, oi, si, triple, ids)
-            key = si << 64 | pi << 32 | oi
-            every[key] = next(counter)
-            _flat_add(by_s, si, key, triple)
-            _flat_add(by_p, pi, key, triple)
-            _object_add(by_o, oi, key, triple, ids)
-            new.append(triple)
-        return new
+        index stores them (its own copy of each node). A batch's additions in one call:
+        a detection message adds a thousand triples or more."""
+        return self._fill(self._with_ids(triples))
 
     def add_triples(self, triples: Iterable[Triple]) -> int:
         """Add many triples (a document, an old-format snapshot); returns how many were
         new."""
-        return self._fill(self._with_ids(triples))
+        return len(self._fill(self._with_ids(triples)))
 
     def _with_ids(self, triples: Iterable[Triple]) -> Iterator[tuple[int, int, int]]:
         """The triples' node ids, giving new nodes theirs."""
@@ -205,15 +159,15 @@ class TripleIndex(RdflibStore):
         finally:
             self._free_ids.append(spare)
 
-    def _fill(self, id_triples: Iterable[tuple[int, int, int]]) -> int:
+    def _fill(self, id_triples: Iterable[tuple[int, int, int]]) -> list[Triple]:
         """Add triples given by node ids (every id in ``_nodes``; KeyError for one that
-        is not); returns how many were new. :meth:`add_triple` inlined: the loop of a
-        reopen, a million times."""
+        is not); returns those that were new, as stored. The one loop that adds triples:
+        a batch's additions, a document, and a reopen's million."""
         ids, nodes = self._ids, self._nodes
         spo, pos = self._spo, self._pos
         by_s, by_p, by_o, every = self._by_s, self._by_p, self._by_o, self._all
         counter = _insertions
-        added = 0
+        new: list[Triple] = []
         for si, pi, oi in id_triples:
             ps = spo.get(si)
             if ps is None:
@@ -253,8 +207,8 @@ class TripleIndex(RdflibStore):
                 by_o[oi] = triple
             else:
                 _object_add(by_o, oi, key, triple, ids)
-            added += 1
-        return added
+            new.append(triple)
+        return new
 
     # ------------------------------------------------- snapshots (by ids)
 
