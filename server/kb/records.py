@@ -304,14 +304,7 @@ class TermTable:
         """How a group's terms are made from their texts; ValueError for a bad kind or
         tag."""
         if kind == "l":
-            if tag is None:
-                return self._plain
-            if not isinstance(tag, str):
-                raise ValueError
-            build = self._datatypes.get(tag)
-            if build is None:
-                build = self._datatypes[tag] = literal_builder(stored_iri(tag), None)
-            return build
+            return self._plain if tag is None else self._datatype(tag)
         if kind == "lang":
             return self._language(tag)
         if tag is not None:
@@ -321,6 +314,14 @@ class TermTable:
         if kind == "b":
             return BNode
         raise ValueError
+
+    def _datatype(self, tag: object) -> Callable[[str], Literal]:
+        if not isinstance(tag, str):
+            raise ValueError
+        build = self._datatypes.get(tag)
+        if build is None:
+            build = self._datatypes[tag] = literal_builder(stored_iri(tag), None)
+        return build
 
     def _language(self, tag: object) -> Callable[[str], Literal]:
         if not isinstance(tag, str):
@@ -337,7 +338,7 @@ class TermTable:
         """Add the nodes of format 2's term table entries (``[number, "u", iri]``,
         ``[number, "b", label]``, ``[number, "l", lexical form, datatype IRI or null,
         language tag or null]``) to :attr:`nodes`; ValueError naming a bad entry."""
-        nodes, datatypes = self.nodes, self._datatypes
+        nodes = self.nodes
         for entry in entries:
             try:
                 size = len(entry)
@@ -348,14 +349,7 @@ class TermTable:
                     if datatype is not None:
                         if language is not None:
                             raise ValueError
-                        build = datatypes.get(datatype)
-                        if build is None:
-                            if type(datatype) is not str:
-                                raise ValueError
-                            build = datatypes[datatype] = literal_builder(
-                                stored_iri(datatype), None
-                            )
-                        term: Node = build(lexical)
+                        term: Node = self._datatype(datatype)(lexical)
                     elif language is not None:
                         term = self._language(language)(lexical)
                     else:
