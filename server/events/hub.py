@@ -394,16 +394,12 @@ class EventHub:
             return
         get = index.get
         kinds = self._kinds
-        if kinds["p"]:
-            for p in {t[1] for t in triples}:
-                hit = get(("p", p))
-                if hit:
-                    dirty.update(hit)
-        if kinds["s"]:
-            for s in {t[0] for t in triples}:
-                hit = get(("s", s))
-                if hit:
-                    dirty.update(hit)
+        for kind, position in (("p", 1), ("s", 0)):
+            if kinds[kind]:
+                for node in {t[position] for t in triples}:
+                    hit = get((kind, node))
+                    if hit:
+                        dirty.update(hit)
         po = self._po_predicates
         by_sp, by_o = kinds["sp"], kinds["o"]
         if not (po or by_sp or by_o):
