@@ -477,6 +477,32 @@ def test_a_large_snapshot_is_frozen_out_of_the_collector_after_a_collection(
         gc.unfreeze()
 
 
+def writes_after_the_upgrade(kb: KnowledgeBase, path: Path, expected: dict) -> None:
+    """An upgraded store takes a write and opens again with it and its expiry."""
+    kb.add([(u("after"), P, u("upgrade"))])
+    kb.store.close()
+    again = open_kb(path)
+    expected["abox"].add((u("after"), P, u("upgrade")))
+    assert state(again) == expected
+    assert again.store.expiries == {EXPIRY_KEY: 1900000000.5}
+    again.store.close()
+
+
+def read_only(path: Path, expected: dict, version: str) -> int:
+    """Open an old-format file to read: its graphs as expected, the file and its version
+    untouched; the store's position."""
+    before = path.read_bytes()
+    store = LogStore(SQLiteEngine(path, readonly=True))
+    try:
+        assert {g: set(store.index(g).match(None, None, None)) for g in expected} == expected
+        position = store.position
+    finally:
+        store.engine.close()
+    assert path.read_bytes() == before
+    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [(version,)]
+    return position
+
+
 def test_a_version_1_store_is_read_and_rewritten_by_ids_at_its_first_open(tmp_path: Path) -> None:
     path, expected = version_1_file(tmp_path)
     kb = open_kb(path)
@@ -487,26 +513,12 @@ def test_a_version_1_store_is_read_and_rewritten_by_ids_at_its_first_open(tmp_pa
     assert rows(path, "SELECT name FROM sqlite_master WHERE name = 'snapshot_triples'") == []
     assert rows(path, "SELECT position FROM snapshots") == [(5,)]
     assert rows(path, "SELECT count(*) FROM log") == [(0,)]  # in the snapshot now
-    kb.add([(u("after"), P, u("upgrade"))])
-    kb.store.close()
-    again = open_kb(path)
-    expected["abox"].add((u("after"), P, u("upgrade")))
-    assert state(again) == expected
-    assert again.store.expiries == {EXPIRY_KEY: 1900000000.5}
-    again.store.close()
+    writes_after_the_upgrade(kb, path, expected)
 
 
 def test_a_version_1_store_opened_to_read_is_left_as_it_is(tmp_path: Path) -> None:
     path, expected = version_1_file(tmp_path)
-    before = path.read_bytes()
-    store = LogStore(SQLiteEngine(path, readonly=True))
-    try:
-        assert {g: set(store.index(g).match(None, None, None)) for g in expected} == expected
-        assert store.position == 5
-    finally:
-        store.engine.close()
-    assert path.read_bytes() == before
-    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [("1",)]
+    assert read_only(path, expected, "1") == 5
 
 
 def test_a_damaged_version_1_snapshot_is_refused(tmp_path: Path) -> None:
@@ -535,25 +547,12 @@ def test_a_version_2_store_is_read_and_rewritten_in_groups_at_its_first_open(
     tables = rows(path, "SELECT terms FROM snapshot_chunks WHERE graph != '#expiries'")
     kinds = {group[0] for (terms,) in tables for group in json.loads(terms)}
     assert kinds == {"u", "b", "l", "lang"}  # written in groups now
-    kb.add([(u("after"), P, u("upgrade"))])
-    kb.store.close()
-    again = open_kb(path)
-    expected["abox"].add((u("after"), P, u("upgrade")))
-    assert state(again) == expected
-    assert again.store.expiries == {EXPIRY_KEY: 1900000000.5}
-    again.store.close()
+    writes_after_the_upgrade(kb, path, expected)
 
 
 def test_a_version_2_store_opened_to_read_is_left_as_it_is(tmp_path: Path) -> None:
     path, expected = version_2_file(tmp_path)
-    before = path.read_bytes()
-    store = LogStore(SQLiteEngine(path, readonly=True))
-    try:
-        assert {g: set(store.index(g).match(None, None, None)) for g in expected} == expected
-    finally:
-        store.engine.close()
-    assert path.read_bytes() == before
-    assert rows(path, "SELECT value FROM meta WHERE key = 'version'") == [("2",)]
+    read_only(path, expected, "2")
 
 
 def test_a_damaged_version_2_term_table_is_refused(tmp_path: Path) -> None:
