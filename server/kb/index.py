@@ -279,12 +279,14 @@ class TripleIndex(RdflibStore):
     def remove_each(self, triples: Sequence[Triple]) -> list[int]:
         """Remove triples one after another; returns the positions in ``triples`` of
         those that were there (a triple listed twice is removed at its first position).
-        The loop of a batch's removals, inlined."""
+        The loop of a batch's removals, inlined; the nodes the removed triples mention
+        lose their ids (if nothing else mentions them) once, at the end, not once per
+        triple: an evicted sighting's subject is in a dozen of them."""
         ids, nodes = self._ids, self._nodes
         spo, pos, every = self._spo, self._pos, self._all
         by_s, by_p, by_o = self._by_s, self._by_p, self._by_o
-        release = self._release
         hits: list[int] = []
+        mentioned: dict[int, None] = {}
         for position, (s, p, o) in enumerate(triples):
             # step by step: the knowledge base tries every graph, most of which miss early
             si = ids.get(s)
@@ -302,39 +304,63 @@ class TripleIndex(RdflibStore):
             oi = ids.get(o)
             if oi is None:
                 continue
+            # subject -> predicate -> object
             if isinstance(objects, tuple):
                 if objects[2] is not nodes[oi]:
                     continue
+                del ps[pi]
             elif oi not in objects:
                 continue
-            _drop(spo, si, pi, oi)
-            _drop(pos, pi, oi, si)
+            else:
+                del objects[oi]
+                if not objects:
+                    del ps[pi]
+            if not ps:
+                del spo[si]
+            # predicate -> object -> subject
+            by_object = pos[pi]
+            leaf = by_object[oi]
+            if isinstance(leaf, tuple):
+                del by_object[oi]
+            else:
+                del leaf[si]
+                if not leaf:
+                    del by_object[oi]
+            if not by_object:
+                del pos[pi]
             key = si << 64 | pi << 32 | oi
             del every[key]
-            _flat_drop(by_s, si, key)
-            _flat_drop(by_p, pi, key)
-            found = by_o[oi]
-            if isinstance(found, tuple):
+            found = by_s[si]
+            del found[key]
+            if not found:
+                del by_s[si]
+            found = by_p[pi]
+            del found[key]
+            if not found:
+                del by_p[pi]
+            of_object = by_o[oi]
+            if isinstance(of_object, tuple):
                 del by_o[oi]
             else:
-                del found[key]
-                if not found:
+                del of_object[key]
+                if not of_object:
                     del by_o[oi]
-            release(si)
-            release(pi)
-            release(oi)
+            mentioned[si] = mentioned[pi] = mentioned[oi] = None
             hits.append(position)
+        if mentioned:
+            self._release(mentioned)
         return hits
 
-    def _release(self, number: int) -> None:
-        """Forget a node's id once no triple mentions it (a stream of new literals
-        would otherwise keep every value it ever wrote)."""
-        if number in self._spo or number in self._pos or number in self._by_o:
-            return
-        node = self._nodes.pop(number, None)
-        if node is not None:  # None: released already (the same node twice in a triple)
-            del self._ids[node]
-            self._free_ids.append(number)
+    def _release(self, numbers: Iterable[int]) -> None:
+        """Forget the ids of the nodes no triple mentions any longer (a stream of new
+        literals would otherwise keep every value it ever wrote)."""
+        spo, pos, by_o = self._spo, self._pos, self._by_o
+        ids, nodes, free = self._ids, self._nodes, self._free_ids
+        for number in numbers:
+            if number in spo or number in pos or number in by_o:
+                continue
+            del ids[nodes.pop(number)]
+            free.append(number)
 
     def match(self, s: Node | None, p: Node | None, o: Node | None) -> list[Triple]:
         """Every triple matching the pattern (None is a wildcard), as a new list."""
@@ -542,25 +568,3 @@ def _flat_add(flat: _Flat, key: int, triple_key: _Key, triple: Triple) -> None:
         flat[key] = {triple_key: triple}
     else:
         triples[triple_key] = triple
-
-
-def _flat_drop(flat: _Flat, key: int, triple_key: _Key) -> None:
-    triples = flat[key]
-    del triples[triple_key]
-    if not triples:
-        del flat[key]
-
-
-def _drop(level: _Level, a: int, b: int, c: int) -> None:
-    """Remove a triple the index holds from a nested index, keyed a, b, c."""
-    inner = level[a]
-    leaf = inner[b]
-    if isinstance(leaf, tuple):  # the triple itself: it is held
-        del inner[b]
-    else:
-        del leaf[c]
-        if leaf:
-            return
-        del inner[b]
-    if not inner:
-        del level[a]

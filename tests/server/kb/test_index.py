@@ -334,3 +334,27 @@ def test_add_each_and_remove_each_report_what_they_changed() -> None:
         single.remove_triple(*t)
     _same_index(bulk, single, triples)
     assert bulk.remove_each(doomed) == [] and bulk.add_each([]) == []
+
+
+def test_removing_a_subjects_triples_at_once_frees_each_id_once() -> None:
+    """remove_each releases the nodes its triples mentioned at its end: an evicted
+    sighting's subject, in a dozen of its triples, is freed once; a node another triple
+    still mentions keeps its id; the freed ids are reused, never handed out twice."""
+    index = TripleIndex()
+    sighting, kept = _n("perception_1"), _n("perception_2")
+    shared = Literal(0.5)
+    doomed = [(sighting, _n(f"p{n}"), Literal(float(n))) for n in range(12)]
+    doomed.append((sighting, _n("score"), shared))
+    index.add_each([*doomed, (kept, _n("score"), shared)])
+    before = len(index._ids)
+    assert index.remove_each(doomed) == list(range(13))
+    # gone: the sighting, its 12 own predicates and literals; kept: what the other
+    # sighting's triple mentions (its subject, "score", the shared literal)
+    assert not index.mentions(sighting) and index.mentions(shared)
+    assert before == 28 and len(index._ids) == 3 and len(index._nodes) == 3
+    assert len(index._free_ids) == len(set(index._free_ids))
+    index.add_each(doomed)
+    ids = list(index._ids.values())
+    assert len(ids) == len(set(ids)) == before  # the freed ids came back, each once
+    assert index.match(sighting, None, None) == doomed
+    assert index.match(None, _n("score"), shared) == [(kept, _n("score"), shared), doomed[-1]]
