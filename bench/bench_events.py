@@ -12,8 +12,9 @@ the client is one asyncio loop here:
    are never seen (idle) and 10 about apples. A feeder streams cup detections over
    ``/detections/stream`` at ``--rate`` detections/s (messages of ``--batch``); every
    ``--probe-every`` seconds a probe posts one new apple over HTTP and times the moment
-   the first apple subscription reports it. p50 / p99 of those delays, and the rate the
-   server really ingested meanwhile.
+   the first apple subscription reports it. p50 / p99 of those delays, the rate the
+   server really ingested meanwhile, and how long the 1,000 subscriptions took to make
+   (one socket, before the stream starts).
 2. **Ingest with idle subscriptions.** Detection messages streamed as fast as the
    server takes them, with no subscription and with 1,000 idle ones, ``--rounds``
    times (the order alternates from round to round, so drift falls on both sides);
@@ -53,6 +54,7 @@ HEADER = [
     "p99",
     "max",
     "lost events",
+    "1,000 subscribed (s)",
 ]
 IDLE_CLASSES = ["Bowl", "Watermelon", "Football", "Bottle", "Banana", "Orange", "Plate"]
 APPLES = "rdfs_individual_of(X, artprof:'Apple'), latest_detection(X, _)"
@@ -164,8 +166,10 @@ async def latency(
     url: str, rate: float, batch: int, window: int, probes: int, every: float
 ) -> dict[str, Any]:
     async with connect(url, "/events", max_queue=None) as ws:
+        subscribing = time.perf_counter()
         await subscribe_many(ws, idle_goals(990))
         watch = await subscribe_many(ws, [APPLES] * 10)
+        subscribed_s = time.perf_counter() - subscribing
         stop = asyncio.Event()
         counter = [0]
         feeder = asyncio.create_task(feed(url, rate, batch, window, stop, counter))
@@ -218,6 +222,7 @@ async def latency(
         "after_ack": after_ack,
         "ingest_rate": ingest_rate,
         "lost": lost[0],
+        "subscribed_s": subscribed_s,
     }
 
 
@@ -324,6 +329,7 @@ def main() -> None:
                             percentile(ms, 99),
                             max(ms),
                             measured["lost"],
+                            measured["subscribed_s"],
                         ]
                     )
             print_table(

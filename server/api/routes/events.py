@@ -12,7 +12,7 @@ import asyncio
 import contextlib
 import json
 import secrets
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, WebSocket, WebSocketDisconnect, status
@@ -76,14 +76,23 @@ def _subscribed(sub: Subscription) -> dict[str, Any]:
     }
 
 
-def _waker(news: asyncio.Event) -> Any:
-    """A wake function for the hub's thread that sets ``news`` on this event loop."""
+def _waker(
+    news: asyncio.Event, ready: dict[str, None] | None = None, key: str = ""
+) -> Callable[[], None]:
+    """A wake function for the hub's thread that sets ``news`` on this event loop; with
+    ``ready``, it first files ``key`` there (a socket's subscriptions that have events
+    waiting, so that the socket drains those and not every one it holds)."""
     loop = asyncio.get_running_loop()
+
+    def on_loop() -> None:
+        if ready is not None:
+            ready[key] = None
+        news.set()
 
     def wake() -> None:
         # RuntimeError: the loop closed, nobody is listening any more
         with contextlib.suppress(RuntimeError):
-            loop.call_soon_threadsafe(news.set)
+            loop.call_soon_threadsafe(on_loop)
 
     return wake
 
@@ -120,8 +129,8 @@ async def events_socket(websocket: WebSocket) -> None:
     hub = _hub(websocket.app.state.services)
     owner = f"ws-{secrets.token_hex(8)}"
     news = asyncio.Event()
-    wake = _waker(news)
     live: dict[str, Subscription] = {}  # announced to the client: their events may flow
+    ready: dict[str, None] = {}  # those of them that woke since the pump last looked
     sending = asyncio.Lock()
 
     async def send(message: dict[str, Any]) -> None:
@@ -132,12 +141,18 @@ async def events_socket(websocket: WebSocket) -> None:
         while True:
             await news.wait()
             news.clear()
-            for sid, sub in list(live.items()):
-                drained = sub.drain()
-                for event in drained:
-                    await send(event)
-                if _finished(sub, drained):
-                    live.pop(sid, None)
+            while ready:
+                woken = list(ready)
+                ready.clear()
+                for sid in woken:
+                    sub = live.get(sid)
+                    if sub is None:
+                        continue
+                    drained = sub.drain()
+                    for event in drained:
+                        await send(event)
+                    if _finished(sub, drained):
+                        live.pop(sid, None)
 
     pumping = asyncio.create_task(pump())
     try:
@@ -165,7 +180,7 @@ async def events_socket(websocket: WebSocket) -> None:
                     )
                     await send(_subscribed(sub))
                     live[sub.id] = sub
-                    sub.attach(wake)
+                    sub.attach(_waker(news, ready, sub.id))
                 else:
                     sid = message.unsubscribe
                     if sid not in live:

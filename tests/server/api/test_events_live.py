@@ -171,6 +171,31 @@ def test_a_cup_does_not_wake_an_apple_subscription(
     assert nothing_arrives(socket, 0.2)
 
 
+def test_a_socket_sends_each_subscription_its_own_events_and_those_woken_together(
+    socket: ClientConnection, http: httpx.Client
+) -> None:
+    """The socket drains the subscriptions that woke, not all it holds: each one's
+    events reach it, two woken by one write both arrive, an unaffected one stays quiet."""
+    apples = subscribe(socket)["subscribed"]
+    cups = subscribe(socket, "rdfs_individual_of(X, artprof:'Cup')")["subscribed"]
+    subscribe(socket, "rdfs_individual_of(X, artprof:'Bowl')")
+    apple = see_apple(http)
+    assert receive(socket) == {"subscription": apples, "added": [{"X": apple}], "removed": []}
+    assert nothing_arrives(socket, 0.2)
+    r = http.post(
+        "/detections",
+        json=message([detection("apple", 5.0), detection("cup", 9.0)], 1001.0),
+    )
+    assert r.status_code == 200, r.text
+    seen = {o["label"]: o["object"] for o in r.json()["objects"]}
+    events = {e["subscription"]: e for e in (receive(socket), receive(socket))}
+    assert events == {
+        apples: {"subscription": apples, "added": [{"X": seen["apple"]}], "removed": []},
+        cups: {"subscription": cups, "added": [{"X": seen["cup"]}], "removed": []},
+    }
+    assert nothing_arrives(socket, 0.2)
+
+
 def test_bad_messages_get_an_error_and_the_socket_stays_open(socket: ClientConnection) -> None:
     bad = ask(socket, {"subscribe": {"query": APPLES, "on": "sometimes"}})
     assert bad["error"] == "validation_error" and "subscribe.on" in bad["message"]
