@@ -560,11 +560,3 @@ def _object_add(
         by_o[number] = {ids[found[0]] << 64 | ids[found[1]] << 32 | number: found, key: triple}
     else:
         found[key] = triple
-
-
-def _flat_add(flat: _Flat, key: int, triple_key: _Key, triple: Triple) -> None:
-    triples = flat.get(key)
-    if triples is None:
-        flat[key] = {triple_key: triple}
-    else:
-        triples[triple_key] = triple
