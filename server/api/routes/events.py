@@ -2,8 +2,9 @@
 
 Thin: the subscriptions, their re-evaluation and their bounded queues live in
 :mod:`artprof_server.events`. The hub's dispatcher thread calls a subscription's wake
-function; here that sets an asyncio event on the connection's loop, and the connection
-drains the queues and sends what it finds.
+function; here that notes the subscription and sets an asyncio event on the
+connection's loop, and the connection drains the queues of the subscriptions that woke
+and sends what it finds.
 """
 
 from __future__ import annotations
@@ -76,18 +77,9 @@ def _subscribed(sub: Subscription) -> dict[str, Any]:
     }
 
 
-def _waker(
-    news: asyncio.Event, ready: dict[str, None] | None = None, key: str = ""
-) -> Callable[[], None]:
-    """A wake function for the hub's thread that sets ``news`` on this event loop; with
-    ``ready``, it first files ``key`` there (a socket's subscriptions that have events
-    waiting, so that the socket drains those and not every one it holds)."""
+def _waker(on_loop: Callable[[], None]) -> Callable[[], None]:
+    """A wake function for the hub's thread: it runs ``on_loop`` on this event loop."""
     loop = asyncio.get_running_loop()
-
-    def on_loop() -> None:
-        if ready is not None:
-            ready[key] = None
-        news.set()
 
     def wake() -> None:
         # RuntimeError: the loop closed, nobody is listening any more
@@ -132,6 +124,15 @@ async def events_socket(websocket: WebSocket) -> None:
     live: dict[str, Subscription] = {}  # announced to the client: their events may flow
     ready: dict[str, None] = {}  # those of them that woke since the pump last looked
     sending = asyncio.Lock()
+
+    def waker_of(sid: str) -> Callable[[], None]:
+        """The wake of one of this socket's subscriptions: its events are waiting."""
+
+        def mark() -> None:
+            ready[sid] = None
+            news.set()
+
+        return _waker(mark)
 
     async def send(message: dict[str, Any]) -> None:
         async with sending:
@@ -180,7 +181,7 @@ async def events_socket(websocket: WebSocket) -> None:
                     )
                     await send(_subscribed(sub))
                     live[sub.id] = sub
-                    sub.attach(_waker(news, ready, sub.id))
+                    sub.attach(waker_of(sub.id))
                 else:
                     sid = message.unsubscribe
                     if sid not in live:
@@ -256,7 +257,7 @@ async def subscription_events(
     ``ended``). The stream ends after the last event of a once subscription or when the
     subscription is deleted; one stream per subscription at a time."""
     news = asyncio.Event()
-    sub.attach(_waker(news))
+    sub.attach(_waker(news.set))
     try:
         while True:
             await news.wait()
