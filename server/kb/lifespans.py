@@ -167,13 +167,17 @@ class Lifespans:
                 span = explicit if explicit is not None else properties.get(triple[1])
                 scheduled.append((("triple", graph, triple), span))
         elif properties:  # only the triples of a property with a lifespan
-            for triple in [t for t in batch.additions if t[1] in properties]:
-                scheduled.append((("triple", graph, triple), properties[triple[1]]))
+            scheduled += [
+                (("triple", graph, t), properties[t[1]])
+                for t in batch.additions
+                if t[1] in properties
+            ]
         if self._class_defaults:
-            for s, _, o in [t for t in batch.additions if t[1] in _IS_RDF_TYPE]:
-                class_span = self._class_default(o)
-                if class_span is not None:
-                    scheduled.append((("individual", graph, s), class_span))
+            for s, p, o in batch.additions:
+                if p in _IS_RDF_TYPE:
+                    class_span = self._class_default(o)
+                    if class_span is not None:
+                        scheduled.append((("individual", graph, s), class_span))
         changes: list[list[object]] = []
         wall = self.wall() if scheduled else 0.0
         with self._lock:
