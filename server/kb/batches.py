@@ -1,15 +1,17 @@
 """The units of change of the knowledge base: a :class:`Batch` of changes applied
 together, the :class:`ChangeSummary` of what one changed, and the :class:`AtomicWrite`
-collecting the batches of one atomic section."""
+collecting the batches of one atomic section, and the check that a batch names only graphs
+that exist."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from rdflib.term import Node
 
-from artprof_server.kb.store import GraphName
+from artprof_server.errors import Conflict, InvalidInput, NotFound
+from artprof_server.kb.store import GRAPH_NAMES, GraphName
 
 Triple = tuple[Node, Node, Node]
 
@@ -93,3 +95,30 @@ class AtomicWrite:
             [change for change, new in state.items() if new],
             [change for change, new in state.items() if not new],
         )
+
+
+def check_graphs(batch: Batch, existing: Mapping[GraphName, object]) -> None:
+    """Refuse a batch naming a graph that does not exist (or that it creates twice,
+    or drops though built in) before anything changes."""
+    for name in batch.create_graphs:
+        if name in existing:
+            raise Conflict(f"the graph <{name}> exists already", graph=name)
+        if not name or name in GRAPH_NAMES:
+            raise InvalidInput(f"cannot create a graph named {name!r}", graph=name)
+    created = set(batch.create_graphs)
+    for name in batch.drop_graphs:
+        if name in GRAPH_NAMES:
+            raise InvalidInput(
+                f"the built-in graph {name!r} cannot be dropped (clear it instead)",
+                graph=name,
+            )
+        if name not in existing:
+            raise NotFound(f"no graph named <{name}>", graph=name)
+    named = [batch.graph] if batch.additions else []
+    if batch.remove_from is not None:
+        named.append(batch.remove_from)
+    named += [name for name, _ in batch.graph_additions]
+    named += [name for name, _ in batch.graph_removals]
+    for name in named:
+        if name not in existing and name not in created:
+            raise NotFound(f"no graph named <{name}>", graph=name)

@@ -47,13 +47,19 @@ from rdflib.term import Node
 
 from artprof_server.access import Role, demand
 from artprof_server.errors import (
-    Conflict,
     InvalidInput,
     InvalidTerm,
     NotFound,
     StoreError,
 )
-from artprof_server.kb.batches import AtomicWrite, Batch, ChangeListener, ChangeSummary, Triple
+from artprof_server.kb.batches import (
+    AtomicWrite,
+    Batch,
+    ChangeListener,
+    ChangeSummary,
+    Triple,
+    check_graphs,
+)
 from artprof_server.kb.documents import (
     RDF_FORMATS_BY_SUFFIX,
     document_triples,
@@ -64,7 +70,7 @@ from artprof_server.kb.documents import (
 from artprof_server.kb.group_commit import GroupCommit
 from artprof_server.kb.index import TripleIndex
 from artprof_server.kb.nodes import is_non_finite, literal_value
-from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, Store
+from artprof_server.kb.store import GraphName, MemoryStore, Store
 from artprof_server.namespaces import PrefixMap
 
 # Defined in kb/batches.py and kb/documents.py; importers of this module keep using them.
@@ -549,7 +555,7 @@ class KnowledgeBase:
                 atomic = None
             if atomic is not None and batch.drop_graphs:
                 raise InvalidInput("a graph cannot be dropped inside an atomic section")
-            self._check_graphs(batch)
+            check_graphs(batch, self._indexes)
             for name in batch.create_graphs:
                 self._create_index(name)
             sources = (
@@ -737,33 +743,6 @@ class KnowledgeBase:
             self._generation += 1
             self._schema_generation += 1
             self._count_change({name for b, a, r in section.applied for name, _ in (*a, *r)})
-
-    def _check_graphs(self, batch: Batch) -> None:
-        """Refuse a batch naming a graph that does not exist (or that it creates twice,
-        or drops though built in) before anything changes."""
-        existing = self._indexes
-        for name in batch.create_graphs:
-            if name in existing:
-                raise Conflict(f"the graph <{name}> exists already", graph=name)
-            if not name or name in GRAPH_NAMES:
-                raise InvalidInput(f"cannot create a graph named {name!r}", graph=name)
-        created = set(batch.create_graphs)
-        for name in batch.drop_graphs:
-            if name in GRAPH_NAMES:
-                raise InvalidInput(
-                    f"the built-in graph {name!r} cannot be dropped (clear it instead)",
-                    graph=name,
-                )
-            if name not in existing:
-                raise NotFound(f"no graph named <{name}>", graph=name)
-        named = [batch.graph] if batch.additions else []
-        if batch.remove_from is not None:
-            named.append(batch.remove_from)
-        named += [name for name, _ in batch.graph_additions]
-        named += [name for name, _ in batch.graph_removals]
-        for name in named:
-            if name not in existing and name not in created:
-                raise NotFound(f"no graph named <{name}>", graph=name)
 
     def _create_index(self, name: GraphName) -> None:
         index = self.store.create_graph(name)
