@@ -62,6 +62,9 @@ class ChangeSummary:
 
 
 ChangeListener = Callable[[ChangeSummary], None]
+# Called with a batch and the (graph, triples) it really removed, after the change and
+# before the store commits it; returns what the store commits with the batch.
+RecordHook = Callable[["Batch", list[tuple[GraphName, list[Triple]]]], list[list[object]]]
 
 
 @dataclass

@@ -57,6 +57,7 @@ from artprof_server.kb.batches import (
     Batch,
     ChangeListener,
     ChangeSummary,
+    RecordHook,
     Triple,
     check_graphs,
 )
@@ -135,7 +136,8 @@ class KnowledgeBase:
         self._watched_types: set[Node] = set()
         self._listeners: list[ChangeListener] = []
         self._batch_hooks: list[Callable[[Batch], None]] = []
-        self._record_hooks: list[Callable[[Batch], list[list[object]]]] = []
+        self._record_hooks: list[RecordHook] = []
+        self._restore_hooks: list[Callable[[list[tuple[GraphName, Triple]]], None]] = []
         # thread id -> the patterns its reads matched, while it records (recording_reads)
         self._recorders: dict[int, set[Pattern]] = {}
         self._subclass_cache: dict[Node, tuple[frozenset[Node], tuple[Node, ...]]] = {}
@@ -262,11 +264,14 @@ class KnowledgeBase:
         with self.lock:
             return any(index.has(s, p, o) for index in self._index_list)
 
-    def mentions(self, node: Node) -> bool:
-        """True when a triple of some graph has ``node`` as subject, predicate or object."""
+    def mentions(self, node: Node, graph: GraphName | None = None) -> bool:
+        """True when a triple of ``graph`` (of some graph: None) has ``node`` as
+        subject, predicate or object."""
         if self._recorders:
             self._record(None, None, None)
         with self.lock:
+            if graph is not None:
+                return self._index(graph).mentions(node)
             return any(index.mentions(node) for index in self._index_list)
 
     def mentioned_nodes(self) -> list[Node]:
@@ -495,11 +500,26 @@ class KnowledgeBase:
         triple asserted again."""
         self._batch_hooks.append(hook)
 
-    def add_record_hook(self, hook: Callable[[Batch], list[list[object]]]) -> None:
-        """Call ``hook`` with every batch (under the write lock, after its change and
-        before the store commits it); what it returns is committed with the batch (the
-        lifespans' schedule changes), on a persistent store."""
+    def add_record_hook(
+        self,
+        hook: RecordHook,
+        restored: Callable[[list[tuple[GraphName, Triple]]], None] | None = None,
+    ) -> None:
+        """Call ``hook`` with every batch and the (graph, triples) it really removed
+        (under the write lock, after its change and before the store commits it); what
+        it returns is committed with the batch (the lifespans' schedule changes), on a
+        persistent store. ``restored`` is called with the (graph, triple) pairs put back
+        when a batch, or an atomic section, is taken back after its hook ran."""
         self._record_hooks.append(hook)
+        if restored is not None:
+            self._restore_hooks.append(restored)
+
+    @property
+    def section(self) -> AtomicWrite | None:
+        """The atomic section this thread is inside, if any (its batches may still be
+        taken back together)."""
+        atomic = self._atomic
+        return atomic if atomic is not None and atomic.thread == get_ident() else None
 
     def apply(self, batch: Batch, *, record: bool = True) -> ChangeSummary:
         """Apply a batch atomically: graphs created, removals, additions, graphs dropped.
@@ -626,7 +646,7 @@ class KnowledgeBase:
             need_pairs = atomic is not None or journal
             added_to = [(n, t) for n, run in added_runs for t in run] if need_pairs else []
             removed_from = [(n, t) for n, run in removed_runs for t in run] if need_pairs else []
-            expiries = [entry for hook in self._record_hooks for entry in hook(batch)]
+            expiries = [e for hook in self._record_hooks for e in hook(batch, removed_runs)]
             if atomic is not None:
                 atomic.applied.append((batch, added_to, removed_from))
                 atomic.expiries += expiries
@@ -737,6 +757,9 @@ class KnowledgeBase:
             for name in batch.create_graphs:
                 if name in self._indexes:
                     self._drop_index(name)
+        restored = [pair for _, _, removed in section.applied for pair in removed]
+        for hook in self._restore_hooks:
+            hook(restored)
         if section.applied:
             self._rebuild_type_index()
             self._drop_hierarchy_caches()
@@ -768,6 +791,8 @@ class KnowledgeBase:
         for name in batch.create_graphs:
             if name in self._indexes:
                 self._drop_index(name)
+        for hook in self._restore_hooks:
+            hook(removed)
         self._rebuild_type_index()
         self._drop_hierarchy_caches()
 

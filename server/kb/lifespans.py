@@ -83,9 +83,14 @@ class Lifespans:
         self._closed = False
         self.expired_batches = 0
         self._expiring: list[Entry] = []  # what the expiry batch being applied removes
+        # Entries a batch took off the schedule with its facts, with their times, until the
+        # batch is final: a batch (or an atomic section, ``_taken_by``) that is taken back
+        # puts its facts back, and they must expire as before.
+        self._taken_back: dict[Entry, float] = {}
+        self._taken_by: object | None = None
         with kb.lock:
             self._restore(getattr(kb.store, "expiries", {}))
-            kb.add_record_hook(self._on_batch)
+            kb.add_record_hook(self._on_batch, self._on_restored)
         self._thread = threading.Thread(target=self._run, name="artprof-lifespans", daemon=True)
         if start:
             self._thread.start()
@@ -142,17 +147,22 @@ class Lifespans:
                 heapq.heappush(self._heap, (at + offset, self._counter, entry))
             self._lock.notify()
 
-    def _on_batch(self, batch: Batch) -> list[list[object]]:
+    def _on_batch(
+        self, batch: Batch, removed: list[tuple[GraphName, list[Triple]]]
+    ) -> list[list[object]]:
         """Runs under the write lock with every applied batch, before the store commits
         it; returns the schedule's changes, committed with the batch."""
         # Only a durable store keeps the schedule's changes: for the others their keys
         # (JSON of N-Triples terms, per scheduled fact) are not made.
         durable = self.kb.store.persistent
+        changes: list[list[object]] = []
         if self._expiring:
             gone, self._expiring = self._expiring, []
-            return [[_key(entry), None] for entry in gone] if durable else []
+            changes = [[_key(entry), None] for entry in gone] if durable else []
+        if removed and self._due:
+            changes += self._unschedule_removed(removed, durable)
         if batch.graph == "tbox" or not batch.additions:
-            return []
+            return changes
         self._refresh_defaults()
         explicit = batch.lifespan
         properties = self._property_defaults
@@ -178,7 +188,6 @@ class Lifespans:
                     class_span = self._class_default(o)
                     if class_span is not None:
                         scheduled.append((("individual", graph, s), class_span))
-        changes: list[list[object]] = []
         wall = self.wall() if scheduled else 0.0
         with self._lock:
             due = self._due
@@ -202,6 +211,72 @@ class Lifespans:
             if self._heap and (soonest is None or self._heap[0][0] < soonest):
                 self._lock.notify()
         return changes
+
+    def _unschedule_removed(
+        self, removed: list[tuple[GraphName, list[Triple]]], durable: bool
+    ) -> list[list[object]]:
+        """Take off the schedule what a batch removed: a triple that went, and an
+        individual that no triple of its graph mentions any more (its expiry would
+        remove nothing). Without this a history-bounded stream of sightings, which
+        removes one sighting for every one it adds, kept an entry per removed sighting
+        until its time: an hour's worth for the shipped Perception lifespan."""
+        section = self.kb.section
+        if section is None or section is not self._taken_by:
+            self._taken_back = {}  # the batches before this one are final
+            self._taken_by = section
+        taken_back = self._taken_back
+        changes: list[list[object]] = []
+        with self._lock:
+            due = self._due
+            for graph, triples in removed:
+                if self._due_triples:
+                    for triple in triples:
+                        entry: Entry = ("triple", graph, triple)
+                        at = due.pop(entry, None)
+                        if at is not None:
+                            self._due_triples -= 1
+                            taken_back[entry] = at
+                            if durable:
+                                changes.append([_key(entry), None])
+                if len(due) > self._due_triples:  # some individual is scheduled
+                    nodes = {s for s, _, _ in triples}
+                    nodes.update(o for _, _, o in triples if not isinstance(o, Literal))
+                    for node in nodes:
+                        entry = ("individual", graph, node)
+                        if entry in due and not self.kb.mentions(node, graph):
+                            taken_back[entry] = due.pop(entry)
+                            if durable:
+                                changes.append([_key(entry), None])
+            if len(self._heap) > 2 * len(due) + 1024:
+                # Most of the heap is entries taken off: rebuild it from the schedule (a
+                # sorted list is a heap), so that it stays the schedule's size.
+                first = self._counter + 1
+                self._heap = sorted((at, n, e) for n, (e, at) in enumerate(due.items(), first))
+                self._counter += len(due)
+        return changes
+
+    def _on_restored(self, restored: list[tuple[GraphName, Triple]]) -> None:
+        """A batch (or an atomic section) was taken back and put these triples back:
+        what it took off the schedule with them expires again, at the time it had."""
+        taken_back = self._taken_back
+        if not taken_back:
+            return
+        with self._lock:
+            for graph, triple in restored:
+                for entry in (
+                    ("triple", graph, triple),
+                    ("individual", graph, triple[0]),
+                    ("individual", graph, triple[2]),
+                ):
+                    at = taken_back.pop(entry, None)
+                    if at is None:
+                        continue
+                    if entry[0] == "triple" and entry not in self._due:
+                        self._due_triples += 1
+                    self._due[entry] = at
+                    self._counter += 1
+                    heapq.heappush(self._heap, (at, self._counter, entry))
+            self._lock.notify()
 
     # --------------------------------------------------------------- expiry
 

@@ -202,3 +202,131 @@ def test_expiries_survive_a_restart_of_a_durable_store(tmp_path, snapshot: bool)
     reopened = SQLiteStore(path)
     assert reopened.expiries == {}  # the expiries removed their schedule entries
     reopened.close()
+
+
+def test_a_fact_a_write_removes_leaves_the_schedule(
+    kb: KnowledgeBase, lifespans: Lifespans, clock: Clock
+) -> None:
+    """Regression: the schedule kept every entry until its time, also when a write had
+    removed the fact; a history-bounded detection stream under the shipped one-hour
+    Perception lifespan held an entry per evicted sighting for an hour."""
+    g, brief = x("g1"), (x("a"), A.size, Literal(1))
+    kb.add([(g, RDF.type, A.Glimpse), (g, A.score, Literal(0.9)), (x("obj"), A.latest, g)])
+    kb.add([brief], lifespan=3.0)
+    assert len(lifespans) == 2
+    kb.remove([brief])
+    assert len(lifespans) == 1
+    kb.add([brief])  # back without a lifespan: permanent, as a new assertion is
+    kb.remove([(g, RDF.type, A.Glimpse)])  # still mentioned: it keeps its expiry
+    assert len(lifespans) == 1
+    kb.remove([(g, A.score, Literal(0.9)), (x("obj"), A.latest, g)])  # gone entirely
+    assert len(lifespans) == 0
+    clock.now += 20.0
+    assert lifespans.expire_due() == 0 and kb.contains(*brief)
+
+
+def test_the_schedule_stays_the_size_of_what_is_scheduled(
+    kb: KnowledgeBase, lifespans: Lifespans
+) -> None:
+    """A stream that keeps the last 10 sightings: the schedule, and the heap behind it,
+    hold about those, not every sighting ever made."""
+    for i in range(5_000):
+        sighting = x(f"s{i}")
+        batch = [(sighting, RDF.type, A.Glimpse), (sighting, A.score, Literal(i))]
+        kb.add(batch)
+        if i >= 10:
+            old = x(f"s{i - 10}")
+            kb.remove([(old, RDF.type, A.Glimpse), (old, A.score, Literal(i - 10))])
+    assert len(lifespans) == 10
+    assert len(lifespans._heap) <= 2 * 10 + 1024 + 1
+
+
+def test_a_removal_taken_back_keeps_its_expiry(
+    kb: KnowledgeBase, lifespans: Lifespans, clock: Clock
+) -> None:
+    """An atomic section that raises puts its removals back; their facts expire when
+    they would have."""
+    g, brief = x("g1"), (x("a"), A.size, Literal(1))
+    kb.add([(g, RDF.type, A.Sighting), (g, A.score, Literal(0.9))])  # the class's 10 s
+    kb.add([brief], lifespan=3.0)
+    with pytest.raises(RuntimeError), kb.atomic():
+        kb.remove([(g, RDF.type, A.Sighting), (g, A.score, Literal(0.9)), brief])
+        assert len(lifespans) == 0
+        kb.add([brief], lifespan=50.0)
+        raise RuntimeError("the section fails")
+    assert len(lifespans) == 2 and kb.contains(*brief)
+    clock.now += 3.5
+    assert lifespans.expire_due() == 1 and not kb.contains(*brief)
+    clock.now += 7.0
+    assert lifespans.expire_due() == 2 and not kb.mentions(g)
+    assert len(lifespans) == 0
+
+
+def test_a_removal_the_store_refuses_keeps_its_expiry(tmp_path) -> None:
+    """On a durable store a removal that cannot be committed (a full disk) is taken
+    back with its schedule changes, and its fact expires on time; one that is committed
+    takes its fact off the stored schedule too."""
+    from artprof_server.errors import StoreError
+    from artprof_server.kb.sqlite_log import SQLiteStore
+
+    clock = Clock()
+    path = tmp_path / "kb.sqlite3"
+    kb = KnowledgeBase(SQLiteStore(path))
+    spans = Lifespans(kb, clock=clock, start=False)
+    kept, gone = (x("kept"), A.p, x("o")), (x("gone"), A.p, x("o"))
+    kb.add([kept, gone], lifespan=5.0)
+    kb.remove([gone])
+    assert len(spans) == 1
+    engine = kb.store.engine  # type: ignore[attr-defined]
+
+    def full_disk(rows: list[tuple[int, str]]) -> None:
+        raise OSError("database or disk is full")
+
+    engine.append_rows = full_disk
+    try:
+        with pytest.raises(StoreError, match="nothing was applied"):
+            kb.remove([kept])
+    finally:
+        del engine.append_rows  # the class's own again
+    assert kb.contains(*kept) and len(spans) == 1
+    clock.now += 4.0
+    assert spans.expire_due() == 0
+    clock.now += 1.5
+    assert spans.expire_due() == 1 and not kb.contains(*kept)
+    kb.add([gone], lifespan=100.0)
+    kb.remove([gone])  # committed: the stored schedule loses it as well
+    spans.close()
+    kb.store.close()
+    reopened = SQLiteStore(path)
+    assert reopened.expiries == {}
+    reopened.close()
+
+
+def test_a_removal_the_journal_refuses_keeps_its_expiry(tmp_path) -> None:
+    """The same on the journal store, which commits each batch alone (a full disk)."""
+    import resource
+    import signal
+
+    from artprof_server.errors import StoreError
+    from artprof_server.kb.disk import DiskStore
+
+    clock = Clock()
+    kb = KnowledgeBase(DiskStore(tmp_path))
+    spans = Lifespans(kb, clock=clock, start=False)
+    kept = (x("kept"), A.p, x("o"))
+    kb.add([kept], lifespan=5.0)
+    size = (tmp_path / "journal.log").stat().st_size
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    old_handler = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (size + 10, hard))
+    try:
+        with pytest.raises(StoreError, match="nothing was applied"):
+            kb.remove([kept])
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+        signal.signal(signal.SIGXFSZ, old_handler)
+    assert kb.contains(*kept) and len(spans) == 1
+    clock.now += 5.5
+    assert spans.expire_due() == 1 and not kb.contains(*kept)
+    spans.close()
+    kb.store.close()
