@@ -14,7 +14,9 @@ large store, a detection stream and a million triples cost it.
 2. **Ingest**: ``Perception.ingest`` of ``bench_events.py``'s stream (100 cups seen
    again per message, so each sighting replaces the last and evicts the oldest one of a
    full history), with the server's GC settings (``main.tune_process``): CPU µs per
-   detection, median of ``--rounds`` rounds of 300 messages.
+   detection, median of ``--rounds`` rounds of 300 messages, and how many objects (that
+   the cyclic GC tracks) the stream left behind per 1,000 detections: with histories
+   full it should leave none.
 3. **Memory**: bytes traced by ``tracemalloc`` per triple held (IRIs-only shape).
 
 Prints ``measure   value`` lines (``compare_revisions.py`` puts two revisions side by
@@ -61,6 +63,8 @@ def messages(n):
     return [message(cups(100, f), 1_700_000_000 + f * 0.01) for f in (next(frames) for _ in range(n))]
 for m in messages(100):
     perception.ingest(m)  # histories full: every sighting now evicts one
+gc.collect()
+before = len(gc.get_objects())
 per_round = []
 for _ in range(int(sys.argv[2])):
     batch = messages(300)
@@ -68,7 +72,9 @@ for _ in range(int(sys.argv[2])):
     for m in batch:
         perception.ingest(m)
     per_round.append((time.process_time() - cpu) / (300 * 100) * 1e6)
-print(json.dumps(per_round))
+gc.collect()
+growth = (len(gc.get_objects()) - before) / (int(sys.argv[2]) * 300 * 100)
+print(json.dumps([per_round, growth]))
 """
 
 MEMORY = """
@@ -145,10 +151,12 @@ def main() -> None:
                 rows.append([f"reopen {args.triples:,} triples, {shape}, wall", f"{wall:.2f} s"])
                 rows.append([f"reopen {args.triples:,} triples, {shape}, CPU", f"{cpu:.2f} s"])
     if "ingest" in parts:
-        per_round = run_json(INGEST, str(HERE), str(args.rounds))
+        per_round, objects = run_json(INGEST, str(HERE), str(args.rounds))
         value = statistics.median(per_round)  # type: ignore[arg-type]
         print(f"ingest CPU µs per detection   {value:.0f}")
         rows.append(["ingest, CPU per detection (median of rounds)", f"{value:.0f} µs"])
+        print(f"ingest objects kept per 1,000 detections   {objects * 1000:.0f}")
+        rows.append(["ingest, objects still held per 1,000 detections", f"{objects * 1000:.0f}"])
     if "memory" in parts:
         per_triple = run_json(MEMORY, str(args.triples), NS)
         print(f"index bytes per triple   {per_triple:.0f}")
