@@ -655,7 +655,7 @@ class KnowledgeBase:
                 try:
                     self.store.commit(added_to, removed_from, expiries)
                 except Exception as exc:
-                    self._roll_back(batch, added_to, removed_from)
+                    self._take_back([(batch, added_to, removed_from)])
                     raise StoreError(
                         f"the store could not record the change, nothing was applied: {exc}"
                     ) from exc
@@ -749,20 +749,8 @@ class KnowledgeBase:
 
     def _undo(self, section: AtomicWrite) -> None:
         """Take back every batch of a failed atomic section, newest first."""
-        for batch, added, removed in reversed(section.applied):
-            for name, triple in added:
-                self._indexes[name].remove_triple(*triple)
-            for name, triple in removed:
-                self._indexes[name].add_triple(*triple)
-            for name in batch.create_graphs:
-                if name in self._indexes:
-                    self._drop_index(name)
-        restored = [pair for _, _, removed in section.applied for pair in removed]
-        for hook in self._restore_hooks:
-            hook(restored)
         if section.applied:
-            self._rebuild_type_index()
-            self._drop_hierarchy_caches()
+            self._take_back(section.applied)
             self._generation += 1
             self._schema_generation += 1
             self._count_change({name for b, a, r in section.applied for name, _ in (*a, *r)})
@@ -778,21 +766,23 @@ class KnowledgeBase:
         del self._indexes[name]
         self._index_list = list(self._indexes.values())
 
-    def _roll_back(
+    def _take_back(
         self,
-        batch: Batch,
-        added: list[tuple[GraphName, Triple]],
-        removed: list[tuple[GraphName, Triple]],
+        applied: list[tuple[Batch, list[tuple[GraphName, Triple]], list[tuple[GraphName, Triple]]]],
     ) -> None:
-        for name, triple in added:
-            self._indexes[name].remove_triple(*triple)
-        for name, triple in removed:
-            self._indexes[name].add_triple(*triple)
-        for name in batch.create_graphs:
-            if name in self._indexes:
-                self._drop_index(name)
+        """Take back applied batches, each with the (graph, triple) pairs it added and
+        removed, newest first (a batch the store refused, a failed atomic section)."""
+        for batch, added, removed in reversed(applied):
+            for name, triple in added:
+                self._indexes[name].remove_triple(*triple)
+            for name, triple in removed:
+                self._indexes[name].add_triple(*triple)
+            for name in batch.create_graphs:
+                if name in self._indexes:
+                    self._drop_index(name)
+        restored = [pair for _, _, removed in applied for pair in removed]
         for hook in self._restore_hooks:
-            hook(removed)
+            hook(restored)
         self._rebuild_type_index()
         self._drop_hierarchy_caches()
 
