@@ -14,6 +14,7 @@ from pathlib import Path
 from artprof_server.access import TokenTable
 from artprof_server.config import Settings
 from artprof_server.events import EventHub
+from artprof_server.foreground import Foreground
 from artprof_server.kb import KnowledgeBase, open_store
 from artprof_server.kb.documents import RDF_FORMATS_BY_SUFFIX
 from artprof_server.kb.knowledge_base import RDF_TYPE
@@ -44,6 +45,7 @@ class Services:
     sparql: SparqlEngine
     events: EventHub
     lifespans: Lifespans
+    foreground: Foreground
     tokens: TokenTable = field(default_factory=lambda: TokenTable({}))
 
     def consult(self, text: str, source: str) -> list[str]:
@@ -95,7 +97,8 @@ def build_services(settings: Settings) -> Services:
     rule_files.extend(settings.rules)
     kb.mark_volatile(kb.subjects(RDF_TYPE, ARTPROF.ObservedProperty))
     # Before the rules: their clauses call the perception built-ins.
-    perception = Perception(kb, settings)
+    foreground = Foreground()
+    perception = Perception(kb, settings, foreground)
     perception_builtins.register(engine.builtins, perception)
     for file in rule_files:
         engine.consult(file.read_text(encoding="utf-8"), source=file.name)
@@ -143,4 +146,5 @@ def build_services(settings: Settings) -> Services:
         ),
         events=events,
         lifespans=lifespans,
+        foreground=foreground,
     )
