@@ -62,9 +62,14 @@ class ChangeSummary:
 
 
 ChangeListener = Callable[[ChangeSummary], None]
-# Called with a batch and the (graph, triples) it really removed, after the change and
-# before the store commits it; returns what the store commits with the batch.
-RecordHook = Callable[["Batch", list[tuple[GraphName, list[Triple]]]], list[list[object]]]
+# Called with a batch, the (graph, triples) it really removed and, by graph, the nodes
+# its removals left no triple of that graph mentioning (some may be added back by its
+# additions), after the change and before the store commits it; returns what the store
+# commits with the batch.
+RecordHook = Callable[
+    ["Batch", list[tuple[GraphName, list[Triple]]], dict[GraphName, list[Node]]],
+    list[list[object]],
+]
 
 
 @dataclass

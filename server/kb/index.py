@@ -276,12 +276,15 @@ class TripleIndex(RdflibStore):
         """Remove a triple; False when it was not there."""
         return bool(self.remove_each(((s, p, o),)))
 
-    def remove_each(self, triples: Sequence[Triple]) -> list[int]:
+    def remove_each(
+        self, triples: Sequence[Triple], released: list[Node] | None = None
+    ) -> list[int]:
         """Remove triples one after another; returns the positions in ``triples`` of
         those that were there (a triple listed twice is removed at its first position).
         The loop of a batch's removals, inlined; the nodes the removed triples mention
         lose their ids (if nothing else mentions them) once, at the end, not once per
-        triple: an evicted sighting's subject is in a dozen of them."""
+        triple: an evicted sighting's subject is in a dozen of them. Those nodes, which
+        no triple of the index mentions any longer, are appended to ``released``."""
         ids, nodes = self._ids, self._nodes
         spo, pos, every = self._spo, self._pos, self._all
         by_s, by_p, by_o = self._by_s, self._by_p, self._by_o
@@ -348,10 +351,10 @@ class TripleIndex(RdflibStore):
             mentioned[si] = mentioned[pi] = mentioned[oi] = None
             hits.append(position)
         if mentioned:
-            self._release(mentioned)
+            self._release(mentioned, released)
         return hits
 
-    def _release(self, numbers: Iterable[int]) -> None:
+    def _release(self, numbers: Iterable[int], released: list[Node] | None = None) -> None:
         """Forget the ids of the nodes no triple mentions any longer (a stream of new
         literals would otherwise keep every value it ever wrote)."""
         spo, pos, by_o = self._spo, self._pos, self._by_o
@@ -359,8 +362,11 @@ class TripleIndex(RdflibStore):
         for number in numbers:
             if number in spo or number in pos or number in by_o:
                 continue
-            del ids[nodes.pop(number)]
+            node = nodes.pop(number)
+            del ids[node]
             free.append(number)
+            if released is not None:
+                released.append(node)
 
     def match(self, s: Node | None, p: Node | None, o: Node | None) -> list[Triple]:
         """Every triple matching the pattern (None is a wildcard), as a new list."""

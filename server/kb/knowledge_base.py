@@ -505,11 +505,12 @@ class KnowledgeBase:
         hook: RecordHook,
         restored: Callable[[list[tuple[GraphName, Triple]]], None] | None = None,
     ) -> None:
-        """Call ``hook`` with every batch and the (graph, triples) it really removed
-        (under the write lock, after its change and before the store commits it); what
-        it returns is committed with the batch (the lifespans' schedule changes), on a
-        persistent store. ``restored`` is called with the (graph, triple) pairs put back
-        when a batch, or an atomic section, is taken back after its hook ran."""
+        """Call ``hook`` with every batch, the (graph, triples) it really removed and the
+        nodes its removals left a graph without (under the write lock, after its change
+        and before the store commits it); what it returns is committed with the batch
+        (the lifespans' schedule changes), on a persistent store.
+        ``restored`` is called with the (graph, triple) pairs put back when a batch, or
+        an atomic section, is taken back after its hook ran."""
         self._record_hooks.append(hook)
         if restored is not None:
             self._restore_hooks.append(restored)
@@ -596,11 +597,12 @@ class KnowledgeBase:
                 removal_runs.append(([(name, index)], index.match(None, None, None)))
             changed: set[GraphName] = set()
             removed_runs: list[tuple[GraphName, list[Triple]]] = []
+            released: dict[GraphName, list[Node]] = {}  # nodes a graph no longer mentions
             gone: list[Triple] = []  # each removed triple once per run, in the run's order
             for graphs, triples in removal_runs:
                 hits: list[int] | set[int] = []
                 for name, index in graphs:
-                    positions = index.remove_each(triples)
+                    positions = index.remove_each(triples, released.setdefault(name, []))
                     if positions:
                         removed_runs.append((name, [triples[i] for i in positions]))
                         changed.add(name)
@@ -646,7 +648,8 @@ class KnowledgeBase:
             need_pairs = atomic is not None or journal
             added_to = [(n, t) for n, run in added_runs for t in run] if need_pairs else []
             removed_from = [(n, t) for n, run in removed_runs for t in run] if need_pairs else []
-            expiries = [e for hook in self._record_hooks for e in hook(batch, removed_runs)]
+            hooks = self._record_hooks
+            expiries = [e for hook in hooks for e in hook(batch, removed_runs, released)]
             if atomic is not None:
                 atomic.applied.append((batch, added_to, removed_from))
                 atomic.expiries += expiries

@@ -32,7 +32,7 @@ import time
 from collections.abc import Callable
 from typing import Literal as TypingLiteral
 
-from rdflib import OWL, RDFS, Literal
+from rdflib import OWL, RDFS, BNode, Literal, URIRef
 from rdflib.term import Node
 
 from artprof_server.kb.knowledge_base import RDF_TYPE, Batch, KnowledgeBase, Triple
@@ -49,6 +49,9 @@ Entry = tuple[TypingLiteral["triple", "individual"], GraphName, Triple | Node]
 
 # A set lookup compares hashes in C; ``p == RDF_TYPE`` runs rdflib's Python ``__eq__``.
 _IS_RDF_TYPE = frozenset({RDF_TYPE})
+# What an individual can be; ``type(o) in`` it is a C-level test, where ``isinstance(o,
+# Literal)`` goes through rdflib's ABC machinery (a tenth of a detection's removals' cost).
+_RESOURCE_TYPES = frozenset({URIRef, BNode})
 
 
 class Lifespans:
@@ -148,7 +151,10 @@ class Lifespans:
             self._lock.notify()
 
     def _on_batch(
-        self, batch: Batch, removed: list[tuple[GraphName, list[Triple]]]
+        self,
+        batch: Batch,
+        removed: list[tuple[GraphName, list[Triple]]],
+        released: dict[GraphName, list[Node]],
     ) -> list[list[object]]:
         """Runs under the write lock with every applied batch, before the store commits
         it; returns the schedule's changes, committed with the batch."""
@@ -160,7 +166,7 @@ class Lifespans:
             gone, self._expiring = self._expiring, []
             changes = [[_key(entry), None] for entry in gone] if durable else []
         if removed and self._due:
-            changes += self._unschedule_removed(removed, durable)
+            changes += self._unschedule_removed(removed, released, durable)
         if batch.graph == "tbox" or not batch.additions:
             return changes
         self._refresh_defaults()
@@ -213,7 +219,10 @@ class Lifespans:
         return changes
 
     def _unschedule_removed(
-        self, removed: list[tuple[GraphName, list[Triple]]], durable: bool
+        self,
+        removed: list[tuple[GraphName, list[Triple]]],
+        released: dict[GraphName, list[Node]],
+        durable: bool,
     ) -> list[list[object]]:
         """Take off the schedule what a batch removed: a triple that went, and an
         individual that no triple of its graph mentions any more (its expiry would
@@ -228,8 +237,8 @@ class Lifespans:
         changes: list[list[object]] = []
         with self._lock:
             due = self._due
-            for graph, triples in removed:
-                if self._due_triples:
+            if self._due_triples:
+                for graph, triples in removed:
                     for triple in triples:
                         entry: Entry = ("triple", graph, triple)
                         at = due.pop(entry, None)
@@ -238,10 +247,11 @@ class Lifespans:
                             taken_back[entry] = at
                             if durable:
                                 changes.append([_key(entry), None])
-                if len(due) > self._due_triples:  # some individual is scheduled
-                    nodes = {s for s, _, _ in triples}
-                    nodes.update(o for _, _, o in triples if not isinstance(o, Literal))
-                    for node in nodes:
+            if len(due) > self._due_triples:  # some individual is scheduled
+                for graph, nodes in released.items():
+                    # not literals: hashing one runs Python code, and none is an individual
+                    resources = [n for n in nodes if type(n) in _RESOURCE_TYPES]
+                    for node in resources:
                         entry = ("individual", graph, node)
                         if entry in due and not self.kb.mentions(node, graph):
                             taken_back[entry] = due.pop(entry)

@@ -347,10 +347,15 @@ def test_removing_a_subjects_triples_at_once_frees_each_id_once() -> None:
     doomed.append((sighting, _n("score"), shared))
     index.add_each([*doomed, (kept, _n("score"), shared)])
     before = len(index._ids)
-    assert index.remove_each(doomed) == list(range(13))
+    released: list[Node] = []
+    assert index.remove_each(doomed, released) == list(range(13))
     # gone: the sighting, its 12 own predicates and literals; kept: what the other
     # sighting's triple mentions (its subject, "score", the shared literal)
     assert not index.mentions(sighting) and index.mentions(shared)
+    assert len(released) == 25 and set(released) == {
+        node for triple in doomed for node in triple if not index.mentions(node)
+    }
+    assert sighting in released and shared not in released and _n("score") not in released
     assert before == 28 and len(index._ids) == 3 and len(index._nodes) == 3
     assert len(index._free_ids) == len(set(index._free_ids))
     index.add_each(doomed)
