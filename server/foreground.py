@@ -9,20 +9,16 @@ interpreter up of its own accord every few detections — but only while a foreg
 request is in flight: each such handover is a thread switch, and on a detection stream
 with nothing else to serve they cost 10-15 % of its throughput (bench/README.md).
 
-What counts: every HTTP request while it is answered, except an event stream (open as
-long as its client); a ``POST /detections`` steps aside while its own message is
-ingested (it is the background work then, and only waits for the ingest before it);
-and the live subscriptions' dispatcher while it evaluates what a write changed (a
-subscriber waits for the event). WebSocket messages are not counted: the detection
-stream is background work, and the event socket's subscribers are served by the
-dispatcher.
+The server's HTTP layer counts every request as foreground except those that are
+background work themselves (a ``POST /detections``) or stay open as long as their client
+(a subscription's event stream); WebSocket messages are not counted (the detection
+stream is background, and the event socket's subscribers are served by the writes
+themselves).
 """
 
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterator
-from contextlib import contextmanager
 
 
 class Foreground:
@@ -43,15 +39,6 @@ class Foreground:
             if self._in_flight <= 0:
                 raise RuntimeError("Foreground.end without a matching begin")
             self._in_flight -= 1
-
-    @contextmanager
-    def stepping_aside(self) -> Iterator[None]:
-        """A counted request doing background work: not counted meanwhile."""
-        self.end()
-        try:
-            yield
-        finally:
-            self.begin()
 
     @property
     def in_flight(self) -> int:

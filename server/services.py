@@ -127,7 +127,6 @@ def build_services(settings: Settings) -> Services:
         max_per_owner=settings.max_subscriptions_per_connection,
         queue_size=settings.event_queue_size,
         max_solutions=settings.max_solutions_per_request,
-        foreground=foreground,
     )
     return Services(
         settings=settings,

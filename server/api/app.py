@@ -58,9 +58,12 @@ PROTECTED_ROUTERS = (
 )
 
 
-def is_event_stream(method: str, path: str) -> bool:
-    """A subscription's event stream: open as long as its client, so not counted as a
-    request someone waits on (:mod:`artprof_server.foreground`)."""
+def is_background(method: str, path: str) -> bool:
+    """Requests that are background work themselves (a detection message), or that stay
+    open as long as their client (an event stream): while they are answered, the
+    ingest's planning need not give way (:mod:`artprof_server.foreground`)."""
+    if method == "POST":
+        return path == "/detections"
     return method == "GET" and path.startswith("/subscriptions/") and path.endswith("/events")
 
 
@@ -68,7 +71,7 @@ class ArtprofApp(FastAPI):
     """The FastAPI application with the hot paths (:mod:`artprof_server.api.fastpath`) in
     front of its whole middleware stack: a hot request costs neither Starlette's error
     and telemetry layers nor a second read of its body. Every HTTP request but
-    an event stream is counted as foreground while it is answered."""
+    those :func:`is_background` names is counted as foreground while it is answered."""
 
     hot_paths: HotPaths | None = None
     foreground: Foreground | None = None
@@ -78,7 +81,7 @@ class ArtprofApp(FastAPI):
         if (
             foreground is None
             or scope["type"] != "http"
-            or is_event_stream(scope["method"], scope["path"])
+            or is_background(scope["method"], scope["path"])
         ):
             foreground = None
         else:

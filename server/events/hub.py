@@ -48,7 +48,6 @@ from artprof_server.events.dependencies import (
     predicate_key,
     read_keys,
 )
-from artprof_server.foreground import Foreground
 from artprof_server.kb import ChangeSummary, KnowledgeBase, Triple
 from artprof_server.query import Engine, encode_solution
 
@@ -182,12 +181,8 @@ class EventHub:
         queue_size: int = 100,
         max_solutions: int = 10_000,
         time_limit: float | None = None,
-        foreground: Foreground | None = None,
     ) -> None:
-        """``foreground``: counts the dispatcher while it evaluates (subscribers wait for
-        its events), so that an ingest makes way for it."""
         self.kb = kb
-        self.foreground = foreground if foreground is not None else Foreground()
         self.engine = engine
         self.max_subscriptions = max_subscriptions
         self.max_per_owner = max_per_owner
@@ -472,7 +467,6 @@ class EventHub:
                 batch = sorted(self._dirty)
                 self._dirty.clear()
                 self._busy = True
-            self.foreground.begin()
             try:
                 # Subscriptions to the same goal (many clients asking "tell me about
                 # apples") share one evaluation.
@@ -486,7 +480,6 @@ class EventHub:
             except Exception:  # never let the dispatcher die
                 log.exception("live subscription dispatcher failed")
             finally:
-                self.foreground.end()
                 with self._lock:
                     self._busy = False
 

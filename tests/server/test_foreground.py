@@ -43,14 +43,3 @@ def test_threads_counting_at_once_lose_no_count() -> None:
     for thread in threads:
         thread.join()
     assert foreground.in_flight == 4
-
-
-def test_a_request_stepping_aside_is_not_counted_meanwhile() -> None:
-    foreground = Foreground()
-    foreground.begin()
-    with foreground.stepping_aside():
-        assert not foreground.waiting
-    assert foreground.in_flight == 1
-    with pytest.raises(ValueError), foreground.stepping_aside():
-        raise ValueError("the ingest failed")
-    assert foreground.in_flight == 1

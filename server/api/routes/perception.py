@@ -80,8 +80,7 @@ async def post_detections(message: Detection3DArray, services: ServicesDep) -> I
     a sighting (``artprof:Perception``) of a new or a known object. The message is applied
     whole or not at all; a 422 names the detection index and the field
     (``body.detections.2.bbox.size.x``)."""
-    with services.foreground.stepping_aside():  # this request is the background work now
-        result = await run_in_threadpool(_perception(services).ingest, message)
+    result = await run_in_threadpool(_perception(services).ingest, message)
     return _response(result)
 
 

@@ -232,10 +232,9 @@ def test_an_ingest_makes_way_only_while_another_request_is_answered(
     server: Server, http: httpx.Client
 ) -> None:
     """Planning a message gives the interpreter up (``Perception.yields``) only while a
-    foreground request is in flight: its own POST (which steps aside while its message is
-    ingested) and the detection stream do not count; a query whose body is still
-    arriving does."""
-    from artprof_server.api.app import is_event_stream
+    foreground request is in flight: its own POST and the detection stream do not count;
+    a query whose body is still arriving does."""
+    from artprof_server.api.app import is_background
 
     perception, foreground = server.services.perception, server.services.foreground
     cups = [detection("cup", 100.0 + i) for i in range(40)]
@@ -283,6 +282,5 @@ def test_an_ingest_makes_way_only_while_another_request_is_answered(
         asker.join(10)
     assert answers[0].status_code == 200 and answers[0].json()["solutions"] == [{}]
     assert foreground.in_flight == 0
-    assert is_event_stream("GET", "/subscriptions/abc/events")
-    assert not is_event_stream("GET", "/subscriptions/abc")
-    assert not is_event_stream("POST", "/detections")
+    assert is_background("GET", "/subscriptions/abc/events")
+    assert not is_background("GET", "/subscriptions/abc") and not is_background("POST", "/query")

@@ -312,29 +312,3 @@ def test_reads_keyed_by_subject_predicate_or_both_are_woken_within_a_large_batch
     for sub in (by_subject, by_predicate, by_both):
         hub.unsubscribe(sub.id)
     assert hub._kinds == {"sp": 0, "p": 0, "s": 0, "o": 0}
-
-
-def test_the_dispatcher_counts_as_foreground_while_it_evaluates(kb: KnowledgeBase, engine) -> None:
-    """Subscribers wait for the dispatcher's events, so while it evaluates what a write
-    changed an ingest makes way for it (artprof_server.foreground)."""
-    import time
-
-    from artprof_server.foreground import Foreground
-
-    foreground = Foreground()
-    hub = EventHub(kb, engine, foreground=foreground)
-    try:
-        slow = f"{APPLES}, findall(N, between(1, 200000, N), L)"
-        hub.subscribe(slow)
-        assert foreground.in_flight == 0  # subscribing evaluates in the caller's thread
-        kb.add([(ind("a1"), RDF.type, A.Apple)])
-        seen = 0
-        deadline = time.monotonic() + 10
-        while not seen and time.monotonic() < deadline:
-            seen = foreground.in_flight
-            time.sleep(0.001)
-        assert seen == 1
-        assert hub.wait_idle()
-        assert foreground.in_flight == 0
-    finally:
-        hub.close()
