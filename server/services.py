@@ -14,7 +14,6 @@ from pathlib import Path
 from artprof_server.access import TokenTable
 from artprof_server.config import Settings
 from artprof_server.events import EventHub
-from artprof_server.foreground import Foreground
 from artprof_server.kb import KnowledgeBase, open_store
 from artprof_server.kb.documents import RDF_FORMATS_BY_SUFFIX
 from artprof_server.kb.knowledge_base import RDF_TYPE
@@ -45,7 +44,6 @@ class Services:
     sparql: SparqlEngine
     events: EventHub
     lifespans: Lifespans
-    foreground: Foreground
     tokens: TokenTable = field(default_factory=lambda: TokenTable({}))
 
     def consult(self, text: str, source: str) -> list[str]:
@@ -97,8 +95,7 @@ def build_services(settings: Settings) -> Services:
     rule_files.extend(settings.rules)
     kb.mark_volatile(kb.subjects(RDF_TYPE, ARTPROF.ObservedProperty))
     # Before the rules: their clauses call the perception built-ins.
-    foreground = Foreground()
-    perception = Perception(kb, settings, foreground)
+    perception = Perception(kb, settings)
     perception_builtins.register(engine.builtins, perception)
     for file in rule_files:
         engine.consult(file.read_text(encoding="utf-8"), source=file.name)
@@ -146,5 +143,4 @@ def build_services(settings: Settings) -> Services:
         ),
         events=events,
         lifespans=lifespans,
-        foreground=foreground,
     )

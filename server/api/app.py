@@ -31,7 +31,6 @@ from artprof_server.api.routes import (
 )
 from artprof_server.api.ui import install_ui
 from artprof_server.config import Settings
-from artprof_server.foreground import Foreground
 from artprof_server.kb.log import LogStore
 from artprof_server.services import Services, build_services
 
@@ -58,42 +57,18 @@ PROTECTED_ROUTERS = (
 )
 
 
-def is_background(method: str, path: str) -> bool:
-    """Requests that are background work themselves (a detection message), or that stay
-    open as long as their client (an event stream): while they are answered, the
-    ingest's planning need not give way (:mod:`artprof_server.foreground`)."""
-    if method == "POST":
-        return path == "/detections"
-    return method == "GET" and path.startswith("/subscriptions/") and path.endswith("/events")
-
-
 class ArtprofApp(FastAPI):
     """The FastAPI application with the hot paths (:mod:`artprof_server.api.fastpath`) in
     front of its whole middleware stack: a hot request costs neither Starlette's error
-    and telemetry layers nor a second read of its body. Every HTTP request but
-    those :func:`is_background` names is counted as foreground while it is answered."""
+    and telemetry layers nor a second read of its body."""
 
     hot_paths: HotPaths | None = None
-    foreground: Foreground | None = None
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        foreground = self.foreground
-        if (
-            foreground is None
-            or scope["type"] != "http"
-            or is_background(scope["method"], scope["path"])
-        ):
-            foreground = None
+        if self.hot_paths is not None:
+            await self.hot_paths(scope, receive, send)
         else:
-            foreground.begin()
-        try:
-            if self.hot_paths is not None:
-                await self.hot_paths(scope, receive, send)
-            else:
-                await super().__call__(scope, receive, send)
-        finally:
-            if foreground is not None:
-                foreground.end()
+            await super().__call__(scope, receive, send)
 
     async def _without_hot_paths(self, scope: Scope, receive: Receive, send: Send) -> None:
         await super().__call__(scope, receive, send)
@@ -132,7 +107,6 @@ def create_app(settings: Settings, services: Services | None = None) -> ArtprofA
         redoc_url=None,
     )
     app.state.services = services
-    app.foreground = services.foreground
     install_error_handlers(app)
     app.include_router(health.router)
     # The WebSocket checks the token itself: HTTP dependencies cannot run on a socket.

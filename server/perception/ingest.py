@@ -48,7 +48,6 @@ from rdflib import URIRef
 from rdflib.term import Node
 
 from artprof_server.config import Settings
-from artprof_server.foreground import Foreground
 from artprof_server.kb import Batch, KnowledgeBase
 from artprof_server.kb.ontology import local_name, most_specific_class
 from artprof_server.perception import vocabulary as v
@@ -58,8 +57,7 @@ from artprof_server.perception.messages import Detection3D, Detection3DArray, pa
 from artprof_server.perception.views import ViewGeometry
 from artprof_server.perception.vocabulary import float_value as _float
 
-# Detections planned between voluntary releases of the GIL while a foreground request
-# is in flight (see _plan and artprof_server.foreground).
+# Detections planned between voluntary releases of the GIL (see _plan).
 YIELD_EVERY = 4
 
 log = logging.getLogger("artprof.perception")
@@ -223,15 +221,10 @@ class Perception:
     (the query built-ins, the planner) is given it by ``build_services``.
     """
 
-    def __init__(
-        self, kb: KnowledgeBase, settings: Settings, foreground: Foreground | None = None
-    ) -> None:
-        """``foreground``: the requests this process is answering, which planning makes
-        way for (none counted: it never yields)."""
+    def __init__(self, kb: KnowledgeBase, settings: Settings) -> None:
         from artprof_server.perception.services import HostAllowList, PerceptionServices
 
         self.kb = kb
-        self.foreground = foreground if foreground is not None else Foreground()
         self.settings = settings
         self.history_bound = settings.detection_history
         self.radius = settings.association_radius
@@ -259,8 +252,6 @@ class Perception:
         # Batches planned against a state that changed before they could be applied
         # (then planned again from the knowledge base).
         self.replans = 0
-        # Times planning gave the interpreter up to a foreground request.
-        self.yields = 0
         with kb.lock:
             self._resync()
             self._seen_generation = self._generation()
@@ -355,13 +346,11 @@ class Perception:
         header = message.header
         default_stamp = header.stamp.seconds
         items: list[_Item] = []
-        foreground = self.foreground
         for index, det in enumerate(message.detections):
-            if index % YIELD_EVERY == YIELD_EVERY - 1 and foreground.waiting:
+            if index % YIELD_EVERY == YIELD_EVERY - 1:
                 # Let a waiting query thread have the interpreter: a big message is
                 # background work, a query is someone waiting for an answer.
                 time.sleep(0)
-                self.yields += 1
             hypothesis = det.best
             cls = labels.lookup(hypothesis.class_id)
             stamp, frame = default_stamp, header.frame_id

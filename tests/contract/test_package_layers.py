@@ -19,7 +19,6 @@ SERVER_LAYERS: list[set[str]] = [
     {"__init__"},  # the version
     {"errors"},  # the one exception tree
     {"access"},  # roles, tokens, the current caller's role
-    {"foreground"},  # the requests being answered, which background work makes way for
     {"namespaces", "config"},
     {"kb"},  # the knowledge base and its stores
     {"query", "sparql", "operations"},  # engines over the knowledge base; backup/check

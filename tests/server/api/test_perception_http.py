@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import threading
-import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -226,61 +224,3 @@ def test_websocket_and_http_need_the_token_when_set() -> None:
         assert reply["ok"]
     finally:
         server.stop()
-
-
-def test_an_ingest_makes_way_only_while_another_request_is_answered(
-    server: Server, http: httpx.Client
-) -> None:
-    """Planning a message gives the interpreter up (``Perception.yields``) only while a
-    foreground request is in flight: its own POST and the detection stream do not count;
-    a query whose body is still arriving does."""
-    from artprof_server.api.app import is_background
-
-    perception, foreground = server.services.perception, server.services.foreground
-    cups = [detection("cup", 100.0 + i) for i in range(40)]
-    start = perception.yields
-    assert http.post("/detections", json=message(cups, 3000)).status_code == 200
-    assert perception.yields == start
-
-    async def streamed() -> None:
-        uri = server.url.replace("http", "ws") + "/detections/stream"
-        async with websockets.connect(uri) as ws:
-            await ws.send(json.dumps(message(cups, 3001)))
-            assert json.loads(await ws.recv())["ok"]
-
-    asyncio.run(streamed())
-    assert perception.yields == start
-
-    release = threading.Event()
-
-    def slow_body() -> Iterator[bytes]:
-        yield b'{"query": "true'
-        release.wait(10)
-        yield b'"}'
-
-    answers: list[httpx.Response] = []
-    asker = threading.Thread(
-        target=lambda: answers.append(
-            httpx.post(
-                server.url + "/query",
-                content=slow_body(),
-                headers={"content-type": "application/json"},
-                timeout=10,
-            )
-        )
-    )
-    asker.start()
-    try:
-        deadline = time.monotonic() + 5
-        while not foreground.waiting and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert foreground.in_flight == 1
-        assert http.post("/detections", json=message(cups, 3002)).status_code == 200
-        assert perception.yields == start + 10  # one every four of the 40 detections
-    finally:
-        release.set()
-        asker.join(10)
-    assert answers[0].status_code == 200 and answers[0].json()["solutions"] == [{}]
-    assert foreground.in_flight == 0
-    assert is_background("GET", "/subscriptions/abc/events")
-    assert not is_background("GET", "/subscriptions/abc") and not is_background("POST", "/query")

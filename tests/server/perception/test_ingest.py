@@ -338,26 +338,3 @@ def test_extreme_coordinates_are_recorded_or_refused_cleanly(
     assert [o.status for o in result.objects] == ["new"]
     again = perception.ingest(message([detection("apple", coordinate, 0.0, 0.0)], 1001.0))
     assert [o.status for o in again.objects] == ["updated"]
-
-
-def test_planning_makes_way_only_while_a_foreground_request_is_in_flight(
-    kb: KnowledgeBase,
-) -> None:
-    """Planning gives the interpreter up every few detections while someone waits on an
-    answer, and not otherwise: each handover is a thread switch, 10-15 % of a detection
-    stream's throughput when nobody was waiting."""
-    from artprof_server.config import Settings
-    from artprof_server.foreground import Foreground
-    from artprof_server.perception.ingest import YIELD_EVERY
-
-    foreground = Foreground()
-    perception = Perception(kb, Settings(ontology=[]), foreground)
-    cups = [detection("cup", float(i), 0.0, 0.8) for i in range(4 * YIELD_EVERY)]
-    perception.ingest(message(cups, 1700000000.0))
-    assert perception.yields == 0
-    foreground.begin()
-    perception.ingest(message(cups, 1700000001.0))
-    assert perception.yields == 4
-    foreground.end()
-    perception.ingest(message(cups, 1700000002.0))
-    assert perception.yields == 4
