@@ -57,7 +57,11 @@ from artprof_server.perception.messages import Detection3D, Detection3DArray, pa
 from artprof_server.perception.views import ViewGeometry
 from artprof_server.perception.vocabulary import float_value as _float
 
-# Detections planned between voluntary releases of the GIL (see _plan).
+# Detections planned between voluntary releases of the GIL (see _plan). Unconditional:
+# releasing only while an HTTP request was being answered made a bare stream 10-15 %
+# faster, but whoever waits for the interpreter without being counted (the event loop,
+# the subscriptions' dispatcher) then waits for the 1 ms switch interval at every step,
+# and events came up to 4x later at p99 (bench/README.md, 2026-12-17).
 YIELD_EVERY = 4
 
 log = logging.getLogger("artprof.perception")
