@@ -294,7 +294,7 @@ class Lifespans:
         """Remove every fact whose time has come, one batch per graph; returns how many
         triples went."""
         now = self.clock()
-        doomed: dict[GraphName, list[Entry]] = {}
+        doomed: dict[GraphName, list[tuple[Entry, float]]] = {}
         with self._lock:
             heap, due = self._heap, self._due
             while heap and heap[0][0] <= now:
@@ -303,28 +303,48 @@ class Lifespans:
                     del due[entry]
                     if entry[0] == "triple":
                         self._due_triples -= 1
-                    doomed.setdefault(entry[1], []).append(entry)
+                    doomed.setdefault(entry[1], []).append((entry, at))
         removed = 0
-        for graph, entries in doomed.items():
+        batches = list(doomed.items())
+        for position, (graph, entries) in enumerate(batches):
             with self.kb.lock:
                 removals: list[Triple] = []
-                for kind, _, what in entries:
+                for (kind, _, what), _ in entries:
                     if kind == "triple":
                         removals.append(what)  # type: ignore[arg-type]
                     else:
                         removals += self.kb.triples(what, None, None)  # type: ignore[arg-type]
                         removals += self.kb.triples(None, None, what)  # type: ignore[arg-type]
-                self._expiring = entries  # their schedule entries go with the batch
+                # their schedule entries go with the batch
+                self._expiring = [entry for entry, _ in entries]
                 try:
                     removed += self.kb.apply(
                         Batch(
                             graph=graph, removals=list(dict.fromkeys(removals)), remove_from=graph
                         )
                     ).removed
+                except BaseException:
+                    # Nothing of this batch was applied (nor of the later ones): what it
+                    # was to remove stays due, and goes at the next round.
+                    self._reschedule([pair for _, rest in batches[position:] for pair in rest])
+                    raise
                 finally:
                     self._expiring = []
             self.expired_batches += 1
         return removed
+
+    def _reschedule(self, entries: list[tuple[Entry, float]]) -> None:
+        """Put entries back at their times, unless renewed meanwhile."""
+        with self._lock:
+            for entry, at in entries:
+                if entry in self._due:
+                    continue
+                if entry[0] == "triple":
+                    self._due_triples += 1
+                self._due[entry] = at
+                self._counter += 1
+                heapq.heappush(self._heap, (at, self._counter, entry))
+            self._lock.notify()
 
     def _run(self) -> None:
         while True:

@@ -330,3 +330,33 @@ def test_a_removal_the_journal_refuses_keeps_its_expiry(tmp_path) -> None:
     assert spans.expire_due() == 1 and not kb.contains(*kept)
     spans.close()
     kb.store.close()
+
+
+def test_an_expiry_the_store_refuses_is_tried_again(tmp_path) -> None:
+    """Regression: an expiry round whose batch the store refused (a full disk) had taken
+    its facts off the schedule already; they never expired until a restart. Now they
+    stay due and go at the next round."""
+    from artprof_server.errors import StoreError
+    from artprof_server.kb.sqlite_log import SQLiteStore
+
+    clock = Clock()
+    kb = KnowledgeBase(SQLiteStore(tmp_path / "kb.sqlite3"))
+    spans = Lifespans(kb, clock=clock, start=False)
+    brief = (x("brief"), A.p, x("o"))
+    kb.add([brief], lifespan=1.0)
+    engine = kb.store.engine  # type: ignore[attr-defined]
+
+    def full_disk(rows: list[tuple[int, str]]) -> None:
+        raise OSError("database or disk is full")
+
+    clock.now += 2.0
+    engine.append_rows = full_disk
+    try:
+        with pytest.raises(StoreError, match="disk is full"):
+            spans.expire_due()
+    finally:
+        del engine.append_rows
+    assert kb.contains(*brief) and len(spans) == 1
+    assert spans.expire_due() == 1 and not kb.contains(*brief) and len(spans) == 0
+    spans.close()
+    kb.store.close()
