@@ -137,7 +137,7 @@ class KnowledgeBase:
         self._listeners: list[ChangeListener] = []
         self._batch_hooks: list[Callable[[Batch], None]] = []
         self._record_hooks: list[RecordHook] = []
-        self._restore_hooks: list[Callable[[list[tuple[GraphName, Triple]]], None]] = []
+        self._taken_back_hooks: list[Callable[[], None]] = []
         # thread id -> the patterns its reads matched, while it records (recording_reads)
         self._recorders: dict[int, set[Pattern]] = {}
         self._subclass_cache: dict[Node, tuple[frozenset[Node], tuple[Node, ...]]] = {}
@@ -503,17 +503,17 @@ class KnowledgeBase:
     def add_record_hook(
         self,
         hook: RecordHook,
-        restored: Callable[[list[tuple[GraphName, Triple]]], None] | None = None,
+        taken_back: Callable[[], None] | None = None,
     ) -> None:
         """Call ``hook`` with every batch, the (graph, triples) it really removed and the
         nodes its removals left a graph without (under the write lock, after its change
         and before the store commits it); what it returns is committed with the batch
         (the lifespans' schedule changes), on a persistent store.
-        ``restored`` is called with the (graph, triple) pairs put back when a batch, or
-        an atomic section, is taken back after its hook ran."""
+        ``taken_back`` is called when the batches it saw are taken back: the last one
+        (its commit failed), or those of the atomic section this thread is in."""
         self._record_hooks.append(hook)
-        if restored is not None:
-            self._restore_hooks.append(restored)
+        if taken_back is not None:
+            self._taken_back_hooks.append(taken_back)
 
     @property
     def section(self) -> AtomicWrite | None:
@@ -783,9 +783,8 @@ class KnowledgeBase:
             for name in batch.create_graphs:
                 if name in self._indexes:
                     self._drop_index(name)
-        restored = [pair for _, _, removed in applied for pair in removed]
-        for hook in self._restore_hooks:
-            hook(restored)
+        for hook in self._taken_back_hooks:
+            hook()
         self._rebuild_type_index()
         self._drop_hierarchy_caches()
 

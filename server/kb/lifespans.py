@@ -20,6 +20,11 @@ batch that made it (:meth:`KnowledgeBase.add_record_hook`), as a wall-clock time
 snapshots hold the schedule as of their position. After a restart the schedule is read
 back: a fact whose time passed while the server was down is removed at once (one
 batch), a pending one expires on time.
+
+A fact a write removes before its time leaves the schedule with it (a triple when it
+goes, an individual once no triple of its graph mentions it). A batch that is taken
+back (its commit failed, its atomic section failed) takes its schedule changes back
+too, and an expiry round the store refuses leaves its facts due.
 """
 
 from __future__ import annotations
@@ -86,14 +91,14 @@ class Lifespans:
         self._closed = False
         self.expired_batches = 0
         self._expiring: list[Entry] = []  # what the expiry batch being applied removes
-        # Entries a batch took off the schedule with its facts, with their times, until the
-        # batch is final: a batch (or an atomic section, ``_taken_by``) that is taken back
-        # puts its facts back, and they must expire as before.
-        self._taken_back: dict[Entry, float] = {}
-        self._taken_by: object | None = None
+        # What the batches not yet final did to the schedule, in order: (entry, its time
+        # before, None when it had none). A batch the store refuses, or the atomic
+        # section ``_logged_by`` when it fails, is taken back with its schedule changes.
+        self._undo_log: list[tuple[Entry, float | None]] = []
+        self._logged_by: object | None = None
         with kb.lock:
             self._restore(getattr(kb.store, "expiries", {}))
-            kb.add_record_hook(self._on_batch, self._on_restored)
+            kb.add_record_hook(self._on_batch, self._on_taken_back)
         self._thread = threading.Thread(target=self._run, name="artprof-lifespans", daemon=True)
         if start:
             self._thread.start()
@@ -161,6 +166,10 @@ class Lifespans:
         # Only a durable store keeps the schedule's changes: for the others their keys
         # (JSON of N-Triples terms, per scheduled fact) are not made.
         durable = self.kb.store.persistent
+        section = self.kb.section
+        if section is None or section is not self._logged_by:
+            self._undo_log = []  # the batches before this one are final
+            self._logged_by = section
         changes: list[list[object]] = []
         if self._expiring:
             gone, self._expiring = self._expiring, []
@@ -195,20 +204,25 @@ class Lifespans:
                     if class_span is not None:
                         scheduled.append((("individual", graph, s), class_span))
         wall = self.wall() if scheduled else 0.0
+        undo = self._undo_log
         with self._lock:
             due = self._due
             soonest = self._heap[0][0] if self._heap else None
             for entry, span in scheduled:
+                before = due.get(entry)
                 if span is None:
                     # asserted again without one: permanent (only triples come here)
-                    if self._due_triples and due.pop(entry, None) is not None:
+                    if before is not None:
+                        del due[entry]
                         self._due_triples -= 1
+                        undo.append((entry, before))
                         if durable:
                             changes.append([_key(entry), None])
                     continue
                 at = now + span
-                if entry[0] == "triple" and entry not in due:
+                if before is None and entry[0] == "triple":
                     self._due_triples += 1
+                undo.append((entry, before))
                 due[entry] = at
                 if durable:
                     changes.append([_key(entry), wall + span])
@@ -229,11 +243,7 @@ class Lifespans:
         remove nothing). Without this a history-bounded stream of sightings, which
         removes one sighting for every one it adds, kept an entry per removed sighting
         until its time: an hour's worth for the shipped Perception lifespan."""
-        section = self.kb.section
-        if section is None or section is not self._taken_by:
-            self._taken_back = {}  # the batches before this one are final
-            self._taken_by = section
-        taken_back = self._taken_back
+        undo = self._undo_log
         changes: list[list[object]] = []
         with self._lock:
             due = self._due
@@ -244,7 +254,7 @@ class Lifespans:
                         at = due.pop(entry, None)
                         if at is not None:
                             self._due_triples -= 1
-                            taken_back[entry] = at
+                            undo.append((entry, at))
                             if durable:
                                 changes.append([_key(entry), None])
             if len(due) > self._due_triples:  # some individual is scheduled
@@ -254,7 +264,7 @@ class Lifespans:
                     for node in resources:
                         entry = ("individual", graph, node)
                         if entry in due and not self.kb.mentions(node, graph):
-                            taken_back[entry] = due.pop(entry)
+                            undo.append((entry, due.pop(entry)))
                             if durable:
                                 changes.append([_key(entry), None])
             if len(self._heap) > 2 * len(due) + 1024:
@@ -265,27 +275,27 @@ class Lifespans:
                 self._counter += len(due)
         return changes
 
-    def _on_restored(self, restored: list[tuple[GraphName, Triple]]) -> None:
-        """A batch (or an atomic section) was taken back and put these triples back:
-        what it took off the schedule with them expires again, at the time it had."""
-        taken_back = self._taken_back
-        if not taken_back:
+    def _on_taken_back(self) -> None:
+        """The batches not yet final were taken back (a refused commit, a failed atomic
+        section): so is what they did to the schedule, newest first."""
+        undo, self._undo_log = self._undo_log, []
+        if not undo:
             return
         with self._lock:
-            for graph, triple in restored:
-                for entry in (
-                    ("triple", graph, triple),
-                    ("individual", graph, triple[0]),
-                    ("individual", graph, triple[2]),
-                ):
-                    at = taken_back.pop(entry, None)
-                    if at is None:
-                        continue
-                    if entry[0] == "triple" and entry not in self._due:
-                        self._due_triples += 1
-                    self._due[entry] = at
-                    self._counter += 1
-                    heapq.heappush(self._heap, (at, self._counter, entry))
+            due = self._due
+            for entry, before in reversed(undo):
+                present = entry in due
+                if before is None:
+                    if present:
+                        del due[entry]
+                        if entry[0] == "triple":
+                            self._due_triples -= 1
+                    continue
+                if not present and entry[0] == "triple":
+                    self._due_triples += 1
+                due[entry] = before
+                self._counter += 1
+                heapq.heappush(self._heap, (before, self._counter, entry))
             self._lock.notify()
 
     # --------------------------------------------------------------- expiry

@@ -360,3 +360,33 @@ def test_an_expiry_the_store_refuses_is_tried_again(tmp_path) -> None:
     assert spans.expire_due() == 1 and not kb.contains(*brief) and len(spans) == 0
     spans.close()
     kb.store.close()
+
+
+@pytest.mark.parametrize("again", [100.0, None], ids=["renewed", "made-permanent"])
+def test_a_renewal_the_store_refuses_leaves_the_old_expiry(tmp_path, again: float | None) -> None:
+    """A batch that only renews a fact (or makes it permanent) changes nothing but the
+    schedule; when its commit fails, the schedule change is taken back too."""
+    from artprof_server.errors import StoreError
+    from artprof_server.kb.sqlite_log import SQLiteStore
+
+    clock = Clock()
+    kb = KnowledgeBase(SQLiteStore(tmp_path / "kb.sqlite3"))
+    spans = Lifespans(kb, clock=clock, start=False)
+    fact = (x("fact"), A.p, x("o"))
+    kb.add([fact], lifespan=5.0)
+    engine = kb.store.engine  # type: ignore[attr-defined]
+
+    def full_disk(rows: list[tuple[int, str]]) -> None:
+        raise OSError("database or disk is full")
+
+    engine.append_rows = full_disk
+    try:
+        with pytest.raises(StoreError, match="nothing was applied"):
+            kb.add([fact], lifespan=again)
+    finally:
+        del engine.append_rows
+    assert len(spans) == 1
+    clock.now += 5.5
+    assert spans.expire_due() == 1 and not kb.contains(*fact)
+    spans.close()
+    kb.store.close()
