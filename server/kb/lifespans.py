@@ -147,13 +147,17 @@ class Lifespans:
         offset = self.clock() - self.wall()
         with self._lock:
             for key, at in stored.items():
-                entry = _entry_from_key(key)
-                if entry[0] == "triple" and entry not in self._due:
-                    self._due_triples += 1
-                self._due[entry] = at + offset
-                self._counter += 1
-                heapq.heappush(self._heap, (at + offset, self._counter, entry))
+                self._set_due(_entry_from_key(key), at + offset)
             self._lock.notify()
+
+    def _set_due(self, entry: Entry, at: float) -> None:
+        """Schedule ``entry`` at ``at`` (the caller holds the lock). The batch hook's own
+        loop does the same inline: it runs for every sighting."""
+        if entry[0] == "triple" and entry not in self._due:
+            self._due_triples += 1
+        self._due[entry] = at
+        self._counter += 1
+        heapq.heappush(self._heap, (at, self._counter, entry))
 
     def _on_batch(
         self,
@@ -284,18 +288,10 @@ class Lifespans:
         with self._lock:
             due = self._due
             for entry, before in reversed(undo):
-                present = entry in due
-                if before is None:
-                    if present:
-                        del due[entry]
-                        if entry[0] == "triple":
-                            self._due_triples -= 1
-                    continue
-                if not present and entry[0] == "triple":
-                    self._due_triples += 1
-                due[entry] = before
-                self._counter += 1
-                heapq.heappush(self._heap, (before, self._counter, entry))
+                if before is not None:
+                    self._set_due(entry, before)
+                elif due.pop(entry, None) is not None and entry[0] == "triple":
+                    self._due_triples -= 1
             self._lock.notify()
 
     # --------------------------------------------------------------- expiry
@@ -347,13 +343,8 @@ class Lifespans:
         """Put entries back at their times, unless renewed meanwhile."""
         with self._lock:
             for entry, at in entries:
-                if entry in self._due:
-                    continue
-                if entry[0] == "triple":
-                    self._due_triples += 1
-                self._due[entry] = at
-                self._counter += 1
-                heapq.heappush(self._heap, (at, self._counter, entry))
+                if entry not in self._due:
+                    self._set_due(entry, at)
             self._lock.notify()
 
     def _run(self) -> None:
