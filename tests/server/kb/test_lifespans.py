@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 
 import pytest
 from rdflib import OWL, RDF, RDFS, Literal, URIRef
@@ -53,6 +54,22 @@ def lifespans(kb: KnowledgeBase, clock: Clock) -> Iterator[Lifespans]:
 
 def x(name: str) -> URIRef:
     return URIRef(f"http://x/{name}")
+
+
+@contextmanager
+def disk_full(kb: KnowledgeBase) -> Iterator[None]:
+    """The SQLite store's disk is full inside the block: every commit fails (the fault
+    injected as the group-commit tests inject it)."""
+    engine = kb.store.engine  # type: ignore[attr-defined]
+
+    def full_disk(rows: list[tuple[int, str]]) -> None:
+        raise OSError("database or disk is full")
+
+    engine.append_rows = full_disk
+    try:
+        yield
+    finally:
+        del engine.append_rows  # the class's own again
 
 
 def test_an_explicit_lifespan_expires_the_triples_in_one_batch(
@@ -277,17 +294,8 @@ def test_a_removal_the_store_refuses_keeps_its_expiry(tmp_path) -> None:
     kb.add([kept, gone], lifespan=5.0)
     kb.remove([gone])
     assert len(spans) == 1
-    engine = kb.store.engine  # type: ignore[attr-defined]
-
-    def full_disk(rows: list[tuple[int, str]]) -> None:
-        raise OSError("database or disk is full")
-
-    engine.append_rows = full_disk
-    try:
-        with pytest.raises(StoreError, match="nothing was applied"):
-            kb.remove([kept])
-    finally:
-        del engine.append_rows  # the class's own again
+    with disk_full(kb), pytest.raises(StoreError, match="nothing was applied"):
+        kb.remove([kept])
     assert kb.contains(*kept) and len(spans) == 1
     clock.now += 4.0
     assert spans.expire_due() == 0
@@ -344,18 +352,9 @@ def test_an_expiry_the_store_refuses_is_tried_again(tmp_path) -> None:
     spans = Lifespans(kb, clock=clock, start=False)
     brief = (x("brief"), A.p, x("o"))
     kb.add([brief], lifespan=1.0)
-    engine = kb.store.engine  # type: ignore[attr-defined]
-
-    def full_disk(rows: list[tuple[int, str]]) -> None:
-        raise OSError("database or disk is full")
-
     clock.now += 2.0
-    engine.append_rows = full_disk
-    try:
-        with pytest.raises(StoreError, match="disk is full"):
-            spans.expire_due()
-    finally:
-        del engine.append_rows
+    with disk_full(kb), pytest.raises(StoreError, match="disk is full"):
+        spans.expire_due()
     assert kb.contains(*brief) and len(spans) == 1
     assert spans.expire_due() == 1 and not kb.contains(*brief) and len(spans) == 0
     spans.close()
@@ -374,17 +373,8 @@ def test_a_renewal_the_store_refuses_leaves_the_old_expiry(tmp_path, again: floa
     spans = Lifespans(kb, clock=clock, start=False)
     fact = (x("fact"), A.p, x("o"))
     kb.add([fact], lifespan=5.0)
-    engine = kb.store.engine  # type: ignore[attr-defined]
-
-    def full_disk(rows: list[tuple[int, str]]) -> None:
-        raise OSError("database or disk is full")
-
-    engine.append_rows = full_disk
-    try:
-        with pytest.raises(StoreError, match="nothing was applied"):
-            kb.add([fact], lifespan=again)
-    finally:
-        del engine.append_rows
+    with disk_full(kb), pytest.raises(StoreError, match="nothing was applied"):
+        kb.add([fact], lifespan=again)
     assert len(spans) == 1
     clock.now += 5.5
     assert spans.expire_due() == 1 and not kb.contains(*fact)
