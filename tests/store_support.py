@@ -7,6 +7,7 @@ stores of the former format versions 1 and 2 (:func:`version_1_file`,
 from __future__ import annotations
 
 import json
+import logging
 import sqlite3
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,21 @@ from artprof_server.kb.records import encode_batch, term_to_nt
 
 X = "http://example.org/x#"
 P = URIRef(X + "p")
+
+
+def _ill_typed(lexical: str, datatype: URIRef) -> Literal:
+    """A literal whose text does not fit its datatype, made without rdflib's logged
+    traceback (it logs one for each such literal it makes; the benchmarks that import
+    this module through conftest printed it at every start): a store keeps it as written."""
+    term_log = logging.getLogger("rdflib.term")
+    level = term_log.level
+    term_log.setLevel(logging.CRITICAL)
+    try:
+        return Literal(lexical, datatype=datatype)
+    finally:
+        term_log.setLevel(level)
+
+
 NASTY = [
     Literal("plain"),
     Literal(""),
@@ -31,7 +47,7 @@ NASTY = [
     Literal(True),
     Literal("2020-01-01T10:00:00+00:00", datatype=rdfns.XSD.dateTime),
     Literal("odd", datatype=URIRef(X + "myType")),
-    Literal("not a number", datatype=rdfns.XSD.integer),
+    _ill_typed("not a number", rdfns.XSD.integer),
 ]
 
 

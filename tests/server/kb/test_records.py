@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from rdflib import XSD, BNode, Literal, URIRef
@@ -176,3 +179,17 @@ def test_a_bad_format_2_term_table_entry_is_refused(entry: object) -> None:
 def test_a_format_2_term_table_refuses_one_id_given_twice() -> None:
     with pytest.raises(ValueError, match=r"bad term table entry \[1, 'u', 'b'\]"):
         TermTable().read_entries([[1, "u", "a"], [1, "u", "b"]])
+
+
+def test_the_shared_awkward_terms_are_made_without_a_logged_traceback() -> None:
+    """Regression: making the ill-typed literal of ``NASTY`` logged rdflib's traceback,
+    which every benchmark printed at its start (they import the tests' conftest)."""
+    made = subprocess.run(
+        [sys.executable, "-c", "import store_support; print(store_support.NASTY[-1].ill_typed)"],
+        cwd=Path(__file__).resolve().parents[2],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert made.stdout.strip() == "True"
+    assert "Failed to convert" not in made.stderr
