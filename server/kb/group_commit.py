@@ -70,10 +70,9 @@ class GroupCommit:
         whose batch is still queued leads the next group."""
         ticket = _Ticket(batch)
         if _holds(self._kb.lock):
-            # Inside a block holding the write lock (``load``, the expiry round): waiting
-            # for another leader would wait for this thread, and the block computed its
-            # batch (and the state beside it, e.g. the schedule entries an expiry
-            # removes) for this moment: it commits alone, here.
+            # Inside a block holding the write lock (``load``): waiting for another
+            # leader would wait for this thread, and the block computed its batch for
+            # this moment: it commits alone, here.
             self._apply_group([ticket])
         else:
             with self._changed:

@@ -11,8 +11,10 @@ gives none, from the ontology:
   object goes (the shipped ontology gives ``artprof:Perception`` sightings one).
 
 Asserting a triple again renews its lifespan (or makes it permanent when the new write
-has none). Expired facts are removed in one batch through :meth:`KnowledgeBase.apply`,
-so live subscribers see the expiry as one change and a persistent store records it.
+has none). Expired facts are removed in one batch (per graph) through
+:meth:`KnowledgeBase.apply`, so live subscribers see the expiry as one change and a
+persistent store records it; an expiry round chooses what is due under the write lock,
+so no renewal comes between choosing a fact and removing it.
 
 On a durable store the schedule is durable too: every change to it (a fact given an
 expiry, renewed, made permanent, expired) is committed in the same log row as the
@@ -297,47 +299,69 @@ class Lifespans:
     # --------------------------------------------------------------- expiry
 
     def expire_due(self) -> int:
-        """Remove every fact whose time has come, one batch per graph; returns how many
-        triples went."""
-        now = self.clock()
+        """Remove every fact whose time has come, one batch per graph, all in one atomic
+        section; returns how many triples went.
+
+        What is due is chosen under the write lock and removed before it is released,
+        so a write that renews a fact comes either before the round (and the fact is no
+        longer due) or after it (and asserts it anew). A round that chose first and took
+        the lock afterwards removed a fact renewed in between, after the renewal had
+        been acknowledged."""
+        if not self._anything_due(self.clock()):
+            return 0  # without the write lock: most wake-ups find a renewed entry's old time
         doomed: dict[GraphName, list[tuple[Entry, float]]] = {}
+        removed = 0
+        try:
+            with self.kb.atomic():
+                now = self.clock()
+                with self._lock:
+                    heap, due = self._heap, self._due
+                    while heap and heap[0][0] <= now:
+                        at, _, entry = heapq.heappop(heap)
+                        if due.get(entry) == at:  # not renewed since
+                            del due[entry]
+                            if entry[0] == "triple":
+                                self._due_triples -= 1
+                            doomed.setdefault(entry[1], []).append((entry, at))
+                for graph, entries in doomed.items():
+                    removals: list[Triple] = []
+                    for (kind, _, what), _ in entries:
+                        if kind == "triple":
+                            removals.append(what)  # type: ignore[arg-type]
+                        else:
+                            removals += self.kb.triples(what, None, None)  # type: ignore[arg-type]
+                            removals += self.kb.triples(None, None, what)  # type: ignore[arg-type]
+                    # their schedule entries go with the batch
+                    self._expiring = [entry for entry, _ in entries]
+                    try:
+                        removed += self.kb.apply(
+                            Batch(
+                                graph=graph,
+                                removals=list(dict.fromkeys(removals)),
+                                remove_from=graph,
+                            )
+                        ).removed
+                    finally:
+                        self._expiring = []
+        except BaseException:
+            # Nothing of the round was applied: what it was to remove stays due, and goes
+            # at the next round.
+            self._reschedule([pair for entries in doomed.values() for pair in entries])
+            raise
+        self.expired_batches += len(doomed)
+        return removed
+
+    def _anything_due(self, now: float) -> bool:
+        """Whether a fact is due at ``now``; drops the heap's stale entries on the way
+        (the old times of renewed or removed facts)."""
         with self._lock:
             heap, due = self._heap, self._due
-            while heap and heap[0][0] <= now:
-                at, _, entry = heapq.heappop(heap)
-                if due.get(entry) == at:  # not renewed since
-                    del due[entry]
-                    if entry[0] == "triple":
-                        self._due_triples -= 1
-                    doomed.setdefault(entry[1], []).append((entry, at))
-        removed = 0
-        batches = list(doomed.items())
-        for position, (graph, entries) in enumerate(batches):
-            with self.kb.lock:
-                removals: list[Triple] = []
-                for (kind, _, what), _ in entries:
-                    if kind == "triple":
-                        removals.append(what)  # type: ignore[arg-type]
-                    else:
-                        removals += self.kb.triples(what, None, None)  # type: ignore[arg-type]
-                        removals += self.kb.triples(None, None, what)  # type: ignore[arg-type]
-                # their schedule entries go with the batch
-                self._expiring = [entry for entry, _ in entries]
-                try:
-                    removed += self.kb.apply(
-                        Batch(
-                            graph=graph, removals=list(dict.fromkeys(removals)), remove_from=graph
-                        )
-                    ).removed
-                except BaseException:
-                    # Nothing of this batch was applied (nor of the later ones): what it
-                    # was to remove stays due, and goes at the next round.
-                    self._reschedule([pair for _, rest in batches[position:] for pair in rest])
-                    raise
-                finally:
-                    self._expiring = []
-            self.expired_batches += 1
-        return removed
+            while heap:
+                at, _, entry = heap[0]
+                if due.get(entry) == at:
+                    return at <= now
+                heapq.heappop(heap)
+            return False
 
     def _reschedule(self, entries: list[tuple[Entry, float]]) -> None:
         """Put entries back at their times, unless renewed meanwhile."""

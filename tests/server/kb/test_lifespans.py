@@ -4,6 +4,7 @@ the real thread expire on real time."""
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -378,5 +379,63 @@ def test_a_renewal_the_store_refuses_leaves_the_old_expiry(tmp_path, again: floa
     assert len(spans) == 1
     clock.now += 5.5
     assert spans.expire_due() == 1 and not kb.contains(*fact)
+    spans.close()
+    kb.store.close()
+
+
+def _renewed_while_its_expiry_round_waits(
+    kb: KnowledgeBase, spans: Lifespans, clock: Clock
+) -> None:
+    """A fact is due and its expiry round starts while a writer holds the write lock;
+    the writer asserts the fact again with a new lifespan (acknowledged), then lets go.
+    A round that chooses what is due before it takes the lock has chosen the fact by
+    then (its schedule entry is gone: waited for up to half a second); one that chooses
+    under the lock is still waiting for it."""
+    fact = (x("fact"), A.p, x("o"))
+    kb.add([fact], lifespan=1.0)
+    clock.now += 2.0
+    with kb.lock:
+        expiring = threading.Thread(target=spans.expire_due)
+        expiring.start()
+        deadline = time.monotonic() + 0.5
+        while len(spans) and time.monotonic() < deadline:
+            time.sleep(0.001)
+        kb.add([fact], lifespan=100.0)  # renewed, and acknowledged
+    expiring.join(timeout=10)
+    assert not expiring.is_alive()
+
+
+def test_a_fact_renewed_while_its_expiry_round_waits_is_kept(
+    kb: KnowledgeBase, lifespans: Lifespans, clock: Clock
+) -> None:
+    """Regression: the expiry round chose what was due, then took the write lock; a
+    renewal that came in between was acknowledged, and then the round removed the fact
+    anyway (and with it the new schedule entry). The round now chooses under the lock."""
+    fact = (x("fact"), A.p, x("o"))
+    _renewed_while_its_expiry_round_waits(kb, lifespans, clock)
+    assert kb.contains(*fact) and len(lifespans) == 1
+    clock.now += 99.0
+    assert lifespans.expire_due() == 0 and kb.contains(*fact)
+    clock.now += 2.0
+    assert lifespans.expire_due() == 1 and not kb.contains(*fact)
+
+
+def test_a_fact_renewed_while_its_expiry_round_waits_is_kept_on_a_durable_store(
+    tmp_path,
+) -> None:
+    """The same on a store that groups commits, and the new expiry survives a reopen."""
+    from artprof_server.kb.sqlite_log import SQLiteStore
+
+    clock = Clock()
+    kb = KnowledgeBase(SQLiteStore(tmp_path / "kb.sqlite3"))
+    spans = Lifespans(kb, clock=clock, start=False)
+    fact = (x("fact"), A.p, x("o"))
+    _renewed_while_its_expiry_round_waits(kb, spans, clock)
+    assert kb.contains(*fact) and len(spans) == 1
+    spans.close()
+    kb.store.close()
+    kb = KnowledgeBase(SQLiteStore(tmp_path / "kb.sqlite3"))
+    spans = Lifespans(kb, clock=clock, start=False)
+    assert kb.contains(*fact) and len(spans) == 1
     spans.close()
     kb.store.close()
