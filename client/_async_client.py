@@ -30,6 +30,7 @@ from ._base import (
     QueryCursor,
     Solution,
     SubscriptionState,
+    SubscriptionView,
     Trigger,
     TripleLike,
 )
@@ -425,48 +426,10 @@ class _QueryOpener:
             await self._query.__aexit__(exc_type, exc, tb)
 
 
-class AsyncPrologSubscription:
+class AsyncPrologSubscription(SubscriptionView["AsyncProlog", ClientConnection]):
     """The asyncio twin of :class:`~artprof.PrologSubscription` (same events, same
     reconnection); iterate it with ``async for``, end it with ``await close()`` or
     ``async with``."""
-
-    def __init__(
-        self,
-        prolog: AsyncProlog,
-        state: SubscriptionState,
-        reconnect: bool,
-        reconnect_timeout: float,
-    ) -> None:
-        self._prolog = prolog
-        self._state = state
-        self._reconnect = reconnect
-        self._reconnect_timeout = reconnect_timeout
-        self._socket: ClientConnection | None = None
-        self._pending: list[Event] = []
-
-    @property
-    def id(self) -> str | None:
-        return self._state.subscription_id
-
-    @property
-    def goal(self) -> str:
-        return self._state.goal
-
-    @property
-    def solutions(self) -> list[Solution]:
-        return self._state.solutions
-
-    @property
-    def holds(self) -> bool:
-        return self._state.holds
-
-    @property
-    def ended(self) -> bool:
-        return self._state.ended
-
-    @property
-    def reconnects(self) -> int:
-        return self._state.reconnects
 
     async def _open(self) -> None:
         config = self._prolog._config

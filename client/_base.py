@@ -732,3 +732,53 @@ class SubscriptionState:
 
     def reconnect_delay(self, attempt: int) -> float:
         return RECONNECT_DELAYS[min(attempt, len(RECONNECT_DELAYS) - 1)]
+
+
+ClientT = TypeVar("ClientT")
+SocketT = TypeVar("SocketT")
+
+
+class SubscriptionView(Generic[ClientT, SocketT]):
+    """What both subscription classes hold and show: the client that made it, its
+    :class:`SubscriptionState`, how it reconnects, its socket and the events received
+    but not yet handed out. The classes differ only in their I/O (blocking or asyncio)."""
+
+    def __init__(
+        self,
+        prolog: ClientT,
+        state: SubscriptionState,
+        reconnect: bool,
+        reconnect_timeout: float,
+    ) -> None:
+        self._prolog = prolog
+        self._state = state
+        self._reconnect = reconnect
+        self._reconnect_timeout = reconnect_timeout
+        self._socket: SocketT | None = None
+        self._pending: list[Event] = []
+
+    @property
+    def id(self) -> str | None:
+        """The server's id of the subscription (a new one after a reconnection)."""
+        return self._state.subscription_id
+
+    @property
+    def goal(self) -> str:
+        return self._state.goal
+
+    @property
+    def solutions(self) -> list[Solution]:
+        return self._state.solutions
+
+    @property
+    def holds(self) -> bool:
+        return self._state.holds
+
+    @property
+    def ended(self) -> bool:
+        return self._state.ended
+
+    @property
+    def reconnects(self) -> int:
+        """How many times the connection was made again."""
+        return self._state.reconnects

@@ -25,6 +25,7 @@ from ._base import (
     QueryCursor,
     Solution,
     SubscriptionState,
+    SubscriptionView,
     Trigger,
     TripleLike,
 )
@@ -436,7 +437,7 @@ class PrologQuery:
         return f"<PrologQuery {self.id!r} {state}: {self.goal!r}>"
 
 
-class PrologSubscription:
+class PrologSubscription(SubscriptionView["Prolog", ClientConnection]):
     """A live subscription (from :meth:`Prolog.subscribe`): iterate it for events::
 
         with prolog.subscribe("rdfs_individual_of(X, artprof:'Apple')") as apples:
@@ -451,46 +452,6 @@ class PrologSubscription:
     as ``{"subscription", "lost": True, "holds", "solutions"}``: changes made while it
     was disconnected are summed up, not replayed.
     """
-
-    def __init__(
-        self,
-        prolog: Prolog,
-        state: SubscriptionState,
-        reconnect: bool,
-        reconnect_timeout: float,
-    ) -> None:
-        self._prolog = prolog
-        self._state = state
-        self._reconnect = reconnect
-        self._reconnect_timeout = reconnect_timeout
-        self._socket: ClientConnection | None = None
-        self._pending: list[Event] = []
-
-    @property
-    def id(self) -> str | None:
-        """The server's id of the subscription (a new one after a reconnection)."""
-        return self._state.subscription_id
-
-    @property
-    def goal(self) -> str:
-        return self._state.goal
-
-    @property
-    def solutions(self) -> list[Solution]:
-        return self._state.solutions
-
-    @property
-    def holds(self) -> bool:
-        return self._state.holds
-
-    @property
-    def ended(self) -> bool:
-        return self._state.ended
-
-    @property
-    def reconnects(self) -> int:
-        """How many times the connection was made again."""
-        return self._state.reconnects
 
     def _open(self) -> None:
         config = self._prolog._config
