@@ -231,16 +231,29 @@ class QueryManager:
         solving finishes the query and propagates."""
         session = self.get(query_id, caller)
         with session.lock:
-            if self._sessions.get(session.key) is not session:
-                raise WrongQueryId(_no_open_query(query_id), id=query_id)
-            session.last_used = time.monotonic()
             try:
-                return session.take(min(n, self.max_solutions))
-            except Exception:
-                self.finish(query_id, caller)
-                raise
+                if self._sessions.get(session.key) is not session:
+                    raise WrongQueryId(_no_open_query(query_id), id=query_id)
+                session.last_used = time.monotonic()
+                try:
+                    return session.take(min(n, self.max_solutions))
+                except Exception:
+                    if session.query.cancelled:
+                        # finished by another request while this step ran: the step's
+                        # error is the cancellation, not something the goal did
+                        raise WrongQueryId(
+                            f"query {query_id!r} was finished while this step ran",
+                            id=query_id,
+                        ) from None
+                    with self._lock:
+                        if self._sessions.get(session.key) is session:
+                            self._forget(session.key)
+                    session.query.close()
+                    raise
             finally:
                 session.last_used = time.monotonic()
+                if session.query.cancelled:
+                    session.query.close()  # finished meanwhile: closed by the lock's holder
 
     def step(
         self, query_id: str, n: int = 1, caller: Principal = ANONYMOUS
@@ -256,7 +269,7 @@ class QueryManager:
             session = self._forget((caller.owner, query_id))
         if session is None:
             raise WrongQueryId(_no_open_query(query_id), id=query_id)
-        session.query.close()
+        _close(session)
 
     def finish_all(self) -> int:
         """Close every open query of every caller (json_prolog's finish with id ``*``)."""
@@ -265,7 +278,7 @@ class QueryManager:
             self._sessions.clear()
             self._open_by_owner.clear()
         for session in sessions:
-            session.query.close()
+            _close(session)
         return len(sessions)
 
     def expire_idle(self) -> int:
@@ -278,7 +291,7 @@ class QueryManager:
             for s in stale:
                 self._forget(s.key)
         for s in stale:
-            s.query.close()
+            _close(s)
         return len(stale)
 
     def warnings(self, query: Query) -> list[str]:
@@ -363,6 +376,21 @@ class QueryManager:
             query.keep(encoded)
             solutions.append(encoded)
         return solutions, query.next_solution() is not None
+
+
+def _close(session: QuerySession) -> None:
+    """Close the query of a session already taken out of the tables, without waiting.
+    A step that another request is running is cancelled instead, and its thread closes
+    the query as it ends (:meth:`QueryManager.next`): the machine belongs to that thread,
+    and closing it underneath made the step report "no more solutions" for a goal that
+    had them. The step stops at its next limit check (a nested machine's, findall/3's,
+    at the latest at the time limit) and its request gets WrongQueryId."""
+    session.query.cancel()
+    if session.lock.acquire(blocking=False):
+        try:
+            session.query.close()
+        finally:
+            session.lock.release()
 
 
 def _no_open_query(query_id: str) -> str:

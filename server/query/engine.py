@@ -4,6 +4,7 @@ over one knowledge base) and :class:`Query` (solutions on demand)."""
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from collections.abc import Iterable, Iterator
 from itertools import count as _count
@@ -128,11 +129,26 @@ class Query:
             account=self._account,
         )
         self._exhausted = False
+        self._cancelled = False
         self.solutions_returned = 0
 
     @property
     def closed(self) -> bool:
         return self._machine is None
+
+    @property
+    def cancelled(self) -> bool:
+        return self._cancelled
+
+    def cancel(self) -> None:
+        """Ask a step running in another thread to stop: it raises at the machine's next
+        limit check (as when its time limit passes; a nested machine, findall/3's, at
+        its own) and the query closes. The one method another thread may call; the
+        owner's thread still closes the query."""
+        self._cancelled = True
+        machine = self._machine
+        if machine is not None:
+            machine.deadline = -math.inf
 
     @property
     def output(self) -> list[str]:
@@ -148,6 +164,8 @@ class Query:
         limit = time_limit if time_limit is not None else self.time_limit
         machine.time_limit = limit
         machine.deadline = time.monotonic() + limit if limit is not None else None
+        if self._cancelled:  # cancelled before this step set its deadline
+            machine.deadline = -math.inf
         try:
             found = machine.next()
         except iso.Thrown as exc:

@@ -154,3 +154,35 @@ def test_run_bounded_never_waits_for_a_write(engine) -> None:
         release.set()
         thread.join()
     assert manager.run_bounded("X is 1+1", None, ANONYMOUS, 0.5) == ([{"X": 2}], False, [])
+
+
+def test_finishing_a_query_while_its_step_runs_cancels_the_step() -> None:
+    """Regression: finish closed the query under a step running in another request;
+    the machine lost its choicepoints and the step answered "no more solutions" (an
+    empty list) for a goal that had not failed. Now the step is cancelled and its
+    request told the query was finished; finish does not wait for it."""
+    engine = build_services(Settings(ontology=[], query_time_limit=60.0)).engine
+    manager = QueryManager(engine)
+    session = manager.open("between(1, inf, X), X < 0")  # runs until stopped
+    outcome: list[object] = []
+
+    def step() -> None:
+        try:
+            outcome.append(manager.next(session.id))
+        except ArtprofError as exc:
+            outcome.append(exc)
+
+    stepping = threading.Thread(target=step)
+    stepping.start()
+    deadline = time.monotonic() + 10
+    while not session.lock.locked() and time.monotonic() < deadline:
+        time.sleep(0.001)
+    time.sleep(0.05)  # well inside the machine
+    manager.finish(session.id)
+    stepping.join(timeout=10)  # long before the 60 s time limit
+    assert not stepping.is_alive(), "the step went on after its query was finished"
+    assert len(outcome) == 1 and isinstance(outcome[0], WrongQueryId), outcome
+    assert "finished while this step ran" in str(outcome[0])
+    assert session.query.closed and engine.memory.total() == 0
+    with pytest.raises(WrongQueryId):
+        manager.next(session.id)
