@@ -145,6 +145,7 @@ def create_app(settings: Settings, services: Services | None = None) -> ArtprofA
         if app.openapi_schema is None:
             document = FastAPI.openapi(app)
             events.document_events(document)
+            perception.document_stream(document)
             app.openapi_schema = document
         return app.openapi_schema
 

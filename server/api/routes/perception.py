@@ -8,9 +8,11 @@ loop must keep serving other requests meanwhile.
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect, status
+from pydantic.json_schema import models_json_schema
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.access import Role, require
@@ -23,6 +25,8 @@ from artprof_server.api.schemas.perception import (
     ServiceList,
     ServiceOut,
     ServiceRemoved,
+    StreamAccepted,
+    StreamRefused,
 )
 from artprof_server.errors import ArtprofError
 from artprof_server.perception import Detection3DArray, IngestResult, Perception, parse_message
@@ -62,6 +66,20 @@ def stream_reply(seq: int, result: IngestResult) -> str:
         "perceptions": result.perceptions,
     }
     return orjson.dumps(body).decode()
+
+
+def document_stream(document: dict[str, Any]) -> None:
+    """Put the models of the stream's two replies (``StreamAccepted``, ``StreamRefused``)
+    into the OpenAPI document's components, as ``document_events`` does for ``/events``:
+    OpenAPI has no WebSocket operations, and the AsyncAPI document takes its schemas
+    from these components."""
+    _, schemas = models_json_schema(
+        [(StreamAccepted, "serialization"), (StreamRefused, "serialization")],
+        ref_template="#/components/schemas/{model}",
+    )
+    components = document.setdefault("components", {}).setdefault("schemas", {})
+    for name, schema in schemas.get("$defs", {}).items():
+        components.setdefault(name, schema)
 
 
 def _perception(services: Services) -> Perception:

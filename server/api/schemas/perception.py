@@ -6,7 +6,7 @@ The request body of ``POST /detections`` is the ROS 2 message model itself,
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -31,29 +31,26 @@ class DetectedObject(BaseModel):
     model_config = ConfigDict(populate_by_name=True, serialize_by_alias=True)
 
 
+_INGESTED: dict[str, Any] = {
+    "objects": [
+        {
+            "index": 0,
+            "object": "http://artprof.org/kb/object/Apple_1",
+            "class": "http://artprof.org/ontology#Apple",
+            "status": "new",
+            "label": "apple",
+            "unknown_label": False,
+        }
+    ],
+    "perceptions": 1,
+}
+
+
 class IngestResponse(BaseModel):
     objects: list[DetectedObject]
     perceptions: int = Field(description="How many Perception individuals were written.")
 
-    model_config = ConfigDict(
-        json_schema_extra={
-            "examples": [
-                {
-                    "objects": [
-                        {
-                            "index": 0,
-                            "object": "http://artprof.org/kb/object/Apple_1",
-                            "class": "http://artprof.org/ontology#Apple",
-                            "status": "new",
-                            "label": "apple",
-                            "unknown_label": False,
-                        }
-                    ],
-                    "perceptions": 1,
-                }
-            ]
-        }
-    )
+    model_config = ConfigDict(json_schema_extra={"examples": [_INGESTED]})
 
 
 class ServiceIn(StrictModel):
@@ -93,3 +90,57 @@ class ServiceList(BaseModel):
 
 class ServiceRemoved(BaseModel):
     removed: str = Field(description="The name of the removed service.")
+
+
+# The ``/detections/stream`` replies. The route builds them as plain dicts (see
+# ``stream_reply``: a model's validation and dump per frame cost a tenth of the server's
+# time); these models document the two shapes for the AsyncAPI document, and the
+# contract tests check real frames against them.
+
+
+class StreamAccepted(IngestResponse):
+    """``/detections/stream``, server to client: the frame was ingested; what ``POST
+    /detections`` answers, with the frame's number."""
+
+    seq: int = Field(ge=1, description="The frame's number on this connection, from 1.")
+    ok: Literal[True]
+
+    # its own example: IngestResponse's lacks seq and ok
+    model_config = ConfigDict(json_schema_extra={"examples": [{"seq": 1, "ok": True} | _INGESTED]})
+
+
+class StreamRefused(BaseModel):
+    """``/detections/stream``, server to client: the frame was not ingested (nothing of
+    it was applied); the error body of ``POST /detections``, with the frame's number.
+    The connection stays open."""
+
+    seq: int = Field(ge=1, description="The frame's number on this connection, from 1.")
+    ok: Literal[False]
+    error: str = Field(description="The error code, e.g. validation_error.")
+    message: str
+    details: dict[str, Any] = Field(
+        description="What went wrong where, e.g. the detection index and the field."
+    )
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "seq": 2,
+                    "ok": False,
+                    "error": "validation_error",
+                    "message": "invalid Detection3DArray: detections.0.bbox.size.x: "
+                    "Input should be a valid number",
+                    "details": {
+                        "errors": [
+                            {
+                                "loc": ["detections", 0, "bbox", "size", "x"],
+                                "msg": "Input should be a valid number",
+                                "type": "float_type",
+                            }
+                        ]
+                    },
+                }
+            ]
+        }
+    )
