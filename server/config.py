@@ -244,7 +244,8 @@ class Settings(BaseSettings):
     api_token: SecretStr | None = Field(
         default=None,
         description="One admin token (kept beside ARTPROF_TOKENS): when any token is set, "
-        "every request but /health, /docs and /openapi.json needs 'Bearer <token>'.",
+        "every request but /health, /docs, /openapi.json and /asyncapi.json needs 'Bearer "
+        "<token>'.",
     )
     tokens: dict[str, Role] = Field(
         default_factory=dict,

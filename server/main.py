@@ -85,10 +85,10 @@ def write_spec(argv: list[str]) -> int:
         "--out", type=Path, metavar="FILE", help="where to write it (default: standard output)"
     )
     args = parser.parse_args(argv)
-    from artprof_server.api.openapi import openapi_document, render_openapi, write_openapi
+    from artprof_server.api.openapi import openapi_document, render_document, write_openapi
 
     if args.out is None:
-        sys.stdout.write(render_openapi(openapi_document()))
+        sys.stdout.write(render_document(openapi_document()))
     else:
         write_openapi(args.out)
         print(f"wrote {args.out}")

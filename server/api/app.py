@@ -7,7 +7,7 @@ import contextlib
 from collections.abc import AsyncIterator
 from typing import Any
 
-from fastapi import Depends, FastAPI
+from fastapi import Depends, FastAPI, Response
 from fastapi.routing import APIRoute
 from starlette.types import Receive, Scope, Send
 
@@ -18,6 +18,7 @@ from artprof_server.api.deps import app_routes, check_access, route_role
 from artprof_server.api.errors import install_error_handlers
 from artprof_server.api.fastpath import HotPaths, bearer_caller
 from artprof_server.api.limits import RequestLimits
+from artprof_server.api.openapi import render_document
 from artprof_server.api.routes import (
     events,
     health,
@@ -44,7 +45,8 @@ Every error has the body `{"error", "message", "details"}`.
 """
 
 # Routers whose routes need a token of their declared role when tokens are configured;
-# /health never does (and /docs, /openapi.json stay open: they hold no knowledge).
+# /health never does (and /docs, /openapi.json, /asyncapi.json stay open: they hold no
+# knowledge).
 PROTECTED_ROUTERS = (
     queries.router,
     knowledge.router,
@@ -150,4 +152,18 @@ def create_app(settings: Settings, services: Services | None = None) -> ArtprofA
         return app.openapi_schema
 
     app.openapi = openapi_with_socket_messages  # type: ignore[method-assign]
+    asyncapi_text: list[bytes] = []  # built on first request, from app.openapi()'s schemas
+
+    async def asyncapi_json() -> Response:
+        """The AsyncAPI 3.0 document of the WebSocket and Server-Sent Events channels."""
+        if not asyncapi_text:
+            from artprof_server.api.asyncapi import asyncapi_document
+
+            # The same bytes as the committed client/asyncapi.json: the document does
+            # not depend on settings, and its schemas are the OpenAPI document's.
+            asyncapi_text.append(render_document(asyncapi_document(app.openapi())).encode())
+        return Response(asyncapi_text[0], media_type="application/json")
+
+    # Like /openapi.json: open, and not an operation of the OpenAPI document itself.
+    app.add_api_route("/asyncapi.json", asyncapi_json, methods=["GET"], include_in_schema=False)
     return app

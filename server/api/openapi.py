@@ -1,7 +1,8 @@
 """The OpenAPI document as the committed contract (``client/openapi.json``).
 
-One serialisation (pretty-printed, sorted keys, trailing newline) so that the committed
-file and a fresh export compare byte for byte, and a diff of it reads as an API change.
+One serialisation (pretty-printed, sorted keys, trailing newline), shared with the
+AsyncAPI document (:mod:`artprof_server.api.asyncapi`), so that a committed file and a
+fresh export compare byte for byte, and a diff of it reads as an API change.
 """
 
 from __future__ import annotations
@@ -30,11 +31,12 @@ def openapi_document(settings: Settings | None = None) -> dict[str, Any]:
         app.state.services.close()
 
 
-def render_openapi(document: dict[str, Any]) -> str:
-    """The committed text of ``document``: indent 2, sorted keys, UTF-8, final newline."""
+def render_document(document: dict[str, Any]) -> str:
+    """The committed text of a contract ``document`` (OpenAPI or AsyncAPI): indent 2,
+    sorted keys, UTF-8, final newline."""
     return json.dumps(document, indent=2, sort_keys=True, ensure_ascii=False) + "\n"
 
 
 def write_openapi(path: str | Path) -> None:
     """Write the current OpenAPI document to ``path`` (the contract's one serialisation)."""
-    Path(path).write_text(render_openapi(openapi_document()), encoding="utf-8")
+    Path(path).write_text(render_document(openapi_document()), encoding="utf-8")

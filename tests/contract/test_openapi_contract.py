@@ -16,7 +16,7 @@ from typing import Any
 
 import pytest
 
-from artprof_server.api.openapi import openapi_document, render_openapi
+from artprof_server.api.openapi import openapi_document, render_document
 
 ROOT = Path(__file__).resolve().parents[2]
 COMMITTED = ROOT / "client" / "openapi.json"
@@ -64,7 +64,7 @@ def operations(spec: dict[str, Any]) -> Iterator[tuple[str, str, dict[str, Any]]
 
 
 def test_committed_spec_is_current(live: dict[str, Any]) -> None:
-    fresh = render_openapi(live)
+    fresh = render_document(live)
     on_disk = COMMITTED.read_text(encoding="utf-8") if COMMITTED.exists() else ""
     if fresh != on_disk:
         diff = "".join(

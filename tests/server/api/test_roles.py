@@ -265,6 +265,29 @@ def test_the_detection_stream_needs_the_write_role(server: LiveServer) -> None:
         assert code is None and reply is not None and reply["ok"], role
 
 
+def test_the_asyncapi_document_is_open_and_what_the_sockets_enforce(server: LiveServer) -> None:
+    """/asyncapi.json needs no token, like /openapi.json; the roles it gives the
+    WebSockets are those the sockets enforce (the detection stream's just above)."""
+    reply = httpx.get(server.url + "/asyncapi.json", timeout=120)
+    assert reply.status_code == 200
+    roles = {op_id: op["x-artprof-role"] for op_id, op in reply.json()["operations"].items()}
+    assert roles["receiveDetections"] == "write"
+    assert roles["receiveEventsMessage"] == "read"
+    uri = f"ws://127.0.0.1:{server.port}/events?token="
+
+    async def subscribe(token: str) -> dict | None:
+        try:
+            async with websockets.connect(uri + token) as ws:
+                await ws.send(json.dumps({"subscribe": {"query": "true"}}))
+                return json.loads(await ws.recv())
+        except (websockets.exceptions.ConnectionClosed, websockets.exceptions.InvalidStatus):
+            return None
+
+    assert asyncio.run(subscribe("not-a-known-token")) is None
+    answer = asyncio.run(subscribe(BY_ROLE["read"]))  # ?token=, as the document says
+    assert answer is not None and "subscribed" in answer
+
+
 def test_tokens_never_reach_the_logs(caplog: pytest.LogCaptureFixture) -> None:
     caplog.set_level(logging.DEBUG)
     settings = Settings(query_time_limit=1.0, tokens=TOKENS, access_log=True)
