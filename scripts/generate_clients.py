@@ -106,7 +106,8 @@ def generate_python(out: Path, spec: Path = SPEC) -> Path:
 
 
 def ts_packages() -> Path:
-    """``.ci-cache/ts`` with node_modules installed from the committed lock file."""
+    """``.ci-cache/ts`` with node_modules installed from the committed lock file (the
+    TypeScript tools, and @asyncapi/parser for tests/contract/test_asyncapi_contract.py)."""
     home = CACHE / "ts"
     lock = (TS_SOURCE / "package-lock.json").read_bytes()
     key = hashlib.sha256(lock + (TS_SOURCE / "package.json").read_bytes()).hexdigest()
@@ -114,7 +115,9 @@ def ts_packages() -> Path:
         return home
     npm = shutil.which("npm")
     if npm is None:
-        raise ToolUnavailable("npm is not installed (needed for openapi-typescript, tsc)")
+        raise ToolUnavailable(
+            "npm is not installed (needed for openapi-typescript, tsc, @asyncapi/parser)"
+        )
     home.mkdir(parents=True, exist_ok=True)
     for name in ("package.json", "package-lock.json"):
         shutil.copy2(TS_SOURCE / name, home / name)
@@ -122,7 +125,8 @@ def ts_packages() -> Path:
         _run([npm, "ci", "--no-audit", "--no-fund", "--cache", CACHE / "npm"], cwd=home)
     except subprocess.CalledProcessError as exc:
         raise ToolUnavailable(
-            f"cannot install openapi-typescript/openapi-fetch/typescript with npm ci: "
+            f"cannot install openapi-typescript/openapi-fetch/typescript/@asyncapi/parser "
+            f"with npm ci: "
             f"{exc.stderr[-800:]}"
         ) from None
     _stamp(home, key)
