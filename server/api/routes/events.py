@@ -19,13 +19,17 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Depends, WebSocket, WebSocketDisconnect, status
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 from pydantic import ValidationError
-from pydantic.json_schema import models_json_schema
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.access import Role
 from artprof_server.api.deps import CallerDep, ServicesDep, role
 from artprof_server.api.routes.perception import WS_UNAUTHORIZED, websocket_refusal
-from artprof_server.api.schemas.common import body_example, error_responses, model_example
+from artprof_server.api.schemas.common import (
+    add_component_schemas,
+    body_example,
+    error_responses,
+    model_example,
+)
 from artprof_server.api.schemas.events import (
     ClientMessage,
     ServerMessage,
@@ -288,13 +292,9 @@ def document_events(document: dict[str, Any]) -> None:
                         "description": "Server-Sent Events; each event's data is one "
                         "SubscriptionEvent as JSON (see x-itemSchema).",
                     }
-    _, schemas = models_json_schema(
-        [(ClientMessage, "validation"), (ServerMessage, "serialization")],
-        ref_template="#/components/schemas/{model}",
+    add_component_schemas(
+        document, [(ClientMessage, "validation"), (ServerMessage, "serialization")]
     )
-    components = document.setdefault("components", {}).setdefault("schemas", {})
-    for name, schema in schemas.get("$defs", {}).items():
-        components.setdefault(name, schema)
 
 
 def _kind(event: Event) -> str:

@@ -12,12 +12,16 @@ from typing import Any
 
 import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect, status
-from pydantic.json_schema import models_json_schema
 from starlette.concurrency import run_in_threadpool
 
 from artprof_server.access import Role, require
 from artprof_server.api.deps import ServicesDep, role
-from artprof_server.api.schemas.common import body_example, error_responses, model_example
+from artprof_server.api.schemas.common import (
+    add_component_schemas,
+    body_example,
+    error_responses,
+    model_example,
+)
 from artprof_server.api.schemas.perception import (
     DetectedObject,
     IngestResponse,
@@ -73,13 +77,9 @@ def document_stream(document: dict[str, Any]) -> None:
     into the OpenAPI document's components, as ``document_events`` does for ``/events``:
     OpenAPI has no WebSocket operations, and the AsyncAPI document takes its schemas
     from these components."""
-    _, schemas = models_json_schema(
-        [(StreamAccepted, "serialization"), (StreamRefused, "serialization")],
-        ref_template="#/components/schemas/{model}",
+    add_component_schemas(
+        document, [(StreamAccepted, "serialization"), (StreamRefused, "serialization")]
     )
-    components = document.setdefault("components", {}).setdefault("schemas", {})
-    for name, schema in schemas.get("$defs", {}).items():
-        components.setdefault(name, schema)
 
 
 def _perception(services: Services) -> Perception:

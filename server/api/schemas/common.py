@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic.json_schema import JsonSchemaMode, models_json_schema
 
 
 class StrictModel(BaseModel):
@@ -111,3 +112,15 @@ def rdf_body_schemas(media_types: Iterable[str]) -> dict[str, dict[str, Any]]:
         media: {"schema": JSON_LD_SCHEMA if media == "application/ld+json" else RDF_TEXT_SCHEMA}
         for media in media_types
     }
+
+
+def add_component_schemas(
+    document: dict[str, Any], models: Sequence[tuple[type[BaseModel], JsonSchemaMode]]
+) -> None:
+    """Put the JSON schemas of models no route declares (a socket's messages) into an
+    OpenAPI document's components, each referenced as ``#/components/schemas/<Model>``;
+    a name the document has already keeps its schema."""
+    _, schemas = models_json_schema(models, ref_template="#/components/schemas/{model}")
+    components = document.setdefault("components", {}).setdefault("schemas", {})
+    for name, schema in schemas.get("$defs", {}).items():
+        components.setdefault(name, schema)
