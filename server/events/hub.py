@@ -122,6 +122,10 @@ class Outbox:
         return out
 
 
+# The reasons a subscription ends by itself, with an event saying so (not asked to end).
+_SELF_ENDS = frozenset({"once", "error"})
+
+
 @dataclass(eq=False)
 class Subscription:
     """One live goal. ``solutions`` is the last solution set sent (canonical JSON ->
@@ -190,6 +194,11 @@ class EventHub:
         self.max_solutions = max_solutions
         self.time_limit = time_limit
         self._subscriptions: dict[str, Subscription] = {}
+        # Event stream subscriptions (no owning socket) that ended by themselves (their
+        # once event, an error) while no stream was reading them: kept until a stream
+        # reads their last events (discard_ended) or the idle timeout, so that those
+        # events are not lost with them.
+        self._ended_unread: dict[str, Subscription] = {}
         self._by_owner: dict[str, set[str]] = {}
         self._index: dict[Key, set[str]] = {}
         self._any: set[str] = set()
@@ -283,12 +292,19 @@ class EventHub:
             )
 
     def get(self, subscription_id: str) -> Subscription:
-        sub = self._subscriptions.get(subscription_id)
+        """A running subscription, or an event stream one that ended by itself with
+        events nobody has read yet."""
+        sub = self._subscriptions.get(subscription_id) or self._ended_unread.get(subscription_id)
         if sub is None:
             raise NotFound(
                 f"no subscription with id {subscription_id!r}", subscription=subscription_id
             )
         return sub
+
+    def discard_ended(self, subscription_id: str) -> None:
+        """An ended subscription's last events were read: forget it."""
+        with self._lock:
+            self._ended_unread.pop(subscription_id, None)
 
     def unsubscribe(self, subscription_id: str, reason: str = "unsubscribed") -> Subscription:
         """End a subscription (NotFound for an unknown id); its pending events stay
@@ -296,6 +312,9 @@ class EventHub:
         with self._lock:
             sub = self._subscriptions.get(subscription_id)
             if sub is None:
+                ended = self._ended_unread.pop(subscription_id, None)
+                if ended is not None:  # ended by itself; its unread events go with it
+                    return ended
                 raise NotFound(
                     f"no subscription with id {subscription_id!r}", subscription=subscription_id
                 )
@@ -326,7 +345,14 @@ class EventHub:
             ]
             for sub in doomed:
                 self._forget(sub, "expired")
-        return len(doomed)
+            unread = [
+                sub
+                for sub in self._ended_unread.values()
+                if sub.detached_since is not None and now - sub.detached_since > idle_timeout
+            ]
+            for sub in unread:
+                del self._ended_unread[sub.id]
+        return len(doomed) + len(unread)
 
     def invalidate_all(self) -> None:
         """Re-evaluate every subscription (rules changed: they are not triples)."""
@@ -618,6 +644,8 @@ class EventHub:
         """Drop a subscription from every index (the caller holds the lock)."""
         sub.ended = reason
         self._subscriptions.pop(sub.id, None)
+        if sub.owner is None and reason in _SELF_ENDS and sub.detached_since is not None:
+            self._ended_unread[sub.id] = sub
         self._set_keys(sub, frozenset())
         self._any.discard(sub.id)
         self._dirty.discard(sub.id)

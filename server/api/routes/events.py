@@ -255,6 +255,7 @@ async def _unread_subscription(
 )
 async def subscription_events(
     sub: Annotated[Subscription, Depends(_unread_subscription)],
+    services: ServicesDep,
 ) -> AsyncIterator[SubscriptionEvent]:
     """The subscription's events as Server-Sent Events: each ``data`` is one
     ``SubscriptionEvent`` as JSON, ``event`` its kind (``change``, ``holds``, ``lost``,
@@ -273,6 +274,8 @@ async def subscription_events(
                 return
     finally:
         sub.detach()
+        if sub.ended is not None:
+            _hub(services).discard_ended(sub.id)
 
 
 def document_events(document: dict[str, Any]) -> None:

@@ -244,6 +244,48 @@ def test_server_sent_events(server: LiveServer, http: httpx.Client) -> None:
     assert bad.status_code == 400 and bad.json()["error"] == "unknown_predicate"
 
 
+def test_a_once_event_that_came_before_the_stream_waits_for_it(
+    server: LiveServer, http: httpx.Client
+) -> None:
+    """Regression: a once subscription whose event came before its event stream was
+    opened was forgotten with that event, and the stream got 404. Now the stream reads
+    the event and ends; the subscription is gone after it."""
+    r = http.post("/subscriptions", json={"query": APPLES, "on": "true", "once": True})
+    sid = r.json()["subscribed"]
+    see_apple(http)
+    hub = server.services.events
+    deadline = time.monotonic() + 5
+    while any(s.id == sid for s in hub.subscriptions()) and time.monotonic() < deadline:
+        time.sleep(0.01)  # until its event fired (and ended it), nobody reading
+    assert not any(s.id == sid for s in hub.subscriptions()), "the once event never fired"
+    with http.stream("GET", f"/subscriptions/{sid}/events") as stream:
+        assert stream.status_code == 200
+        data = [line for line in stream.iter_lines() if line.startswith("data:")]
+    events = [json.loads(line.removeprefix("data: ")) for line in data]
+    assert len(events) == 1 and events[0]["subscription"] == sid, events
+    assert events[0]["holds"] is True and events[0]["ended"] is True, events
+    assert http.get(f"/subscriptions/{sid}/events").status_code == 404  # read: gone
+
+
+def test_an_ended_subscription_nobody_reads_is_deleted_or_expires(
+    server: LiveServer, http: httpx.Client
+) -> None:
+    """Its unread events are kept for the idle timeout at most, and DELETE drops them."""
+    hub = server.services.events
+    made = []
+    for _ in range(2):
+        r = http.post("/subscriptions", json={"query": APPLES, "on": "true", "once": True})
+        made.append(r.json()["subscribed"])
+    see_apple(http)
+    deadline = time.monotonic() + 5
+    while any(s.id in made for s in hub.subscriptions()) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert http.delete(f"/subscriptions/{made[0]}").json() == {"unsubscribed": made[0]}
+    assert http.get(f"/subscriptions/{made[0]}/events").status_code == 404
+    assert hub.expire_detached(0.0) >= 1
+    assert http.get(f"/subscriptions/{made[1]}/events").status_code == 404
+
+
 def test_a_slow_consumer_is_told_it_lost_events_and_gets_the_current_state(
     http: httpx.Client,
 ) -> None:
