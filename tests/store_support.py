@@ -43,6 +43,10 @@ NASTY = [
     Literal('a\n"""b'),
     Literal("héllo ☃ \u2028 sep", lang="de-AT"),
     Literal("5", datatype=rdfns.XSD.integer),
+    # not in canonical form: kept as written, distinct from "5" (a log replay that
+    # normalised them merged the two)
+    Literal("05", datatype=rdfns.XSD.integer, normalize=False),
+    Literal("1e0", datatype=rdfns.XSD.double, normalize=False),
     Literal(2.5),
     Literal(True),
     Literal("2020-01-01T10:00:00+00:00", datatype=rdfns.XSD.dateTime),

@@ -59,7 +59,21 @@ def term_from_nt(text: str) -> Node:
         raise ValueError(f"not a term: {text!r} ({exc})") from exc
     if not isinstance(term, URIRef | BNode | Literal):
         raise ValueError(f"not a term: {text!r}")
+    if isinstance(term, Literal):
+        # from_n3 builds the literal normalised ("01"^^xsd:integer becomes "1"): a stored
+        # literal comes back with exactly the lexical form it had, or a log replay would
+        # merge literals the knowledge base held apart (and lose triples)
+        return Literal(
+            _lexical_of(text), lang=term.language, datatype=term.datatype, normalize=False
+        )
     return term
+
+
+def _lexical_of(text: str) -> str:
+    """The lexical form of an N-Triples literal, unescaped as ``from_n3`` unescapes it."""
+    value = text.rsplit('"', 1)[0][1:]
+    value = value.replace(r"\"", '"').replace(r"\x", r"\\x")
+    return value.encode("raw-unicode-escape").decode("unicode-escape")
 
 
 def _looks_like_a_term(text: str) -> bool:
@@ -141,6 +155,7 @@ def decode_batch(raw: str | bytes, is_graph: Callable[[str], bool]) -> DecodedBa
     if batch_id is not None and not isinstance(batch_id, str):
         raise ValueError(f"bad batch id {batch_id!r}")
     parts: dict[str, list[tuple[str, Triple]]] = {}
+    read = TermReader()  # a row repeats its predicates and subjects: each parsed once
     for key in ("add", "del"):
         if not isinstance(record[key], list):
             raise ValueError(f"{key!r} must be a list")
@@ -153,7 +168,10 @@ def decode_batch(raw: str | bytes, is_graph: Callable[[str], bool]) -> DecodedBa
                 or not is_graph(item[0])
             ):
                 raise ValueError(f"bad {'addition' if key == 'add' else 'removal'} {item!r}")
-            found.append((item[0], triple_from_nt(item[1:])))
+            s, p, o = item[1:]
+            if not (isinstance(s, str) and isinstance(p, str) and isinstance(o, str)):
+                raise ValueError(f"not a triple: {item[1:]!r}")
+            found.append((item[0], read.triple(s, p, o)))
     return DecodedBatch(parts["del"], parts["add"], batch_id, expiries)
 
 
