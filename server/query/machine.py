@@ -206,7 +206,7 @@ class Machine:
             cont = _REDO
         if cont is _FAIL:
             return False
-        previous = memory.enter(self.account)
+        previous = memory.enter(self.account, self.check_limits)
         try:
             return self._run(cont)
         finally:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import threading
 import weakref
+from collections.abc import Callable
 from typing import Any
 
 from artprof_server.errors import ResourceLimitExceeded
@@ -181,12 +182,34 @@ def charge(cells: int) -> None:
         account.charge(cells)
 
 
-def enter(account: MemoryAccount | None) -> MemoryAccount | None:
-    """Make ``account`` the one this thread's built-ins charge; returns the previous."""
-    previous = getattr(_current, "account", None)
+Running = tuple[MemoryAccount | None, Callable[[], None] | None]
+
+
+def enter(account: MemoryAccount | None, check: Callable[[], None] | None = None) -> Running:
+    """Make ``account`` the one this thread's built-ins charge, and ``check`` (the
+    running machine's limit check) the one :func:`check_limits` calls; returns the
+    previous pair, for :func:`leave`."""
+    previous = (getattr(_current, "account", None), getattr(_current, "check", None))
     _current.account = account
+    _current.check = check
     return previous
 
 
-def leave(previous: MemoryAccount | None) -> None:
-    _current.account = previous
+def leave(previous: Running) -> None:
+    _current.account, _current.check = previous
+
+
+# How many steps a term walk takes between two limit checks: a cyclic term (X = f(X))
+# makes a walk of ==/2, compare/3, ground/1, length/2 ... endless, and one call of a
+# built-in never returns to the machine, which checks between calls.
+WALK_CHECK_EVERY = 1024
+WALK_MASK = WALK_CHECK_EVERY - 1  # ``not steps & WALK_MASK``: every WALK_CHECK_EVERY steps
+
+
+def check_limits() -> None:
+    """Hold the running step (if this thread runs one) to its limits now: its time
+    limit, its cancellation (QueryManager.finish) and its memory bounds. Called every
+    :data:`WALK_CHECK_EVERY` steps by the built-ins' term walks."""
+    check = getattr(_current, "check", None)
+    if check is not None:
+        check()

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from functools import cmp_to_key
 
+from artprof_server.query import memory
+from artprof_server.query.memory import WALK_MASK
 from artprof_server.query.terms import Atom, Struct, Term, Var, deref
 
 __all__ = ["compare", "sort_key", "sort_unique", "term_equal"]
@@ -27,7 +29,11 @@ def compare(a: Term, b: Term, var_rank: dict[Var, int] | None = None) -> int:
     (their age, where the caller knows it) instead of their identity."""
     rank = _RANK.get
     stack = [(a, b)]
+    steps = 0
     while stack:
+        steps += 1
+        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+            memory.check_limits()
         x, y = stack.pop()
         x = deref(x)
         y = deref(y)

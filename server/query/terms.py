@@ -20,6 +20,7 @@ from collections.abc import Iterable
 from typing import TypeGuard, Union, cast, overload
 
 from artprof_server.query import memory
+from artprof_server.query.memory import WALK_MASK
 
 __all__ = [
     "EMPTY_CURLY",
@@ -135,7 +136,11 @@ def deref(term: Term) -> Term:
 
 def _structurally_equal(a: Term, b: Term) -> bool:
     stack = [(a, b)]
+    steps = 0
     while stack:
+        steps += 1
+        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+            memory.check_limits()
         x, y = stack.pop()
         x = deref(x)
         y = deref(y)
@@ -173,7 +178,11 @@ def list_to_python(term: Term) -> list[Term] | None:
     """The elements of a proper list (dereferenced), or None if ``term`` is not one."""
     items: list[Term] = []
     term = deref(term)
+    steps = 0
     while True:
+        steps += 1
+        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+            memory.check_limits()
         if term is NIL:
             return items
         if type(term) is not Struct or term.name != LIST_FUNCTOR or len(term.args) != 2:
@@ -289,7 +298,11 @@ def term_variables(t: Term) -> list[Var]:
     """The unbound variables of ``t``, depth-first left to right, each once."""
     seen: dict[Var, None] = {}
     stack = [t]
+    steps = 0
     while stack:
+        steps += 1
+        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+            memory.check_limits()
         x = deref(stack.pop())
         if type(x) is Var:
             seen.setdefault(x, None)

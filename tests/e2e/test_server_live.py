@@ -110,3 +110,32 @@ def test_disk_store_keeps_what_was_acknowledged_across_a_restart(
         assert prolog.all_solutions(f"rdfs_individual_of('{APPLE_NS}kept', artprof:'Fruit')") == [
             {}
         ]
+
+
+def test_a_walk_over_a_cyclic_term_is_held_to_the_limits(live_server_factory) -> None:
+    """Regression: ==/2 on two cyclic terms (X = f(X), Y = f(Y)) walked them forever
+    inside one built-in call, which never returned to the machine's limit checks; the
+    fast path took the goal for a short read and ran it on the event loop, and the whole
+    server stopped answering. Now term walks check the limits as they go: the fast path
+    gives the goal up within its budget, a worker stops it at the time limit (400), and
+    the server answers meanwhile."""
+    server = live_server_factory(Settings(query_time_limit=2.0))
+    with artprof.Prolog(server.url) as prolog:
+        outcome: list[Exception] = []
+
+        def cyclic() -> None:
+            with artprof.Prolog(server.url) as other:
+                try:
+                    other.once("X = f(X), Y = f(Y), X == Y")
+                except artprof.QueryTimeoutError as exc:
+                    outcome.append(exc)
+
+        thread = threading.Thread(target=cyclic)
+        thread.start()
+        time.sleep(0.3)
+        answers = [prolog.once("X is 6 * 7") for _ in range(10)]
+        healthy = prolog.health()["status"]
+        thread.join(timeout=30)
+        assert not thread.is_alive(), "the cyclic walk was never stopped"
+        assert answers == [{"X": 42}] * 10 and healthy == "ok"
+        assert len(outcome) == 1 and outcome[0].code == "time_limit_exceeded"

@@ -7,9 +7,10 @@ from __future__ import annotations
 from collections.abc import Iterator
 from functools import cmp_to_key
 
-from artprof_server.query import iso
+from artprof_server.query import iso, memory
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.registry import nondeterministic
+from artprof_server.query.memory import WALK_MASK
 from artprof_server.query.order import compare, sort_unique
 from artprof_server.query.terms import (
     Atom,
@@ -43,7 +44,11 @@ def is_variant(a: Term, b: Term) -> bool:
     forward: dict[Var, Var] = {}
     backward: dict[Var, Var] = {}
     stack = [(a, b)]
+    steps = 0
     while stack:
+        steps += 1
+        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+            memory.check_limits()
         x, y = stack.pop()
         x, y = deref(x), deref(y)
         if type(x) is Var or type(y) is Var:

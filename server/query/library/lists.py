@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from artprof_server.query import iso
+from artprof_server.query import iso, memory
 from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
@@ -20,6 +20,7 @@ from artprof_server.query.library.registry import (
     deterministic,
     nondeterministic,
 )
+from artprof_server.query.memory import WALK_MASK
 from artprof_server.query.order import compare, sort_key, sort_unique
 from artprof_server.query.terms import (
     LIST_FUNCTOR,
@@ -38,7 +39,11 @@ from artprof_server.query.terms import (
 def _length(ctx: CallContext, lst: Term, n: Term) -> Gen:
     count = 0
     t = lst
+    steps = 0
     while True:
+        steps += 1
+        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+            memory.check_limits()
         t = deref(t)
         if type(t) is Struct and t.name == LIST_FUNCTOR and len(t.args) == 2:
             count += 1
@@ -76,7 +81,11 @@ def _length(ctx: CallContext, lst: Term, n: Term) -> Gen:
 @deterministic("memberchk", 2)
 def _memberchk(ctx: CallContext, x: Term, lst: Term) -> bool:
     t = lst
+    steps = 0
     while True:
+        steps += 1
+        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+            memory.check_limits()
         t = deref(t)
         if type(t) is Struct and t.name == LIST_FUNCTOR and len(t.args) == 2:
             if ctx.unify(x, t.args[0]):
@@ -266,7 +275,11 @@ def _numlist(ctx: CallContext, low: Term, high: Term, out: Term) -> bool:
 def _flatten(ctx: CallContext, lst: Term, out: Term) -> bool:
     result: list[Term] = []
     stack = [lst]
+    steps = 0
     while stack:
+        steps += 1
+        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+            memory.check_limits()
         t = deref(stack.pop())
         if t is NIL:
             continue

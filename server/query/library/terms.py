@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from artprof_server.errors import QueryError
-from artprof_server.query import iso
+from artprof_server.query import iso, memory
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
@@ -19,6 +19,7 @@ from artprof_server.query.library.registry import (
     deterministic,
     nondeterministic,
 )
+from artprof_server.query.memory import WALK_MASK
 from artprof_server.query.order import compare
 from artprof_server.query.terms import (
     NIL,
@@ -187,7 +188,11 @@ def _setarg(ctx: CallContext, n: Term, t: Term, a: Term) -> bool:
 
 def _is_ground(t: Term) -> bool:
     stack = [t]
+    steps = 0
     while stack:
+        steps += 1
+        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+            memory.check_limits()
         x = deref(stack.pop())
         if type(x) is Var:
             return False
