@@ -355,6 +355,9 @@ def _assert_options(options: Term) -> tuple[str, float | None]:
                 f"rdf_assert/4: {term_to_text(item)} is neither a graph nor an option "
                 "graph(G) / lifespan(Seconds)"
             )
+    if lifespan is not None and graph == "tbox":
+        # as POST /triples refuses a ttl there: the knowledge base never expires the TBox
+        raise InvalidTerm("rdf_assert/4: lifespan(Seconds) applies outside the TBox only")
     return graph, lifespan
 
 

@@ -314,6 +314,9 @@ def test_rdf_assert_with_a_lifespan_option(engine: Engine, kb: KnowledgeBase) ->
         ("lifespan(soon)", InvalidTerm),
         ("[colour(red)]", InvalidTerm),
         ("lifespan(_)", InstantiationError),
+        # regression: accepted and ignored (the TBox never expires); POST /triples refuses it
+        ("[graph(tbox), lifespan(1)]", InvalidTerm),
+        ("[lifespan(1), graph(tbox)]", InvalidTerm),
     ]:
         with pytest.raises(error):
             ask(engine, f"rdf_assert(artprof:d, artprof:isOpen, literal(true), {bad})")
