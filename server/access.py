@@ -124,6 +124,13 @@ def acting_as(role: Role) -> Iterator[None]:
         _acting.reset(token)
 
 
+def acting_allows(needed: Role) -> bool:
+    """Whether the role this thread acts with (if any, see :func:`acting_as`) has
+    ``needed``; True outside such a block."""
+    acting = _acting.get()
+    return acting is None or acting.allows(needed)
+
+
 def demand(needed: Role, what: str) -> None:
     """Called by every write path of the core: raise Forbidden when a query running
     with a lower role (see :func:`acting_as`) reached it. Outside a query (an HTTP

@@ -7,8 +7,8 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Body, Query, Request
 from starlette.concurrency import run_in_threadpool
 
-from artprof_server.access import Role
-from artprof_server.api.deps import ServicesDep, role
+from artprof_server.access import Role, acting_as
+from artprof_server.api.deps import CallerDep, ServicesDep, role
 from artprof_server.api.schemas.common import (
     JSON_LD_SCHEMA,
     RDF_TEXT_SCHEMA,
@@ -76,12 +76,14 @@ def _triples(batch: TripleRemoval, services: ServicesDep) -> list[Triple]:
     responses=error_responses(400, 422),
     openapi_extra=role(Role.WRITE) | body_example(model_example(TripleBatch)),
 )
-def assert_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
+def assert_triples(batch: TripleBatch, services: ServicesDep, caller: CallerDep) -> ChangeResult:
     """Add triples; the batch is validated whole and applied whole, or not at all. With
-    ``ttl`` they expire after that many seconds (removed in one write)."""
+    ``ttl`` they expire after that many seconds (removed in one write). Into the TBox:
+    the admin role."""
     if batch.ttl is not None and batch.graph != "abox":
         raise InvalidInput("ttl applies to the ABox only; the TBox does not expire", field="ttl")
-    summary = services.kb.add(_triples(batch, services), graph=batch.graph, lifespan=batch.ttl)
+    with acting_as(caller.role):  # the knowledge base holds a write to the TBox to admin
+        summary = services.kb.add(_triples(batch, services), graph=batch.graph, lifespan=batch.ttl)
     return ChangeResult(added=summary.added)
 
 
@@ -92,9 +94,11 @@ def assert_triples(batch: TripleBatch, services: ServicesDep) -> ChangeResult:
     responses=error_responses(400, 422),
     openapi_extra=role(Role.WRITE) | body_example(model_example(TripleRemoval)),
 )
-def retract_triples(batch: TripleRemoval, services: ServicesDep) -> ChangeResult:
-    """Remove exactly these triples from the named graph, all together."""
-    summary = services.kb.remove(_triples(batch, services), graph=batch.graph)
+def retract_triples(batch: TripleRemoval, services: ServicesDep, caller: CallerDep) -> ChangeResult:
+    """Remove exactly these triples from the named graph, all together. From the TBox:
+    the admin role."""
+    with acting_as(caller.role):
+        summary = services.kb.remove(_triples(batch, services), graph=batch.graph)
     return ChangeResult(removed=summary.removed)
 
 

@@ -14,7 +14,7 @@ from urllib.parse import parse_qsl
 from fastapi import APIRouter, Header, Request, Response
 from starlette.concurrency import run_in_threadpool
 
-from artprof_server.access import Role, require
+from artprof_server.access import Role, acting_as, require
 from artprof_server.api.deps import ServicesDep, get_caller, role
 from artprof_server.api.schemas.common import error_responses
 from artprof_server.api.schemas.knowledge import ChangeResult
@@ -111,11 +111,12 @@ def _run_update(
             else ""
         ),
     )
-    summary = services.sparql.update(
-        text,
-        using_graph_uris=_many(params, "using-graph-uri"),
-        using_named_graph_uris=_many(params, "using-named-graph-uri"),
-    )
+    with acting_as(get_caller(request).role):  # a change to the TBox needs admin
+        summary = services.sparql.update(
+            text,
+            using_graph_uris=_many(params, "using-graph-uri"),
+            using_named_graph_uris=_many(params, "using-named-graph-uri"),
+        )
     body = ChangeResult(added=summary.added, removed=summary.removed)
     return Response(content=body.model_dump_json(), media_type="application/json")
 

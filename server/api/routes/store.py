@@ -10,8 +10,8 @@ from fastapi import APIRouter, Header, Request, Response
 from pydantic import BaseModel, ConfigDict, Field
 from starlette.concurrency import run_in_threadpool
 
-from artprof_server.access import Role
-from artprof_server.api.deps import ServicesDep, role
+from artprof_server.access import Role, acting_as
+from artprof_server.api.deps import ServicesDep, get_caller, role
 from artprof_server.api.schemas.common import JSON_LD_SCHEMA, error_responses, rdf_body_schemas
 from artprof_server.api.schemas.knowledge import ChangeResult
 from artprof_server.errors import InvalidInput, UnsupportedMediaType
@@ -160,9 +160,13 @@ async def _write(request: Request, services: ServicesDep, replace: bool) -> Resp
     assert graph is not None
     rdf_format = _format(request.headers.get("content-type"))
     data = await request.body()
-    outcome = await run_in_threadpool(
-        lambda: graph_store.write_graph(services.kb, graph, data, rdf_format, replace=replace)
-    )
+    role = get_caller(request).role
+
+    def write() -> graph_store.WriteOutcome:
+        with acting_as(role):  # the knowledge base holds a write to the TBox to admin
+            return graph_store.write_graph(services.kb, graph, data, rdf_format, replace=replace)
+
+    outcome = await run_in_threadpool(write)
     body = ChangeResult(added=outcome.summary.added, removed=outcome.summary.removed)
     return Response(
         content=body.model_dump_json(),

@@ -327,6 +327,83 @@ def test_sparql_update_needs_write_and_graph_management_admin(server: LiveServer
     assert update("admin", drop).status_code == 200
 
 
+def test_changing_the_tboxs_triples_needs_admin_whichever_way(server: LiveServer) -> None:
+    """Regression: a write token could not load an ontology or DELETE the TBox, but it
+    could empty or change it through POST/DELETE /triples, PUT /store and SPARQL Update
+    (an audit emptied it with PUT /store). Every way now needs admin; the ABox does not."""
+    tbox = "urn:artprof:graph:tbox"
+    triple = {
+        "subject": "artprof:RoleTest",
+        "predicate": "rdfs:subClassOf",
+        "object": "artprof:Fruit",
+    }
+    size_before = tbox_size(server)
+
+    def call(role: str, method: str, path: str, **options: Any) -> httpx.Response:
+        headers = {"authorization": f"Bearer {BY_ROLE[role]}", **options.pop("headers", {})}
+        return httpx.request(method, server.url + path, headers=headers, timeout=30, **options)
+
+    def sparql(role: str, text: str) -> httpx.Response:
+        return call(
+            role,
+            "POST",
+            "/sparql",
+            content=text,
+            headers={"content-type": "application/sparql-update"},
+        )
+
+    refused = [
+        call("write", "POST", "/triples", json={"triples": [triple], "graph": "tbox"}),
+        call("write", "DELETE", "/triples", json={"triples": [triple], "graph": "tbox"}),
+        call(
+            "write",
+            "PUT",
+            "/store",
+            params={"graph": tbox},
+            content=b"",
+            headers={"content-type": "text/turtle"},
+        ),
+        call(
+            "write",
+            "POST",
+            "/store",
+            params={"graph": tbox},
+            content=b"<http://ex/a> <http://ex/p> <http://ex/b> .",
+            headers={"content-type": "text/turtle"},
+        ),
+        sparql("write", f"INSERT DATA {{ GRAPH <{tbox}> {{ <http://ex/a> <http://ex/p> 1 }} }}"),
+        sparql("write", f"DELETE WHERE {{ GRAPH <{tbox}> {{ ?s ?p ?o }} }}"),
+        call(
+            "write",
+            "POST",
+            "/query",
+            json={
+                "query": "rdf_assert(artprof:'RoleTest', rdfs:subClassOf, artprof:'Fruit', tbox)"
+            },
+        ),
+    ]
+    for answer in refused:
+        assert answer.status_code == 403, answer.text
+        assert answer.json()["details"]["required_role"] == "admin", answer.text
+    assert tbox_size(server) == size_before  # nothing changed
+    # the ABox stays a write token's
+    assert call("write", "POST", "/triples", json={"triples": [triple]}).status_code == 200
+    assert sparql("write", "DELETE WHERE { artprof:RoleTest ?p ?o }").status_code == 200
+    # an admin may
+    added = call("admin", "POST", "/triples", json={"triples": [triple], "graph": "tbox"})
+    assert added.status_code == 200 and added.json()["added"] == 1
+    removed = call("admin", "DELETE", "/triples", json={"triples": [triple], "graph": "tbox"})
+    assert removed.status_code == 200 and removed.json()["removed"] == 1
+    assert tbox_size(server) == size_before
+
+
+def tbox_size(server: LiveServer) -> int:
+    graphs = httpx.get(
+        server.url + "/graphs", headers={"authorization": f"Bearer {BY_ROLE['read']}"}
+    ).json()["graphs"]
+    return next(g["triples"] for g in graphs if g["name"] == "tbox")
+
+
 def test_the_shipped_rules_survive_every_role(server: LiveServer) -> None:
     """Issue 10: retract((precondition(A,B,C) :- D)) wiped the planning rules for everyone.
     They are static now: even an admin's goal gets permission_error and they stay."""
