@@ -51,7 +51,8 @@ def compile_xpath(pattern: str, flags: str) -> Any:
         return re2.compile(pattern, options)
     except re2.error as exc:
         raise InvalidInput(
-            f"REGEX pattern {pattern!r} cannot be matched in linear time by RE2: {exc}",
+            # the pattern as written (repr doubled every backslash of it)
+            f"REGEX pattern «{pattern}» cannot be matched in linear time by RE2: {exc}",
             pattern=pattern,
         ) from None
 

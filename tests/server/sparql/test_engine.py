@@ -116,8 +116,11 @@ def test_regex_runs_in_linear_time(small: KnowledgeBase) -> None:
 
 
 def test_regex_with_a_backreference_is_a_clear_error(small: KnowledgeBase) -> None:
-    with pytest.raises(InvalidInput, match="linear time"):
+    with pytest.raises(InvalidInput, match="linear time") as refused:
         SparqlEngine(small).query("ASK { FILTER(REGEX('aa', '(a)\\\\1')) }")
+    # the pattern as written, one backslash (a repr in the message doubled it)
+    assert "«(a)\\1»" in refused.value.message
+    assert refused.value.details["pattern"] == "(a)\\1"
 
 
 @pytest.mark.parametrize(
