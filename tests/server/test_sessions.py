@@ -156,14 +156,23 @@ def test_run_bounded_never_waits_for_a_write(engine) -> None:
     assert manager.run_bounded("X is 1+1", None, ANONYMOUS, 0.5) == ([{"X": 2}], False, [])
 
 
-def test_finishing_a_query_while_its_step_runs_cancels_the_step() -> None:
+@pytest.mark.parametrize(
+    "goal",
+    [
+        "between(1, inf, X), X < 0",
+        # one built-in call that never ends (a walk over cyclic terms): regression too
+        "X = f(X), Y = f(Y), X == Y",
+    ],
+    ids=["steps", "one-endless-call"],
+)
+def test_finishing_a_query_while_its_step_runs_cancels_the_step(goal: str) -> None:
     """Regression: finish closed the query under a step running in another request;
     the machine lost its choicepoints and the step answered "no more solutions" (an
     empty list) for a goal that had not failed. Now the step is cancelled and its
     request told the query was finished; finish does not wait for it."""
     engine = build_services(Settings(ontology=[], query_time_limit=60.0)).engine
     manager = QueryManager(engine)
-    session = manager.open("between(1, inf, X), X < 0")  # runs until stopped
+    session = manager.open(goal)  # runs until stopped
     outcome: list[object] = []
 
     def step() -> None:

@@ -1,17 +1,15 @@
 """Cyclic terms (``X = f(X)``): every built-in that walks a term is held to the running
 step's limits, so a walk that never ends is stopped by the time limit, by the fast
-path's budget and by ``finish`` (regression: each of these goals ran forever)."""
+path's budget and by ``finish`` (regression: each of these goals ran forever; finish:
+tests/server/test_sessions.py)."""
 
 from __future__ import annotations
-
-import threading
-import time
 
 import pytest
 
 from artprof_server.access import ANONYMOUS
 from artprof_server.config import Settings
-from artprof_server.errors import QueryTimeout, WrongQueryId
+from artprof_server.errors import QueryTimeout
 from artprof_server.services import build_services
 from artprof_server.sessions import QueryManager
 
@@ -44,26 +42,3 @@ def test_the_bounded_path_gives_it_up(manager: QueryManager, goal: str) -> None:
     """The fast path's run on the event loop answers None (past its budget): the goal
     then runs in a worker, where only the time limit stops it."""
     assert manager.run_bounded(goal, None, ANONYMOUS, 0.002) is None
-
-
-def test_finish_cancels_a_step_inside_it() -> None:
-    manager = build_services(Settings(ontology=[], query_time_limit=60.0)).queries
-    session = manager.open("X = f(X), Y = f(Y), X == Y")
-    outcome: list[object] = []
-
-    def step() -> None:
-        try:
-            outcome.append(manager.next(session.id))
-        except WrongQueryId as exc:
-            outcome.append(exc)
-
-    stepping = threading.Thread(target=step)
-    stepping.start()
-    deadline = time.monotonic() + 10
-    while not session.lock.locked() and time.monotonic() < deadline:
-        time.sleep(0.001)
-    time.sleep(0.05)
-    manager.finish(session.id)
-    stepping.join(timeout=10)  # long before the 60 s time limit
-    assert not stepping.is_alive()
-    assert len(outcome) == 1 and isinstance(outcome[0], WrongQueryId)
