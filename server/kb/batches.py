@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from rdflib.term import Node
 
 from artprof_server.errors import Conflict, InvalidInput, NotFound
+from artprof_server.kb.index import TripleIndex
 from artprof_server.kb.store import GRAPH_NAMES, GraphName
 
 Triple = tuple[Node, Node, Node]
@@ -130,3 +131,19 @@ def check_graphs(batch: Batch, existing: Mapping[GraphName, object]) -> None:
     for name in named:
         if name not in existing and name not in created:
             raise NotFound(f"no graph named <{name}>", graph=name)
+
+
+def touches_tbox(batch: Batch, tbox: TripleIndex) -> bool:
+    """Whether ``batch`` would add to or remove from the TBox, whose index is ``tbox``
+    (a removal from every graph: whether the TBox holds one of its triples)."""
+    if batch.graph == "tbox" and batch.additions:
+        return True
+    if any(name == "tbox" for name, _ in (*batch.graph_additions, *batch.graph_removals)):
+        return True
+    if "tbox" in batch.drop_graphs:
+        return True
+    if batch.removals and batch.remove_from == "tbox":
+        return True
+    if batch.removals and batch.remove_from is None:
+        return any(tbox.has(*triple) for triple in batch.removals)
+    return False

@@ -60,6 +60,7 @@ from artprof_server.kb.batches import (
     RecordHook,
     Triple,
     check_graphs,
+    touches_tbox,
 )
 from artprof_server.kb.documents import (
     RDF_FORMATS_BY_SUFFIX,
@@ -554,10 +555,8 @@ class KnowledgeBase:
         """Refuse a write the caller may not make, or a non-finite number, before
         anything changes."""
         demand(Role.WRITE, "changing the knowledge base")
-        if not acting_allows(Role.ADMIN) and self._changes_tbox(batch):
-            # the TBox is the ontology: loading, clearing or dropping it needs admin, and
-            # so does changing its triples by any other way (triples, a graph document,
-            # SPARQL Update, rdf_assert/rdf_retract in a query)
+        if not acting_allows(Role.ADMIN) and touches_tbox(batch, self._indexes["tbox"]):
+            # the TBox is the ontology: changing it needs admin, whichever way it comes
             demand(Role.ADMIN, "changing the TBox (the ontology)")
         added = [*batch.additions, *(triple for _, triple in batch.graph_additions)]
         for number, (_, _, o) in enumerate(added):
@@ -567,22 +566,6 @@ class KnowledgeBase:
                     "infinities are not accepted",
                     index=number,
                 )
-
-    def _changes_tbox(self, batch: Batch) -> bool:
-        """Whether ``batch`` would add to or remove from the TBox (a removal from every
-        graph: whether the TBox holds one of its triples)."""
-        if batch.graph == "tbox" and batch.additions:
-            return True
-        if any(name == "tbox" for name, _ in (*batch.graph_additions, *batch.graph_removals)):
-            return True
-        if "tbox" in batch.drop_graphs:
-            return True
-        if batch.removals and batch.remove_from in ("tbox", None):
-            if batch.remove_from == "tbox":
-                return True
-            tbox = self._indexes["tbox"]
-            return any(tbox.has(*triple) for triple in batch.removals)
-        return False
 
     def _apply(self, batch: Batch, *, record: bool, checked: bool = False) -> ChangeSummary:
         """Apply under the write lock; ``checked``: :meth:`_check_write` ran already (in
