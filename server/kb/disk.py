@@ -37,6 +37,7 @@ import json
 import logging
 import os
 import threading
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -270,6 +271,8 @@ class DiskStore(MemoryStore):
         added: list[tuple[GraphName, Triple]],
         removed: list[tuple[GraphName, Triple]],
         expiries: list[list[object]] | None = None,  # the journal never kept them
+        created: Sequence[GraphName] = (),  # nor graphs apart from their triples
+        dropped: Sequence[GraphName] = (),
     ) -> None:
         nt = term_to_nt
         graph = added[0][0] if added else "abox"

@@ -117,11 +117,11 @@ class GroupCommit:
             finally:
                 kb._atomic = None
             rows = 0
-            for (_, added, removed), expiries in zip(
+            for (batch, added, removed), expiries in zip(
                 section.applied, section.expiries_each, strict=True
             ):
-                if added or removed or expiries:
-                    store.append(added, removed, expiries)
+                if added or removed or expiries or batch.create_graphs:
+                    store.append(added, removed, expiries, created=batch.create_graphs)
                     rows += 1
             if rows:
                 store.commit_appended()

@@ -658,9 +658,13 @@ class KnowledgeBase:
                 atomic.applied.append((batch, added_to, removed_from))
                 atomic.expiries += expiries
                 atomic.expiries_each.append(expiries)
-            elif journal and (added_to or removed_from or expiries):
+            elif journal and (
+                added_to or removed_from or expiries or batch.create_graphs or batch.drop_graphs
+            ):
                 try:
-                    self.store.commit(added_to, removed_from, expiries)
+                    self.store.commit(
+                        added_to, removed_from, expiries, batch.create_graphs, batch.drop_graphs
+                    )
                 except Exception as exc:
                     self._take_back([(batch, added_to, removed_from)])
                     raise StoreError(
@@ -730,9 +734,10 @@ class KnowledgeBase:
                     self._atomic = None
                 if persistent:
                     added, removed = section.net_changes()
-                    if added or removed or section.expiries:
+                    created = [g for batch, _, _ in section.applied for g in batch.create_graphs]
+                    if added or removed or section.expiries or created:
                         try:
-                            self.store.commit(added, removed, section.expiries)
+                            self.store.commit(added, removed, section.expiries, created=created)
                         except Exception as exc:
                             raise StoreError(
                                 f"the store could not record the change, nothing was applied: {exc}"

@@ -52,7 +52,7 @@ import time
 import uuid
 from abc import ABC, abstractmethod
 from collections import deque
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
@@ -66,7 +66,7 @@ from artprof_server.kb.records import (
     encode_batch,
     term_groups,
 )
-from artprof_server.kb.store import GraphName, MemoryStore, graph_reference
+from artprof_server.kb.store import GRAPH_NAMES, GraphName, MemoryStore, graph_reference
 
 if TYPE_CHECKING:
     from artprof_server.kb.knowledge_base import KnowledgeBase
@@ -450,10 +450,15 @@ class LogStore(MemoryStore):
     def _apply_direct(self, batch: DecodedBatch) -> None:
         """Replay a row straight into the indexes (before a knowledge base is attached)."""
         self._schedule(batch.expiries)
+        for graph in batch.created:
+            self._graph_index(graph)
         for graph, triple in batch.removals:
             self._graph_index(graph).remove_triple(*triple)
         for graph, triple in batch.additions:
             self._graph_index(graph).add_triple(*triple)
+        for graph in batch.dropped:
+            if graph in self._indexes:
+                self.drop_graph(graph)
 
     def _graph_index(self, graph: GraphName):  # type: ignore[no-untyped-def]
         """The graph's index, creating a client graph on its first mention."""
@@ -494,12 +499,18 @@ class LogStore(MemoryStore):
             else:
                 self._schedule(batch.expiries)
                 known = set(self.graph_names())
-                new_graphs = list(dict.fromkeys(g for g, _ in batch.additions if g not in known))
+                new_graphs = list(
+                    dict.fromkeys(
+                        [g for g in batch.created if g not in known]
+                        + [g for g, _ in batch.additions if g not in known]
+                    )
+                )
                 kb.apply(
                     Batch(
                         graph_removals=[(g, t) for g, t in batch.removals if g in known],
                         graph_additions=batch.additions,
                         create_graphs=new_graphs,
+                        drop_graphs=[g for g in batch.dropped if g in known],
                     ),
                     record=False,
                 )
@@ -605,10 +616,12 @@ class LogStore(MemoryStore):
         added: list[tuple[GraphName, Triple]],
         removed: list[tuple[GraphName, Triple]],
         expiries: list[list[object]] | None = None,
+        created: Sequence[GraphName] = (),
+        dropped: Sequence[GraphName] = (),
     ) -> None:
         """Append one batch's row and commit it (a group of one; the caller holds the
         knowledge base's write lock, as for every write)."""
-        self.append(added, removed, expiries)
+        self.append(added, removed, expiries, created, dropped)
         self.commit_appended()
 
     def append(
@@ -616,6 +629,8 @@ class LogStore(MemoryStore):
         added: list[tuple[GraphName, Triple]],
         removed: list[tuple[GraphName, Triple]],
         expiries: list[list[object]] | None = None,
+        created: Sequence[GraphName] = (),
+        dropped: Sequence[GraphName] = (),
     ) -> None:
         """Stage one batch as the row after the ones staged before it in this write
         transaction (group commit); nothing reaches the engine before
@@ -628,6 +643,8 @@ class LogStore(MemoryStore):
                 removed,
                 batch_id=uuid.uuid4().hex,
                 expiries=expiries,
+                created=created,
+                dropped=dropped,
             )
             self._staged.append((self.position + len(self._staged) + 1, record, expiries))
 
@@ -729,6 +746,8 @@ class LogStore(MemoryStore):
         for graph in self.graph_names():
             index = self._indexes[graph]
             if not len(index):
+                if graph not in GRAPH_NAMES:  # an empty client graph exists all the same
+                    yield SnapshotChunk(next(seq), graph, "[]", b"")
                 continue
             numbered = index.node_ids()
             for start in range(0, len(numbered), TERMS_PER_CHUNK):

@@ -109,6 +109,10 @@ class DecodedBatch(NamedTuple):
     additions: list[tuple[str, Triple]]
     id: str | None
     expiries: Sequence[list[Any]] = ()
+    created: Sequence[str] = ()
+    """Client graphs the batch created (before its additions), empty ones included."""
+    dropped: Sequence[str] = ()
+    """Client graphs the batch dropped (after its removals emptied them)."""
 
 
 def encode_batch(
@@ -116,11 +120,15 @@ def encode_batch(
     removed: Iterable[tuple[str, Triple]],
     batch_id: str | None = None,
     expiries: list[list[Any]] | None = None,
+    created: Sequence[str] = (),
+    dropped: Sequence[str] = (),
 ) -> str:
     """A batch as one line of JSON: ``{"add": [[graph, s, p, o]...], "del": [[graph, s,
     p, o]...]}`` with terms in N-Triples syntax and graphs as plain strings (a built-in
     graph's word or a client graph's IRI); ``id``, when given, names the batch so a
-    writer can tell whether an interrupted commit landed."""
+    writer can tell whether an interrupted commit landed; ``new`` and ``drop``, when
+    given, the client graphs it created and dropped (a graph created empty exists only
+    there)."""
     nt = term_to_nt
     record: dict[str, Any] = {
         "add": [[name, nt(s), nt(p), nt(o)] for name, (s, p, o) in added],
@@ -130,11 +138,15 @@ def encode_batch(
         record["id"] = batch_id
     if expiries:
         record["exp"] = expiries
+    if created:
+        record["new"] = list(created)
+    if dropped:
+        record["drop"] = list(dropped)
     return json.dumps(record, ensure_ascii=False, separators=(",", ":"))
 
 
 _RECORD_KEYS = frozenset({"add", "del"})
-_OPTIONAL_KEYS = frozenset({*_RECORD_KEYS, "id", "exp"})
+_OPTIONAL_KEYS = frozenset({*_RECORD_KEYS, "id", "exp", "new", "drop"})
 
 
 def decode_batch(raw: str | bytes, is_graph: Callable[[str], bool]) -> DecodedBatch:
@@ -154,6 +166,14 @@ def decode_batch(raw: str | bytes, is_graph: Callable[[str], bool]) -> DecodedBa
     batch_id = record.get("id")
     if batch_id is not None and not isinstance(batch_id, str):
         raise ValueError(f"bad batch id {batch_id!r}")
+    graphs: dict[str, list[str]] = {}
+    for key in ("new", "drop"):
+        names = record.get(key, [])
+        if not isinstance(names, list) or not all(
+            isinstance(name, str) and is_graph(name) for name in names
+        ):
+            raise ValueError(f"bad {key!r} graphs {names!r}")
+        graphs[key] = names
     parts: dict[str, list[tuple[str, Triple]]] = {}
     read = TermReader()  # a row repeats its predicates and subjects: each parsed once
     for key in ("add", "del"):
@@ -172,7 +192,9 @@ def decode_batch(raw: str | bytes, is_graph: Callable[[str], bool]) -> DecodedBa
             if not (isinstance(s, str) and isinstance(p, str) and isinstance(o, str)):
                 raise ValueError(f"not a triple: {item[1:]!r}")
             found.append((item[0], read.triple(s, p, o)))
-    return DecodedBatch(parts["del"], parts["add"], batch_id, expiries)
+    return DecodedBatch(
+        parts["del"], parts["add"], batch_id, expiries, graphs["new"], graphs["drop"]
+    )
 
 
 class TermReader:

@@ -16,6 +16,7 @@ import contextlib
 import fcntl
 import os
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
@@ -119,6 +120,8 @@ class Store(ABC):
         added: list[tuple[GraphName, tuple[Node, Node, Node]]],
         removed: list[tuple[GraphName, tuple[Node, Node, Node]]],
         expiries: list[list[object]] | None = None,
+        created: Sequence[GraphName] = (),
+        dropped: Sequence[GraphName] = (),
     ) -> None:
         """Make one applied batch durable (called under the knowledge base's write lock,
         after the indexes changed and before the write is acknowledged; only when
@@ -132,6 +135,8 @@ class Store(ABC):
         added: list[tuple[GraphName, tuple[Node, Node, Node]]],
         removed: list[tuple[GraphName, tuple[Node, Node, Node]]],
         expiries: list[list[object]] | None = None,
+        created: Sequence[GraphName] = (),
+        dropped: Sequence[GraphName] = (),
     ) -> None:
         """Add one applied batch to the open write transaction without committing it
         (group commit: several batches, one :meth:`commit_appended`). Only called when

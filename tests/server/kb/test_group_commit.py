@@ -158,7 +158,9 @@ def test_a_batch_sees_what_the_batches_before_it_in_the_group_did(open_store: Op
     assert kb._group_commit.groups == groups + 1
     assert [o.added for o in outcomes] == [0, 1, 0] and outcomes[2].removed == 1  # type: ignore[union-attr]
     assert kb.has_graph(graph) and kb.graph_size(graph) == 0
-    assert log_rows(kb) == [1, 2]  # the graph's creation changed no triple: no row
+    # the graph's creation is a row of its own: a graph created empty must survive a
+    # restart (it wrote no row before, and was lost)
+    assert log_rows(kb) == [1, 2, 3]
 
 
 def test_a_failed_group_commit_undoes_every_batch_of_it(open_store: Open) -> None:

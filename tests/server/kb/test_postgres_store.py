@@ -59,6 +59,17 @@ def test_a_write_on_one_replica_reaches_the_others(replica: Open) -> None:
     assert a.store.batches_replicated >= 1 and b.store.batches_written == 1
 
 
+def test_a_graph_created_empty_or_dropped_reaches_the_other_replicas(replica: Open) -> None:
+    a, b = replica("a"), replica("b")
+    a.create_graph("http://example.org/g/empty")
+    a.create_graph("http://example.org/g/gone")
+    a.add([(u("s"), P, u("o"))], graph="http://example.org/g/gone")
+    a.drop_graph("http://example.org/g/gone")
+    eventually(lambda: b.store.position == a.store.position)
+    assert sorted(b.graph_names()) == sorted(a.graph_names())
+    assert "http://example.org/g/empty" in b.graph_names()
+
+
 def test_concurrent_writers_on_every_replica_end_in_one_order(replica: Open) -> None:
     kbs = [replica(name) for name in ("a", "b", "c")]
     errors: list[BaseException] = []

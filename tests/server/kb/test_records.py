@@ -193,3 +193,18 @@ def test_the_shared_awkward_terms_are_made_without_a_logged_traceback() -> None:
     )
     assert made.stdout.strip() == "True"
     assert "Failed to convert" not in made.stderr
+
+
+def test_a_record_names_the_graphs_its_batch_created_and_dropped() -> None:
+    from artprof_server.kb.records import decode_batch, encode_batch
+
+    def is_graph(name: str) -> bool:
+        return name.startswith("http://")
+
+    text = encode_batch([], [], created=["http://ex/new"], dropped=["http://ex/old"])
+    decoded = decode_batch(text, is_graph)
+    assert list(decoded.created) == ["http://ex/new"] and list(decoded.dropped) == ["http://ex/old"]
+    assert "new" not in json.loads(encode_batch([], []))  # nothing to say, nothing written
+    for bad in ({"new": "http://ex/new"}, {"new": [1]}, {"drop": ["no graph"]}):
+        with pytest.raises(ValueError, match="graphs"):
+            decode_batch(json.dumps({"add": [], "del": [], **bad}), is_graph)

@@ -85,6 +85,33 @@ def test_reopen_gives_back_every_graph(tmp_path: Path, close_first: bool) -> Non
     again.store.close()
 
 
+@pytest.mark.parametrize("close_first", [True, False], ids=["closed", "log-only"])
+def test_graphs_created_empty_and_dropped_survive_a_restart(
+    tmp_path: Path, close_first: bool
+) -> None:
+    """Regression: a client graph existed in the log only through its triples, so one
+    created empty was gone after a restart (CREATE GRAPH answered, then 404), and a
+    dropped one came back empty from the log. Rows now name the graphs a batch creates
+    and drops, and a snapshot holds the empty ones."""
+    empty, dropped, kept = (f"http://example.org/g/{n}" for n in ("empty", "dropped", "kept"))
+    kb = open_kb(db(tmp_path))
+    for graph in (empty, dropped, kept):
+        kb.create_graph(graph)
+    kb.add([(u("s"), P, u("o"))], graph=dropped)
+    kb.add([(u("s"), P, u("o"))], graph=kept)
+    kb.drop_graph(dropped)
+    before = sorted(kb.graph_names())
+    assert empty in before and dropped not in before
+    if close_first:
+        kb.store.close()
+    else:
+        kb.store.engine.close()  # a "crash": the log holds it all
+    again = open_kb(db(tmp_path))
+    assert sorted(again.graph_names()) == before
+    assert again.graph_size(empty) == 0 and again.graph_size(kept) == 1
+    again.store.close()
+
+
 def test_log_rows_hold_each_effective_batch(tmp_path: Path) -> None:
     kb = open_kb(db(tmp_path))
     kb.add([(u("s"), P, Literal("v", lang="en"))])
