@@ -9,7 +9,6 @@ parser (@asyncapi/parser, installed from client/examples/ts's lock file).
 
 from __future__ import annotations
 
-import difflib
 import json
 import subprocess
 import sys
@@ -20,6 +19,7 @@ from typing import Any
 
 import httpx
 import pytest
+from document_support import assert_committed_is_current
 from jsonschema import Draft202012Validator
 from live_server import LiveServer
 from system_requirements import in_ci, require_program
@@ -120,20 +120,9 @@ def check(document: dict[str, Any], payload: dict[str, Any], value: Any) -> None
 
 
 def test_committed_document_is_current() -> None:
-    fresh = render_document(asyncapi_document())
-    on_disk = COMMITTED.read_text(encoding="utf-8") if COMMITTED.exists() else ""
-    if fresh != on_disk:
-        diff = "".join(
-            list(
-                difflib.unified_diff(
-                    on_disk.splitlines(keepends=True),
-                    fresh.splitlines(keepends=True),
-                    "client/asyncapi.json (committed)",
-                    "asyncapi_document() (now)",
-                )
-            )[:60]
-        )
-        pytest.fail(f"client/asyncapi.json is stale: {REGENERATE}\n{diff}")
+    assert_committed_is_current(
+        COMMITTED, render_document(asyncapi_document()), "asyncapi_document()", REGENERATE
+    )
 
 
 def test_the_server_serves_the_committed_document_without_a_token(

@@ -7,7 +7,6 @@ example on every JSON request body, and valid OpenAPI by openapi-spec-validator.
 
 from __future__ import annotations
 
-import difflib
 import json
 import re
 from collections.abc import Iterator
@@ -15,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from document_support import assert_committed_is_current
 
 from artprof_server.api.openapi import openapi_document, render_document
 
@@ -64,20 +64,9 @@ def operations(spec: dict[str, Any]) -> Iterator[tuple[str, str, dict[str, Any]]
 
 
 def test_committed_spec_is_current(live: dict[str, Any]) -> None:
-    fresh = render_document(live)
-    on_disk = COMMITTED.read_text(encoding="utf-8") if COMMITTED.exists() else ""
-    if fresh != on_disk:
-        diff = "".join(
-            list(
-                difflib.unified_diff(
-                    on_disk.splitlines(keepends=True),
-                    fresh.splitlines(keepends=True),
-                    "client/openapi.json (committed)",
-                    "create_app().openapi() (now)",
-                )
-            )[:60]
-        )
-        pytest.fail(f"client/openapi.json is stale: {REGENERATE}\n{diff}")
+    assert_committed_is_current(
+        COMMITTED, render_document(live), "create_app().openapi()", REGENERATE
+    )
 
 
 def test_every_operation_has_a_readable_unique_operation_id(committed: dict[str, Any]) -> None:
