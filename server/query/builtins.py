@@ -51,19 +51,19 @@ from typing import TYPE_CHECKING, Any, Protocol
 from rdflib.term import Node
 
 from artprof_server.query import rdf_terms
+from artprof_server.query.cycles import occurs_in
 from artprof_server.query.terms import (
     FALSE,
     NIL,
     TRUE,
     Atom,
-    CyclicTermError,
     Struct,
     Term,
     Var,
     deref,
     list_to_python,
     make_list,
-    resolve,
+    term_variables,
 )
 
 if TYPE_CHECKING:
@@ -241,14 +241,13 @@ class CallContext:
     def unify_occurs_checked(self, a: Term, b: Term) -> bool:
         """Unify as unify_with_occurs_check/2: fails (its bindings left for the engine to
         undo, as unify_unguarded) when a variable would be bound to a term holding it,
-        that is when the unified term is cyclic."""
+        that is when the unification would close a cycle (terms cyclic before it
+        unify as rational trees, as in SWI-Prolog)."""
+        # every variable the unification can bind is one of theirs, unbound now
+        candidates = [*term_variables(a), *term_variables(b)]
         if not self._solver.unify(a, b):
             return False
-        try:
-            resolve(a)
-        except (CyclicTermError, RecursionError):
-            return False
-        return True
+        return not any(v.ref is not None and occurs_in(v, v.ref) for v in candidates)
 
     def undo(self) -> None:
         """In a nondeterministic built-in: undo the bindings made since the call (or the

@@ -26,6 +26,7 @@ from artprof_server.query import parser as _parser
 from artprof_server.query.builtins import Builtins
 from artprof_server.query.compile import Clause, clause_parts, compile_clause, head_key
 from artprof_server.query.cost import CostBound
+from artprof_server.query.cycles import written_form
 from artprof_server.query.database import Database, Pred, indicator
 from artprof_server.query.encoding import encode_term
 from artprof_server.query.flags import PrologFlags
@@ -87,7 +88,8 @@ def with_error(exc: ArtprofError) -> ArtprofError:
     the API's error mapping applies it to a query error that did not pass here)."""
     if "error" not in exc.details:
         with contextlib.suppress(TypeError, RecursionError):
-            exc.details["error"] = encode_term(_unbound_as_underscore(iso.error_term(exc)))
+            ball = written_form(iso.error_term(exc), named=True)  # a cyclic culprit too
+            exc.details["error"] = encode_term(_unbound_as_underscore(ball))
     return exc
 
 
@@ -189,7 +191,10 @@ class Query:
         fresh: dict[Var, Var] = {}
         ground = machine.ground or None
         try:
-            solution = {name: resolve(var, fresh, ground) for name, var in self.variables.items()}
+            solution = {
+                name: resolve(var, fresh, ground, cyclic=False)
+                for name, var in self.variables.items()
+            }
         except (CyclicTermError, RecursionError):
             self.close()
             raise ResourceLimitExceeded(

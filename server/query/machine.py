@@ -41,6 +41,7 @@ from artprof_server.query import iso, memory
 from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import DET, NONDET, Builtins, CallContext
 from artprof_server.query.compile import Clause, Slot, Tmpl, build
+from artprof_server.query.cycles import unify_rational
 from artprof_server.query.database import Database
 from artprof_server.query.order import sort_unique
 from artprof_server.query.terms import (
@@ -242,12 +243,11 @@ class Machine:
         on failure partial bindings stay until the caller backtracks."""
         trail = self.trail if self.cps else None
         stack: list[tuple[Term, Term]] | None = None
-        budget = 100_000  # cyclic terms make unification endless: check limits now and then
+        budget = 100_000  # past it, a long walk (maybe a cycle): cycles.unify_rational
         while True:
             budget -= 1
             if not budget:
-                budget = 100_000
-                self.check_limits()
+                return unify_rational(a, b, stack if stack is not None else [], trail)
             while type(a) is Var:
                 r = a.ref
                 if r is None:

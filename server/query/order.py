@@ -4,7 +4,8 @@ Var < Number < String < Atom < Compound (as SWI-Prolog 9 orders them). Numbers c
 by value; an int and a float of equal value order the float first (SWI). Atoms and
 strings compare by code points.
 Compounds compare by arity, then name, then arguments left to right. Variables order
-by age (creation), approximated by object identity.
+by age (creation), approximated by object identity. Cyclic terms compare as rational
+trees (``X = f(X), Y = f(Y), X == Y`` holds), as in SWI-Prolog.
 """
 
 from __future__ import annotations
@@ -30,11 +31,22 @@ def compare(a: Term, b: Term, var_rank: dict[Var, int] | None = None) -> int:
     rank = _RANK.get
     stack = [(a, b)]
     steps = 0
+    # Pairs of compounds under comparison, once a walk is long enough to be worth it
+    # (then from the start again): meeting a pair again means a cycle closed, and the
+    # pair is taken as equal there (the order of rational trees SWI-Prolog's compare/3
+    # gives; a walk of the first WALK_CHECK_EVERY steps pays nothing for it).
+    seen: set[tuple[int, int]] | None = None
     while stack:
         steps += 1
-        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+        if not steps & WALK_MASK:  # held to the step's limits
             memory.check_limits()
+            if seen is None:
+                # long enough to be a cycle: start again, remembering each pair
+                seen, stack = set(), [(a, b)]
+                continue
         x, y = stack.pop()
+        # a cycle runs through a binding: only a pair reached through one is remembered
+        bound = type(x) is Var or type(y) is Var
         x = deref(x)
         y = deref(y)
         if x is y:
@@ -70,6 +82,11 @@ def compare(a: Term, b: Term, var_rank: dict[Var, int] | None = None) -> int:
             return -1 if len(x.args) < len(y.args) else 1
         if x.name != y.name:
             return -1 if x.name < y.name else 1
+        if seen is not None and bound:
+            pair = (id(x), id(y))
+            if pair in seen:
+                continue
+            seen.add(pair)
         stack.extend(zip(reversed(x.args), reversed(y.args), strict=True))
     return 0
 

@@ -32,8 +32,12 @@ __all__ = [
     "Struct",
     "Term",
     "Var",
+    "cycle_entries",
     "deref",
+    "factorize",
+    "is_acyclic",
     "is_callable",
+    "list_end",
     "list_to_python",
     "make_list",
     "resolve",
@@ -137,11 +141,15 @@ def deref(term: Term) -> Term:
 def _structurally_equal(a: Term, b: Term) -> bool:
     stack = [(a, b)]
     steps = 0
+    seen: set[tuple[int, int]] | None = None  # as in order.compare: a cycle closes there
     while stack:
         steps += 1
-        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+        if not steps & WALK_MASK:  # held to the step's limits
             memory.check_limits()
+            if seen is None:
+                seen = set()
         x, y = stack.pop()
+        bound = type(x) is Var or type(y) is Var  # as in order.compare
         x = deref(x)
         y = deref(y)
         if x is y:
@@ -152,6 +160,11 @@ def _structurally_equal(a: Term, b: Term) -> bool:
         if type(x) is Struct and type(y) is Struct:
             if x.name != y.name or len(x.args) != len(y.args):
                 return False
+            if seen is not None and bound:
+                pair = (id(x), id(y))
+                if pair in seen:
+                    continue
+                seen.add(pair)
             stack.extend(zip(x.args, y.args, strict=True))
         elif tx is Var or x != y:
             return False
@@ -175,20 +188,49 @@ def make_list(items: Iterable[Term], tail: Term = NIL) -> Term:
 
 
 def list_to_python(term: Term) -> list[Term] | None:
-    """The elements of a proper list (dereferenced), or None if ``term`` is not one."""
+    """The elements of a proper list (dereferenced), or None if ``term`` is not one (a
+    cyclic list, ``L = [a|L]``, is not: SWI-Prolog's ``is_list/1`` fails on it)."""
     items: list[Term] = []
     term = deref(term)
     steps = 0
+    tortoise: Term | None = None  # Brent's cycle detection: one identity test per cell
+    power = lap = 1
     while True:
         steps += 1
-        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+        if not steps & WALK_MASK:  # held to the step's limits
             memory.check_limits()
         if term is NIL:
             return items
         if type(term) is not Struct or term.name != LIST_FUNCTOR or len(term.args) != 2:
             return None
+        if term is tortoise:
+            return None
+        if lap == power:
+            tortoise, power, lap = term, power * 2, 0
+        lap += 1
         items.append(deref(term.args[0]))
         term = deref(term.args[1])
+
+
+def list_end(term: Term) -> Term | None:
+    """Where the spine of list cells from ``term`` ends, dereferenced: ``[]`` for a
+    proper list, a variable for a partial one, any other term for an improper one;
+    None when the spine is cyclic (``L = [a|L]``)."""
+    term = deref(term)
+    steps = 0
+    tortoise: Term | None = None  # Brent's cycle detection, as in list_to_python
+    power = lap = 1
+    while type(term) is Struct and term.name == LIST_FUNCTOR and len(term.args) == 2:
+        steps += 1
+        if not steps & WALK_MASK:  # held to the step's limits
+            memory.check_limits()
+        if term is tortoise:
+            return None
+        if lap == power:
+            tortoise, power, lap = term, power * 2, 0
+        lap += 1
+        term = deref(term.args[1])
+    return term
 
 
 def is_callable(term: Term) -> TypeGuard[Atom | Struct]:
@@ -209,14 +251,26 @@ def known_ground(term: Term, ground: dict[int, Term] | None) -> bool:
 
 @overload
 def resolve(
-    term: Struct, fresh: dict[Var, Var] | None = None, ground: dict[int, Term] | None = None
+    term: Struct,
+    fresh: dict[Var, Var] | None = None,
+    ground: dict[int, Term] | None = None,
+    *,
+    cyclic: bool = True,
 ) -> Struct: ...
 @overload
 def resolve(
-    term: Term, fresh: dict[Var, Var] | None = None, ground: dict[int, Term] | None = None
+    term: Term,
+    fresh: dict[Var, Var] | None = None,
+    ground: dict[int, Term] | None = None,
+    *,
+    cyclic: bool = True,
 ) -> Term: ...
 def resolve(
-    term: Term, fresh: dict[Var, Var] | None = None, ground: dict[int, Term] | None = None
+    term: Term,
+    fresh: dict[Var, Var] | None = None,
+    ground: dict[int, Term] | None = None,
+    *,
+    cyclic: bool = True,
 ) -> Term:
     """A copy of ``term`` with every binding substituted.
 
@@ -224,9 +278,29 @@ def resolve(
     the copy stays valid after the engine backtracks. Sub-terms that contain no
     variables are shared, not copied (a collected list of atoms costs one walk and no
     allocation). Long lists are walked in a loop over the tail: no Python stack.
+
+    A cyclic term is copied as a cyclic term (as SWI-Prolog's ``copy_term/2`` and
+    ``findall/3`` do); ``cyclic=False`` raises :class:`CyclicTermError` for it instead
+    (an answer, which JSON cannot hold). A term too deep to copy raises RecursionError.
     """
     if fresh is None:
         fresh = {}
+    try:
+        return _resolve(term, fresh, ground)
+    except (CyclicTermError, RecursionError):
+        if not cyclic or is_acyclic(term):
+            raise
+    # Copy the finite form, then close its cycles again: each cycle's variable is bound
+    # to its copied value (fresh variables of the copy, so no trail is needed).
+    skeleton, bindings = factorize(term)
+    copy = _resolve(skeleton, fresh, ground)
+    closed = [(_resolve(v, fresh, None), _resolve(value, fresh, ground)) for v, value in bindings]
+    for var, value in closed:
+        cast(Var, var).ref = value
+    return deref(copy)  # the skeleton may be one of those variables
+
+
+def _resolve(term: Term, fresh: dict[Var, Var], ground: dict[int, Term] | None) -> Term:
     term = deref(term)
     t = type(term)
     if t is not Struct and t is not Var:
@@ -253,7 +327,7 @@ def resolve(
             ta = type(a)
             if ta is Atom or ta is int or ta is str or ta is float:
                 continue
-            r = resolve(a, fresh, ground)
+            r = _resolve(a, fresh, ground)
             if r is not a:
                 if prefix is None:
                     prefix = list(args[:last])
@@ -295,17 +369,117 @@ def resolve(
 
 
 def term_variables(t: Term) -> list[Var]:
-    """The unbound variables of ``t``, depth-first left to right, each once."""
+    """The unbound variables of ``t``, depth-first left to right, each once (a cyclic
+    term's too: a compound met again is not walked again)."""
     seen: dict[Var, None] = {}
     stack = [t]
     steps = 0
+    walked: set[int] | None = None  # compounds walked, once a walk is long
     while stack:
         steps += 1
-        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+        if not steps & WALK_MASK:  # held to the step's limits
             memory.check_limits()
+            if walked is None:
+                # Long enough to be a cycle: start again, remembering each compound, so
+                # the order is the one a walk that remembered from the start gives.
+                walked, seen, stack = set(), {}, [t]
+                continue
         x = deref(stack.pop())
         if type(x) is Var:
             seen.setdefault(x, None)
         elif type(x) is Struct:
+            # every compound, not only those reached through a binding (as compare
+            # does): a shared one walked twice could find a variable out of order
+            if walked is not None:
+                if id(x) in walked:
+                    continue
+                walked.add(id(x))
             stack.extend(reversed(x.args))
     return list(seen)
+
+
+# ------------------------------------------------------------ cyclic terms
+
+
+def cycle_entries(term: Term) -> dict[int, Struct]:
+    """The compounds of ``term`` that a depth-first walk reaches again while still
+    inside them (the targets of its back edges), by identity; empty when ``term`` is
+    acyclic. Replacing each of them by a variable leaves a finite term: every cycle
+    holds a back edge."""
+    entries: dict[int, Struct] = {}
+    term = deref(term)
+    if type(term) is not Struct:
+        return entries
+    done: set[int] = set()
+    inside: set[int] = {id(term)}
+    # frames: a compound and the index of its next argument to visit
+    stack: list[tuple[Struct, int]] = [(term, 0)]
+    steps = 0
+    while stack:
+        steps += 1
+        if not steps & WALK_MASK:
+            memory.check_limits()
+        node, index = stack[-1]
+        args = node.args
+        if index == len(args):
+            stack.pop()
+            inside.discard(id(node))
+            done.add(id(node))
+            continue
+        stack[-1] = (node, index + 1)
+        child = deref(args[index])
+        if type(child) is not Struct:
+            continue
+        key = id(child)
+        if key in inside:
+            entries[key] = child
+        elif key not in done:
+            inside.add(key)
+            stack.append((child, 0))
+    return entries
+
+
+def is_acyclic(term: Term) -> bool:
+    """Whether ``term`` is a finite tree (``acyclic_term/1``)."""
+    return not cycle_entries(term)
+
+
+def factorize(term: Term) -> tuple[Term, list[tuple[Var, Term]]]:
+    """``term`` as a finite skeleton and the bindings that make it ``term`` again: each
+    compound where a cycle closes becomes a fresh variable ``V``, and ``V = Value`` is
+    that compound with the same replacement inside. An acyclic term is its own
+    skeleton, with no bindings. Shared sub-terms are copied once."""
+    entries = cycle_entries(term)
+    if not entries:
+        return term, []
+    names = {key: Var("_S") for key in entries}
+    copies: dict[int, Term] = {}
+    skeleton = _rebuild(term, names, copies)
+    bindings: list[tuple[Var, Term]] = []
+    for key, node in entries.items():
+        value = Struct(node.name, tuple(_rebuild(arg, names, copies) for arg in node.args))
+        bindings.append((names[key], value))
+    return skeleton, bindings
+
+
+def _rebuild(term: Term, names: dict[int, Var], copies: dict[int, Term]) -> Term:
+    """A copy of ``term`` with each cycle entry replaced by its variable. Iterative
+    over the last argument; other arguments recurse (as the writer does)."""
+    spine: list[Struct] = []
+    current = deref(term)
+    while type(current) is Struct:
+        key = id(current)
+        if key in names:
+            current = names[key]
+            break
+        if key in copies:
+            current = copies[key]
+            break
+        spine.append(current)
+        current = deref(current.args[-1])
+    result: Term = current
+    for node in reversed(spine):
+        head = tuple(_rebuild(arg, names, copies) for arg in node.args[:-1])
+        result = Struct(node.name, (*head, result))
+        copies[id(node)] = result
+    return result

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import re
 
+from artprof_server.query.cycles import written_form
 from artprof_server.query.terms import LIST_FUNCTOR, NIL, Atom, Struct, Term, Var, deref
 
 __all__ = ["INFIX_OPS", "PREFIX_OPS", "format_atom", "term_to_text"]
@@ -103,8 +104,11 @@ def format_float(value: float) -> str:
 
 def term_to_text(term: Term, quoted: bool = False, max_depth: int = 0) -> str:
     """Write ``term`` as text. ``max_depth`` > 0 abbreviates deep or long terms with
-    ``...`` (for messages)."""
+    ``...`` (for messages); without it a cyclic term is written as SWI-Prolog writes
+    it, ``@(Skeleton, [V=Value, ...])`` (a walk of the term itself would never end)."""
     out: list[str] = []
+    if not max_depth:
+        term = written_form(term)
     try:
         _write(term, quoted, 1200, out, max_depth, 0)
     except RecursionError:

@@ -160,8 +160,8 @@ def test_run_bounded_never_waits_for_a_write(engine) -> None:
     "goal",
     [
         "between(1, inf, X), X < 0",
-        # one built-in call that never ends (a walk over cyclic terms): regression too
-        "X = f(X), Y = f(Y), X == Y",
+        # one built-in call that never ends (a walk over a cyclic list): regression too
+        "X = [a|X], flatten(X, F)",
     ],
     ids=["steps", "one-endless-call"],
 )

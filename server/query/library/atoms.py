@@ -32,7 +32,7 @@ from artprof_server.query.terms import (
     Struct,
     Term,
     Var,
-    deref,
+    list_end,
     list_to_python,
     make_list,
 )
@@ -349,9 +349,7 @@ def _bound_items(lst: Term) -> list[Term]:
 
 
 def _partial_list(term: Term) -> bool:
-    while type(term) is Struct and term.name == "." and len(term.args) == 2:
-        term = deref(term.args[1])
-    return type(term) is Var
+    return type(list_end(term)) is Var
 
 
 @deterministic("atomic_list_concat", 3)

@@ -13,6 +13,7 @@ from artprof_server.query.terms import (
     Term,
     Var,
     deref,
+    list_end,
     list_to_python,
 )
 from artprof_server.query.writer import format_float
@@ -50,12 +51,9 @@ def need_list(term: Term) -> list[Term]:
     anything else a type error, as in SWI-Prolog."""
     items = list_to_python(term)
     if items is None:
-        tail = deref(term)
-        while type(tail) is Struct and tail.name == "." and len(tail.args) == 2:
-            tail = deref(tail.args[1])
-        if type(tail) is Var:
+        if type(list_end(term)) is Var:
             raise inst_error()
-        raise type_error("list", term)
+        raise type_error("list", term)  # a cyclic list too, as in SWI-Prolog
     return items
 
 
@@ -81,12 +79,9 @@ def text_of_list(term: Term) -> str:
     partial list or an unbound element is an instantiation error."""
     items = list_to_python(term)
     if items is None:
-        tail = deref(term)
-        while type(tail) is Struct and tail.name == "." and len(tail.args) == 2:
-            tail = deref(tail.args[1])
-        if type(tail) is Var:
+        if type(list_end(term)) is Var:
             raise inst_error()
-        raise type_error("list", term)
+        raise type_error("list", term)  # a cyclic list too, as in SWI-Prolog
     out = []
     for item in items:
         item = deref(item)

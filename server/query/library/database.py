@@ -24,6 +24,7 @@ from artprof_server.query.terms import (
     Term,
     Var,
     deref,
+    is_acyclic,
     list_to_python,
     resolve,
     term_variables,
@@ -70,6 +71,9 @@ def _assertz(ctx: CallContext, clause: Term) -> bool:
 
 
 def _check_asserted(clause: Term) -> None:
+    if not is_acyclic(clause):
+        # as SWI-Prolog: a clause is compiled by walking it, which a cycle never ends
+        raise iso.representation_error("cyclic_term")
     # SWI-Prolog: assertz((foo :- X)) is an instantiation error, assertz((foo(X) :- X))
     # is call(X) (so is a consulted ``foo :- X.``)
     head, body = clause_parts(clause)

@@ -40,12 +40,19 @@ def _length(ctx: CallContext, lst: Term, n: Term) -> Gen:
     count = 0
     t = lst
     steps = 0
+    tortoise: Term | None = None  # Brent's cycle detection, as in terms.list_to_python
+    power = lap = 1
     while True:
         steps += 1
-        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+        if not steps & WALK_MASK:  # held to the step's limits
             memory.check_limits()
         t = deref(t)
         if type(t) is Struct and t.name == LIST_FUNCTOR and len(t.args) == 2:
+            if t is tortoise:
+                raise type_error("list", lst)  # a cyclic list (SWI-Prolog's error too)
+            if lap == power:
+                tortoise, power, lap = t, power * 2, 0
+            lap += 1
             count += 1
             t = t.args[1]
             continue
@@ -82,12 +89,19 @@ def _length(ctx: CallContext, lst: Term, n: Term) -> Gen:
 def _memberchk(ctx: CallContext, x: Term, lst: Term) -> bool:
     t = lst
     steps = 0
+    tortoise: Term | None = None
+    power = lap = 1
     while True:
         steps += 1
-        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+        if not steps & WALK_MASK:  # held to the step's limits
             memory.check_limits()
         t = deref(t)
         if type(t) is Struct and t.name == LIST_FUNCTOR and len(t.args) == 2:
+            if t is tortoise:
+                raise type_error("list", lst)  # cyclic, and x is not in it (as SWI-Prolog)
+            if lap == power:
+                tortoise, power, lap = t, power * 2, 0
+            lap += 1
             if ctx.unify(x, t.args[0]):
                 return True
             t = t.args[1]
@@ -128,6 +142,8 @@ def _nth(base: int) -> Callable[[CallContext, Term, Term, Term], Gen]:
         t = deref(lst)
         i = base
         while type(t) is Struct and t.name == LIST_FUNCTOR:
+            if not i & WALK_MASK:  # a cyclic list never ends (nor in SWI-Prolog): limits
+                memory.check_limits()
             if ctx.unify(elem, t.args[0]) and ctx.unify(index, i):
                 yield
             t = deref(t.args[1])

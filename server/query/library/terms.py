@@ -28,6 +28,7 @@ from artprof_server.query.terms import (
     Term,
     Var,
     deref,
+    is_acyclic,
     list_to_python,
     make_list,
     resolve,
@@ -61,6 +62,8 @@ checks: dict[str, Callable[[Term], bool]] = {
     "callable": lambda x: type(x) is Atom or type(x) is Struct,
     "is_list": lambda x: list_to_python(x) is not None,
     "ground": lambda x: _is_ground(x),
+    "acyclic_term": lambda x: is_acyclic(x),
+    "cyclic_term": lambda x: not is_acyclic(x),
     "is_dict": lambda x: False,
     "is_assoc": lambda x: False,
 }
@@ -189,13 +192,22 @@ def _setarg(ctx: CallContext, n: Term, t: Term, a: Term) -> bool:
 def _is_ground(t: Term) -> bool:
     stack = [t]
     steps = 0
+    walked: set[int] | None = None  # compounds walked, once a walk is long (a cycle)
     while stack:
         steps += 1
-        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+        if not steps & WALK_MASK:  # held to the step's limits
             memory.check_limits()
-        x = deref(stack.pop())
+            if walked is None:
+                walked = set()
+        x = stack.pop()
+        bound = type(x) is Var  # a cycle runs through a binding: only those remembered
+        x = deref(x)
         if type(x) is Var:
             return False
         if type(x) is Struct:
+            if walked is not None and bound:
+                if id(x) in walked:
+                    continue
+                walked.add(id(x))
             stack.extend(x.args)
     return True

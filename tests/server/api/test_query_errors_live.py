@@ -51,3 +51,34 @@ def test_every_prolog_error_has_one_shape_of_details_error(live_server: LiveServ
         error = reply.json()["details"]["error"]
         assert isinstance(error, dict) and error["term"][0] == "error", error
         assert error["term"][1]["term"][0] == "permission_error", error
+
+
+def test_cyclic_terms_over_http(live_server: LiveServer) -> None:
+    """Regression: an uncaught error about a cyclic term (its ball could not be copied)
+    escaped the machine as an internal error, and ``assertz/1`` of a cyclic clause walked
+    it forever in a worker no limit stopped. Now both answer at once, as SWI-Prolog."""
+    with httpx.Client(base_url=live_server.url, timeout=30) as http:
+        reply = http.post("/query", json={"query": "_X = f(_X), catch(assertz(p(_X)), E, true)"})
+        assert reply.status_code == 200, reply.text
+        assert reply.json()["solutions"][0]["E"]["term"][1] == {
+            "term": ["representation_error", "cyclic_term"]
+        }
+        reply = http.post("/query", json={"query": "L = [a|L], length(L, N)"})
+        assert reply.status_code == 400, reply.text
+        # the error term holds the cyclic list: written as SWI-Prolog writes it,
+        # @(error(type_error(list, _S1), _), ['_S1' = [a|'_S1']])
+        assert reply.json()["details"]["error"] == {
+            "term": [
+                "@",
+                {"term": ["error", {"term": ["type_error", "list", "_S1"]}, "_"]},
+                [{"term": ["=", "_S1", {"term": [".", "a", "_S1"]}]}],
+            ]
+        }
+        reply = http.post(
+            "/query", json={"query": "_X = f(_X), _Y = f(_Y), (_X == _Y -> R = y ; R = n)"}
+        )
+        assert reply.json()["solutions"] == [{"R": "y"}]
+        # an answer holding a cyclic term: refused with a reason, JSON has no cycles
+        reply = http.post("/query", json={"query": "X = f(X)"})
+        assert 400 <= reply.status_code < 500, reply.text
+        assert "cyclic" in reply.json()["message"]

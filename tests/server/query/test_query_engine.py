@@ -351,7 +351,8 @@ def test_cyclic_terms_do_not_hang(engine: Engine) -> None:
         engine.solutions("X = f(X)")
     with pytest.raises(ResourceLimitExceeded):
         engine.solutions("X = [a|X], copy_term(X, Y)")
-    with pytest.raises((QueryTimeout, ResourceLimitExceeded)):
+    # the unification ends (rational trees); the answer holds a cyclic term
+    with pytest.raises(ResourceLimitExceeded, match="cyclic"):
         engine.solutions("X = f(X), Y = f(Y), X = Y", time_limit=0.5)
     assert engine.solutions("true") == [{}]
 

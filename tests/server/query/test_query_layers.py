@@ -19,6 +19,7 @@ ROOT = Path(query_package.__file__).parent
 LAYERS: list[set[str]] = [
     {"memory"},  # the cell accounting make_list charges (imports nothing of the package)
     {"terms"},
+    {"cycles"},  # rational trees: cycle detection and the written form
     {"writer", "order", "hints", "cost"},
     {"iso"},
     {"arith", "parser", "rdf_terms", "encoding"},
