@@ -16,7 +16,7 @@ from artprof_server.query import memory
 from artprof_server.query.memory import WALK_MASK
 from artprof_server.query.terms import Atom, Struct, Term, Var, deref
 
-__all__ = ["compare", "sort_key", "sort_unique", "term_equal"]
+__all__ = ["compare", "is_variant", "sort_key", "sort_unique", "term_equal"]
 
 
 # The rank of each kind of term in the standard order; anything else (a compound) is 5.
@@ -107,3 +107,30 @@ def sort_unique(items: list[Term]) -> list[Term]:
         if not out or compare(out[-1], item) != 0:
             out.append(item)
     return out
+
+
+def is_variant(a: Term, b: Term) -> bool:
+    """Whether ``a`` and ``b`` are equal up to a one-to-one renaming of variables."""
+    forward: dict[Var, Var] = {}
+    backward: dict[Var, Var] = {}
+    stack = [(a, b)]
+    steps = 0
+    while stack:
+        steps += 1
+        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+            memory.check_limits()
+        x, y = stack.pop()
+        x, y = deref(x), deref(y)
+        if type(x) is Var or type(y) is Var:
+            if type(x) is not Var or type(y) is not Var:
+                return False
+            if forward.setdefault(x, y) is not y or backward.setdefault(y, x) is not x:
+                return False
+            continue
+        if type(x) is Struct:
+            if type(y) is not Struct or x.name != y.name or len(x.args) != len(y.args):
+                return False
+            stack.extend(zip(x.args, y.args, strict=True))
+        elif type(x) is not type(y) or x != y:
+            return False
+    return True

@@ -7,11 +7,10 @@ from __future__ import annotations
 from collections.abc import Iterator
 from functools import cmp_to_key
 
-from artprof_server.query import iso, memory
+from artprof_server.query import iso
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.registry import nondeterministic
-from artprof_server.query.memory import WALK_MASK
-from artprof_server.query.order import compare, sort_unique
+from artprof_server.query.order import compare, is_variant, sort_unique
 from artprof_server.query.terms import (
     Atom,
     Struct,
@@ -23,7 +22,7 @@ from artprof_server.query.terms import (
     term_variables,
 )
 
-__all__ = ["free_variable_set", "is_variant"]
+__all__ = ["free_variable_set"]
 
 Gen = Iterator[None]
 
@@ -37,33 +36,6 @@ def free_variable_set(template: Term, goal: Term) -> tuple[Term, list[Var]]:
         bound.update(term_variables(goal.args[0]))
         goal = deref(goal.args[1])
     return goal, [v for v in term_variables(goal) if v not in bound]
-
-
-def is_variant(a: Term, b: Term) -> bool:
-    """Whether ``a`` and ``b`` are equal up to a one-to-one renaming of variables."""
-    forward: dict[Var, Var] = {}
-    backward: dict[Var, Var] = {}
-    stack = [(a, b)]
-    steps = 0
-    while stack:
-        steps += 1
-        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
-            memory.check_limits()
-        x, y = stack.pop()
-        x, y = deref(x), deref(y)
-        if type(x) is Var or type(y) is Var:
-            if type(x) is not Var or type(y) is not Var:
-                return False
-            if forward.setdefault(x, y) is not y or backward.setdefault(y, x) is not x:
-                return False
-            continue
-        if type(x) is Struct:
-            if type(y) is not Struct or x.name != y.name or len(x.args) != len(y.args):
-                return False
-            stack.extend(zip(x.args, y.args, strict=True))
-        elif type(x) is not type(y) or x != y:
-            return False
-    return True
 
 
 def _check_goal(goal: Term) -> None:
