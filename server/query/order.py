@@ -14,9 +14,9 @@ from functools import cmp_to_key
 
 from artprof_server.query import memory
 from artprof_server.query.memory import WALK_MASK
-from artprof_server.query.terms import Atom, Struct, Term, Var, deref
+from artprof_server.query.terms import Atom, Struct, Term, Var, deref, term_variables
 
-__all__ = ["compare", "is_variant", "sort_key", "sort_unique", "term_equal"]
+__all__ = ["compare", "is_variant", "sort_key", "sort_unique", "subsumes", "term_equal"]
 
 
 # The rank of each kind of term in the standard order; anything else (a compound) is 5.
@@ -110,15 +110,20 @@ def sort_unique(items: list[Term]) -> list[Term]:
 
 
 def is_variant(a: Term, b: Term) -> bool:
-    """Whether ``a`` and ``b`` are equal up to a one-to-one renaming of variables."""
+    """Whether ``a`` and ``b`` are equal up to a one-to-one renaming of variables
+    (``=@=/2``); cyclic terms as rational trees, as :func:`compare` takes them."""
     forward: dict[Var, Var] = {}
     backward: dict[Var, Var] = {}
     stack = [(a, b)]
     steps = 0
+    seen: set[tuple[int, int]] | None = None  # as in compare: a cycle closes there
     while stack:
         steps += 1
-        if not steps & WALK_MASK:  # a cyclic term never ends: held to the step's limits
+        if not steps & WALK_MASK:  # held to the step's limits
             memory.check_limits()
+            if seen is None:
+                seen, stack, forward, backward = set(), [(a, b)], {}, {}
+                continue
         x, y = stack.pop()
         x, y = deref(x), deref(y)
         if type(x) is Var or type(y) is Var:
@@ -130,7 +135,55 @@ def is_variant(a: Term, b: Term) -> bool:
         if type(x) is Struct:
             if type(y) is not Struct or x.name != y.name or len(x.args) != len(y.args):
                 return False
+            if seen is not None:
+                pair = (id(x), id(y))
+                if pair in seen:
+                    continue
+                seen.add(pair)
             stack.extend(zip(x.args, y.args, strict=True))
         elif type(x) is not type(y) or x != y:
+            return False
+    return True
+
+
+def subsumes(general: Term, specific: Term) -> bool:
+    """``subsumes_term/2`` (ISO): whether ``specific`` is an instance of ``general``,
+    that is ``general = specific`` would bind no variable of ``specific``. A one-way
+    match: a variable of ``general`` stands for one sub-term of ``specific`` (the same
+    one, by ``==``, wherever it occurs), and may not be a variable of ``specific``
+    standing for anything but itself. Nothing is bound."""
+    own = set(term_variables(specific))
+    matched: dict[Var, Term] = {}
+    stack = [(general, specific)]
+    steps = 0
+    seen: set[tuple[int, int]] | None = None  # as in compare: a cycle closes there
+    while stack:
+        steps += 1
+        if not steps & WALK_MASK:  # held to the step's limits
+            memory.check_limits()
+            if seen is None:
+                seen, stack, matched = set(), [(general, specific)], {}
+                continue
+        g, s = stack.pop()
+        g, s = deref(g), deref(s)
+        if type(g) is Var:
+            if g in own and s is not g:
+                return False  # it would bind a variable of the specific term
+            earlier = matched.setdefault(g, s)
+            if earlier is not s and compare(earlier, s) != 0:
+                return False
+            continue
+        if type(s) is Var:
+            return False
+        if type(g) is Struct:
+            if type(s) is not Struct or g.name != s.name or len(g.args) != len(s.args):
+                return False
+            if seen is not None:
+                pair = (id(g), id(s))
+                if pair in seen:
+                    continue
+                seen.add(pair)
+            stack.extend(zip(g.args, s.args, strict=True))
+        elif compare(g, s) != 0:
             return False
     return True

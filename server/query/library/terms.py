@@ -20,7 +20,7 @@ from artprof_server.query.library.registry import (
     nondeterministic,
 )
 from artprof_server.query.memory import WALK_MASK
-from artprof_server.query.order import compare
+from artprof_server.query.order import compare, is_variant, subsumes
 from artprof_server.query.terms import (
     NIL,
     Atom,
@@ -103,6 +103,21 @@ for name, test in (
     ("@>=", lambda r: r >= 0),
 ):
     define(name, 2, _order_check(test))
+
+
+@deterministic("=@=", 2)
+def _variant(ctx: CallContext, a: Term, c: Term) -> bool:
+    return is_variant(a, c)
+
+
+@deterministic("\\=@=", 2)
+def _not_variant(ctx: CallContext, a: Term, c: Term) -> bool:
+    return not is_variant(a, c)
+
+
+@deterministic("subsumes_term", 2)
+def _subsumes_term(ctx: CallContext, general: Term, specific: Term) -> bool:
+    return subsumes(general, specific)
 
 
 @deterministic("compare", 3)
