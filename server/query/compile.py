@@ -9,12 +9,18 @@ from typing import Any
 from artprof_server.query import iso
 from artprof_server.query.terms import (
     Atom,
+    CyclicTermError,
     Struct,
     Term,
     Var,
     deref,
+    is_acyclic,
     resolve,
 )
+
+# A walk this long over one chain of arguments is checked once for a cycle (which would
+# make it endless): a clause that long is rare, the check is a walk of its own.
+_LONG_WALK = 10_000
 
 _TRUE_ATOM = Atom("true")
 _CALL = "call"
@@ -48,9 +54,12 @@ def compile_term(term: Term, slots: dict[Var, Slot]) -> Any:
     """A template for ``term``: variables become slots (shared through ``slots``), ground
     parts stay terms. The last argument is walked iteratively (long lists are cheap)."""
     cells: list[tuple[str, list[Any]]] = []
+    start = term
     while True:
         term = deref(term)
         if type(term) is Struct:
+            if len(cells) == _LONG_WALK and not is_acyclic(start):
+                raise CyclicTermError("cannot compile a cyclic term")
             args = term.args
             cells.append((term.name, [compile_term(a, slots) for a in args[:-1]]))
             term = args[-1]
@@ -202,7 +211,11 @@ class Clause:
 
 def _flatten_conjunction(body: Term, out: list[Term]) -> None:
     stack = [body]
+    steps = 0
     while stack:
+        steps += 1
+        if steps == _LONG_WALK and not is_acyclic(body):
+            raise CyclicTermError("cannot compile a cyclic clause body")
         goal = deref(stack.pop())
         if type(goal) is Struct and goal.name == "," and len(goal.args) == 2:
             stack.append(goal.args[1])

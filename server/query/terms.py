@@ -400,6 +400,8 @@ def term_variables(t: Term) -> list[Var]:
 
 # ------------------------------------------------------------ cyclic terms
 
+_LEAVE = object()  # cycle_entries: the compound below it on the stack is left
+
 
 def cycle_entries(term: Term) -> dict[int, Struct]:
     """The compounds of ``term`` that a depth-first walk reaches again while still
@@ -411,31 +413,38 @@ def cycle_entries(term: Term) -> dict[int, Struct]:
     if type(term) is not Struct:
         return entries
     done: set[int] = set()
-    inside: set[int] = {id(term)}
-    # frames: a compound and the index of its next argument to visit
-    stack: list[tuple[Struct, int]] = [(term, 0)]
+    inside: set[int] = set()
+    # a compound to enter, or _LEAVE above the compound being left: no frame objects
+    stack: list[Term | object] = [term]
     steps = 0
     while stack:
         steps += 1
         if not steps & WALK_MASK:
             memory.check_limits()
-        node, index = stack[-1]
-        args = node.args
-        if index == len(args):
-            stack.pop()
-            inside.discard(id(node))
-            done.add(id(node))
+        node = stack.pop()
+        if node is _LEAVE:
+            key = id(stack.pop())
+            inside.discard(key)
+            done.add(key)
             continue
-        stack[-1] = (node, index + 1)
-        child = deref(args[index])
-        if type(child) is not Struct:
-            continue
-        key = id(child)
-        if key in inside:
-            entries[key] = child
-        elif key not in done:
-            inside.add(key)
-            stack.append((child, 0))
+        node = cast(Struct, node)
+        if id(node) in done:
+            continue  # pushed twice (shared), and walked since
+        inside.add(id(node))
+        stack.append(node)
+        stack.append(_LEAVE)
+        for arg in reversed(node.args):
+            while type(arg) is Var:
+                ref = arg.ref
+                if ref is None:
+                    break
+                arg = ref
+            if type(arg) is Struct:
+                key = id(arg)
+                if key in inside:
+                    entries[key] = arg
+                elif key not in done:
+                    stack.append(arg)
     return entries
 
 

@@ -12,7 +12,17 @@ import math
 import re
 
 from artprof_server.query.cycles import written_form
-from artprof_server.query.terms import LIST_FUNCTOR, NIL, Atom, Struct, Term, Var, deref
+from artprof_server.query.terms import (
+    LIST_FUNCTOR,
+    NIL,
+    Atom,
+    CyclicTermError,
+    Struct,
+    Term,
+    Var,
+    deref,
+    is_acyclic,
+)
 
 __all__ = ["INFIX_OPS", "PREFIX_OPS", "format_atom", "term_to_text"]
 
@@ -107,12 +117,19 @@ def term_to_text(term: Term, quoted: bool = False, max_depth: int = 0) -> str:
     ``...`` (for messages); without it a cyclic term is written as SWI-Prolog writes
     it, ``@(Skeleton, [V=Value, ...])`` (a walk of the term itself would never end)."""
     out: list[str] = []
-    if not max_depth:
-        term = written_form(term)
     try:
         _write(term, quoted, 1200, out, max_depth, 0)
-    except RecursionError:
-        out.append("...")
+    except (RecursionError, CyclicTermError):
+        # A cycle makes the writing of a list endless (found there) or of any other
+        # term deep (RecursionError): only then is the term checked for one.
+        if max_depth or is_acyclic(term):
+            out.append("...")  # deep: what was written, cut
+        else:
+            out = []
+            try:
+                _write(written_form(term), quoted, 1200, out, max_depth, 0)
+            except RecursionError:
+                out.append("...")
     return "".join(out)
 
 
@@ -242,9 +259,16 @@ def _write_list(term: Struct, quoted: bool, out: list[str], max_depth: int, dept
     first = True
     count = 0
     cur: Term = term
+    tortoise: Term | None = None  # Brent's cycle detection, as in terms.list_to_python
+    power = lap = 1
     while True:
         cur = deref(cur)
         if type(cur) is Struct and cur.name == LIST_FUNCTOR and len(cur.args) == 2:
+            if cur is tortoise:
+                raise CyclicTermError("a cyclic list")
+            if lap == power:
+                tortoise, power, lap = cur, power * 2, 0
+            lap += 1
             if not first:
                 out.append(",")
             if max_depth and count >= max_depth * 4:

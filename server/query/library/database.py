@@ -20,6 +20,7 @@ from artprof_server.query.library.registry import (
 )
 from artprof_server.query.terms import (
     Atom,
+    CyclicTermError,
     Struct,
     Term,
     Var,
@@ -65,15 +66,23 @@ def _accept(ctx: CallContext, *args: Term) -> bool:
 
 @deterministic("assertz", 1)
 def _assertz(ctx: CallContext, clause: Term) -> bool:
+    return _asserted(ctx, clause, front=False)
+
+
+def _asserted(ctx: CallContext, clause: Term, front: bool) -> bool:
     _check_asserted(clause)
-    ctx.database.assert_clause(clause)
+    try:
+        ctx.database.assert_clause(clause, front=front)
+    except (CyclicTermError, RecursionError):
+        # compiling walks the clause: a cycle is found where the walk grows long (as
+        # SWI-Prolog, a cyclic clause is not stored); else it is nested too deeply
+        if not is_acyclic(clause):
+            raise iso.representation_error("cyclic_term") from None
+        raise
     return True
 
 
 def _check_asserted(clause: Term) -> None:
-    if not is_acyclic(clause):
-        # as SWI-Prolog: a clause is compiled by walking it, which a cycle never ends
-        raise iso.representation_error("cyclic_term")
     # SWI-Prolog: assertz((foo :- X)) is an instantiation error, assertz((foo(X) :- X))
     # is call(X) (so is a consulted ``foo :- X.``)
     head, body = clause_parts(clause)
@@ -86,9 +95,7 @@ define("assert", 1, _assertz)
 
 @deterministic("asserta", 1)
 def _asserta(ctx: CallContext, clause: Term) -> bool:
-    _check_asserted(clause)
-    ctx.database.assert_clause(clause, front=True)
-    return True
+    return _asserted(ctx, clause, front=True)
 
 
 @nondeterministic("retract", 1)
