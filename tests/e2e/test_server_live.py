@@ -118,7 +118,8 @@ def test_a_walk_over_a_cyclic_term_is_held_to_the_limits(live_server_factory) ->
     fast path took the goal for a short read and ran it on the event loop, and the whole
     server stopped answering. Now term walks check the limits as they go: the fast path
     gives the goal up within its budget, a worker stops it at the time limit (400), and
-    the server answers meanwhile."""
+    the server answers meanwhile. (== now compares rational trees and ends, as in
+    SWI-Prolog; flatten/2 of a cyclic list is a walk that SWI does not end either.)"""
     server = live_server_factory(Settings(query_time_limit=2.0))
     with artprof.Prolog(server.url) as prolog:
         outcome: list[Exception] = []
@@ -126,7 +127,7 @@ def test_a_walk_over_a_cyclic_term_is_held_to_the_limits(live_server_factory) ->
         def cyclic() -> None:
             with artprof.Prolog(server.url) as other:
                 try:
-                    other.once("X = f(X), Y = f(Y), X == Y")
+                    other.once("L = [a|L], flatten(L, F)")
                 except artprof.QueryTimeoutError as exc:
                     outcome.append(exc)
 
@@ -139,3 +140,4 @@ def test_a_walk_over_a_cyclic_term_is_held_to_the_limits(live_server_factory) ->
         assert not thread.is_alive(), "the cyclic walk was never stopped"
         assert answers == [{"X": 42}] * 10 and healthy == "ok"
         assert len(outcome) == 1 and outcome[0].code == "time_limit_exceeded"
+        assert prolog.once("_X = f(_X), _Y = f(_Y), _X == _Y") == {}
