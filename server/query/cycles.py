@@ -100,17 +100,22 @@ def occurs_in(var: Var, term: Term) -> bool:
     return False
 
 
-def written_form(term: Term, *, named: bool = False) -> Term:
+def written_form(term: Term, *, named: bool = False, as_atoms: bool = False) -> Term:
     """What the writer prints for ``term``: the term itself when it is finite, else
-    SWI-Prolog's ``@(Skeleton, [V=Value, ...])`` (:func:`factorize`). ``named``: each
-    ``V`` is the atom ``'_S1'``, ``'_S2'`` ... instead of a variable (an error body must
-    read the same on every run, and names its other variables ``_``)."""
+    SWI-Prolog's ``@(Skeleton, [V=Value, ...])`` (:func:`factorize`). Each ``V`` is a
+    fresh variable; ``named``: ``'$VAR'(-1)``, ``'$VAR'(-2)`` ..., which a writer with
+    numbervars prints ``S_1``, ``S_2`` ... as SWI-Prolog's ``write/1`` does;
+    ``as_atoms``: the atoms ``'_S1'``, ``'_S2'`` ... (an error body must read the same
+    on every run, and names its other variables ``_``)."""
     skeleton, bindings = factorize(term)
     if not bindings:
         return term
-    if named:
-        for number, (var, _) in enumerate(bindings, 1):
-            var.ref = Atom(f"_S{number}")  # a variable of this copy only: no trail
+    for number, (var, _) in enumerate(bindings, 1):
+        # variables of this copy only: bound without a trail
+        if as_atoms:
+            var.ref = Atom(f"_S{number}")
+        elif named:
+            var.ref = Struct("$VAR", (-number,))
     listed: Term = NIL
     for var, value in reversed(bindings):
         listed = Struct(LIST_FUNCTOR, (Struct("=", (var, value)), listed))

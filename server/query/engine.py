@@ -88,7 +88,7 @@ def with_error(exc: ArtprofError) -> ArtprofError:
     the API's error mapping applies it to a query error that did not pass here)."""
     if "error" not in exc.details:
         with contextlib.suppress(TypeError, RecursionError):
-            ball = written_form(iso.error_term(exc), named=True)  # a cyclic culprit too
+            ball = written_form(iso.error_term(exc), as_atoms=True)  # a cyclic culprit too
             exc.details["error"] = encode_term(_unbound_as_underscore(ball))
     return exc
 

@@ -112,13 +112,21 @@ def format_float(value: float) -> str:
     return text
 
 
-def term_to_text(term: Term, quoted: bool = False, max_depth: int = 0) -> str:
+def term_to_text(
+    term: Term, quoted: bool = False, max_depth: int = 0, *, numbervars: bool = False
+) -> str:
     """Write ``term`` as text. ``max_depth`` > 0 abbreviates deep or long terms with
     ``...`` (for messages); without it a cyclic term is written as SWI-Prolog writes
-    it, ``@(Skeleton, [V=Value, ...])`` (a walk of the term itself would never end)."""
+    it, ``@(Skeleton, [V=Value, ...])`` (a walk of the term itself would never end).
+
+    ``numbervars``: as SWI-Prolog's ``write/1``, ``print/1``, ``writeq/1`` and
+    ``format/2`` write, ``'$VAR'(N)`` is the variable name ``numbervars/3`` gave (``A``
+    ... ``Z``, ``A1`` ...), ``'$VAR'('Name')`` is ``Name``, and a cycle's variables are
+    ``S_1``, ``S_2`` ... (``write_canonical/1``, ``term_to_atom/2`` write them as
+    terms)."""
     out: list[str] = []
     try:
-        _write(term, quoted, 1200, out, max_depth, 0)
+        _write(term, quoted, numbervars, 1200, out, max_depth, 0)
     except (RecursionError, CyclicTermError):
         # A cycle makes the writing of a list endless (found there) or of any other
         # term deep (RecursionError): only then is the term checked for one.
@@ -127,14 +135,21 @@ def term_to_text(term: Term, quoted: bool = False, max_depth: int = 0) -> str:
         else:
             out = []
             try:
-                _write(written_form(term), quoted, 1200, out, max_depth, 0)
+                form = written_form(term, named=numbervars)
+                _write(form, quoted, numbervars, 1200, out, max_depth, 0)
             except RecursionError:
                 out.append("...")
     return "".join(out)
 
 
 def _write(
-    term: Term, quoted: bool, priority: int, out: list[str], max_depth: int, depth: int
+    term: Term,
+    quoted: bool,
+    numbervars: bool,
+    priority: int,
+    out: list[str],
+    max_depth: int,
+    depth: int,
 ) -> None:
     term = deref(term)
     if max_depth and depth > max_depth:
@@ -167,11 +182,16 @@ def _write(
     name = term.name
     args = term.args
     if name == LIST_FUNCTOR and len(args) == 2:
-        _write_list(term, quoted, out, max_depth, depth)
+        _write_list(term, quoted, numbervars, out, max_depth, depth)
         return
+    if numbervars and name == "$VAR" and len(args) == 1:
+        written = _numbered_variable(args[0])
+        if written is not None:
+            out.append(written)
+            return
     if name == "{}" and len(args) == 1:
         out.append("{")
-        _write(args[0], quoted, 1200, out, max_depth, depth + 1)
+        _write(args[0], quoted, numbervars, 1200, out, max_depth, depth + 1)
         out.append("}")
         return
     if len(args) == 2 and name in INFIX_OPS:
@@ -179,7 +199,7 @@ def _write(
         open_paren = op_priority > priority
         if open_paren:
             out.append("(")
-        _write(args[0], quoted, left, out, max_depth, depth + 1)
+        _write(args[0], quoted, numbervars, left, out, max_depth, depth + 1)
         op_text = "," if name == "," else format_atom(name, quoted)
         if _ALPHA_OP.match(name):
             out.append(f" {op_text} ")
@@ -187,7 +207,7 @@ def _write(
             _glue(out, op_text)
             out.append(op_text)
         right_out: list[str] = []
-        _write(args[1], quoted, right, right_out, max_depth, depth + 1)
+        _write(args[1], quoted, numbervars, right, right_out, max_depth, depth + 1)
         _glue(out, "".join(right_out))
         out.extend(right_out)
         if open_paren:
@@ -204,7 +224,7 @@ def _write(
         if type(arg) is Atom and (arg.name in INFIX_OPS or arg.name in PREFIX_OPS):
             arg_out.append("(" + format_atom(arg.name, quoted) + ")")
         else:
-            _write(arg, quoted, arg_max, arg_out, max_depth, depth + 1)
+            _write(arg, quoted, numbervars, arg_max, arg_out, max_depth, depth + 1)
         arg_text = "".join(arg_out)
         if (
             type(arg) in (int, float)  # - 1 is -(1), -1 the number
@@ -222,18 +242,20 @@ def _write(
     for i, arg in enumerate(args):
         if i:
             out.append(",")
-        _write_argument(arg, quoted, out, max_depth, depth + 1)
+        _write_argument(arg, quoted, numbervars, out, max_depth, depth + 1)
     out.append(")")
 
 
-def _write_argument(term: Term, quoted: bool, out: list[str], max_depth: int, depth: int) -> None:
+def _write_argument(
+    term: Term, quoted: bool, numbervars: bool, out: list[str], max_depth: int, depth: int
+) -> None:
     # an operator atom alone as an argument or list element needs no parentheses in
     # SWI-Prolog's output (f(;), f(-), [:-]), except the comma, which is quoted
     term = deref(term)
     if type(term) is Atom:
         out.append(format_atom(term.name, quoted))
     else:
-        _write(term, quoted, 999, out, max_depth, depth)
+        _write(term, quoted, numbervars, 999, out, max_depth, depth)
 
 
 _SYMBOL_CHARS = frozenset("+-*/\\^<>=~:.?@#&$")
@@ -254,7 +276,9 @@ def _glue(out: list[str], after: str) -> None:
         out.append(" ")
 
 
-def _write_list(term: Struct, quoted: bool, out: list[str], max_depth: int, depth: int) -> None:
+def _write_list(
+    term: Struct, quoted: bool, numbervars: bool, out: list[str], max_depth: int, depth: int
+) -> None:
     out.append("[")
     first = True
     count = 0
@@ -274,16 +298,33 @@ def _write_list(term: Struct, quoted: bool, out: list[str], max_depth: int, dept
             if max_depth and count >= max_depth * 4:
                 out.append("...")
                 break
-            _write_argument(cur.args[0], quoted, out, max_depth, depth + 1)
+            _write_argument(cur.args[0], quoted, numbervars, out, max_depth, depth + 1)
             first = False
             count += 1
             cur = cur.args[1]
             continue
         if cur is not NIL:
             out.append("|")
-            _write(cur, quoted, 999, out, max_depth, depth + 1)
+            _write(cur, quoted, numbervars, 999, out, max_depth, depth + 1)
         break
     out.append("]")
+
+
+def _numbered_variable(number: Term) -> str | None:
+    """The name ``'$VAR'(number)`` stands for (SWI-Prolog's numbervars(true)); None
+    when it stands for none and is written as the term it is."""
+    number = deref(number)
+    if type(number) is int:
+        if number < 0:
+            return f"S_{-number}"  # a cycle's variable (written_form(named=True))
+        letter = chr(ord("A") + number % 26)
+        return letter + (str(number // 26) if number >= 26 else "")
+    if type(number) is Atom and _VARIABLE_NAME.fullmatch(number.name):
+        return number.name
+    return None
+
+
+_VARIABLE_NAME = re.compile(r"[A-Z_][A-Za-z0-9_]*")
 
 
 def _var_name(var: Var) -> str:

@@ -106,10 +106,10 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
                 numeric = int(text[start:i])
         d = text[i]
         i += 1
-        if d == "w" or d == "p":
-            out.append(term_to_text(next_arg()))
-        elif d == "q":
-            out.append(term_to_text(next_arg(), quoted=True))
+        if d == "w":
+            out.append(term_to_text(next_arg(), numbervars=True))
+        elif d == "q" or d == "p":  # ~p is print/1: quoted, as in SWI-Prolog
+            out.append(term_to_text(next_arg(), quoted=True, numbervars=True))
         elif d == "a":
             value = next_arg()
             need_bound(value)
@@ -227,19 +227,23 @@ def _with_output_to(ctx: CallContext, sink: Term, goal: Term) -> bool:
     return found and _sink_text(ctx, sink, text)
 
 
-def _writer(quoted: bool, newline: bool) -> Callable[[CallContext, Term], bool]:
+def _writer(
+    quoted: bool, newline: bool, numbervars: bool = True
+) -> Callable[[CallContext, Term], bool]:
     def fn(ctx: CallContext, t: Term) -> bool:
-        ctx.output.append(term_to_text(t, quoted=quoted) + ("\n" if newline else ""))
+        text = term_to_text(t, quoted=quoted, numbervars=numbervars)
+        ctx.output.append(text + ("\n" if newline else ""))
         return True
 
     return fn
 
 
+# as SWI-Prolog: print/1 quotes; write_canonical/1 writes '$VAR'(N) as it is
 define("write", 1, _writer(False, False))
-define("print", 1, _writer(False, False))
+define("print", 1, _writer(True, False))
 define("writeln", 1, _writer(False, True))
 define("writeq", 1, _writer(True, False))
-define("write_canonical", 1, _writer(True, False))
+define("write_canonical", 1, _writer(True, False, numbervars=False))
 
 
 @deterministic("nl", 0)

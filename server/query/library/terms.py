@@ -120,6 +120,17 @@ def _subsumes_term(ctx: CallContext, general: Term, specific: Term) -> bool:
     return subsumes(general, specific)
 
 
+@deterministic("numbervars", 3)
+def _numbervars(ctx: CallContext, term: Term, start: Term, end: Term) -> bool:
+    """Bind each variable of ``term``, in order, to ``'$VAR'(N)`` from ``start`` on; ``end``
+    is the next number (what write/1 and print/1 write as ``A``, ``B`` ...)."""
+    number = need_int(start)
+    for var in term_variables(term):
+        ctx.bind(var, Struct("$VAR", (number,)))
+        number += 1
+    return ctx.unify(end, number)
+
+
 @deterministic("compare", 3)
 def _compare(ctx: CallContext, order: Term, a: Term, c: Term) -> bool:
     r = compare(a, c)
