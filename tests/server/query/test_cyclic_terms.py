@@ -120,24 +120,35 @@ def test_the_bounded_path_gives_it_up(manager: QueryManager) -> None:
     assert manager.run_bounded(ENDLESS_WALKS[0], None, ANONYMOUS, 0.002) is None
 
 
+CYCLIC = "X = f(X, 1), Y = f(f(Y, 1), 1), L = [a|L], M = [a, a|M]"
+
+
 def every_builtin_with_a_cyclic_argument(manager: QueryManager) -> list[str]:
+    """Each built-in with one cyclic argument (a compound or a list) in each position,
+    the others unbound; and with two or more arguments, every one cyclic (two equal
+    rational trees of different shapes, or a compound and a list, alternating)."""
     table = manager.engine.builtins.table
     goals = []
     for (name, arity), (kind, _) in sorted(table.items()):
         if kind == CONTROL or arity == 0:
             continue
         quoted = "'" + name.replace("\\", "\\\\").replace("'", "\\'") + "'"
+        calls = []
         for position in range(arity):
             for cyclic in ("X", "L"):
                 args = [f"_A{i}" for i in range(arity)]
                 args[position] = cyclic
-                goals.append(f"X = f(X, 1), L = [a|L], catch({quoted}({', '.join(args)}), _, true)")
+                calls.append(args)
+        if arity >= 2:
+            for pair in (("X", "Y"), ("L", "M"), ("X", "L")):
+                calls.append([pair[i % 2] for i in range(arity)])
+        goals += [f"{CYCLIC}, catch({quoted}({', '.join(args)}), _, true)" for args in calls]
     return goals
 
 
 def test_no_builtin_runs_past_its_limit_on_a_cyclic_argument(manager: QueryManager) -> None:
     goals = every_builtin_with_a_cyclic_argument(manager)
-    assert len(goals) > 500
+    assert len(goals) > 900
     todo: queue.Queue[str] = queue.Queue()
     done: queue.Queue[tuple[str, float, BaseException | None]] = queue.Queue()
 
