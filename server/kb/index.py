@@ -184,13 +184,19 @@ class TripleIndex(RdflibStore):
                 continue
             else:
                 triple = objects[oi] = (nodes[si], nodes[pi], nodes[oi])
+            # the leaves' "one triple, else a dict" steps inline: a function call per
+            # level was a tenth of a detection's ingest
             by_object = pos.get(pi)
             if by_object is None:
                 pos[pi] = {oi: triple}
-            elif oi not in by_object:
-                by_object[oi] = triple
             else:
-                _subject_add(by_object, oi, si, triple, ids)
+                leaf = by_object.get(oi)
+                if leaf is None:
+                    by_object[oi] = triple
+                elif isinstance(leaf, tuple):
+                    by_object[oi] = {ids[leaf[0]]: leaf, si: triple}
+                else:
+                    leaf[si] = triple
             key = si << 64 | pi << 32 | oi
             every[key] = next(counter)
             found = by_s.get(si)
@@ -203,10 +209,14 @@ class TripleIndex(RdflibStore):
                 by_p[pi] = {key: triple}
             else:
                 found[key] = triple
-            if oi not in by_o:
+            of_object = by_o.get(oi)
+            if of_object is None:
                 by_o[oi] = triple
+            elif isinstance(of_object, tuple):
+                first = ids[of_object[0]] << 64 | ids[of_object[1]] << 32 | oi
+                by_o[oi] = {first: of_object, key: triple}
             else:
-                _object_add(by_o, oi, key, triple, ids)
+                of_object[key] = triple
             new.append(triple)
         return new
 
@@ -333,22 +343,27 @@ class TripleIndex(RdflibStore):
                 del pos[pi]
             key = si << 64 | pi << 32 | oi
             del every[key]
+            # A node can lose its id only when it loses its last entry in a role (the
+            # flat maps have one per role), so only those are checked at the end.
             found = by_s[si]
             del found[key]
             if not found:
                 del by_s[si]
+                mentioned[si] = None
             found = by_p[pi]
             del found[key]
             if not found:
                 del by_p[pi]
+                mentioned[pi] = None
             of_object = by_o[oi]
             if isinstance(of_object, tuple):
                 del by_o[oi]
+                mentioned[oi] = None
             else:
                 del of_object[key]
                 if not of_object:
                     del by_o[oi]
-            mentioned[si] = mentioned[pi] = mentioned[oi] = None
+                    mentioned[oi] = None
             hits.append(position)
         if mentioned:
             self._release(mentioned, released)
@@ -540,29 +555,3 @@ def _listed(found: Triple | dict[Any, Triple] | None) -> list[Triple]:
     if isinstance(found, tuple):
         return [found]
     return list(found.values())
-
-
-def _subject_add(
-    by_object: dict[int, _Leaf], oi: int, si: int, triple: Triple, ids: dict[Node, int]
-) -> None:
-    """Put ``triple`` in the predicate→object→subject leaf ``by_object[oi]`` (keyed by
-    subject id ``si``)."""
-    leaf = by_object.get(oi)
-    if leaf is None:
-        by_object[oi] = triple
-    elif isinstance(leaf, tuple):
-        by_object[oi] = {ids[leaf[0]]: leaf, si: triple}
-    else:
-        leaf[si] = triple
-
-
-def _object_add(
-    by_o: _Objects, number: int, key: _Key, triple: Triple, ids: dict[Node, int]
-) -> None:
-    found = by_o.get(number)
-    if found is None:
-        by_o[number] = triple
-    elif isinstance(found, tuple):
-        by_o[number] = {ids[found[0]] << 64 | ids[found[1]] << 32 | number: found, key: triple}
-    else:
-        found[key] = triple

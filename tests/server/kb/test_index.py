@@ -301,6 +301,10 @@ def test_leaves_of_one_triple_and_of_many_answer_like_a_list_of_the_triples(seed
                 assert index.objects_of(_copy(s), _copy(p)) == [t[2] for t in expected]
     assert len(index) == len(held)
     assert set(index.nodes()) == {node for t in held for node in t}
+    # exactly the nodes still mentioned keep an id: removals release the rest (they are
+    # checked only when a role of theirs empties)
+    assert set(index._nodes.values()) == set(index._ids) == set(index.nodes())
+    assert all(index._ids[node] == number for number, node in index._nodes.items())
     loaded = TripleIndex()  # a snapshot of it reads back the same
     assert loaded.load_packed(dict(index.node_ids()), index.packed_triples(per_chunk=7)) == len(
         held
