@@ -676,9 +676,6 @@ class Perception:
         perception = self._mint_perception()
         planned.add(perception)
         orientation = det.bbox.center.orientation
-        add = batch.additions.append
-        add((perception, v.TYPE, v.PERCEPTION))
-        add((perception, v.DETECTION_OF, state.iri))
         # Literals that keep their hash (the index, the lifespans and the event hub hash
         # each of them a dozen times or more, see .literals), shared where values repeat:
         # orientation, score and size (identity quaternions, fixed-size boxes), the
@@ -687,16 +684,22 @@ class Perception:
         # construction and makes the index's comparisons identity checks, where an equal
         # but distinct literal runs rdflib's __eq__ (Python) at each of its lookups.
         common = self._common_double
-        add((perception, v.TIMESTAMP, common(item.stamp)))
-        add((perception, v.POSITION_X, common(item.x)))
-        add((perception, v.POSITION_Y, common(item.y)))
-        add((perception, v.POSITION_Z, common(item.z)))
-        add((perception, v.ORIENTATION_X, common(orientation.x)))
-        add((perception, v.ORIENTATION_Y, common(orientation.y)))
-        add((perception, v.ORIENTATION_Z, common(orientation.z)))
-        add((perception, v.ORIENTATION_W, common(orientation.w)))
-        add((perception, v.DETECTION_SCORE, common(det.best.score)))
-        add((perception, v.FRAME_ID, self._frame_literal(item.frame)))
+        batch.additions.extend(
+            (
+                (perception, v.TYPE, v.PERCEPTION),
+                (perception, v.DETECTION_OF, state.iri),
+                (perception, v.TIMESTAMP, common(item.stamp)),
+                (perception, v.POSITION_X, common(item.x)),
+                (perception, v.POSITION_Y, common(item.y)),
+                (perception, v.POSITION_Z, common(item.z)),
+                (perception, v.ORIENTATION_X, common(orientation.x)),
+                (perception, v.ORIENTATION_Y, common(orientation.y)),
+                (perception, v.ORIENTATION_Z, common(orientation.z)),
+                (perception, v.ORIENTATION_W, common(orientation.w)),
+                (perception, v.DETECTION_SCORE, common(det.best.score)),
+                (perception, v.FRAME_ID, self._frame_literal(item.frame)),
+            )
+        )
         self._arrivals += 1
         entry = (item.stamp, self._arrivals, perception)
         if not history or entry > history[-1]:
