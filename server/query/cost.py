@@ -111,7 +111,9 @@ BOUNDED_BUILTINS: frozenset[Key] = frozenset(
         ("char_code", 2),
         # lists: linear (or n log n) in a list that steps built
         ("memberchk", 2),
-        ("reverse", 2),
+        ("$reverse", 2),  # reverse/2 of a proper list (reverse/2 itself is clauses)
+        ("$skip_list", 3),
+        ("$must_be_list", 1),
         ("msort", 2),
         ("sort", 2),
         ("sort", 4),

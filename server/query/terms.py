@@ -41,6 +41,7 @@ __all__ = [
     "list_to_python",
     "make_list",
     "resolve",
+    "spine",
     "term_variables",
 ]
 
@@ -216,21 +217,28 @@ def list_end(term: Term) -> Term | None:
     """Where the spine of list cells from ``term`` ends, dereferenced: ``[]`` for a
     proper list, a variable for a partial one, any other term for an improper one;
     None when the spine is cyclic (``L = [a|L]``)."""
+    return spine(term)[1]
+
+
+def spine(term: Term) -> tuple[int, Term | None]:
+    """How many list cells lead from ``term`` and where they end (as :func:`list_end`:
+    None for a cyclic spine, whose count is then the cells walked until the cycle was
+    seen)."""
     term = deref(term)
     steps = 0
     tortoise: Term | None = None  # Brent's cycle detection, as in list_to_python
     power = lap = 1
     while type(term) is Struct and term.name == LIST_FUNCTOR and len(term.args) == 2:
+        if term is tortoise:
+            return steps, None
         steps += 1
         if not steps & WALK_MASK:  # held to the step's limits
             memory.check_limits()
-        if term is tortoise:
-            return None
         if lap == power:
             tortoise, power, lap = term, power * 2, 0
         lap += 1
         term = deref(term.args[1])
-    return term
+    return steps, term
 
 
 def is_callable(term: Term) -> TypeGuard[Atom | Struct]:

@@ -32,6 +32,7 @@ from artprof_server.query.terms import (
     deref,
     list_to_python,
     make_list,
+    spine,
 )
 
 
@@ -156,9 +157,33 @@ define("nth0", 3, _nth(0), nondeterministic=True)
 define("nth1", 3, _nth(1), nondeterministic=True)
 
 
-@deterministic("reverse", 2)
+@deterministic("$reverse", 2)
 def _reverse(ctx: CallContext, lst: Term, rev: Term) -> bool:
+    """reverse/2 of a proper list (the prelude's reverse/2 takes the others)."""
     return ctx.unify(rev, make_list(list(reversed(need_list(lst)))))
+
+
+@deterministic("$skip_list", 3)
+def _skip_list(ctx: CallContext, length: Term, lst: Term, tail: Term) -> bool:
+    """``'$skip_list'(Length, List, Tail)``: how many list cells lead from ``List`` and
+    the term they end in (``[]``, a variable, anything else; a cyclic list ends at one
+    of its own cells), as SWI-Prolog's."""
+    count, end = spine(lst)
+    if end is None:
+        end = deref(lst)
+    return ctx.unify(length, count) and ctx.unify(tail, end)
+
+
+@deterministic("$must_be_list", 1)
+def _must_be_list(ctx: CallContext, lst: Term) -> bool:
+    """True for a proper list; else SWI-Prolog's ``must_be(list, L)`` errors: an
+    instantiation error for a partial list, a type error for any other term."""
+    end = spine(lst)[1]
+    if end is NIL:
+        return True
+    if type(end) is Var:
+        raise iso.instantiation_error()
+    raise type_error("list", lst)
 
 
 @deterministic("msort", 2)

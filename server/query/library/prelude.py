@@ -3,8 +3,9 @@
 PRELUDE = r"""
 append([], L, L).
 append([H|T], L, [H|R]) :- append(T, L, R).
-append([], []).
-append([L|Ls], As) :- append(L, Ws, As), append(Ls, Ws).
+append(Lists, List) :- '$must_be_list'(Lists), '$append_lists'(Lists, List).
+'$append_lists'([], []).
+'$append_lists'([L|Ls], As) :- append(L, Ws, As), '$append_lists'(Ls, Ws).
 member(X, [X|_]).
 member(X, [_|T]) :- member(X, T).
 select(X, [X|T], T).
@@ -42,8 +43,27 @@ foldl(G, L1, L2, L3, V0, V) :- '$foldl'(L1, L2, L3, G, V0, V).
 last([X|Xs], Last) :- '$last'(Xs, X, Last).
 '$last'([], Last, Last).
 '$last'([X|Xs], _, Last) :- '$last'(Xs, X, Last).
-permutation([], []).
-permutation(L, [H|T]) :- select(H, L, R), permutation(R, T).
+% Both lists get one length first (a proper list's fixes the other's; two partial lists
+% take each length in turn): otherwise a partial first list, permutation(P, [a, b]),
+% runs forever after its answers. Clauses, not length/2, so that the cost of a goal
+% calling it stays bounded (artprof_server.query.cost).
+permutation(Xs, Ys) :-
+    '$skip_list'(_, Xs, Xt), '$skip_list'(_, Ys, Yt),
+    (   ( Xt == [] ; var(Xt) ), ( Yt == [] ; var(Yt) )
+    ->  '$same_length'(Xs, Ys)
+    ;   '$must_be_list'(Xs), '$must_be_list'(Ys)
+    ),
+    '$permutation'(Xs, Ys).
+'$same_length'([], []).
+'$same_length'([_|Xs], [_|Ys]) :- '$same_length'(Xs, Ys).
+'$permutation'([], []).
+'$permutation'(L, [H|T]) :- select(H, L, R), '$permutation'(R, T).
+% A proper list is reversed in Python; otherwise the reversal is built cell by cell,
+% bounded by the second list's length when that is known (reverse(X, [1, 2])).
+reverse(Xs, Ys) :- is_list(Xs), !, '$reverse'(Xs, Ys).
+reverse(Xs, Ys) :- '$reverse'(Xs, [], Ys, Ys).
+'$reverse'([], Ys, Ys, []).
+'$reverse'([X|Xs], Reversed, Ys, [_|Bound]) :- '$reverse'(Xs, [X|Reversed], Ys, Bound).
 delete([], _, []).
 delete([H|T], X, R) :- ( H \= X -> R = [H|R1] ; R = R1 ), delete(T, X, R1).
 subtract([], _, []).

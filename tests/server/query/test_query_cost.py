@@ -26,6 +26,9 @@ BOUNDED = [
     "apple(X)",
     "count_up(1, 1000000)",  # recursion is steps: the time limit sees it
     "X = findall",  # an atom that is no call of findall/3
+    "reverse(X, [1, 2])",  # library clauses over bounded helpers
+    "permutation(P, [a, b])",
+    "append(L, [[a], [b]])",
 ]
 
 UNBOUNDED = [

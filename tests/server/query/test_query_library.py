@@ -193,6 +193,31 @@ def test_list_builtins(engine: Engine) -> None:
     assert one(engine, "max_member(M, [3, a, f(x)])")["M"] == {"term": ["f", "x"]}
 
 
+def test_lists_of_unknown_length_as_swi_prolog(engine: Engine) -> None:
+    """Regression: ``permutation(P, [a, b])`` and ``append(L, [a, b])`` ran until the
+    time limit and ``reverse(X, [1, 2])`` was an instantiation error; SWI-Prolog gives
+    two answers, an instantiation error and ``X = [2, 1]`` (corpus/partial_lists.txt
+    compares more of them with SWI-Prolog itself)."""
+    assert col(engine, "permutation(P, [a, b])", "P") == [["a", "b"], ["b", "a"]]
+    assert col(engine, "permutation([a, b], P)", "P") == [["a", "b"], ["b", "a"]]
+    assert len(ask(engine, "permutation([1, 2, 3], P)")) == 6
+    assert ask(engine, "permutation([a], [a, b])") == []
+    with pytest.raises(QueryTypeError):
+        ask(engine, "permutation([a|b], P)")
+    with pytest.raises(InstantiationError):
+        ask(engine, "permutation(P, foo)")
+    with pytest.raises(InstantiationError):
+        ask(engine, "append(L, [a, b])")
+    with pytest.raises(QueryTypeError):
+        ask(engine, "append(foo, L)")
+    assert col(engine, "append([X, Y], [a, b])", "Y") == [["a", "b"], ["b"], []]
+    assert ask(engine, "reverse(X, [1, 2])") == [{"X": [2, 1]}]
+    assert ask(engine, "reverse([1|T], [3, 2, 1])") == [{"T": [2, 3]}]
+    assert ask(engine, "reverse(a, X)") == []  # SWI-Prolog fails too
+    # a partial first list: one answer per length, as SWI-Prolog enumerates them
+    assert [len(s["T"]) for s in ask(engine, "reverse([1, 2|T], X)", limit=3)] == [0, 1, 2]
+
+
 def test_between_succ_plus(engine: Engine) -> None:
     assert col(engine, "between(1, 3, X)") == [1, 2, 3]
     assert ask(engine, "between(1, 3, 2)") == [{}]
