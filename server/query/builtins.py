@@ -198,7 +198,7 @@ class Solver(Protocol):
     def unify_atomic(self, a: Term, b: Term) -> bool: ...
     def can_unify(self, a: Term, b: Term) -> bool: ...
     def undo_to(self, mark: int) -> None: ...
-    def sub_solve(self, goal: Term) -> Iterator[None]: ...
+    def sub_solve(self, goal: Term, *, lazy: bool = False) -> Iterator[None]: ...
     def check_limits(self) -> None: ...
 
 
@@ -287,8 +287,19 @@ class CallContext:
 
     def solve(self, goal: Term) -> Iterator[None]:
         """Run ``goal`` as a sub-query; yields once per solution with its bindings in place
-        (they are undone by backtracking, like any binding). Cut inside is local."""
+        (they are undone by backtracking, like any binding). Cut inside is local. For a
+        built-in that takes what it needs of every solution before it yields (bagof/3);
+        one that yields once per solution of the goal uses :meth:`solutions`."""
         return self._solver.sub_solve(goal)
+
+    def solutions(self, goal: Term) -> Iterator[None]:
+        """As :meth:`solve`, for a nondeterministic built-in that yields at each solution
+        of ``goal`` (``limit/2``, ``V^Goal``): when the engine backtracks into the
+        built-in it keeps the solution's bindings, which the sub-query, resumed, undoes
+        itself (with :meth:`solve` a binding made before the sub-query's last choice,
+        ``X = 1`` in ``X = 1, member(Y, [a, b])``, was lost at the second solution).
+        Bindings the built-in makes after a solution are undone as usual."""
+        return self._solver.sub_solve(goal, lazy=True)
 
     def check_time(self) -> None:
         """Raise QueryTimeout if the running query is past its time limit."""

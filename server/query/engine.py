@@ -64,6 +64,8 @@ _META_ARGS: dict[tuple[str, int], tuple[tuple[int, ...], int]] = {
     ("not", 1): ((0,), 0), ("findall", 3): ((1,), 0), ("findall", 4): ((1,), 0),
     ("forall", 2): ((0, 1), 0), ("aggregate_all", 3): ((1,), 0), ("once", 1): ((0,), 0),
     ("ignore", 1): ((0,), 0), ("catch", 3): ((2,), 0), ("call", 1): ((0,), 0),
+    ("limit", 2): ((1,), 0), ("offset", 2): ((1,), 0), ("call_nth", 2): ((0,), 0),
+    ("distinct", 1): ((0,), 0), ("distinct", 2): ((1,), 0), ("order_by", 2): ((1,), 0),
 }  # fmt: skip
 # catch/3's goal is not checked: the existence error it raises may be the one it catches
 # (SWI raises it when the call is reached); the recovery is checked

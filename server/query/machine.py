@@ -31,12 +31,7 @@ import time
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
-from artprof_server.errors import (
-    ArtprofError,
-    QueryError,
-    QueryTimeout,
-    ResourceLimitExceeded,
-)
+from artprof_server.errors import ArtprofError, QueryError, QueryTimeout, ResourceLimitExceeded
 from artprof_server.query import iso, memory
 from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import DET, NONDET, Builtins, CallContext
@@ -543,7 +538,9 @@ class Machine:
 
     # ------------------------------------------------------------ sub-solve
 
-    def sub_solve(self, goal: Term) -> Iterator[None]:
+    def sub_solve(self, goal: Term, *, lazy: bool = False) -> Iterator[None]:
+        """``goal``'s solutions, bindings in place; ``lazy``: the calling generator yields
+        each (CallContext.solutions), so backtracking into it must keep them."""
         machine = Machine(
             self.kb,
             self.builtins,
@@ -563,6 +560,8 @@ class Machine:
                 # a solution may take fewer steps than the machine's own check interval
                 # (bagof(X, G^member(X, G), L) never would reach it): check here too
                 machine.check_limits()
+            if lazy:  # the sub-query undoes its own bindings when it is resumed
+                self.cps[-1][1] = self.ctx.mark = len(self.trail)  # the caller's CP_GEN
             yield None
 
     # ---------------------------------------------------------------- run

@@ -1,5 +1,6 @@
 """The standard built-in predicates (terms, arithmetic, lists, atoms and strings,
-formatted output, the clause database) and the Prolog-defined library (``PRELUDE``).
+formatted output, the clause database, solution sequences) and the Prolog-defined
+library (``PRELUDE``).
 
 Python built-ins here receive dereferenced arguments and follow SWI-Prolog semantics
 and error wording where it matters. Predicates whose natural definition is Prolog
@@ -24,6 +25,7 @@ from artprof_server.query.library import (  # noqa: F401
     lists,
     output,
     rdf,
+    solutions,
     system,
     terms,
 )

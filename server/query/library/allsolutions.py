@@ -96,4 +96,4 @@ def setof(ctx: CallContext, template: Term, goal: Term, bag: Term) -> Gen:
 def caret(ctx: CallContext, variables: Term, goal: Term) -> Gen:
     """``V^Goal`` outside bagof/setof: runs ``Goal`` (as SWI-Prolog does)."""
     _check_goal(goal)
-    yield from ctx.solve(goal)
+    yield from ctx.solutions(goal)

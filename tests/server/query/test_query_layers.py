@@ -38,6 +38,7 @@ LAYERS: list[set[str]] = [
         "library.rdf",
         "library.flags",
         "library.allsolutions",
+        "library.solutions",
     },
     {"library"},
     {"engine"},
