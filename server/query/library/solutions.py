@@ -34,6 +34,7 @@ from artprof_server.query.terms import (
 
 Gen = Iterator[None]
 
+
 def _callable(goal: Term) -> None:
     if type(goal) is Var:
         raise iso.instantiation_error()
@@ -53,9 +54,7 @@ def limit(ctx: CallContext, count: Term, goal: Term) -> Gen:
     if not most > 0:
         return
     _callable(goal)
-    found = 0
-    for _ in ctx.solutions(goal):
-        found += 1
+    for found, _ in enumerate(ctx.solutions(goal), 1):
         yield
         if found == most:
             return
@@ -86,9 +85,7 @@ def call_nth(ctx: CallContext, goal: Term, nth: Term) -> Gen:
     elif type(nth) is not Var:
         raise iso.type_error("integer", nth)
     _callable(goal)
-    found = 0
-    for _ in ctx.solutions(goal):
-        found += 1
+    for found, _ in enumerate(ctx.solutions(goal), 1):
         if type(nth) is int:
             if found == nth:
                 yield

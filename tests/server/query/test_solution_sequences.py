@@ -52,9 +52,7 @@ def test_distinct_compares_witnesses_as_variants(engine: Engine) -> None:
     assert second == {"term": ["f", "a"]}
     assert col(engine, "distinct(X, member(X, [1, 1.0, 0.0, -0.0, 1]))") == [1, 1.0, 0.0, -0.0]
     # cyclic witnesses have no key: compared one by one, as rational trees
-    assert col(engine, "findall(N, distinct(X, (member(N, [1, 2, 3]), X = f(X))), L)", "L") == [
-        [1]
-    ]
+    assert col(engine, "findall(N, distinct(X, (member(N, [1, 2, 3]), X = f(X))), L)", "L") == [[1]]
 
 
 def test_order_by_sorts_by_its_keys_and_keeps_ties_in_order(engine: Engine) -> None:
