@@ -1,6 +1,6 @@
 """Library predicates defined in Prolog (loaded as built-ins users cannot redefine)."""
 
-PRELUDE = r"""
+_LISTS = r"""
 append([], L, L).
 append([H|T], L, [H|R]) :- append(T, L, R).
 append(Lists, List) :- '$must_be_list'(Lists), '$append_lists'(Lists, List).
@@ -102,3 +102,56 @@ predsort(P, L, Sorted) :-
 '$predmerge_'(=, P, H1, _, T1, T2, [H1|R]) :- '$predmerge'(P, T1, T2, R).
 '$predmerge_'(>, P, H1, H2, T1, T2, [H2|R]) :- '$predmerge'(P, [H1|T1], T2, R).
 """
+
+# library(ordsets): sets as lists sorted in the standard order of terms, without
+# duplicates (what sort/2 makes); each operation is a merge by compare/3.
+_ORDSETS = r"""
+list_to_ord_set(List, Set) :- sort(List, Set).
+ord_empty([]).
+ord_seteq(Set1, Set2) :- Set1 == Set2.
+ord_union([], Set, Set).
+ord_union([A|As], Bs, Union) :- '$ord_union'(Bs, A, As, Union).
+'$ord_union'([], B, Bs, [B|Bs]).
+'$ord_union'([A|As], B, Bs, Union) :- compare(O, A, B), '$ord_union'(O, A, As, B, Bs, Union).
+'$ord_union'(<, A, As, B, Bs, [A|Union]) :- '$ord_union'(As, B, Bs, Union).
+'$ord_union'(=, A, As, _, Bs, [A|Union]) :- ord_union(As, Bs, Union).
+'$ord_union'(>, A, As, B, Bs, [B|Union]) :- '$ord_union'(Bs, A, As, Union).
+ord_union(Sets, Set) :- append(Sets, Elements), sort(Elements, Set).
+ord_add_element(Set1, Element, Set2) :- ord_union(Set1, [Element], Set2).
+ord_subtract([], _, []).
+ord_subtract([A|As], Bs, Difference) :- '$ord_subtract'(Bs, A, As, Difference).
+'$ord_subtract'([], A, As, [A|As]).
+'$ord_subtract'([B|Bs], A, As, Difference) :-
+    compare(O, A, B), '$ord_subtract'(O, A, As, B, Bs, Difference).
+'$ord_subtract'(<, A, As, B, Bs, [A|Difference]) :- ord_subtract(As, [B|Bs], Difference).
+'$ord_subtract'(=, _, As, _, Bs, Difference) :- ord_subtract(As, Bs, Difference).
+'$ord_subtract'(>, A, As, _, Bs, Difference) :- '$ord_subtract'(Bs, A, As, Difference).
+ord_del_element(Set, Element, NewSet) :- ord_subtract(Set, [Element], NewSet).
+ord_intersection([], _, []).
+ord_intersection([A|As], Bs, Common) :- '$ord_intersection'(Bs, A, As, Common).
+'$ord_intersection'([], _, _, []).
+'$ord_intersection'([B|Bs], A, As, Common) :-
+    compare(O, A, B), '$ord_intersection'(O, A, As, B, Bs, Common).
+'$ord_intersection'(<, _, As, B, Bs, Common) :- '$ord_intersection'(As, B, Bs, Common).
+'$ord_intersection'(=, A, As, _, Bs, [A|Common]) :- ord_intersection(As, Bs, Common).
+'$ord_intersection'(>, A, As, _, Bs, Common) :- '$ord_intersection'(Bs, A, As, Common).
+ord_symdiff(Set1, Set2, Difference) :-
+    ord_subtract(Set1, Set2, Only1), ord_subtract(Set2, Set1, Only2),
+    ord_union(Only1, Only2, Difference).
+ord_memberchk(Item, [X|Xs]) :- compare(O, Item, X), '$ord_memberchk'(O, Item, Xs).
+'$ord_memberchk'(=, _, _).
+'$ord_memberchk'(>, Item, Xs) :- ord_memberchk(Item, Xs).
+ord_subset([], _).
+ord_subset([A|As], Set) :- '$ord_subset'(Set, A, As).
+'$ord_subset'([B|Bs], A, As) :- compare(O, A, B), '$ord_subset'(O, A, As, Bs).
+'$ord_subset'(=, _, As, Bs) :- ord_subset(As, Bs).
+'$ord_subset'(>, A, As, Bs) :- '$ord_subset'(Bs, A, As).
+ord_intersect([A|As], [B|Bs]) :- compare(O, A, B), '$ord_intersect'(O, A, As, B, Bs).
+'$ord_intersect'(=, _, _, _, _).
+'$ord_intersect'(<, _, As, B, Bs) :- ord_intersect(As, [B|Bs]).
+'$ord_intersect'(>, A, As, _, Bs) :- ord_intersect([A|As], Bs).
+ord_disjoint(Set1, Set2) :- \+ ord_intersect(Set1, Set2).
+ord_selectchk(Item, Set, Rest) :- ord_memberchk(Item, Set), ord_del_element(Set, Item, Rest).
+"""
+
+PRELUDE = _LISTS + _ORDSETS

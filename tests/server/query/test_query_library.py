@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import random
 import re
 
 import pytest
@@ -216,6 +217,33 @@ def test_lists_of_unknown_length_as_swi_prolog(engine: Engine) -> None:
     assert ask(engine, "reverse(a, X)") == []  # SWI-Prolog fails too
     # a partial first list: one answer per length, as SWI-Prolog enumerates them
     assert [len(s["T"]) for s in ask(engine, "reverse([1, 2|T], X)", limit=3)] == [0, 1, 2]
+
+
+def test_ordsets_agree_with_set_operations(engine: Engine) -> None:
+    """library(ordsets) on random sets of small integers, against Python's sets
+    (corpus/ordsets.txt compares the predicates with SWI-Prolog itself)."""
+    chance = random.Random(7)
+    for _ in range(40):
+        a = sorted(set(chance.sample(range(12), chance.randint(0, 8))))
+        b = sorted(set(chance.sample(range(12), chance.randint(0, 8))))
+        found = one(
+            engine,
+            f"ord_union({a}, {b}, U), ord_subtract({a}, {b}, D), ord_intersection({a}, {b}, I),"
+            f" ord_symdiff({a}, {b}, S), (ord_subset({a}, {b}) -> Sub = yes ; Sub = no),"
+            f" (ord_disjoint({a}, {b}) -> Dis = yes ; Dis = no)",
+        )
+        assert found["U"] == sorted({*a, *b})
+        assert found["D"] == sorted(set(a) - set(b))
+        assert found["I"] == sorted(set(a) & set(b))
+        assert found["S"] == sorted(set(a) ^ set(b))
+        assert found["Sub"] == ("yes" if set(a) <= set(b) else "no")
+        assert found["Dis"] == ("yes" if not set(a) & set(b) else "no")
+        for x in range(12):
+            member = bool(ask(engine, f"ord_memberchk({x}, {a})"))
+            assert member == (x in a)
+    assert one(engine, "list_to_ord_set([c, a, b, a], S)")["S"] == ["a", "b", "c"]
+    assert one(engine, "ord_del_element([a, b, c], b, S)")["S"] == ["a", "c"]
+    assert ask(engine, "ord_selectchk(d, [a, b, c], R)") == []
 
 
 def test_between_succ_plus(engine: Engine) -> None:

@@ -45,7 +45,8 @@ def _names_it(text: str, name: str, arity: int) -> bool:
 def builtins() -> list[tuple[str, int, str]]:
     found: dict[tuple[str, int], str] = {}
     for (name, arity), definition in STANDARD.items():
-        found[(name, arity)] = definition.fn.__module__.rsplit(".", 1)[-1]
+        if not name.startswith("$"):  # the prelude's helpers written in Python
+            found[(name, arity)] = definition.fn.__module__.rsplit(".", 1)[-1]
     for name, arity, _ in CONTROL_TABLE:
         found.setdefault((name, arity), "control (machine)")
     for parsed in parse_program(PRELUDE):
