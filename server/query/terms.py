@@ -37,6 +37,7 @@ __all__ = [
     "factorize",
     "is_acyclic",
     "is_callable",
+    "is_ground",
     "list_end",
     "list_to_python",
     "make_list",
@@ -239,6 +240,31 @@ def spine(term: Term) -> tuple[int, Term | None]:
         lap += 1
         term = deref(term.args[1])
     return steps, term
+
+
+def is_ground(t: Term) -> bool:
+    """Whether ``t`` holds no unbound variable (``ground/1``); ends on cyclic terms."""
+    stack = [t]
+    steps = 0
+    walked: set[int] | None = None  # compounds walked, once a walk is long (a cycle)
+    while stack:
+        steps += 1
+        if not steps & WALK_MASK:  # held to the step's limits
+            memory.check_limits()
+            if walked is None:
+                walked = set()
+        x = stack.pop()
+        bound = type(x) is Var  # a cycle runs through a binding: only those remembered
+        x = deref(x)
+        if type(x) is Var:
+            return False
+        if type(x) is Struct:
+            if walked is not None and bound:
+                if id(x) in walked:
+                    continue
+                walked.add(id(x))
+            stack.extend(x.args)
+    return True
 
 
 def is_callable(term: Term) -> TypeGuard[Atom | Struct]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from artprof_server.errors import QueryError
-from artprof_server.query import iso, memory
+from artprof_server.query import iso
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import (
     Gen,
@@ -19,7 +19,6 @@ from artprof_server.query.library.registry import (
     deterministic,
     nondeterministic,
 )
-from artprof_server.query.memory import WALK_MASK
 from artprof_server.query.order import compare, is_variant, subsumes
 from artprof_server.query.terms import (
     NIL,
@@ -27,8 +26,8 @@ from artprof_server.query.terms import (
     Struct,
     Term,
     Var,
-    deref,
     is_acyclic,
+    is_ground,
     list_to_python,
     make_list,
     resolve,
@@ -61,7 +60,7 @@ checks: dict[str, Callable[[Term], bool]] = {
     "compound": lambda x: type(x) is Struct,
     "callable": lambda x: type(x) is Atom or type(x) is Struct,
     "is_list": lambda x: list_to_python(x) is not None,
-    "ground": lambda x: _is_ground(x),
+    "ground": is_ground,
     "acyclic_term": lambda x: is_acyclic(x),
     "cyclic_term": lambda x: not is_acyclic(x),
     "is_dict": lambda x: False,
@@ -213,27 +212,3 @@ def _term_variables(ctx: CallContext, t: Term, vs: Term) -> bool:
 @deterministic("setarg", 3)
 def _setarg(ctx: CallContext, n: Term, t: Term, a: Term) -> bool:
     raise QueryError("setarg/3 is not supported (terms are immutable here)")
-
-
-def _is_ground(t: Term) -> bool:
-    stack = [t]
-    steps = 0
-    walked: set[int] | None = None  # compounds walked, once a walk is long (a cycle)
-    while stack:
-        steps += 1
-        if not steps & WALK_MASK:  # held to the step's limits
-            memory.check_limits()
-            if walked is None:
-                walked = set()
-        x = stack.pop()
-        bound = type(x) is Var  # a cycle runs through a binding: only those remembered
-        x = deref(x)
-        if type(x) is Var:
-            return False
-        if type(x) is Struct:
-            if walked is not None and bound:
-                if id(x) in walked:
-                    continue
-                walked.add(id(x))
-            stack.extend(x.args)
-    return True
