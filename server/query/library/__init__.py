@@ -1,6 +1,6 @@
 """The standard built-in predicates (terms, arithmetic, lists, atoms and strings,
-formatted output, the clause database, solution sequences) and the Prolog-defined
-library (``PRELUDE``).
+formatted output, the clause database, solution sequences, type checks) and the
+Prolog-defined library (``PRELUDE``).
 
 Python built-ins here receive dereferenced arguments and follow SWI-Prolog semantics
 and error wording where it matters. Predicates whose natural definition is Prolog
@@ -28,6 +28,7 @@ from artprof_server.query.library import (  # noqa: F401
     solutions,
     system,
     terms,
+    types,
 )
 from artprof_server.query.library.prelude import PRELUDE
 from artprof_server.query.library.registry import install

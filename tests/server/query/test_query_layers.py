@@ -39,6 +39,7 @@ LAYERS: list[set[str]] = [
         "library.flags",
         "library.allsolutions",
         "library.solutions",
+        "library.types",
     },
     {"library"},
     {"engine"},
