@@ -1,6 +1,6 @@
 """bagof/3, setof/3 (grouped by the free variables of the goal, ``^`` for existential
-variables) and ``^/2`` as a goal; findall/3, forall/2 and aggregate_all/3 are control
-constructs of the machine."""
+variables), aggregate/3 over bagof/3 and ``^/2`` as a goal; findall/3, forall/2 and
+aggregate_all/3 are control constructs of the machine."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from collections.abc import Iterator
 from functools import cmp_to_key
 
 from artprof_server.query import iso
+from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.registry import nondeterministic
 from artprof_server.query.order import compare, is_variant, sort_unique
@@ -17,6 +18,7 @@ from artprof_server.query.terms import (
     Term,
     Var,
     deref,
+    list_to_python,
     make_list,
     resolve,
     term_variables,
@@ -97,3 +99,95 @@ def caret(ctx: CallContext, variables: Term, goal: Term) -> Gen:
     """``V^Goal`` outside bagof/setof: runs ``Goal`` (as SWI-Prolog does)."""
     _check_goal(goal)
     yield from ctx.solutions(goal)
+
+
+# aggregate/3's specifications: name/arity -> how many expressions the bag item holds
+_AGGREGATES = {
+    ("count", 0): 0,
+    ("sum", 1): 1,
+    ("max", 1): 1,
+    ("min", 1): 1,
+    ("max", 2): 2,
+    ("min", 2): 2,
+    ("bag", 1): 1,
+    ("set", 1): 1,
+}
+
+
+@nondeterministic("aggregate", 3)
+def aggregate(ctx: CallContext, template: Term, goal: Term, result: Term) -> Gen:
+    """SWI-Prolog's ``aggregate/3``: bagof/3 of ``goal`` (so one answer per binding of
+    its free variables, and none when it has no solutions), reduced by ``template``:
+    ``count``, ``sum(E)``, ``max(E)``, ``min(E)`` (``E`` evaluated; the first of equal
+    extremes), ``max(E, W)``, ``min(E, W)`` (``max(E, W)`` with the witness of the first
+    extreme), ``bag(X)``, ``set(X)``, or a compound of those (``r(count, sum(X))``: each
+    argument reduced, in a term of the same name)."""
+    specs, shape = _aggregate_specs(template)
+    expressions = tuple(arg for spec in specs for arg in spec.args)
+    item: Term = Struct("v", expressions) if expressions else Atom("v")
+    bag = Var()
+    for _ in ctx.solutions(Struct("bagof", (item, goal, bag))):
+        rows = [_row(row) for row in list_to_python(bag) or ()]
+        values: list[Term] = []
+        column = 0
+        for spec in specs:
+            width = _AGGREGATES[(spec.name, len(spec.args))]
+            values.append(_reduce(spec.name, [row[column : column + width] for row in rows]))
+            column += width
+        reduced = values[0] if shape is None else Struct(shape, tuple(values))
+        if ctx.unify(result, reduced):
+            yield
+
+
+def _aggregate_specs(template: Term) -> tuple[list[Struct], str | None]:
+    """The template's specifications, and the name of the compound holding them (None
+    for a single one)."""
+
+    def spec_of(term: Term) -> Struct | None:
+        term = deref(term)
+        if type(term) is Var:
+            raise iso.instantiation_error()
+        key = (term.name, len(term.args)) if type(term) is Struct else None
+        if type(term) is Atom:
+            key = (term.name, 0)
+        if key not in _AGGREGATES:
+            return None
+        return term if type(term) is Struct else Struct(term.name, ())  # type: ignore[union-attr]
+
+    single = spec_of(template)
+    if single is not None:
+        return [single], None
+    template = deref(template)
+    if type(template) is Struct:
+        parts = [spec_of(arg) for arg in template.args]
+        if all(part is not None for part in parts):
+            return [part for part in parts if part is not None], template.name
+    raise iso.domain_error("aggregate_template", template)
+
+
+def _row(item: Term) -> tuple[Term, ...]:
+    item = deref(item)
+    return item.args if type(item) is Struct else ()
+
+
+def _reduce(name: str, columns: list[tuple[Term, ...]]) -> Term:
+    """One specification's result over a group's rows (each row: its expressions)."""
+    if name == "count":
+        return len(columns)
+    if name == "bag":
+        return make_list([row[0] for row in columns])
+    if name == "set":
+        return make_list(sort_unique([row[0] for row in columns]))
+    values = [evaluate(row[0]) for row in columns]
+    if name == "sum":
+        total: int | float = 0
+        for value in values:
+            total += value
+        return total
+    best = 0
+    for index, value in enumerate(values):
+        if (value > values[best]) if name == "max" else (value < values[best]):
+            best = index
+    if len(columns[best]) == 1:
+        return values[best]
+    return Struct(name, (values[best], columns[best][1]))

@@ -246,6 +246,18 @@ def test_ordsets_agree_with_set_operations(engine: Engine) -> None:
     assert ask(engine, "ord_selectchk(d, [a, b, c], R)") == []
 
 
+def test_aggregate_groups_as_bagof_over_the_knowledge_base(engine: Engine) -> None:
+    """aggregate/3 (bagof/3 semantics: an answer per binding of the goal's free
+    variables; corpus/aggregate.txt compares 35 goals with SWI-Prolog itself)."""
+    fruit = "rdfs_individual_of(X, artprof:'Fruit')"
+    total = len(ask(engine, fruit))
+    assert [s["N"] for s in ask(engine, f"aggregate(count, X^{fruit}, N)")] == [total]
+    assert len(ask(engine, f"aggregate(count, {fruit}, N)")) == total  # grouped by X
+    found = ask(engine, "aggregate(r(count, sum(V), max(V, K)), member(K-V, [a-1, b-3, c-2]), R)")
+    assert [s["R"] for s in found] == [{"term": ["r", 3, 6, {"term": ["max", 3, "b"]}]}]
+    assert ask(engine, "aggregate(count, fail, N)") == []
+
+
 def test_between_succ_plus(engine: Engine) -> None:
     assert col(engine, "between(1, 3, X)") == [1, 2, 3]
     assert ask(engine, "between(1, 3, 2)") == [{}]
