@@ -163,6 +163,42 @@ def _functor(ctx: CallContext, t: Term, name: Term, arity: Term) -> bool:
 MAX_ARITY = 1_000_000
 
 
+@deterministic("compound_name_arity", 3)
+def _compound_name_arity(ctx: CallContext, t: Term, name: Term, arity: Term) -> bool:
+    """SWI-Prolog 7's functor/3 for compounds only (no atom is one)."""
+    if type(t) is Struct:
+        return ctx.unify(name, Atom(t.name)) and ctx.unify(arity, len(t.args))
+    if type(t) is not Var:
+        raise type_error("compound", t)
+    need_bound(name, arity)
+    n = need_int(arity)
+    if n < 0:
+        raise iso.domain_error("not_less_than_zero", n)
+    return ctx.unify(t, _compound(name, [Var() for _ in range(n)]))
+
+
+@deterministic("compound_name_arguments", 3)
+def _compound_name_arguments(ctx: CallContext, t: Term, name: Term, args: Term) -> bool:
+    """SWI-Prolog 7's ``=..`` for compounds only."""
+    if type(t) is Struct:
+        return ctx.unify(name, Atom(t.name)) and ctx.unify(args, make_list(list(t.args)))
+    if type(t) is not Var:
+        raise type_error("compound", t)
+    need_bound(name)
+    return ctx.unify(t, _compound(name, need_list(args)))
+
+
+def _compound(name: Term, args: list[Term]) -> Struct:
+    if type(name) is not Atom:
+        raise type_error("atom", name)
+    if not args:
+        # SWI-Prolog 7 has foo(), a compound without arguments; this engine does not
+        raise iso.representation_error("compound_without_arguments")
+    if len(args) > MAX_ARITY:
+        raise iso.resource_error("stack")
+    return Struct(name.name, tuple(args))
+
+
 @nondeterministic("arg", 3)
 def _arg(ctx: CallContext, n: Term, t: Term, a: Term) -> Gen:
     if type(t) is not Struct:

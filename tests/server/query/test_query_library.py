@@ -14,6 +14,7 @@ from artprof_server.errors import (
     InstantiationError,
     PermissionDenied,
     QueryTypeError,
+    RepresentationError,
 )
 from artprof_server.query import Engine
 
@@ -256,6 +257,22 @@ def test_aggregate_groups_as_bagof_over_the_knowledge_base(engine: Engine) -> No
     found = ask(engine, "aggregate(r(count, sum(V), max(V, K)), member(K-V, [a-1, b-3, c-2]), R)")
     assert [s["R"] for s in found] == [{"term": ["r", 3, 6, {"term": ["max", 3, "b"]}]}]
     assert ask(engine, "aggregate(count, fail, N)") == []
+
+
+def test_compound_name_arity_and_arguments(engine: Engine) -> None:
+    """SWI-Prolog 7's compound-only functor/3 and =../2 (corpus/compound_name.txt
+    compares them with SWI-Prolog itself), but for compounds without arguments (SWI's
+    ``foo()``), which this engine has not: a representation error, not a wrong term."""
+    assert ask(engine, "compound_name_arity(f(a, b), N, A)") == [{"N": "f", "A": 2}]
+    assert ask(engine, "compound_name_arguments(X, f, [a, b])") == [
+        {"X": {"term": ["f", "a", "b"]}}
+    ]
+    with pytest.raises(QueryTypeError):
+        ask(engine, "compound_name_arity(foo, N, A)")
+    with pytest.raises(RepresentationError):
+        ask(engine, "compound_name_arity(X, foo, 0)")
+    with pytest.raises(RepresentationError):
+        ask(engine, "compound_name_arguments(X, foo, [])")
 
 
 def test_between_succ_plus(engine: Engine) -> None:
