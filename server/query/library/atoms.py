@@ -32,6 +32,7 @@ from artprof_server.query.terms import (
     Struct,
     Term,
     Var,
+    deref,
     list_end,
     list_to_python,
     make_list,
@@ -85,6 +86,33 @@ def _atom_string(ctx: CallContext, a: Term, s: Term) -> bool:
     if type(a) is not Var:
         return ctx.unify(s, _text(a, "atom", empty_list=True))
     return ctx.unify(a, Atom(_text(s, "string", empty_list=True)))
+
+
+@deterministic("text_to_string", 2)
+def _text_to_string(ctx: CallContext, text: Term, string: Term) -> bool:
+    """An atom, a string or a list of characters (or of codes: not both) as a string;
+    ``[]`` is the empty one and numbers are not text, as in SWI-Prolog. A bound
+    ``string`` is compared by its text (``text_to_string(abc, abc)`` holds)."""
+    if type(text) is Var:
+        raise inst_error()
+    if text == NIL:
+        found = ""
+    elif type(text) is Atom:
+        found = text.name
+    elif type(text) is str:
+        found = text
+    elif type(text) is Struct and text.name == "." and len(text.args) == 2:
+        found = text_of_list(text)
+        first = deref(text.args[0])
+        for item in list_to_python(text) or ():
+            item = deref(item)
+            if type(item) is not type(first):  # chars and codes mixed
+                raise type_error("character" if type(first) is Atom else "character_code", item)
+    else:
+        raise type_error("text", text)
+    if type(string) is Atom:
+        return string.name == found
+    return ctx.unify(string, found)
 
 
 @deterministic("atom_number", 2)

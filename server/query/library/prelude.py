@@ -43,6 +43,34 @@ foldl(G, L1, L2, L3, V0, V) :- '$foldl'(L1, L2, L3, G, V0, V).
 last([X|Xs], Last) :- '$last'(Xs, X, Last).
 '$last'([], Last, Last).
 '$last'([X|Xs], _, Last) :- '$last'(Xs, X, Last).
+nextto(X, Y, [X, Y|_]).
+nextto(X, Y, [_|T]) :- nextto(X, Y, T).
+proper_length(List, Length) :- is_list(List), length(List, Length).
+% nth0/4, nth1/4: the element at an index and the list without it (or, with the list
+% unbound, the list with Elem put in at the index)
+nth0(N, List, Elem, Rest) :- integer(N), N >= 0, !, '$nth_del'(N, List, Elem, Rest).
+nth0(N, List, Elem, Rest) :- var(N), !, '$nth_gen'(List, Elem, Rest, 0, N).
+nth0(N, _, _, _) :- must_be(nonneg, N).
+nth1(N, List, Elem, Rest) :-
+    integer(N), N >= 1, !, N0 is N - 1, '$nth_del'(N0, List, Elem, Rest).
+nth1(N, List, Elem, Rest) :- var(N), !, '$nth_gen'(List, Elem, Rest, 1, N).
+nth1(N, _, _, _) :- must_be(positive_integer, N).
+'$nth_del'(0, [Elem|Rest], Elem, Rest) :- !.
+'$nth_del'(N, [H|T], Elem, [H|Rest]) :- N1 is N - 1, '$nth_del'(N1, T, Elem, Rest).
+'$nth_gen'([Elem|Rest], Elem, Rest, N, N).
+'$nth_gen'([H|T], Elem, [H|Rest], N0, N) :- N1 is N0 + 1, '$nth_gen'(T, Elem, Rest, N1, N).
+partition(Pred, List, Less, Equal, Greater) :- '$partition'(List, Pred, Less, Equal, Greater).
+'$partition'([], _, [], [], []).
+'$partition'([H|T], Pred, L, E, G) :- call(Pred, H, Diff), '$partition'(Diff, H, Pred, T, L, E, G).
+'$partition'(<, H, Pred, T, [H|L], E, G) :- !, '$partition'(T, Pred, L, E, G).
+'$partition'(=, H, Pred, T, L, [H|E], G) :- !, '$partition'(T, Pred, L, E, G).
+'$partition'(>, H, Pred, T, L, E, [H|G]) :- !, '$partition'(T, Pred, L, E, G).
+'$partition'(Diff, _, _, _, _, _, _) :- must_be(oneof([<, =, >]), Diff).
+% clumped/2: each run of identical (==) items as Item-Count
+clumped([], []).
+clumped([H|T0], [H-C|T]) :- '$clumped'(T0, H, 1, C, T1), clumped(T1, T).
+'$clumped'([H|T0], P, C0, C, T) :- H == P, !, C1 is C0 + 1, '$clumped'(T0, P, C1, C, T).
+'$clumped'(L, _, C, C, L).
 % Both lists get one length first (a proper list's fixes the other's; two partial lists
 % take each length in turn): otherwise a partial first list, permutation(P, [a, b]),
 % runs forever after its answers. Clauses, not length/2, so that the cost of a goal

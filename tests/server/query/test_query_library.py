@@ -275,6 +275,25 @@ def test_compound_name_arity_and_arguments(engine: Engine) -> None:
         ask(engine, "compound_name_arguments(X, foo, [])")
 
 
+def test_more_of_library_lists(engine: Engine) -> None:
+    """nextto/3, proper_length/2, nth0/4, nth1/4, partition/5, clumped/2 and
+    text_to_string/2 (corpus/lists_more.txt compares 50 goals with SWI-Prolog)."""
+    assert ask(engine, "nextto(X, Y, [1, 2, 3])") == [{"X": 1, "Y": 2}, {"X": 2, "Y": 3}]
+    assert ask(engine, "proper_length([a|_], N)") == []
+    assert ask(engine, "nth0(1, [a, b, c], E, R)") == [{"E": "b", "R": ["a", "c"]}]
+    assert ask(engine, "nth1(2, L, x, [a, b])") == [{"L": ["a", "x", "b"]}]
+    found = one(engine, "partition([X, O]>>compare(O, X, 2), [1, 2, 3, 2], L, E, G)")
+    assert (found["L"], found["E"], found["G"]) == ([1], [2, 2], [3])
+    assert one(engine, "clumped([a, a, b, a], L)")["L"] == [
+        {"term": ["-", "a", 2]},
+        {"term": ["-", "b", 1]},
+        {"term": ["-", "a", 1]},
+    ]
+    assert one(engine, "text_to_string([0'a, 0'b], S)")["S"] == "ab"
+    with pytest.raises(QueryTypeError):
+        ask(engine, "text_to_string(42, S)")
+
+
 def test_between_succ_plus(engine: Engine) -> None:
     assert col(engine, "between(1, 3, X)") == [1, 2, 3]
     assert ask(engine, "between(1, 3, 2)") == [{}]
