@@ -34,10 +34,12 @@ from artprof_server.query.writer import term_to_text
 
 
 def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
-    """SWI ``format/2`` directives ~w ~p ~q ~a ~d ~D ~s ~e ~f ~g ~n ~c ~r ~e ~i ~* ~~
+    """SWI ``format/2`` directives ~w ~p ~q ~a ~d ~D ~s ~e ~f ~g ~n ~c ~r ~R ~i ~* ~~
     and the column directives: ``~N|`` (column N), ``~N+`` (N past the previous column
     stop, default 8) pad the text since the previous stop, at its ``~t`` fill points
     (shared out evenly) or, without one, after it."""
+    if type(fmt) is int or type(fmt) is float:
+        raise type_error("text", fmt)  # a format is text: text_of would write a number
     text = text_of(fmt, "text")
     items = list_to_python(args)
     if items is None:
@@ -113,12 +115,14 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
         elif d == "a":
             value = next_arg()
             need_bound(value)
+            if type(value) is Struct:
+                raise _argument_type(d, value)
             out.append(text_of(value))
         elif d in ("d", "D"):
-            value = next_arg()
+            argument = next_arg()
+            value = argument if type(argument) is int else evaluate(argument)
             if type(value) is not int:
-                need_bound(value)
-                raise type_error("integer", value)
+                raise _argument_type(d, argument)
             digits = str(abs(value))
             if numeric:
                 digits = digits.rjust(numeric + 1, "0")
@@ -138,9 +142,10 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
             out.append("\n" * text_limit.check(numeric or 1))
         elif d == "c":
             out.append(chr(need_int(next_arg())) * text_limit.check(numeric or 1))
-        elif d == "r":
+        elif d in ("r", "R"):
             value = need_int(next_arg())
-            out.append(_radix(value, numeric or 8))
+            digits = _radix(value, numeric or 8)
+            out.append(digits.upper() if d == "R" else digits)
         elif d == "i":
             next_arg()
         elif d == "~":
@@ -151,8 +156,21 @@ def format_text(ctx: CallContext | None, fmt: Term, args: Term) -> str:
             column_stop(numeric, relative=d == "+")
         else:
             raise iso.existence_error("format_character", Atom(d))
+    if pos < len(items):
+        raise iso.with_ball(
+            QueryError(f"format/2: too many arguments for {text!r}"),
+            Struct("format", (Atom("too many arguments"),)),
+        )
     text_limit.check(sum(map(len, out)))  # the parts exist already; their join not yet
     return "".join(out)
+
+
+def _argument_type(directive: str, value: Term) -> QueryError:
+    """SWI-Prolog's error for an argument a directive cannot print (``~d`` of 1.5)."""
+    return iso.with_ball(
+        QueryError(f"format/2: ~{directive} cannot print {term_to_text(value, quoted=True)}"),
+        Struct("format_argument_type", (Atom(directive), value)),
+    )
 
 
 def _radix(value: int, base: int) -> str:

@@ -13,6 +13,7 @@ from artprof_server.errors import (
     EvaluationError,
     InstantiationError,
     PermissionDenied,
+    QueryError,
     QueryTypeError,
     RepresentationError,
 )
@@ -376,7 +377,16 @@ def test_format(engine: Engine) -> None:
     assert one(engine, "format(string(S), 'x~w', y)")["S"] == "xy"
     assert one(engine, "format(codes(C), 'ab', [])")["C"] == [97, 98]
     with pytest.raises(QueryTypeError):
-        engine.solutions("format(atom(_), '~d', [a])")
+        engine.solutions("format(atom(_), '~d', [a])")  # a is not evaluable
+    # regressions, as SWI-Prolog (corpus/format_more.txt): ~d evaluates, a float is
+    # format_argument_type(d, _), extra arguments are an error, a number is no format
+    assert one(engine, "format(atom(A), '~d', [1 + 2])")["A"] == "3"
+    assert one(engine, "format(atom(A), '~16R', [255])")["A"] == "FF"
+    for goal in ["format(atom(_), '~d', [1.5])", "format(atom(_), '~w', [a, b])"]:
+        with pytest.raises(QueryError):
+            engine.solutions(goal)
+    with pytest.raises(QueryTypeError):
+        engine.solutions("format(atom(_), 1, [])")
     q = engine.query("format('hello ~w~n', [world]), write(done)")
     assert q.next_solution() == {}
     assert "".join(q.output) == "hello world\ndone"
