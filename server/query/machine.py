@@ -834,7 +834,7 @@ class Machine:
             return self._start_collect(kind, spec.args, goal, result, nxt)
         if type(spec) is Var:
             raise iso.instantiation_error("aggregate_all/3")
-        raise iso.domain_error("aggregate_spec", spec)
+        raise iso.domain_error("aggregate_template", spec)
 
 
 def _internal(exc: Exception, where: str) -> QueryError:

@@ -32,7 +32,6 @@ from artprof_server.query.terms import (
     Struct,
     Term,
     Var,
-    deref,
     list_end,
     list_to_python,
     make_list,
@@ -103,11 +102,6 @@ def _text_to_string(ctx: CallContext, text: Term, string: Term) -> bool:
         found = text
     elif type(text) is Struct and text.name == "." and len(text.args) == 2:
         found = text_of_list(text)
-        first = deref(text.args[0])
-        for item in list_to_python(text) or ():
-            item = deref(item)
-            if type(item) is not type(first):  # chars and codes mixed
-                raise type_error("character" if type(first) is Atom else "character_code", item)
     else:
         raise type_error("text", text)
     if type(string) is Atom:
@@ -345,6 +339,9 @@ def _split_string(ctx: CallContext, s: Term, seps: Term, pad: Term, out: Term) -
     text = _text(s, "text", empty_list=True)
     sep_chars = set(_text(seps, "text", empty_list=True))
     pad_chars = _text(pad, "text", empty_list=True)
+    end = list_end(out)
+    if end is not NIL and type(end) is not Var:
+        raise type_error("list", out)  # the parts come as a list (SWI checks it first)
     parts: list[str] = []
     if sep_chars:
         current: list[str] = []

@@ -83,20 +83,22 @@ def text_of_list(term: Term) -> str:
             raise inst_error()
         raise type_error("list", term)  # a cyclic list too, as in SWI-Prolog
     out = []
+    # The first element says which the list holds, characters or codes (not both); an
+    # element that is not one is a type error naming that kind, as in SWI-Prolog.
+    first = deref(items[0]) if items else None
+    chars = type(first) is Atom and len(first.name) == 1
     for item in items:
         item = deref(item)
         if type(item) is Var:
             raise inst_error()
-        if type(item) is Atom and len(item.name) == 1:
+        if chars:
+            if type(item) is not Atom or len(item.name) != 1:
+                raise type_error("character", item)
             out.append(item.name)
-        elif type(item) is int:
-            if not 0 <= item <= 0x10FFFF:
+        else:
+            if type(item) is not int or not 0 <= item <= 0x10FFFF:
                 raise type_error("character_code", item)
             out.append(chr(item))
-        elif type(item) is Atom:
-            raise type_error("character_code", item)
-        else:
-            raise type_error("character", item)
     return "".join(out)
 
 

@@ -295,6 +295,22 @@ def test_more_of_library_lists(engine: Engine) -> None:
         ask(engine, "text_to_string(42, S)")
 
 
+def test_text_lists_hold_characters_or_codes_not_both(engine: Engine) -> None:
+    """Regression: atom_chars(X, [a, 1]) gave 'a\\x01' (SWI-Prolog: type_error(character,
+    1)); the first element says which kind the list holds (corpus/text_strict.txt)."""
+    assert one(engine, "atom_chars(X, [0'a, 0'b])")["X"] == "ab"  # codes: SWI takes them too
+    for goal, kind in [
+        ("atom_chars(X, [a, 1])", "character"),
+        ("atom_codes(X, [0'a, b])", "character_code"),
+        ("string_chars(S, [a, bc])", "character"),
+        ("atom_codes(X, [bc])", "character_code"),
+    ]:
+        with pytest.raises(QueryTypeError, match=f"`{kind}' expected"):
+            ask(engine, goal)
+    with pytest.raises(QueryTypeError, match="`list' expected"):
+        ask(engine, "split_string(a, b, c, 4)")
+
+
 def test_between_succ_plus(engine: Engine) -> None:
     assert col(engine, "between(1, 3, X)") == [1, 2, 3]
     assert ask(engine, "between(1, 3, 2)") == [{}]
