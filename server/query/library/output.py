@@ -24,6 +24,7 @@ from artprof_server.query.terms import (
     Atom,
     Struct,
     Term,
+    Var,
     deref,
     list_to_python,
     make_list,
@@ -219,13 +220,29 @@ def _is_sink(sink: Term) -> bool:
     return type(sink) is Struct and len(sink.args) == 1 and sink.name in _SINKS
 
 
+# The standard streams a query may name; both write to the query's output (what a
+# client gets back with the answer), the one channel there is.
+_STREAMS = ("user_output", "user_error")
+
+
+def _check_stream(stream: Term) -> None:
+    """A stream argument must be one of :data:`_STREAMS`, with SWI-Prolog's errors."""
+    if type(stream) is Var:
+        raise iso.instantiation_error()
+    if type(stream) is not Atom:
+        raise iso.domain_error("stream_or_alias", stream)
+    if stream.name not in _STREAMS:
+        raise iso.existence_error("stream", stream)
+
+
 @deterministic("format", 3)
 def _format3(ctx: CallContext, sink: Term, fmt: Term, args: Term) -> bool:
-    text = format_text(ctx, fmt, args)
     if _is_sink(sink):
-        return _sink_text(ctx, sink, text)
-    need_bound(sink)
-    ctx.output.append(text)
+        return _sink_text(ctx, sink, format_text(ctx, fmt, args))
+    if type(sink) is not Atom and type(sink) is not Var:
+        raise type_error("output", sink)  # format/3 says so where write/2 names a stream
+    _check_stream(sink)
+    ctx.output.append(format_text(ctx, fmt, args))
     return True
 
 
@@ -256,12 +273,28 @@ def _writer(
     return fn
 
 
+def _on_stream(
+    write: Callable[[CallContext, Term], bool],
+) -> Callable[[CallContext, Term, Term], bool]:
+    """The ``Stream`` form of a writer (``write(user_error, T)``)."""
+
+    def fn(ctx: CallContext, stream: Term, t: Term) -> bool:
+        _check_stream(stream)
+        return write(ctx, t)
+
+    return fn
+
+
 # as SWI-Prolog: print/1 quotes; write_canonical/1 writes '$VAR'(N) as it is
-define("write", 1, _writer(False, False))
-define("print", 1, _writer(True, False))
-define("writeln", 1, _writer(False, True))
-define("writeq", 1, _writer(True, False))
-define("write_canonical", 1, _writer(True, False, numbervars=False))
+for _name, _write in {
+    "write": _writer(False, False),
+    "print": _writer(True, False),
+    "writeln": _writer(False, True),
+    "writeq": _writer(True, False),
+    "write_canonical": _writer(True, False, numbervars=False),
+}.items():
+    define(_name, 1, _write)
+    define(_name, 2, _on_stream(_write))
 
 
 @deterministic("nl", 0)
@@ -270,10 +303,22 @@ def _nl(ctx: CallContext) -> bool:
     return True
 
 
+@deterministic("nl", 1)
+def _nl1(ctx: CallContext, stream: Term) -> bool:
+    _check_stream(stream)
+    return _nl(ctx)
+
+
 @deterministic("tab", 1)
 def _tab(ctx: CallContext, n: Term) -> bool:
     ctx.output.append(" " * text_limit.check(int(evaluate(n))))
     return True
+
+
+@deterministic("tab", 2)
+def _tab2(ctx: CallContext, stream: Term, n: Term) -> bool:
+    _check_stream(stream)
+    return _tab(ctx, n)
 
 
 @deterministic("print_message", 2)

@@ -13,6 +13,7 @@ from artprof_server.errors import (
     EvaluationError,
     InstantiationError,
     PermissionDenied,
+    QueryDomainError,
     QueryError,
     QueryTypeError,
     RepresentationError,
@@ -407,6 +408,22 @@ def test_format(engine: Engine) -> None:
     assert q.next_solution() == {}
     assert "".join(q.output) == "hello world\ndone"
     q.close()
+
+
+def test_the_standard_streams_write_to_the_querys_output(engine: Engine) -> None:
+    """write/2, writeln/2, nl/1, tab/2, format/3 ... to user_output or user_error (the one
+    channel a client gets; corpus/streams.txt compares their errors with SWI-Prolog)."""
+    q = engine.query(
+        "write(user_error, hello), nl(user_output), tab(user_output, 2),"
+        " writeq(user_error, 'A'), format(user_error, '~w', [!])"
+    )
+    assert q.next_solution() == {}
+    assert "".join(q.output) == "hello\n  'A'!"
+    q.close()
+    with pytest.raises(QueryError, match="Unknown stream: nosuch"):
+        ask(engine, "writeln(nosuch, x)")
+    with pytest.raises(QueryDomainError):
+        ask(engine, "write(atom(A), x)")
 
 
 def test_assert_and_retract(engine: Engine) -> None:
