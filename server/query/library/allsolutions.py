@@ -10,6 +10,7 @@ from functools import cmp_to_key
 from artprof_server.query import iso
 from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import CallContext
+from artprof_server.query.library.common import need_callable
 from artprof_server.query.library.registry import nondeterministic
 from artprof_server.query.order import compare, is_variant, sort_unique
 from artprof_server.query.terms import (
@@ -40,16 +41,9 @@ def free_variable_set(template: Term, goal: Term) -> tuple[Term, list[Var]]:
     return goal, [v for v in term_variables(goal) if v not in bound]
 
 
-def _check_goal(goal: Term) -> None:
-    if type(goal) is Var:
-        raise iso.instantiation_error()
-    if type(goal) is not Atom and type(goal) is not Struct:
-        raise iso.type_error("callable", goal)
-
-
 def _bags(ctx: CallContext, template: Term, goal: Term, result: Term, as_set: bool) -> Gen:
     inner, free = free_variable_set(template, goal)
-    _check_goal(inner)
+    need_callable(inner)
     if not free:
         items = [resolve(template) for _ in ctx.solve(inner)]
         if items and ctx.unify(result, make_list(sort_unique(items) if as_set else items)):
@@ -97,7 +91,7 @@ def setof(ctx: CallContext, template: Term, goal: Term, bag: Term) -> Gen:
 @nondeterministic("^", 2)
 def caret(ctx: CallContext, variables: Term, goal: Term) -> Gen:
     """``V^Goal`` outside bagof/setof: runs ``Goal`` (as SWI-Prolog does)."""
-    _check_goal(goal)
+    need_callable(goal)
     yield from ctx.solutions(goal)
 
 

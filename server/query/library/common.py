@@ -38,6 +38,15 @@ def need_bound(*terms: Term) -> None:
             raise inst_error()
 
 
+def need_callable(goal: Term) -> None:
+    """A goal a built-in will call: an instantiation error when unbound, else a type
+    error unless an atom or a compound (before anything runs, as in SWI-Prolog)."""
+    if type(goal) is Var:
+        raise inst_error()
+    if type(goal) is not Atom and type(goal) is not Struct:
+        raise type_error("callable", goal)
+
+
 def need_int(term: Term) -> int:
     if type(term) is Var:
         raise inst_error()

@@ -16,6 +16,7 @@ from functools import cmp_to_key
 from artprof_server.query import iso, memory
 from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import CallContext
+from artprof_server.query.library.common import need_callable
 from artprof_server.query.library.registry import nondeterministic
 from artprof_server.query.memory import WALK_MASK
 from artprof_server.query.order import compare, is_variant
@@ -35,25 +36,18 @@ from artprof_server.query.terms import (
 Gen = Iterator[None]
 
 
-def _callable(goal: Term) -> None:
-    if type(goal) is Var:
-        raise iso.instantiation_error()
-    if type(goal) is not Atom and type(goal) is not Struct:
-        raise iso.type_error("callable", goal)
-
-
 @nondeterministic("limit", 2)
 def limit(ctx: CallContext, count: Term, goal: Term) -> Gen:
     """The first ``count`` solutions of ``goal`` (``infinite``: all of them); none when
     ``count`` is not above zero."""
     if type(count) is Atom and count.name == "infinite":
-        _callable(goal)
+        need_callable(goal)
         yield from ctx.solutions(goal)
         return
     most = evaluate(count)
     if not most > 0:
         return
-    _callable(goal)
+    need_callable(goal)
     for found, _ in enumerate(ctx.solutions(goal), 1):
         yield
         if found == most:
@@ -66,7 +60,7 @@ def offset(ctx: CallContext, count: Term, goal: Term) -> Gen:
     skip = evaluate(count)
     if skip < 0:
         raise iso.domain_error("not_less_than_zero", count)
-    _callable(goal)
+    need_callable(goal)
     seen = 0
     for _ in ctx.solutions(goal):
         if seen >= skip:
@@ -84,7 +78,7 @@ def call_nth(ctx: CallContext, goal: Term, nth: Term) -> Gen:
             raise iso.domain_error("not_less_than_one", nth)
     elif type(nth) is not Var:
         raise iso.type_error("integer", nth)
-    _callable(goal)
+    need_callable(goal)
     for found, _ in enumerate(ctx.solutions(goal), 1):
         if type(nth) is int:
             if found == nth:
@@ -107,7 +101,7 @@ def distinct2(ctx: CallContext, witness: Term, goal: Term) -> Gen:
 
 
 def _distinct(ctx: CallContext, witness: Term, goal: Term) -> Gen:
-    _callable(goal)
+    need_callable(goal)
     keys: set[Hashable] = set()
     cyclic: list[Term] = []  # witnesses without a key: compared one by one
     for _ in ctx.solutions(goal):
@@ -155,7 +149,7 @@ def order_by(ctx: CallContext, specs: Term, goal: Term) -> Gen:
     and ``desc(K)``: by the first key in the standard order of terms, ties by the next,
     and in the order ``goal`` gave them when every key is equal (duplicates stay)."""
     keys = _order_specs(specs)
-    _callable(goal)
+    need_callable(goal)
     template = Struct("v", (goal, *(key for key, _ in keys)))
     found = [resolve(template) for _ in ctx.solve(goal)]
     if not found:
