@@ -27,7 +27,7 @@ _READ_ONLY_TEXT = """!/0 *->/2 ,/2 ->/2 :/2 ;/2 </2 =../2 =/2 =:=/2 =</2 ==/2 =\
     $must_be_list/1 $reverse/2 $skip_list/3
     limit/2 offset/2 call_nth/2 distinct/1 distinct/2 order_by/2 must_be/2 is_of_type/2 aggregate/3
     compound_name_arity/3 compound_name_arguments/3 text_to_string/2
-    write/2 print/2 writeln/2 writeq/2 write_canonical/2 nl/1 tab/2
+    write/2 print/2 writeln/2 writeq/2 write_canonical/2 nl/1 tab/2 atomics_to_string/2
     bagof/3 setof/3 current_prolog_flag/2 repeat/0
     with_output_to/2 string_code/3 nb_getval/2 nb_setval/2
     arg/3 atom/1 atom_chars/2 atom_codes/2 atom_concat/3 atom_length/2 atom_number/2

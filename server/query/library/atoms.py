@@ -87,6 +87,12 @@ def _atom_string(ctx: CallContext, a: Term, s: Term) -> bool:
     return ctx.unify(a, Atom(_text(s, "string", empty_list=True)))
 
 
+@deterministic("atomics_to_string", 2)
+def _atomics_to_string(ctx: CallContext, items: Term, string: Term) -> bool:
+    """The texts of a list of atomic terms (atoms, strings, numbers) joined in a string."""
+    return ctx.unify(string, "".join(_text(x, "text") for x in _bound_items(items)))
+
+
 @deterministic("text_to_string", 2)
 def _text_to_string(ctx: CallContext, text: Term, string: Term) -> bool:
     """An atom, a string or a list of characters (or of codes: not both) as a string;

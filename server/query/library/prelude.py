@@ -71,6 +71,28 @@ clumped([], []).
 clumped([H|T0], [H-C|T]) :- '$clumped'(T0, H, 1, C, T1), clumped(T1, T).
 '$clumped'([H|T0], P, C0, C, T) :- H == P, !, C1 is C0 + 1, '$clumped'(T0, P, C1, C, T).
 '$clumped'(L, _, C, C, L).
+is_set(Set) :- is_list(Set), length(Set, N), sort(Set, Sorted), length(Sorted, N).
+same_length([], []).
+same_length([_|Xs], [_|Ys]) :- same_length(Xs, Ys).
+selectchk(X, Xs, Y, Ys) :- select(X, Xs, Y, Ys), !.
+map_list_to_pairs(Function, List, Pairs) :- '$map_pairs'(List, Function, Pairs).
+'$map_pairs'([], _, []).
+'$map_pairs'([H|T], Function, [K-H|Pairs]) :-
+    call(Function, H, K), '$map_pairs'(T, Function, Pairs).
+transpose_pairs(Pairs, Transposed) :- '$flip_pairs'(Pairs, Flipped), keysort(Flipped, Transposed).
+'$flip_pairs'([], []).
+'$flip_pairs'([K-V|T], [V-K|Flipped]) :- '$flip_pairs'(T, Flipped).
+% max_member/3, min_member/3: the extreme by an ordering predicate; the best so far
+% stays only while call(Pred, Next, Best) (max) or call(Pred, Best, Next) (min) holds,
+% so of equal elements the last wins, as in SWI-Prolog
+max_member(Pred, Max, [H|T]) :- '$max_member'(T, Pred, H, Max).
+'$max_member'([], _, Max, Max).
+'$max_member'([H|T], Pred, Max0, Max) :-
+    ( call(Pred, H, Max0) -> Max1 = Max0 ; Max1 = H ), '$max_member'(T, Pred, Max1, Max).
+min_member(Pred, Min, [H|T]) :- '$min_member'(T, Pred, H, Min).
+'$min_member'([], _, Min, Min).
+'$min_member'([H|T], Pred, Min0, Min) :-
+    ( call(Pred, Min0, H) -> Min1 = Min0 ; Min1 = H ), '$min_member'(T, Pred, Min1, Min).
 % Both lists get one length first (a proper list's fixes the other's; two partial lists
 % take each length in turn): otherwise a partial first list, permutation(P, [a, b]),
 % runs forever after its answers. Clauses, not length/2, so that the cost of a goal
@@ -78,12 +100,10 @@ clumped([H|T0], [H-C|T]) :- '$clumped'(T0, H, 1, C, T1), clumped(T1, T).
 permutation(Xs, Ys) :-
     '$skip_list'(_, Xs, Xt), '$skip_list'(_, Ys, Yt),
     (   ( Xt == [] ; var(Xt) ), ( Yt == [] ; var(Yt) )
-    ->  '$same_length'(Xs, Ys)
+    ->  same_length(Xs, Ys)
     ;   '$must_be_list'(Xs), '$must_be_list'(Ys)
     ),
     '$permutation'(Xs, Ys).
-'$same_length'([], []).
-'$same_length'([_|Xs], [_|Ys]) :- '$same_length'(Xs, Ys).
 '$permutation'([], []).
 '$permutation'(L, [H|T]) :- select(H, L, R), '$permutation'(R, T).
 % A proper list is reversed in Python; otherwise the reversal is built cell by cell,

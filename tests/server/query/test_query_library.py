@@ -312,6 +312,25 @@ def test_text_lists_hold_characters_or_codes_not_both(engine: Engine) -> None:
         ask(engine, "split_string(a, b, c, 4)")
 
 
+def test_sets_pairs_and_extremes(engine: Engine) -> None:
+    """is_set/1, same_length/2, selectchk/4, map_list_to_pairs/3, transpose_pairs/2,
+    max_member/3, min_member/3, atomics_to_string/2 (corpus/lists_pairs.txt)."""
+    assert ask(engine, "is_set([a, b, a])") == []
+    assert one(engine, "selectchk(b, [a, b, c, b], x, L)")["L"] == ["a", "x", "c", "b"]
+    assert one(engine, "map_list_to_pairs(atom_length, [ab, c], P)")["P"] == [
+        {"term": ["-", 2, "ab"]},
+        {"term": ["-", 1, "c"]},
+    ]
+    assert one(engine, "transpose_pairs([a-2, b-1], P)")["P"] == [
+        {"term": ["-", 1, "b"]},
+        {"term": ["-", 2, "a"]},
+    ]
+    # of equal elements the last wins, as in SWI-Prolog
+    found = one(engine, "max_member([X-_, Y-_]>>(X < Y), M, [1-a, 3-b, 3-c])")
+    assert found["M"] == {"term": ["-", 3, "c"]}
+    assert one(engine, 'atomics_to_string([a, 1, "s"], S)')["S"] == "a1s"
+
+
 def test_between_succ_plus(engine: Engine) -> None:
     assert col(engine, "between(1, 3, X)") == [1, 2, 3]
     assert ask(engine, "between(1, 3, 2)") == [{}]

@@ -15,7 +15,7 @@ import pytest
 from harness import HERE, Comparison, engine_for_corpus, load_corpus, run_engine, run_swi
 from system_requirements import require_program
 
-# reached: corpus 97.4 % (1,919 goals), held-out 97.2 % (540 goals, its one run); a few
+# reached: corpus 97.5 % (1,946 goals), held-out 97.2 % (540 goals, its one run); a few
 # goals run near the 2 s limit and come out differently on a loaded machine, hence the
 # margin
 CORPUS_FLOOR = 0.94
