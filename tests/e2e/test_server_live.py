@@ -141,3 +141,17 @@ def test_a_walk_over_a_cyclic_term_is_held_to_the_limits(live_server_factory) ->
         assert answers == [{"X": 42}] * 10 and healthy == "ok"
         assert len(outcome) == 1 and outcome[0].code == "time_limit_exceeded"
         assert prolog.once("_X = f(_X), _Y = f(_Y), _X == _Y") == {}
+
+
+def test_a_lazy_solution_sequence_over_the_protocol(live_server) -> None:
+    """limit/2 and call_nth/2 hand their goal's solutions out one at a time: over
+    json_prolog's next_solution, one request per solution, each keeps the bindings made
+    before the goal's last choice (X = 1 here; a regression of V^Goal, which lost them),
+    and limit/2 stops an endless goal."""
+    with artprof.Prolog(live_server.url) as prolog:
+        goal = "limit(3, (X = 1, between(1, inf, N))), call_nth(member(Y, [a, b]), I)"
+        with prolog.query(goal, chunk_size=1) as q:
+            found = [(s["X"], s["N"], s["Y"], s["I"]) for s in q.solutions()]
+        assert found == [(1, n, y, i) for n in (1, 2, 3) for y, i in (("a", 1), ("b", 2))]
+        with prolog.query("Z^(X = 1, member(Y, [a, b]))", chunk_size=1) as q:
+            assert [(s["X"], s["Y"]) for s in q.solutions()] == [(1, "a"), (1, "b")]
