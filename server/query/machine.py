@@ -561,7 +561,9 @@ class Machine:
                 # (bagof(X, G^member(X, G), L) never would reach it): check here too
                 machine.check_limits()
             if lazy:  # the sub-query undoes its own bindings when it is resumed
-                self.cps[-1][1] = self.ctx.mark = len(self.trail)  # the caller's CP_GEN
+                cp = self.cps[-1]  # the calling generator's: the newest while it runs
+                assert cp[0] == CP_GEN, "CallContext.solutions outside a generator"
+                cp[1] = self.ctx.mark = len(self.trail)
             yield None
 
     # ---------------------------------------------------------------- run
