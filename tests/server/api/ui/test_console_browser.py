@@ -185,11 +185,17 @@ def test_a_misspelled_class_shows_a_warning(page, server: LiveServer) -> None:
     page.click("#incremental")
     page.wait_for_function("document.querySelectorAll('#query-results td').length === 1")
     assert page.inner_text("#query-warnings") == warning
-    # and a query with nothing to warn about clears it
+    # and a query with nothing to warn about clears it. Waited for by its own answer
+    # (artprof:Apple, its own subclass): the table of the query before (artprof:Aple) is
+    # still on the page, so waiting for "a table" raced the answer on a loaded machine
+    # (a clean-clone CI failed so, twice in two days).
     page.fill("#query-text", "rdfs_subclass_of(X, artprof:'Apple')")
     page.click("#run")
-    page.wait_for_selector("#query-results table")
-    assert page.locator("#query-warnings").is_hidden()
+    page.wait_for_function(
+        "[...document.querySelectorAll('#query-results td')]"
+        ".some(td => td.innerText === 'artprof:Apple')"
+    )
+    playwright_api.expect(page.locator("#query-warnings")).to_be_hidden()
 
 
 def test_a_query_link_runs_on_load(page, server: LiveServer) -> None:
