@@ -10,6 +10,7 @@ trees (``X = f(X), Y = f(Y), X == Y`` holds), as in SWI-Prolog.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from functools import cmp_to_key
 
 from artprof_server.query import memory
@@ -22,6 +23,17 @@ __all__ = ["compare", "is_variant", "sort_key", "sort_unique", "subsumes", "term
 # The rank of each kind of term in the standard order; anything else (a compound) is 5.
 _RANK: dict[type, int] = {Var: 0, int: 1, float: 1, str: 3, Atom: 4}
 _COMPOUND_RANK = 5
+
+
+def variable_ages(terms: Iterable[Term]) -> dict[Var, int]:
+    """The variables of ``terms`` numbered by first occurrence: :func:`compare`'s
+    ``var_rank`` for copies whose fresh variables should sort by age, as SWI-Prolog's
+    sorts see a collected list's (bagof/3, order_by/2)."""
+    ages: dict[Var, int] = {}
+    for term in terms:
+        for var in term_variables(term):
+            ages.setdefault(var, len(ages))
+    return ages
 
 
 def compare(a: Term, b: Term, var_rank: dict[Var, int] | None = None) -> int:

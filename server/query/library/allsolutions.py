@@ -12,7 +12,7 @@ from artprof_server.query.arith import evaluate
 from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import need_callable
 from artprof_server.query.library.registry import nondeterministic
-from artprof_server.query.order import compare, is_variant, sort_unique
+from artprof_server.query.order import compare, is_variant, sort_unique, variable_ages
 from artprof_server.query.terms import (
     Atom,
     Struct,
@@ -54,10 +54,7 @@ def _bags(ctx: CallContext, template: Term, goal: Term, result: Term, as_set: bo
     answers: list[Struct] = [resolve(pair) for _ in ctx.solve(inner)]
     # group by witness in standard order (a stable sort keeps each group's order); the
     # answers' fresh variables are ordered by age, as SWI's keysort sees them
-    ages: dict[Var, int] = {}
-    for answer in answers:
-        for var in term_variables(answer.args[0]):
-            ages.setdefault(var, len(ages))
+    ages = variable_ages(answer.args[0] for answer in answers)
     answers.sort(key=cmp_to_key(lambda p, q: compare(p.args[0], q.args[0], ages)))
     while answers:
         key = answers[0].args[0]

@@ -98,18 +98,9 @@ def _text_to_string(ctx: CallContext, text: Term, string: Term) -> bool:
     """An atom, a string or a list of characters (or of codes: not both) as a string;
     ``[]`` is the empty one and numbers are not text, as in SWI-Prolog. A bound
     ``string`` is compared by its text (``text_to_string(abc, abc)`` holds)."""
-    if type(text) is Var:
-        raise inst_error()
-    if text == NIL:
-        found = ""
-    elif type(text) is Atom:
-        found = text.name
-    elif type(text) is str:
-        found = text
-    elif type(text) is Struct and text.name == "." and len(text.args) == 2:
-        found = text_of_list(text)
-    else:
+    if type(text) is int or type(text) is float:
         raise type_error("text", text)
+    found = _text(text, "text", empty_list=True)
     if type(string) is Atom:
         return string.name == found
     return ctx.unify(string, found)

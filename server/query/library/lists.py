@@ -178,12 +178,8 @@ def _skip_list(ctx: CallContext, length: Term, lst: Term, tail: Term) -> bool:
 def _must_be_list(ctx: CallContext, lst: Term) -> bool:
     """True for a proper list; else SWI-Prolog's ``must_be(list, L)`` errors: an
     instantiation error for a partial list, a type error for any other term."""
-    end = spine(lst)[1]
-    if end is NIL:
-        return True
-    if type(end) is Var:
-        raise iso.instantiation_error()
-    raise type_error("list", lst)
+    need_list(lst)
+    return True
 
 
 @deterministic("msort", 2)

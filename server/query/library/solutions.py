@@ -19,7 +19,7 @@ from artprof_server.query.builtins import CallContext
 from artprof_server.query.library.common import need_callable
 from artprof_server.query.library.registry import nondeterministic
 from artprof_server.query.memory import WALK_MASK
-from artprof_server.query.order import compare, is_variant
+from artprof_server.query.order import compare, is_variant, variable_ages
 from artprof_server.query.terms import (
     Atom,
     Struct,
@@ -30,7 +30,6 @@ from artprof_server.query.terms import (
     list_to_python,
     resolve,
     spine,
-    term_variables,
 )
 
 Gen = Iterator[None]
@@ -154,10 +153,7 @@ def order_by(ctx: CallContext, specs: Term, goal: Term) -> Gen:
     found = [resolve(template) for _ in ctx.solve(goal)]
     if not found:
         return
-    ages: dict[Var, int] = {}  # fresh variables by age, as SWI-Prolog's sort sees them
-    for answer in found:
-        for var in term_variables(answer):
-            ages.setdefault(var, len(ages))
+    ages = variable_ages(found)  # fresh variables by age, as SWI-Prolog's sort sees them
 
     def ordered(a: Struct, b: Struct) -> int:
         for index, (_, ascending) in enumerate(keys, 1):
